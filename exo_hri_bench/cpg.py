@@ -1,0 +1,277 @@
+"""Intelligent central pattern generator (iCPG): equations (2) and (4) of the iCPG paper.
+
+Frequency ω(t) and amplitude ρ(t) are critically damped second-order systems driven by the effective
+interaction energy E_eff, with a step-activated logarithmic deceleration ("barrier") above the
+thresholds ω_th+, ρ_th+ (paper eq. 2)::
+
+    ω̈ = γ_ω (γ_ω/4 (Ω + ψ_ω E_eff − ω) − ω̇) + k_ω u(ω − ω_th) log((ω_max − ω)/(ω_max − ω_th))
+    ρ̈ = γ_ρ (γ_ρ/4 (A_ρ + ψ_ρ E_eff − ρ) − ρ̇) + k_ρ u(ρ − ρ_th) log((ρ_max − ρ)/(ρ_max − ρ_th))
+    φ̇_i = ω + Σ_j η_ij sin(φ_i − φ_j − φ_ij)
+
+and the joint references are the Fourier series of eq. (4), ``q_i = ξ_i + ρ Σ_k a_ik cos kφ_i + b_ik
+sin kφ_i``, with the normal-gait fit of ``gait.py``.
+
+Integrator: semi-implicit (symplectic) Euler at a fixed step ``dt`` — velocities are advanced with the
+acceleration of the current state, then positions with the new velocities. For the critically damped
+dynamics with γ·dt ≪ 1 it is stable and first-order accurate; 2 ms is the default.
+
+Two guards sit *outside* equation (2) and never act for ordinary inputs:
+
+* the log argument is floored at ``LOG_ARG_FLOOR`` so the barrier saturates at a large finite
+  deceleration instead of producing NaN once a discrete step lands at or beyond the maximum;
+* after each step ω and ρ are projected to at most ``max − margin`` (and at least 0, since a gait
+  cannot run backwards), killing the velocity that pushed them there. The log barrier alone
+  cannot stop an arbitrarily large E_eff in a fixed-step integrator; the projection guarantees
+  ω < ω_max and ρ < ρ_max for every input, as a real device's software limits would.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from exo_hri_bench.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG, FourierGait
+from exo_hri_bench.validation import (
+    ConfigError,
+    require_finite,
+    require_less,
+    require_nonnegative,
+    require_positive,
+)
+
+#: Exo joints driven by the iCPG, in the order used by every array in this module.
+JOINTS: tuple[str, ...] = ("left_hip", "right_hip", "left_knee", "right_knee")
+#: Adjacent joints that are phase-coupled: the two hips, and each hip with its knee.
+COUPLED_PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (0, 2), (1, 3))
+
+LOG_ARG_FLOOR = 1e-9
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class ICPGParams:
+    """Parameters of the iCPG (paper eq. 2 and 4).
+
+    ψ_ω and ψ_ρ are the paper's simulation values (Sec. IV). Every other value is unpublished (they
+    are in the paywalled ACPG papers of Sharifi et al.) and is an **assumption** of this project,
+    chosen so that gait frequencies of 1.5–2.3 rad/s are natural and ω_max is reachable only through
+    the barrier (REFERENCE.md §1).
+
+    Units: ω in rad/s (rate of the gait phase), ρ in degrees of peak-to-peak hip excursion (ρ = the
+    nominal 36.6° reproduces the reference gait; the knee scales with the same factor), E in J.
+    """
+
+    #: Ω, steady-state gait frequency with no interaction energy (rad/s). Assumption.
+    omega_ss: float = 1.5
+    #: A_ρ, steady-state amplitude (deg of hip peak-to-peak). Assumption: the nominal gait's.
+    amplitude_ss: float = NOMINAL_HIP_AMPLITUDE_DEG
+    #: γ_ω (1/s). With the paper's γ/4 form the ω dynamics are critically damped with time constant
+    #: 2/γ = 0.25 s: a step in E_eff is 90 % done in about 1 s, well inside one gait cycle
+    #: (2.7–4.2 s at 1.5–2.3 rad/s). Assumption.
+    gamma_omega: float = 8.0
+    #: γ_ρ (1/s). Assumption: the same as γ_ω.
+    gamma_rho: float = 8.0
+    #: ψ_ω (rad/s per J), paper Sec. IV (simulation).
+    psi_omega: float = 0.0072
+    #: ψ_ρ (deg per J), paper Sec. IV (simulation); the paper gives no unit for ρ.
+    psi_rho: float = 0.0096
+    #: k_ω, barrier gain (rad/s² per unit log). Assumption.
+    k_omega: float = 50.0
+    #: k_ρ, barrier gain (deg/s² per unit log). Assumption.
+    k_rho: float = 200.0
+    #: ω_th+, barrier threshold (rad/s). Assumption.
+    omega_threshold: float = 2.6
+    #: ω_max (rad/s). Assumption.
+    omega_max: float = 3.0
+    #: ρ_th+ (deg): +10 % over nominal. Assumption; ACPG on Indego changed amplitude by up to +14 %.
+    rho_threshold: float = 1.10 * NOMINAL_HIP_AMPLITUDE_DEG
+    #: ρ_max (deg): +20 % over nominal. Assumption.
+    rho_max: float = 1.20 * NOMINAL_HIP_AMPLITUDE_DEG
+    #: η_ij, coupling constant of every adjacent pair (1/s). The paper writes the coupling as
+    #: +η sin(φ_i − φ_j − φ_ij); for that sign the locked state φ_i − φ_j = φ_ij is stable only when
+    #: η < 0, hence the negative default.
+    coupling: float = -2.0
+    #: Desired phase of each joint relative to the gait (rad), order ``JOINTS``; φ_ij = off_i − off_j.
+    phase_offsets: tuple[float, float, float, float] = (0.0, math.pi, 0.0, math.pi)
+    #: Integration step (s).
+    dt: float = 0.002
+    #: Distance below ω_max / ρ_max at which the projection guard holds the state.
+    guard_margin: float = 1e-6
+
+    def __post_init__(self) -> None:
+        require_positive(self, "omega_ss", "amplitude_ss", "gamma_omega", "gamma_rho", "dt", "guard_margin")
+        require_nonnegative(self, "k_omega", "k_rho")
+        for name in ("psi_omega", "psi_rho", "coupling"):
+            require_finite(self, name)
+        require_positive(self, "omega_threshold", "rho_threshold")
+        require_less(self, "omega_threshold", "omega_max")
+        require_less(self, "rho_threshold", "rho_max")
+        require_less(self, "omega_ss", "omega_threshold")
+        require_less(self, "amplitude_ss", "rho_threshold")
+        if len(self.phase_offsets) != len(JOINTS):
+            raise ConfigError(f"ICPGParams.phase_offsets needs {len(JOINTS)} values (got {self.phase_offsets!r})")
+        if not all(math.isfinite(float(x)) for x in self.phase_offsets):
+            raise ConfigError("ICPGParams.phase_offsets must be finite")
+        if self.dt > 0.05:
+            raise ConfigError(f"ICPGParams.dt must be <= 0.05 s for stable integration (got {self.dt})")
+
+    def replace(self, **changes: float) -> ICPGParams:
+        """A copy with ``changes`` applied (validated)."""
+        valid = {f.name for f in fields(self)}
+        bad = sorted(set(changes) - valid)
+        if bad:
+            raise ConfigError(f"unknown ICPGParams field(s) {bad}; valid: {sorted(valid)}")
+        return replace(self, **changes)
+
+    def steady_state_frequency(self, e_eff: float) -> float:
+        """ω the dynamics settle at for a constant E_eff below the barrier threshold (rad/s)."""
+        return self.omega_ss + self.psi_omega * e_eff
+
+    def energy_for_frequency(self, omega: float) -> float:
+        """The constant E_eff (J) whose steady state is ``omega`` (below the threshold)."""
+        return (omega - self.omega_ss) / self.psi_omega
+
+
+def barrier(x: float, threshold: float, maximum: float, gain: float) -> float:
+    """Step-activated log deceleration ``gain·u(x − th)·log((max − x)/(max − th))`` with a floored log."""
+    if x <= threshold:
+        return 0.0
+    arg = (maximum - x) / (maximum - threshold)
+    return gain * math.log(max(arg, LOG_ARG_FLOOR))
+
+
+def frequency_acceleration(omega: float, omega_dot: float, e_eff: float, p: ICPGParams) -> float:
+    """ω̈ of equation (2) (rad/s²)."""
+    g = p.gamma_omega
+    drive = g * (0.25 * g * (p.omega_ss + p.psi_omega * e_eff - omega) - omega_dot)
+    return drive + barrier(omega, p.omega_threshold, p.omega_max, p.k_omega)
+
+
+def amplitude_acceleration(rho: float, rho_dot: float, e_eff: float, p: ICPGParams) -> float:
+    """ρ̈ of equation (2) (deg/s²)."""
+    g = p.gamma_rho
+    drive = g * (0.25 * g * (p.amplitude_ss + p.psi_rho * e_eff - rho) - rho_dot)
+    return drive + barrier(rho, p.rho_threshold, p.rho_max, p.k_rho)
+
+
+def _offset_matrix(offsets: tuple[float, ...]) -> np.ndarray:
+    off = np.asarray(offsets, dtype=float)
+    return off[:, None] - off[None, :]
+
+
+def _adjacency() -> np.ndarray:
+    adj = np.zeros((len(JOINTS), len(JOINTS)))
+    for i, j in COUPLED_PAIRS:
+        adj[i, j] = adj[j, i] = 1.0
+    return adj
+
+
+def phase_velocity(phi: np.ndarray, omega: float, p: ICPGParams, *, _adj=None, _off=None) -> np.ndarray:
+    """φ̇_i = ω + Σ_j η_ij sin(φ_i − φ_j − φ_ij) over the adjacent pairs (rad/s)."""
+    adj = _adjacency() if _adj is None else _adj
+    off = _offset_matrix(p.phase_offsets) if _off is None else _off
+    diff = phi[:, None] - phi[None, :] - off
+    return omega + p.coupling * np.sum(adj * np.sin(diff), axis=1)
+
+
+@dataclass
+class ICPGState:
+    """The iCPG's integrated state; ``omega_ddot`` is the last step's ω̈ (used by the reward)."""
+
+    omega: float
+    omega_dot: float
+    rho: float
+    rho_dot: float
+    phase: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))
+    omega_ddot: float = 0.0
+
+    def copy(self) -> ICPGState:
+        return ICPGState(self.omega, self.omega_dot, self.rho, self.rho_dot, self.phase.copy(), self.omega_ddot)
+
+
+class ICPG:
+    """The iCPG integrator and its Fourier joint references for left/right hip and knee.
+
+    >>> cpg = ICPG(ICPGParams())
+    >>> cpg.advance(e_eff=10.0, duration=1.0)
+    >>> q = cpg.joint_references()   # rad, order JOINTS, knee flexion negative (gait.py)
+    """
+
+    def __init__(self, params: ICPGParams | None = None, gaits: tuple[FourierGait, ...] | None = None) -> None:
+        self.params = params or ICPGParams()
+        self.gaits = gaits or (HIP, HIP, KNEE, KNEE)
+        if len(self.gaits) != len(JOINTS):
+            raise ConfigError(f"ICPG needs one FourierGait per joint {JOINTS}")
+        self._adj = _adjacency()
+        self._off = _offset_matrix(self.params.phase_offsets)
+        # Fourier coefficients a_ik, b_ik of eq. (4): the gait fit divided by the nominal amplitude, so
+        # that q = ξ + ρ Σ(...) with ρ in degrees reproduces the fit at ρ = the nominal amplitude.
+        self._xi = np.array([g.a0 for g in self.gaits])
+        n = max(g.n_harmonics for g in self.gaits)
+        self._a = np.zeros((len(JOINTS), n))
+        self._b = np.zeros((len(JOINTS), n))
+        for i, g in enumerate(self.gaits):
+            self._a[i, : g.n_harmonics] = np.asarray(g.a) / NOMINAL_HIP_AMPLITUDE_DEG
+            self._b[i, : g.n_harmonics] = np.asarray(g.b) / NOMINAL_HIP_AMPLITUDE_DEG
+        self._k = np.arange(1, n + 1, dtype=float)
+        self.state = self.initial_state()
+
+    def initial_state(self, phase: float = 0.0) -> ICPGState:
+        """Rest at Ω and A_ρ with every joint at its desired offset from gait phase ``phase``."""
+        p = self.params
+        return ICPGState(p.omega_ss, 0.0, p.amplitude_ss, 0.0, phase + np.asarray(p.phase_offsets, float))
+
+    def reset(self, phase: float = 0.0, state: ICPGState | None = None) -> None:
+        self.state = state.copy() if state is not None else self.initial_state(phase)
+
+    def step(self, e_eff: float) -> None:
+        """Advance one integration step ``dt`` with effective energy ``e_eff`` (J)."""
+        if not math.isfinite(e_eff):
+            raise ValueError(f"ICPG.step: E_eff must be finite (got {e_eff!r})")
+        p, s, dt = self.params, self.state, self.params.dt
+        w_dd = frequency_acceleration(s.omega, s.omega_dot, e_eff, p)
+        r_dd = amplitude_acceleration(s.rho, s.rho_dot, e_eff, p)
+        omega_dot = s.omega_dot + dt * w_dd
+        rho_dot = s.rho_dot + dt * r_dd
+        omega = s.omega + dt * omega_dot
+        rho = s.rho + dt * rho_dot
+        omega, omega_dot = _project(omega, omega_dot, p.omega_max - p.guard_margin)
+        rho, rho_dot = _project(rho, rho_dot, p.rho_max - p.guard_margin)
+        s.phase = s.phase + dt * phase_velocity(s.phase, omega, p, _adj=self._adj, _off=self._off)
+        s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot = omega, omega_dot, rho, rho_dot, w_dd
+
+    def advance(self, e_eff: float, duration: float) -> None:
+        """Hold ``e_eff`` for ``duration`` seconds (rounded to whole steps)."""
+        for _ in range(max(1, round(duration / self.params.dt))):
+            self.step(e_eff)
+
+    @property
+    def gait_phase(self) -> float:
+        """The left hip's phase wrapped to [0, 2π): the gait-cycle position s = φ / 2π."""
+        return float(self.state.phase[0] % _TWO_PI)
+
+    def joint_references(self, phase: np.ndarray | None = None, rho: float | None = None) -> np.ndarray:
+        """Eq. (4): reference joint angles (rad), order ``JOINTS``."""
+        phi = self.state.phase if phase is None else np.asarray(phase, float)
+        r = self.state.rho if rho is None else rho
+        kphi = phi[:, None] * self._k
+        return self._xi + r * np.sum(self._a * np.cos(kphi) + self._b * np.sin(kphi), axis=1)
+
+    def joint_reference_velocities(self) -> np.ndarray:
+        """Time derivative of eq. (4) along the current state (rad/s), for PD feed-forward."""
+        s, p = self.state, self.params
+        phi_dot = phase_velocity(s.phase, s.omega, p, _adj=self._adj, _off=self._off)
+        kphi = s.phase[:, None] * self._k
+        series = np.sum(self._a * np.cos(kphi) + self._b * np.sin(kphi), axis=1)
+        d_series = np.sum(self._k * (-self._a * np.sin(kphi) + self._b * np.cos(kphi)), axis=1)
+        return s.rho_dot * series + s.rho * d_series * phi_dot
+
+
+def _project(x: float, x_dot: float, upper: float) -> tuple[float, float]:
+    if x > upper:
+        return upper, min(x_dot, 0.0)
+    if x < 0.0:
+        return 0.0, max(x_dot, 0.0)
+    return x, x_dot

@@ -1,0 +1,138 @@
+"""HRI energy (paper eq. 3), moving averages, and the interaction step detector (eq. 13).
+
+Pure, simulator-free building blocks. ``E_i(t) = ∫ τ_HRI,i q̇_i dt`` is integrated with the
+trapezoidal rule; the total energy is the sum over joints. Everything streams (one update per
+sample) so the same code serves offline analysis, the envs, and a device.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+
+def interaction_power(tau: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """Per-joint interaction power τ·q̇ (W)."""
+    return np.asarray(tau, float) * np.asarray(qdot, float)
+
+
+def cumulative_energy(tau: np.ndarray, qdot: np.ndarray, dt: float) -> np.ndarray:
+    """E_i(t_k) for samples ``tau[k, i]``, ``qdot[k, i]`` at spacing ``dt`` (J); E(t_0) = 0.
+
+    Trapezoidal rule, the same as :class:`EnergyIntegrator` applied sample by sample.
+    """
+    p = interaction_power(tau, qdot)
+    if p.ndim == 1:
+        p = p[:, None]
+    out = np.zeros_like(p)
+    out[1:] = np.cumsum(0.5 * (p[1:] + p[:-1]) * dt, axis=0)
+    return out
+
+
+class EnergyIntegrator:
+    """Streaming trapezoidal integral of τ·q̇ per joint."""
+
+    def __init__(self, n_joints: int) -> None:
+        self.n_joints = n_joints
+        self.reset()
+
+    def reset(self) -> None:
+        self.per_joint = np.zeros(self.n_joints)
+        self._last_power: np.ndarray | None = None
+
+    @property
+    def total(self) -> float:
+        """E(t), the sum of the joints' interaction energies (J)."""
+        return float(self.per_joint.sum())
+
+    def update(self, tau: np.ndarray, qdot: np.ndarray, dt: float) -> float:
+        """Add one sample taken ``dt`` seconds after the previous one; returns the total (J)."""
+        if not dt >= 0.0:
+            raise ValueError(f"EnergyIntegrator.update: dt must be >= 0 (got {dt!r})")
+        p = interaction_power(tau, qdot)
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"EnergyIntegrator.update: non-finite torque or velocity sample {p!r}")
+        if self._last_power is not None:
+            self.per_joint = self.per_joint + 0.5 * (p + self._last_power) * dt
+        self._last_power = p
+        return self.total
+
+
+class MovingAverage:
+    """Mean of the last ``window`` samples (fewer until the window fills), O(1) per update."""
+
+    def __init__(self, window: int) -> None:
+        if window < 1:
+            raise ValueError(f"MovingAverage.window must be >= 1 (got {window})")
+        self.window = int(window)
+        self.reset()
+
+    def reset(self, value: float | None = None) -> None:
+        self._buf: deque[float] = deque(maxlen=self.window)
+        self._sum = 0.0
+        if value is not None:
+            self.update(value)
+
+    def update(self, value: float) -> float:
+        if len(self._buf) == self.window:
+            self._sum -= self._buf[0]
+        self._buf.append(float(value))
+        self._sum += float(value)
+        return self.value
+
+    @property
+    def value(self) -> float:
+        return self._sum / len(self._buf) if self._buf else math.nan
+
+
+class DelayLine:
+    """Returns the value pushed ``delay`` samples ago (the oldest available before it fills)."""
+
+    def __init__(self, delay: int, initial: float = 0.0) -> None:
+        if delay < 0:
+            raise ValueError(f"DelayLine.delay must be >= 0 (got {delay})")
+        self.delay = int(delay)
+        self.reset(initial)
+
+    def reset(self, initial: float = 0.0) -> None:
+        self._buf: deque[float] = deque([float(initial)] * (self.delay + 1), maxlen=self.delay + 1)
+
+    def push(self, value: float) -> float:
+        """Insert the newest sample and return the one ``delay`` samples older."""
+        self._buf.append(float(value))
+        return self._buf[0]
+
+    @property
+    def delayed(self) -> float:
+        return self._buf[0]
+
+    @property
+    def newest(self) -> float:
+        return self._buf[-1]
+
+
+class StepDetector:
+    """Paper eq. (13): a step is ``E(t) − E(t − τ_E) > ε_E``, sampled at ``dt``."""
+
+    def __init__(self, delay_s: float, threshold_j: float, dt: float) -> None:
+        if not delay_s >= 0 or not dt > 0:
+            raise ValueError(f"StepDetector needs delay_s >= 0 and dt > 0 (got {delay_s}, {dt})")
+        self.threshold_j = float(threshold_j)
+        self._line = DelayLine(round(delay_s / dt))
+
+    def reset(self, energy: float = 0.0) -> None:
+        self._line.reset(energy)
+
+    def update(self, energy: float) -> float:
+        """Push E(t); returns the jump E(t) − E(t − τ_E) (J)."""
+        return float(energy) - self._line.push(energy)
+
+    @property
+    def jump(self) -> float:
+        return self._line.newest - self._line.delayed
+
+    @property
+    def detected(self) -> bool:
+        return self.jump > self.threshold_j

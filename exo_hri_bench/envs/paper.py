@@ -1,0 +1,240 @@
+"""The reduced ("paper") environment: the iCPG paper's Simulink set-up as a Gymnasium env."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from exo_hri_bench import metrics
+from exo_hri_bench.cpg import ICPG, ICPGParams
+from exo_hri_bench.energy import DelayLine, MovingAverage, StepDetector
+from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+from exo_hri_bench.scenarios import PaperScenario, load_paper_scenario
+from exo_hri_bench.validation import ConfigError
+
+#: Agent (control) period (s): the paper's 10 Hz.
+AGENT_DT_S = 0.1
+#: Window of the moving averages E_avg, ω_avg (s): the paper's 10 s.
+AVERAGE_WINDOW_S = 10.0
+ACTION_MODES = ("energy", "gain")
+
+
+class PaperEnv(gym.Env):
+    """Reduced iCPG benchmark reproducing the paper's simplified simulation (Sec. IV-A).
+
+    **Description.** An iCPG (eq. 2) sets the gait frequency ω of an exoskeleton. A simulated user with
+    a hidden desired frequency ω_d applies rectangular interaction pulses: every ``pulse_period_s``
+    they push (HRI energy E rises by one pulse) if the frequency they perceive is below ω_d − band,
+    resist (E falls) if above ω_d + band, and relax inside the band. The agent sees the paper's state
+    and sets the effective energy E_eff that drives the iCPG. ω_d follows a schedule that changes
+    every 10 s and is hidden from the agent (it is in ``info`` for metrics and oracles only).
+
+    **Action** (``Box(-1, 1, (1,), float32)``), clipped to the box; NaN or ±inf raise ``ValueError``.
+
+    | mode | meaning |
+    |---|---|
+    | ``energy`` (default) | E_eff = a · ``e_eff_max_j`` (J); default 250 J, so a ∈ [−1, 1] ↔ E_eff ∈ [−250, 250] J |
+    | ``gain`` | E_eff = g · E with g = ``gain_max`` ** a (log scale; a = 0 is the ACPG, g = 1) |
+
+    **Observation** (``Box((4,), float32)``, E within ±1e6 J, ω within [0, ω_max]), the paper's state (Sec. III-B):
+
+    | index | name | unit |
+    |---|---|---|
+    | 0 | E, total HRI energy (eq. 3) | J |
+    | 1 | E_avg, its 10 s moving average | J |
+    | 2 | ω, iCPG gait frequency | rad/s |
+    | 3 | ω_avg, its 10 s moving average | rad/s |
+
+    **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.rewards`, evaluated at each agent step; every
+    term is in ``info`` as ``reward_<term>`` and they sum to the reward.
+
+    **Starting state.** ω = Ω, ρ = A_ρ, E = 0, averages at those values; the user's first pulse time
+    is drawn uniformly within one period.
+
+    **Episode end.** Never terminates; truncated after the schedule's duration (30 s = 300 steps).
+    At the last step ``info["episode_metrics"]`` holds ``time_to_band_s`` (per segment),
+    ``steady_iae`` (∫|ω − ω_d| over 7–10, 18–20, 27–30 s) and ``amplification`` (mean E_eff/E).
+
+    **Arguments.** ``scenario`` (``"weak"``, ``"strong"`` or a :class:`PaperScenario`),
+    ``schedule`` (``"train"`` or ``"test"``), ``action_mode``, ``e_eff_max_j``, ``gain_max``,
+    ``icpg`` (:class:`ICPGParams`), ``reward`` (:class:`RewardConfig`).
+
+    **Version history.** v0: initial release.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        scenario: str | PaperScenario = "weak",
+        schedule: str = "train",
+        action_mode: str = "energy",
+        e_eff_max_j: float = 250.0,
+        gain_max: float = 100.0,
+        icpg: ICPGParams | None = None,
+        reward: RewardConfig | None = None,
+    ) -> None:
+        self.scenario = load_paper_scenario(scenario) if isinstance(scenario, str) else scenario
+        self.schedule_name = schedule
+        self.omega_schedule = self.scenario.schedule(schedule)
+        if action_mode not in ACTION_MODES:
+            raise ConfigError(f"PaperEnv.action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
+        if not (math.isfinite(e_eff_max_j) and e_eff_max_j > 0):
+            raise ConfigError(f"PaperEnv.e_eff_max_j must be > 0 (got {e_eff_max_j!r})")
+        if not (math.isfinite(gain_max) and gain_max > 1):
+            raise ConfigError(f"PaperEnv.gain_max must be > 1 (got {gain_max!r})")
+        self.action_mode = action_mode
+        self.e_eff_max_j = float(e_eff_max_j)
+        self.gain_max = float(gain_max)
+        self.icpg_params = icpg or ICPGParams()
+        self.reward_config = reward or RewardConfig()
+
+        dt = self.icpg_params.dt
+        self._substeps = round(AGENT_DT_S / dt)
+        if abs(self._substeps * dt - AGENT_DT_S) > 1e-9:
+            raise ConfigError(f"ICPGParams.dt ({dt}) must divide the agent period {AGENT_DT_S} s")
+        user = self.scenario.user
+        self._period_steps = max(1, round(user.pulse_period_s / dt))
+        self._pulse_steps = max(1, round(user.pulse_duration_s / dt))
+        self._segment_steps = round(self.scenario.segment_s / dt)
+        self._episode_substeps = self._segment_steps * len(self.omega_schedule)
+        self.max_episode_steps = self._episode_substeps // self._substeps
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        # E is unbounded in principle; ±1 MJ is far beyond any human's interaction energy.
+        w_max = self.icpg_params.omega_max
+        self.observation_space = spaces.Box(
+            np.array([-1e6, -1e6, 0.0, 0.0], np.float32), np.array([1e6, 1e6, w_max, w_max], np.float32)
+        )
+
+        self._cpg = ICPG(self.icpg_params)
+        self._perceived = DelayLine(round(user.reaction_delay_s / dt))
+        self._jump = StepDetector(self.reward_config.jump_delay_s, self.reward_config.jump_threshold_j, dt)
+        window = round(AVERAGE_WINDOW_S / AGENT_DT_S)
+        self._e_avg = MovingAverage(window)
+        self._w_avg = MovingAverage(window)
+        self._history: dict[str, list[float]] = {}
+
+    # ----------------------------------------------------------------------------------- helpers
+    def action_for_energy(self, e_eff_j: float) -> np.ndarray:
+        """The action that yields E_eff = ``e_eff_j`` in ``energy`` mode (clipped to the box)."""
+        return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)], dtype=np.float32)
+
+    def desired_frequency(self, substep: int | None = None) -> float:
+        """ω_d at a substep (hidden from the agent; for metrics and the oracle)."""
+        k = self._k if substep is None else substep
+        return float(self.omega_schedule[min(k // self._segment_steps, len(self.omega_schedule) - 1)])
+
+    @property
+    def segment_starts_s(self) -> list[float]:
+        return [i * self.scenario.segment_s for i in range(len(self.omega_schedule))]
+
+    def _obs(self) -> np.ndarray:
+        s = self._cpg.state
+        return np.array([self._energy, self._e_avg.value, s.omega, self._w_avg.value], dtype=np.float32)
+
+    # ------------------------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._cpg.reset()
+        self._k = 0
+        self._energy = 0.0
+        self._pulse_left = 0
+        self._pulse_power = 0.0
+        self._next_pulse = int(self.np_random.integers(0, self._period_steps))
+        self._perceived.reset(self._cpg.state.omega)
+        self._jump.reset(0.0)
+        self._e_avg.reset(0.0)
+        self._w_avg.reset(self._cpg.state.omega)
+        self._history = {k: [] for k in ("t", "omega", "omega_d", "energy", "e_eff", "rho", "pushing", "omega_ddot")}
+        return self._obs(), {"time_s": 0.0}
+
+    def _effective_energy(self, a: float) -> float:
+        if self.action_mode == "energy":
+            return a * self.e_eff_max_j
+        return (self.gain_max**a) * self._energy
+
+    def _user_substep(self, dt: float) -> None:
+        if self._k == self._next_pulse:
+            self._next_pulse += self._period_steps
+            omega_seen, omega_d, band = self._perceived.delayed, self.desired_frequency(), self.scenario.band_rad_s
+            direction = 1.0 if omega_seen < omega_d - band else (-1.0 if omega_seen > omega_d + band else 0.0)
+            if direction != 0.0:
+                j = self.scenario.user.energy_jitter
+                size = self.scenario.user.pulse_energy_j * self.np_random.uniform(1.0 - j, 1.0 + j)
+                self._pulse_power = direction * size / (self._pulse_steps * dt)
+                self._pulse_left = self._pulse_steps
+        if self._pulse_left > 0:
+            self._energy += self._pulse_power * dt
+            self._pulse_left -= 1
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,):
+            raise ValueError(f"PaperEnv.step: action must have shape (1,) (got {np.shape(action)})")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"PaperEnv.step: action contains NaN or inf ({action!r})")
+        a_val = float(np.clip(a[0], -1.0, 1.0))
+        dt = self.icpg_params.dt
+        pushing = 0.0
+        for _ in range(self._substeps):
+            self._user_substep(dt)
+            if self._pulse_left > 0:
+                pushing = math.copysign(1.0, self._pulse_power)
+            e_eff = self._effective_energy(a_val)
+            self._cpg.step(e_eff)
+            self._perceived.push(self._cpg.state.omega)
+            self._jump.update(self._energy)
+            self._k += 1
+
+        s = self._cpg.state
+        e_avg = self._e_avg.update(self._energy)
+        w_avg = self._w_avg.update(s.omega)
+        terms = reward_terms(
+            self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self._jump.jump, self.reward_config
+        )
+        reward = total_reward(terms)
+        t = self._k * dt
+        omega_d = self.desired_frequency(self._k - 1)
+        h = self._history
+        for key, val in (("t", t), ("omega", s.omega), ("omega_d", omega_d), ("energy", self._energy),
+                         ("e_eff", e_eff), ("rho", s.rho), ("pushing", pushing), ("omega_ddot", s.omega_ddot)):
+            h[key].append(val)
+        truncated = self._k >= self._episode_substeps
+        info: dict[str, Any] = {
+            "time_s": t,
+            "omega": s.omega,
+            "omega_desired": omega_d,
+            "rho": s.rho,
+            "energy": self._energy,
+            "e_eff": e_eff,
+            "user_pushing": pushing,
+            "energy_jump": self._jump.jump,
+            **{f"reward_{name}": terms[name] for name in TERM_NAMES},
+        }
+        if truncated:
+            info["episode_metrics"] = self.episode_metrics()
+        return self._obs(), reward, False, truncated, info
+
+    # ------------------------------------------------------------------------------------ metrics
+    def trajectory(self) -> dict[str, np.ndarray]:
+        """The episode so far at the agent rate (t, omega, omega_d, energy, e_eff, rho, pushing, omega_ddot)."""
+        return {k: np.asarray(v, dtype=float) for k, v in self._history.items()}
+
+    def episode_metrics(self) -> dict[str, Any]:
+        tr = self.trajectory()
+        # ω at t = 0 belongs to the record too: a trajectory that starts inside the band counts.
+        t = np.concatenate([[0.0], tr["t"]])
+        w = np.concatenate([[self.icpg_params.omega_ss], tr["omega"]])
+        wd = np.concatenate([[self.omega_schedule[0]], tr["omega_d"]])
+        return {
+            "time_to_band_s": metrics.time_to_band(t, w, wd, self.scenario.band_rad_s, self.segment_starts_s),
+            "steady_iae": metrics.integral_abs_error(t, w, wd),
+            "amplification": metrics.amplification(tr["energy"], tr["e_eff"]),
+            "interaction_jumps": metrics.interaction_jumps(tr["pushing"] != 0),
+            "smoothness_rms_omega_ddot": metrics.rms(tr["omega_ddot"]),
+        }

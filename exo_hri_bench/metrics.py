@@ -1,0 +1,95 @@
+"""Episode metrics shared by every task: one definition, used by the envs, the CLI and leaderboards.
+
+All functions take plain arrays sampled at a fixed rate, so they are testable without a simulator.
+A *schedule* is the hidden desired gait frequency as segments: segment ``k`` starts at
+``k · segment_s`` and asks for ``omega_d[k]`` (rad/s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+#: Steady-state windows of the paper's strong-muscle result (s), Sec. IV-A.
+PAPER_STEADY_WINDOWS_S: tuple[tuple[float, float], ...] = ((7.0, 10.0), (18.0, 20.0), (27.0, 30.0))
+
+
+def in_band(omega: np.ndarray, omega_d: np.ndarray, band: float) -> np.ndarray:
+    return np.abs(np.asarray(omega) - np.asarray(omega_d)) <= band
+
+
+def time_to_band(
+    t: np.ndarray,
+    omega: np.ndarray,
+    omega_d: np.ndarray,
+    band: float,
+    segment_starts: Sequence[float],
+    hold_s: float = 1.0,
+) -> list[float | None]:
+    """Per segment: seconds from its start until ω first enters the band and stays ``hold_s``.
+
+    ``None`` when that never happens before the segment ends (a dwell cut short by the segment's
+    end does not count).
+    """
+    t, inside = np.asarray(t, float), in_band(omega, omega_d, band)
+    bounds = list(segment_starts) + [np.inf]
+    out: list[float | None] = []
+    eps = 1e-9
+    for start, end in zip(bounds[:-1], bounds[1:], strict=True):
+        idx = np.flatnonzero((t >= start - eps) & (t < end - eps))
+        result = None
+        entry = None
+        for k in idx:
+            if inside[k]:
+                if entry is None:
+                    entry = t[k]
+                if t[k] - entry >= hold_s - eps:
+                    result = float(entry - start)
+                    break
+            else:
+                entry = None
+        out.append(result)
+    return out
+
+
+def integral_abs_error(
+    t: np.ndarray,
+    omega: np.ndarray,
+    omega_d: np.ndarray,
+    windows: Sequence[tuple[float, float]] = PAPER_STEADY_WINDOWS_S,
+) -> float:
+    """∫|ω − ω_d| dt over the windows (rad), trapezoidal on the samples inside each window."""
+    t = np.asarray(t, float)
+    err = np.abs(np.asarray(omega, float) - np.asarray(omega_d, float))
+    total = 0.0
+    for lo, hi in windows:
+        m = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+        if m.sum() >= 2:
+            total += float(np.trapezoid(err[m], t[m]))
+    return total
+
+
+def amplification(energy: np.ndarray, e_eff: np.ndarray, min_abs_energy: float = 1e-6) -> float | None:
+    """Mean of E_eff / E over samples where |E| > ``min_abs_energy``; None if there are none."""
+    e, g = np.asarray(energy, float), np.asarray(e_eff, float)
+    m = np.abs(e) > min_abs_energy
+    return float(np.mean(g[m] / e[m])) if m.any() else None
+
+
+def interaction_jumps(pushing: np.ndarray) -> int:
+    """Number of distinct interaction pulses (rising edges of a boolean 'user applying' signal)."""
+    p = np.asarray(pushing, bool)
+    return int(p[0]) + int(np.sum(p[1:] & ~p[:-1])) if p.size else 0
+
+
+def rms(x: np.ndarray) -> float:
+    x = np.asarray(x, float)
+    return float(np.sqrt(np.mean(x**2))) if x.size else 0.0
+
+
+def safety_violations(omega: np.ndarray, rho: np.ndarray, omega_range, rho_range) -> int:
+    """Samples with ω or ρ outside their safe ranges."""
+    w, r = np.asarray(omega), np.asarray(rho)
+    bad = (w < omega_range[0]) | (w > omega_range[1]) | (r < rho_range[0]) | (r > rho_range[1])
+    return int(bad.sum())

@@ -1,0 +1,93 @@
+"""The iCPG reward, paper eqs. (11)–(13), as a pure function returning every term by name.
+
+    R = −(K_E [E − E_avg]² + K_ω [ω − ω_avg]² + K_ω̈ ω̈² + R_P + R_E)
+    R_P = P_P  if ω ∉ [ω_min, ω_max] or ρ ∉ [ρ_min, ρ_max], else 0
+    R_E = P_E  if E(t) − E(t − τ_E) > ε_E, else 0
+
+The paper publishes none of the constants; the defaults below are **assumptions** chosen so each
+term is of order one in the scenarios of this benchmark. Terms are returned as signed contributions
+(each ≤ 0) whose sum is the reward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from exo_hri_bench.gait import NOMINAL_HIP_AMPLITUDE_DEG
+from exo_hri_bench.validation import require_less, require_nonnegative, require_positive
+
+#: Stable names of the reward terms (keys of :func:`reward_terms`).
+TERM_NAMES: tuple[str, ...] = (
+    "energy_deviation",
+    "frequency_deviation",
+    "frequency_acceleration",
+    "safety",
+    "interaction_jump",
+)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Constants of eqs. (11)–(13). All are assumptions except τ_E = 0.05 s (paper Sec. IV)."""
+
+    #: K_E (1/J²): a 100 J swing of E about its average costs 1 per step.
+    k_energy: float = 1e-4
+    #: K_ω ((s/rad)²): a 0.3 rad/s change of ω from its average costs 0.09 per step.
+    k_omega: float = 1.0
+    #: K_ω̈ ((s²/rad)²).
+    k_omega_ddot: float = 0.01
+    #: P_P, safety penalty.
+    safety_penalty: float = 5.0
+    #: P_E, interaction-jump penalty; the largest per-step term, since the paper makes it "the most
+    #: critical" one for weak users (Sec. IV-A.1): every sample in which the user has to push costs 2.
+    jump_penalty: float = 2.0
+    #: ε_E, jump threshold on E(t) − E(t − τ_E) (J).
+    jump_threshold_j: float = 0.01
+    #: τ_E, delay of the step detector (s); paper Sec. IV.
+    jump_delay_s: float = 0.05
+    #: Safe gait-frequency range [ω_min, ω_max] (rad/s).
+    omega_min: float = 1.0
+    omega_max: float = 2.6
+    #: Safe amplitude range [ρ_min, ρ_max] (deg of hip peak-to-peak).
+    rho_min: float = 0.8 * NOMINAL_HIP_AMPLITUDE_DEG
+    rho_max: float = 1.1 * NOMINAL_HIP_AMPLITUDE_DEG
+
+    def __post_init__(self) -> None:
+        require_nonnegative(self, "k_energy", "k_omega", "k_omega_ddot", "safety_penalty", "jump_penalty")
+        require_nonnegative(self, "jump_threshold_j", "jump_delay_s")
+        require_positive(self, "omega_min", "rho_min")
+        require_less(self, "omega_min", "omega_max")
+        require_less(self, "rho_min", "rho_max")
+
+
+def reward_terms(
+    energy: float,
+    energy_avg: float,
+    omega: float,
+    omega_avg: float,
+    omega_ddot: float,
+    rho: float,
+    energy_jump: float,
+    cfg: RewardConfig,
+) -> dict[str, float]:
+    """Each term of eq. (11) as a signed contribution (≤ 0); their sum is the reward.
+
+    Args:
+        energy, energy_avg: E(t) and its moving average (J).
+        omega, omega_avg: ω(t) and its moving average (rad/s).
+        omega_ddot: ω̈(t) (rad/s²).
+        rho: ρ(t) (deg).
+        energy_jump: E(t) − E(t − τ_E) (J).
+    """
+    unsafe = not (cfg.omega_min <= omega <= cfg.omega_max and cfg.rho_min <= rho <= cfg.rho_max)
+    return {
+        "energy_deviation": -cfg.k_energy * (energy - energy_avg) ** 2,
+        "frequency_deviation": -cfg.k_omega * (omega - omega_avg) ** 2,
+        "frequency_acceleration": -cfg.k_omega_ddot * omega_ddot**2,
+        "safety": -cfg.safety_penalty if unsafe else 0.0,
+        "interaction_jump": -cfg.jump_penalty if energy_jump > cfg.jump_threshold_j else 0.0,
+    }
+
+
+def total_reward(terms: dict[str, float]) -> float:
+    return float(sum(terms[name] for name in TERM_NAMES))

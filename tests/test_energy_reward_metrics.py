@@ -1,0 +1,107 @@
+"""Pure math: HRI energy (eq. 3), averages, step detector (eq. 13), reward (eq. 11–12), metrics."""
+
+import numpy as np
+import pytest
+
+from exo_hri_bench import metrics
+from exo_hri_bench.energy import DelayLine, EnergyIntegrator, MovingAverage, StepDetector, cumulative_energy
+from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+from exo_hri_bench.validation import ConfigError
+
+
+def test_energy_of_sinusoid_matches_analytic_integral():
+    # τ = A sin(ωt), q̇ = B sin(ωt): E(T) = A B (T/2 − sin(2ωT)/(4ω)).
+    a, b, w, dt = 3.0, 2.0, 2.0, 1e-3
+    t = np.arange(0, 5.0 + dt / 2, dt)
+    tau, qd = a * np.sin(w * t), b * np.sin(w * t)
+    e = cumulative_energy(tau, qd, dt)[:, 0]
+    analytic = a * b * (t / 2 - np.sin(2 * w * t) / (4 * w))
+    assert np.max(np.abs(e - analytic)) < 1e-5
+    integ = EnergyIntegrator(1)
+    for k in range(len(t)):
+        total = integ.update(np.array([tau[k]]), np.array([qd[k]]), dt if k else 0.0)
+    assert total == pytest.approx(e[-1], abs=1e-12)
+
+
+def test_energy_total_is_sum_of_joints_and_rejects_nan():
+    integ = EnergyIntegrator(4)
+    integ.update(np.ones(4), np.arange(4.0), 0.0)
+    integ.update(np.ones(4), np.arange(4.0), 0.5)
+    assert integ.per_joint == pytest.approx(0.5 * np.arange(4.0))
+    assert integ.total == pytest.approx(3.0)
+    with pytest.raises(ValueError, match="non-finite"):
+        integ.update(np.array([np.nan, 0, 0, 0]), np.zeros(4), 0.1)
+
+
+def test_moving_average_and_delay_line():
+    ma = MovingAverage(3)
+    assert [ma.update(x) for x in (3, 6, 9, 12)] == pytest.approx([3, 4.5, 6, 9])
+    dl = DelayLine(2, initial=0.0)
+    assert [dl.push(x) for x in (1, 2, 3, 4)] == [0.0, 0.0, 1.0, 2.0]
+
+
+def test_step_detector_flags_rises_faster_than_threshold_only():
+    det = StepDetector(delay_s=0.05, threshold_j=0.01, dt=0.01)
+    det.reset(0.0)
+    for _ in range(10):
+        det.update(1.0 * 0)  # flat
+    assert not det.detected
+    det.update(0.02)  # +0.02 J within τ_E
+    assert det.detected
+    for _ in range(6):
+        det.update(0.02)  # held: the delayed sample catches up
+    assert not det.detected
+    det.update(-1.0)  # a fall is no step in eq. (13)
+    assert not det.detected
+
+
+def test_reward_terms_sum_to_reward_and_each_term_acts():
+    cfg = RewardConfig()
+    base = dict(energy=10.0, energy_avg=10.0, omega=1.8, omega_avg=1.8, omega_ddot=0.0, rho=36.6, energy_jump=0.0)
+    terms = reward_terms(**base, cfg=cfg)
+    assert set(terms) == set(TERM_NAMES) and total_reward(terms) == 0.0
+    cases = {
+        "energy_deviation": dict(energy=30.0),
+        "frequency_deviation": dict(omega_avg=1.5),
+        "frequency_acceleration": dict(omega_ddot=3.0),
+        "safety": dict(omega=2.9, omega_avg=2.9),
+        "interaction_jump": dict(energy_jump=1.0),
+    }
+    for name, change in cases.items():
+        t = reward_terms(**{**base, **change}, cfg=cfg)
+        assert t[name] < 0 and all(v == 0 for k, v in t.items() if k != name), name
+        assert total_reward(t) == pytest.approx(sum(t.values()))
+    t = reward_terms(**{**base, "energy": 30.0, "omega_avg": 1.5}, cfg=cfg)
+    assert t["energy_deviation"] == pytest.approx(-cfg.k_energy * 400)
+    assert t["frequency_deviation"] == pytest.approx(-cfg.k_omega * 0.09)
+    assert reward_terms(**{**base, "rho": 10.0}, cfg=cfg)["safety"] == -cfg.safety_penalty
+
+
+def test_reward_config_validation():
+    with pytest.raises(ConfigError, match="omega_min"):
+        RewardConfig(omega_min=3.0)
+    with pytest.raises(ConfigError, match="k_energy"):
+        RewardConfig(k_energy=-1)
+
+
+def test_time_to_band_requires_a_one_second_dwell():
+    t = np.arange(0, 20.01, 0.1)
+    wd = np.where(t < 10, 2.0, 1.5)
+    w = np.full_like(t, 1.0)
+    w[(t >= 2.0) & (t < 2.5)] = 2.0  # a brief visit: does not count
+    w[(t >= 4.0) & (t < 10)] = 2.01  # enters at 4.0 s and stays
+    w[t >= 17.3] = 1.5
+    res = metrics.time_to_band(t, w, wd, band=0.05, segment_starts=[0.0, 10.0])
+    assert res[0] == pytest.approx(4.0)
+    assert res[1] == pytest.approx(7.3)
+    assert metrics.time_to_band(t, np.zeros_like(t), wd, 0.05, [0.0, 10.0]) == [None, None]
+
+
+def test_steady_iae_and_amplification():
+    t = np.arange(0, 30.001, 0.1)
+    w = np.full_like(t, 2.0)
+    wd = np.full_like(t, 1.9)
+    assert metrics.integral_abs_error(t, w, wd) == pytest.approx(0.1 * (3 + 2 + 3))
+    assert metrics.amplification(np.array([0.0, 2.0, 4.0]), np.array([5.0, 8.0, 16.0])) == pytest.approx(4.0)
+    assert metrics.amplification(np.zeros(3), np.ones(3)) is None
+    assert metrics.interaction_jumps(np.array([0, 1, 1, 0, 1, 0, 0, 1])) == 3

@@ -1,0 +1,60 @@
+"""The reproduce command: a smoke run (a few training steps, 2 trials) writes the documented schema."""
+
+import json
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from exo_hri_bench.cli import main
+
+
+@pytest.mark.parametrize("scenario", ["weak", "strong"])
+def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
+    out = tmp_path / scenario
+    res = CliRunner().invoke(
+        main, ["reproduce", "--scenario", scenario, "--out", str(out), "--trials", "2", "--seed", "3",
+               "--train-steps", "80", "--no-progress"],
+    )
+    assert res.exit_code == 0, res.output
+    data = json.loads((out / "results.json").read_text())
+    assert data["scenario"] == scenario and data["seed"] == 3 and data["package_version"]
+    for method in ("acpg", "td3"):
+        r = data[method]
+        assert len(r["time_to_band_s"]) == 2 and all(len(seg) == 3 for seg in r["time_to_band_s"])
+        assert all(v is None or 0 <= v <= 10 for seg in r["time_to_band_s"] for v in seg)
+        assert len(r["steady_iae"]) == 2 and all(v >= 0 for v in r["steady_iae"])
+        assert len(r["amplification"]) == 2
+    assert isinstance(data["iae_reduction"], float)
+    assert (out / "energy.png").stat().st_size > 10_000 and (out / "frequency.png").stat().st_size > 10_000
+    assert "iae_reduction" in res.output
+    if scenario == "weak":  # the ACPG can never reach the band for the weak user
+        assert all(v is None for seg in data["acpg"]["time_to_band_s"] for v in seg)
+
+
+def test_reproduce_is_deterministic(tmp_path):
+    args = ["reproduce", "--scenario", "strong", "--trials", "1", "--train-steps", "70", "--no-progress", "--no-plots"]
+    runs = []
+    for k in range(2):
+        out = tmp_path / str(k)
+        assert CliRunner().invoke(main, [*args, "--out", str(out)]).exit_code == 0
+        d = json.loads((out / "results.json").read_text())
+        runs.append((d["td3"], d["acpg"]))
+    assert runs[0] == runs[1]
+
+
+def test_import_is_light_and_silent():
+    import subprocess
+
+    code = ("import sys, time; t = time.time(); import exo_hri_bench; dt = time.time() - t; "
+            "print(dt, 'torch' in sys.modules, 'stable_baselines3' in sys.modules, 'mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    dt, torch_loaded, sb3_loaded, mujoco_loaded = out.stdout.split()
+    assert out.stderr == "" and float(dt) < 1.0
+    assert (torch_loaded, sb3_loaded, mujoco_loaded) == ("False", "False", "False")
+
+
+def test_assets_and_tasks_ship_as_package_data():
+    from importlib import resources
+
+    assert resources.files("exo_hri_bench.tasks").joinpath("paper", "weak.json").is_file()
