@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import sys
 
@@ -33,6 +34,89 @@ def reproduce(scenario, out_dir, trials, seed, train_steps, no_progress, no_plot
                   progress=not no_progress, plots=not no_plots)
     click.echo(format_summary(results))
     click.echo(f"wrote {out_dir}/results.json")
+
+
+def _user_options(f):
+    for opt in reversed([
+        click.option("--height", "height_m", type=float, default=1.75, show_default=True, help="Stature (m)."),
+        click.option("--mass", "mass_kg", type=float, default=75.0, show_default=True, help="Body mass (kg)."),
+        click.option("--sex", type=click.Choice(["male", "female"]), default="male", show_default=True),
+        click.option("--strength", type=float, default=1.0, show_default=True, help="Global muscle strength."),
+        click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True),
+    ]):
+        f = opt(f)
+    return f
+
+
+def _scene(height_m, mass_kg, sex, strength, mode):
+    from exo_hri_bench.model.anthropometry import UserConfig
+    from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.validation import ConfigError
+
+    try:
+        return SceneConfig(user=UserConfig(height_m=height_m, mass_kg=mass_kg, sex=sex, strength=strength), mode=mode)
+    except ConfigError as exc:
+        _fail(str(exc))
+
+
+@main.group()
+def model() -> None:
+    """The physics model: facts and rendering."""
+
+
+@model.command("info")
+@_user_options
+@click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+def model_info_cmd(height_m, mass_kg, sex, strength, mode, as_json) -> None:
+    """Model dimensions, masses and the simulator-measured peak isometric joint torques."""
+    from exo_hri_bench.model.info import model_info
+    from exo_hri_bench.validation import ConfigError
+
+    try:
+        info = model_info(_scene(height_m, mass_kg, sex, strength, mode))
+    except ConfigError as exc:
+        _fail(str(exc))
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    for key, value in info.items():
+        click.echo(f"{key}: {value}")
+
+
+@model.command("render")
+@_user_options
+@click.option("--out", type=click.Path(dir_okay=False), default="runs/nominal_gait.mp4", show_default=True)
+@click.option("--duration", type=click.FloatRange(min=0.1), default=4.0, show_default=True, help="Seconds.")
+@click.option("--camera", type=click.Choice(["side", "front"]), default="side", show_default=True)
+def model_render_cmd(height_m, mass_kg, sex, strength, mode, out, duration, camera) -> None:
+    """Render an MP4 of the model under the nominal gait trajectory (headless: MUJOCO_GL=egl)."""
+    from exo_hri_bench.model.render import render_nominal_gait
+
+    path = render_nominal_gait(out, duration_s=duration, camera=camera,
+                               cfg=_scene(height_m, mass_kg, sex, strength, mode))
+    click.echo(f"wrote {path}")
+
+
+@main.group()
+def bench() -> None:
+    """Benchmarks that print numbers (speed targets live here, not in tests)."""
+
+
+@bench.command("physics")
+@click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True)
+@click.option("--steps", type=click.IntRange(min=10), default=2000, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=7, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
+    """Raw mj_step cost of the default model (median over repeats, one core)."""
+    from exo_hri_bench.model.info import bench_physics
+    from exo_hri_bench.model.scene import SceneConfig
+
+    res = bench_physics(SceneConfig(mode=mode), steps=steps, repeats=repeats)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+    else:
+        click.echo(f"{mode}: mj_step {res['mj_step_us']:.1f} µs (median), {res['realtime_factor']:.0f}x real time")
 
 
 def _fail(msg: str) -> None:

@@ -2,7 +2,15 @@
 
     R = −(K_E [E − E_avg]² + K_ω [ω − ω_avg]² + K_ω̈ ω̈² + R_P + R_E)
     R_P = P_P  if ω ∉ [ω_min, ω_max] or ρ ∉ [ρ_min, ρ_max], else 0
-    R_E = P_E  if E(t) − E(t − τ_E) > ε_E, else 0
+    R_E = P_E  if E(t) − E(t − τ_E) > ε_E, else 0          (``jump_detector="signed"``, eq. 13 as printed)
+    R_E = P_E  if |E(t) − E(t − τ_E)| > ε_E, else 0        (``jump_detector="absolute"``, the default)
+
+Why the default departs from eq. (13) as printed: the paper's text says R_E "penalizes based on the
+number of interactions that a user has applied", and a user who *resists* interacts as much as one
+who pushes. The signed form is also exploitable: on the weak scenario TD3 learned to hold E_eff near
+its ceiling so the gait ran above every desired frequency — the user then only resists, which the
+signed detector never penalizes (see the README's "Reproducing the paper"). The signed form stays
+available for faithful comparisons.
 
 The paper publishes none of the constants; the defaults below are **assumptions** chosen so each
 term is of order one in the scenarios of this benchmark. Terms are returned as signed contributions
@@ -14,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from exo_hri_bench.gait import NOMINAL_HIP_AMPLITUDE_DEG
-from exo_hri_bench.validation import require_less, require_nonnegative, require_positive
+from exo_hri_bench.validation import ConfigError, require_less, require_nonnegative, require_positive
 
 #: Stable names of the reward terms (keys of :func:`reward_terms`).
 TERM_NAMES: tuple[str, ...] = (
@@ -45,6 +53,8 @@ class RewardConfig:
     jump_threshold_j: float = 0.01
     #: τ_E, delay of the step detector (s); paper Sec. IV.
     jump_delay_s: float = 0.05
+    #: ``"absolute"`` counts pushes and resistance; ``"signed"`` is eq. (13) as printed (pushes only).
+    jump_detector: str = "absolute"
     #: Safe gait-frequency range [ω_min, ω_max] (rad/s).
     omega_min: float = 1.0
     omega_max: float = 2.6
@@ -58,6 +68,8 @@ class RewardConfig:
         require_positive(self, "omega_min", "rho_min")
         require_less(self, "omega_min", "omega_max")
         require_less(self, "rho_min", "rho_max")
+        if self.jump_detector not in ("absolute", "signed"):
+            raise ConfigError(f"RewardConfig.jump_detector must be 'absolute' or 'signed' (got {self.jump_detector!r})")
 
 
 def reward_terms(
@@ -79,13 +91,14 @@ def reward_terms(
         rho: ρ(t) (deg).
         energy_jump: E(t) − E(t − τ_E) (J).
     """
+    jump = abs(energy_jump) if cfg.jump_detector == "absolute" else energy_jump
     unsafe = not (cfg.omega_min <= omega <= cfg.omega_max and cfg.rho_min <= rho <= cfg.rho_max)
     return {
         "energy_deviation": -cfg.k_energy * (energy - energy_avg) ** 2,
         "frequency_deviation": -cfg.k_omega * (omega - omega_avg) ** 2,
         "frequency_acceleration": -cfg.k_omega_ddot * omega_ddot**2,
         "safety": -cfg.safety_penalty if unsafe else 0.0,
-        "interaction_jump": -cfg.jump_penalty if energy_jump > cfg.jump_threshold_j else 0.0,
+        "interaction_jump": -cfg.jump_penalty if jump > cfg.jump_threshold_j else 0.0,
     }
 
 

@@ -75,6 +75,11 @@ def test_reward_terms_sum_to_reward_and_each_term_acts():
     assert t["energy_deviation"] == pytest.approx(-cfg.k_energy * 400)
     assert t["frequency_deviation"] == pytest.approx(-cfg.k_omega * 0.09)
     assert reward_terms(**{**base, "rho": 10.0}, cfg=cfg)["safety"] == -cfg.safety_penalty
+    # Resistance (a falling E) is an interaction by default; eq. (13) as printed counts pushes only.
+    assert reward_terms(**{**base, "energy_jump": -1.0}, cfg=cfg)["interaction_jump"] == -cfg.jump_penalty
+    signed = RewardConfig(jump_detector="signed")
+    assert reward_terms(**{**base, "energy_jump": -1.0}, cfg=signed)["interaction_jump"] == 0.0
+    assert reward_terms(**{**base, "energy_jump": 1.0}, cfg=signed)["interaction_jump"] == -signed.jump_penalty
 
 
 def test_reward_config_validation():
@@ -82,6 +87,8 @@ def test_reward_config_validation():
         RewardConfig(omega_min=3.0)
     with pytest.raises(ConfigError, match="k_energy"):
         RewardConfig(k_energy=-1)
+    with pytest.raises(ConfigError, match="jump_detector"):
+        RewardConfig(jump_detector="both")
 
 
 def test_time_to_band_requires_a_one_second_dwell():

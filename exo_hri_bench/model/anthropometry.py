@@ -1,0 +1,155 @@
+"""Parameterized users: anthropometry (de Leva 1996) and muscle strength, as a validated config.
+
+Segment fractions are from shared/REFERENCE.md §4 (de Leva 1996, adjusted Zatsiorsky). de Leva gives
+segment-length-to-stature ratios for males only in that table; the same ratios are used for females
+(**assumption**), while masses, centres of mass and radii of gyration use the sex-specific values.
+The pelvis carries the rest of the body (head, arms, trunk): the human's total mass is exactly M.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+from exo_hri_bench.validation import ConfigError, from_dict, require_in_range, require_positive
+
+SEXES = ("male", "female")
+
+# REFERENCE.md §4: mass/M, COM/L (from proximal joint), r_g sagittal / transverse / longitudinal (per L).
+_DE_LEVA = {
+    "male": {
+        "thigh": (0.1416, 0.4095, 0.329, 0.329, 0.149),
+        "shank": (0.0433, 0.4459, 0.255, 0.249, 0.103),
+        "foot": (0.0137, 0.4415, 0.257, 0.245, 0.124),
+    },
+    "female": {
+        "thigh": (0.1478, 0.3612, 0.369, 0.364, 0.162),
+        "shank": (0.0481, 0.4416, 0.271, 0.267, 0.093),
+        "foot": (0.0129, 0.4014, 0.299, 0.279, 0.139),
+    },
+}
+# REFERENCE.md §4: segment length / stature (male).
+_LENGTH_RATIO = {"thigh": 0.2425, "shank": 0.2493, "foot": 0.1482}
+#: Height of the ankle joint above the sole, as a fraction of stature. Assumption (≈ 0.039 H, Winter).
+ANKLE_HEIGHT_RATIO = 0.039
+#: Heel-to-ankle horizontal distance as a fraction of foot length. Assumption.
+HEEL_FRACTION = 0.2
+#: Half distance between the hip joint centres as a fraction of stature. Assumption (≈ 0.05 H).
+HIP_HALF_WIDTH_RATIO = 0.05
+
+#: Muscle groups whose strength can be set on their own (see :mod:`exo_hri_bench.model.muscles`).
+MUSCLE_GROUPS = (
+    "hip_flexors",
+    "hip_extensors",
+    "knee_flexors",
+    "knee_extensors",
+    "ankle_plantarflexors",
+    "ankle_dorsiflexors",
+)
+
+
+@dataclass(frozen=True)
+class GroupStrength:
+    """Strength factor per muscle group, multiplying the global factor (1 = healthy adult)."""
+
+    hip_flexors: float = 1.0
+    hip_extensors: float = 1.0
+    knee_flexors: float = 1.0
+    knee_extensors: float = 1.0
+    ankle_plantarflexors: float = 1.0
+    ankle_dorsiflexors: float = 1.0
+
+    def __post_init__(self) -> None:
+        require_positive(self, *MUSCLE_GROUPS)
+
+    def factor(self, group: str) -> float:
+        if group not in MUSCLE_GROUPS:
+            raise ConfigError(f"unknown muscle group {group!r}; valid: {list(MUSCLE_GROUPS)}")
+        return float(getattr(self, group))
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One rigid segment: length (m), mass (kg), COM distance from the proximal joint (m), and the
+    principal moments of inertia about the COM (kg·m²) in the order sagittal (y), transverse (x),
+    longitudinal (along the segment)."""
+
+    length: float
+    mass: float
+    com: float
+    inertia_sagittal: float
+    inertia_transverse: float
+    inertia_longitudinal: float
+
+
+@dataclass(frozen=True)
+class UserConfig:
+    """A simulated user's body. Heights 1.4–2.0 m, masses 35–150 kg, strength > 0."""
+
+    height_m: float = 1.75
+    mass_kg: float = 75.0
+    sex: str = "male"
+    #: Global strength factor on every muscle's active (maximum isometric) force.
+    strength: float = 1.0
+    #: Per-group factors, multiplied with ``strength``.
+    groups: GroupStrength = field(default_factory=GroupStrength)
+
+    def __post_init__(self) -> None:
+        require_in_range(self, "height_m", 1.4, 2.0)
+        require_in_range(self, "mass_kg", 35.0, 150.0)
+        require_positive(self, "strength")
+        if self.sex not in SEXES:
+            raise ConfigError(f"UserConfig.sex must be one of {SEXES} (got {self.sex!r})")
+        if not isinstance(self.groups, GroupStrength):
+            raise ConfigError("UserConfig.groups must be a GroupStrength")
+
+    @classmethod
+    def from_dict(cls, data: dict) -> UserConfig:
+        d = dict(data)
+        if "groups" in d and not isinstance(d["groups"], GroupStrength):
+            d["groups"] = from_dict(GroupStrength, d["groups"], source="UserConfig.groups")
+        return from_dict(cls, d)
+
+    def replace(self, **changes) -> UserConfig:
+        valid = {f.name for f in fields(self)}
+        bad = sorted(set(changes) - valid)
+        if bad:
+            raise ConfigError(f"unknown UserConfig field(s) {bad}; valid: {sorted(valid)}")
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+    def muscle_strength(self, group: str) -> float:
+        return self.strength * self.groups.factor(group)
+
+    def segment(self, name: str) -> Segment:
+        """de Leva segment ``thigh``, ``shank`` or ``foot`` for this user."""
+        mass_frac, com_frac, rg_sag, rg_trans, rg_long = _DE_LEVA[self.sex][name]
+        length = _LENGTH_RATIO[name] * self.height_m
+        mass = mass_frac * self.mass_kg
+        return Segment(
+            length=length,
+            mass=mass,
+            com=com_frac * length,
+            inertia_sagittal=mass * (rg_sag * length) ** 2,
+            inertia_transverse=mass * (rg_trans * length) ** 2,
+            inertia_longitudinal=mass * (rg_long * length) ** 2,
+        )
+
+    @property
+    def pelvis_mass_kg(self) -> float:
+        """Head, arms, trunk and pelvis: M minus both legs."""
+        legs = sum(self.segment(s).mass for s in ("thigh", "shank", "foot"))
+        return self.mass_kg - 2.0 * legs
+
+    @property
+    def ankle_height_m(self) -> float:
+        return ANKLE_HEIGHT_RATIO * self.height_m
+
+    @property
+    def hip_height_m(self) -> float:
+        """Hip joint centre above the floor when standing straight."""
+        return self.segment("thigh").length + self.segment("shank").length + self.ankle_height_m
+
+    @property
+    def hip_half_width_m(self) -> float:
+        return HIP_HALF_WIDTH_RATIO * self.height_m

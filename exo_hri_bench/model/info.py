@@ -1,0 +1,66 @@
+"""Model facts and the raw-physics benchmark behind ``exo-hri-bench model info`` / ``bench physics``."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.model.strength import max_isometric_torques
+
+
+def model_info(cfg: SceneConfig | None = None) -> dict[str, Any]:
+    cfg = cfg or SceneConfig()
+    physics = make_physics(cfg)
+    m = physics.model.ptr
+    body_mass = {m.body(i).name: float(m.body_mass[i]) for i in range(m.nbody)}
+    exo_mass = sum(v for k, v in body_mass.items() if k.startswith("indego/"))
+    human_mass = sum(v for k, v in body_mass.items() if k.startswith("human/"))
+    return {
+        "mode": cfg.mode,
+        "user": {"height_m": cfg.user.height_m, "mass_kg": cfg.user.mass_kg, "sex": cfg.user.sex,
+                 "strength": cfg.user.strength},
+        "timestep_s": float(m.opt.timestep),
+        "nq": int(m.nq),
+        "nv": int(m.nv),
+        "nu": int(m.nu),
+        "na": int(m.na),
+        "n_muscles": len(physics.muscle_names),
+        "muscles": list(physics.muscle_names),
+        "cuffs": list(physics.cuff_names),
+        "exo_mass_kg": exo_mass,
+        "human_mass_kg": human_mass,
+        "max_isometric_torque_nm": max_isometric_torques(physics),
+        "exo_torque_limit_nm": float(physics.motor_torque_limits.max()),
+    }
+
+
+def bench_physics(cfg: SceneConfig | None = None, steps: int = 2000, repeats: int = 7, seed: int = 0) -> dict:
+    """Median µs per raw ``mj_step`` (batched in C with ``nstep``) under random muscle and motor
+    commands, and the real-time factor (simulated s per wall s). One thread."""
+    cfg = cfg or SceneConfig()
+    physics = make_physics(cfg)
+    m, d = physics.model.ptr, physics.data.ptr
+    rng = np.random.default_rng(seed)
+    lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+    mujoco.mj_forward(m, d)
+    times = []
+    for _ in range(repeats):
+        d.ctrl[:] = rng.uniform(lo, hi)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=steps)
+        times.append((time.perf_counter() - t0) / steps)
+    us = statistics.median(times) * 1e6
+    return {
+        "mode": cfg.mode,
+        "timestep_s": float(m.opt.timestep),
+        "mj_step_us": us,
+        "mj_step_us_all": [t * 1e6 for t in times],
+        "realtime_factor": float(m.opt.timestep) / (us * 1e-6),
+        "steps_per_repeat": steps,
+        "finite": bool(np.all(np.isfinite(d.qpos))),
+    }

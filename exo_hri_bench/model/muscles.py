@@ -1,0 +1,78 @@
+"""The nine muscles per leg (Geyer & Herr 2010 / Song & Geyer 2015 set) and their paths.
+
+Values: shared/REFERENCE.md §5 (F_max N, moment arms m). Each muscle is a MuJoCo muscle on a spatial
+tendon that wraps around a cylinder centred on every joint it crosses; the cylinder's radius is the
+muscle's published moment arm at that joint (mid-range where REFERENCE gives a range), so the moment
+arm stays near that value over the joint range, with the sign set by the side (anterior/posterior)
+the tendon passes. Moment arms scale with stature (H / 1.8 m; the Geyer–Herr model's size).
+
+Group used for per-group strength (a biarticular muscle belongs to one group, its main action in
+gait): HAM and BFSH are knee flexors, RF and VAS knee extensors, GAS and SOL plantarflexors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: Stature the Geyer–Herr moment arms refer to (m). Assumption.
+REFERENCE_STATURE_M = 1.8
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """A joint the muscle crosses: joint name, moment arm (m), side the path passes (+1 anterior)."""
+
+    joint: str
+    moment_arm: float
+    side: int
+
+
+@dataclass(frozen=True)
+class MuscleSpec:
+    name: str
+    group: str
+    f_max: float
+    origin: tuple[str, float, float]  # (segment, x fraction-or-m, z as fraction of segment length)
+    insertion: tuple[str, float, float]
+    crossings: tuple[Crossing, ...]
+    description: str
+
+
+_ANT, _POST = 1, -1
+# Paths: (segment, x, z). Thigh and shank: x in m (forward), z as a fraction of the segment length
+# (negative is distal). Pelvis: x, z in m from the hip centre. Foot: x as a fraction of foot length
+# from the ankle (negative is behind it), z as a fraction of the ankle height (negative is below it).
+# A biarticular path passes a via site mid-segment. Origins and insertions lie outside the wrapping
+# cylinders (MuJoCo does not wrap a path whose end lies inside one), and each straight path passes
+# inside its cylinder so the tendon wraps and the moment arm is the cylinder's radius. The quadriceps
+# insert at the tibial tuberosity, 6 cm anterior, so their path stays in front of the knee (the
+# patella's role) up to deep flexion; past the human joint ranges of human.py a path can flip to the
+# other side of its joint, which is why those ranges stop at 90° hip and 120° knee flexion.
+MUSCLES: tuple[MuscleSpec, ...] = (
+    MuscleSpec("HFL", "hip_flexors", 2000.0, ("pelvis", 0.03, 0.10), ("thigh", 0.01, -0.25),
+               (Crossing("hip", 0.08, _ANT),), "hip flexors (iliopsoas)"),
+    MuscleSpec("GLU", "hip_extensors", 1500.0, ("pelvis", -0.05, 0.10), ("thigh", -0.01, -0.25),
+               (Crossing("hip", 0.08, _POST),), "hip extensors (gluteus maximus)"),
+    MuscleSpec("HAM", "knee_flexors", 3000.0, ("pelvis", -0.06, -0.07), ("shank", -0.01, -0.18),
+               (Crossing("hip", 0.08, _POST), Crossing("knee", 0.05, _POST)), "hamstrings (biarticular)"),
+    MuscleSpec("RF", "knee_extensors", 1200.0, ("pelvis", 0.04, 0.09), ("shank", 0.06, -0.18),
+               (Crossing("hip", 0.08, _ANT), Crossing("knee", 0.05, _ANT)), "rectus femoris (biarticular)"),
+    MuscleSpec("VAS", "knee_extensors", 6000.0, ("thigh", 0.03, -0.5), ("shank", 0.06, -0.18),
+               (Crossing("knee", 0.05, _ANT),), "vasti"),
+    MuscleSpec("BFSH", "knee_flexors", 350.0, ("thigh", -0.01, -0.5), ("shank", -0.01, -0.18),
+               (Crossing("knee", 0.04, _POST),), "biceps femoris short head"),
+    MuscleSpec("GAS", "ankle_plantarflexors", 1500.0, ("thigh", -0.01, -0.85), ("foot", -0.2, -0.5),
+               (Crossing("knee", 0.035, _POST), Crossing("ankle", 0.05, _POST)), "gastrocnemius (biarticular)"),
+    MuscleSpec("SOL", "ankle_plantarflexors", 4000.0, ("shank", -0.01, -0.4), ("foot", -0.2, -0.5),
+               (Crossing("ankle", 0.05, _POST),), "soleus"),
+    MuscleSpec("TA", "ankle_dorsiflexors", 800.0, ("shank", 0.0, -0.4), ("foot", 0.15, -0.8),
+               (Crossing("ankle", 0.04, _ANT),), "tibialis anterior"),
+)
+
+MUSCLE_NAMES: tuple[str, ...] = tuple(m.name for m in MUSCLES)
+
+#: MuJoCo muscle shape parameters (MuJoCo defaults, REFERENCE.md §5): operating range of normalized
+#: length, lmin, lmax, vmax (L0/s), fpmax, fvmax; activation/deactivation time constants (s).
+MUSCLE_RANGE = (0.75, 1.05)
+MUSCLE_LMIN, MUSCLE_LMAX, MUSCLE_VMAX, MUSCLE_FPMAX, MUSCLE_FVMAX = 0.5, 1.6, 1.5, 1.3, 1.2
+MUSCLE_TIMECONST = (0.01, 0.04)

@@ -1,0 +1,151 @@
+"""Compose the scene: world + human + Indego, coupled by compliant cuffs (``dm_control.mjcf``).
+
+Cuffs are explicit spring-dampers with physical units: a zero-rest-length spatial tendon between a
+site on the exo link and the coincident site on the limb, with tendon stiffness (N/m) and damping
+(N·s/m). Its force is ``−k·d − c·ḋ`` along the line between the sites — an isotropic linear spring
+in the sagittal plane — and it is exactly zero when exo and limb are aligned. (MuJoCo's weld/connect
+equalities are soft in acceleration units, not N/m, so they are not used.)
+
+Modes:
+* ``treadmill`` (default): the pelvis has sagittal DOFs (fore-aft, vertical, pitch) held by harness
+  springs that carry a set fraction of body weight at standing height, the exo's hip module has the
+  same DOFs coupled to the pelvis by the belt cuffs, and the feet meet a treadmill belt. A trial
+  cannot fall: the harness bounds the pelvis whatever the legs do.
+* ``suspended``: pelvis and hip module fixed in the air, legs swing free; no contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+
+from dm_control import mjcf
+
+from exo_hri_bench.model.anthropometry import UserConfig
+from exo_hri_bench.model.exo import load_indego
+from exo_hri_bench.model.human import SIDES, build_human
+from exo_hri_bench.validation import ConfigError, require_in_range, require_nonnegative, require_positive
+
+MODES = ("treadmill", "suspended")
+#: Cuff names: (exo site, human site).
+CUFF_SITES = {
+    "left_thigh": ("left_thigh_cuff", "left_thigh_cuff"),
+    "left_shank": ("left_shank_cuff", "left_shank_cuff"),
+    "right_thigh": ("right_thigh_cuff", "right_thigh_cuff"),
+    "right_shank": ("right_shank_cuff", "right_shank_cuff"),
+    "belt_upper": ("belt_upper", "belt_upper"),
+    "belt_lower": ("belt_lower", "belt_lower"),
+}
+LIMB_CUFFS = ("left_thigh", "left_shank", "right_thigh", "right_shank")
+BELT_CUFFS = ("belt_upper", "belt_lower")
+GRAVITY = 9.81
+SUSPENDED_CLEARANCE_M = 0.25
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The simulated set-up. Cuff values: REFERENCE.md §6 quotes 1500 N/m (damping 10) and 1e4 N/m
+    for published exo-on-leg models; 3000 N/m with 30 N·s/m (damping ratio ≈ 0.25 on a shank link)
+    is this project's **assumption**, as are the harness values."""
+
+    user: UserConfig = field(default_factory=UserConfig)
+    mode: str = "treadmill"
+    #: Limb cuffs (thigh, shank): stiffness (N/m) and damping (N·s/m).
+    cuff_stiffness: float = 3000.0
+    cuff_damping: float = 30.0
+    #: Pelvis belt (two points, which also resist relative pitch).
+    belt_stiffness: float = 5000.0
+    belt_damping: float = 100.0
+    #: Fraction of the total (human + exo) weight the harness carries at standing height.
+    body_weight_support: float = 0.6
+    harness_stiffness_x: float = 2000.0  # N/m
+    harness_stiffness_z: float = 10000.0  # N/m
+    harness_stiffness_pitch: float = 2000.0  # N·m/rad
+    harness_damping_x: float = 300.0  # N·s/m
+    harness_damping_z: float = 600.0  # N·s/m
+    harness_damping_pitch: float = 200.0  # N·m·s/rad
+    #: Physics step (s). 5 ms is stable for every element (random muscle and motor commands give no
+    #: MuJoCo warning; contacts keep solref 0.02 s ≥ 2 steps; activation τ 10 ms ≥ 2 steps) and
+    #: keeps raw physics fast; see the README's speed table.
+    timestep: float = 0.005
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError(f"SceneConfig.mode must be one of {MODES} (got {self.mode!r})")
+        if not isinstance(self.user, UserConfig):
+            raise ConfigError("SceneConfig.user must be a UserConfig")
+        require_positive(self, "cuff_stiffness", "belt_stiffness", "harness_stiffness_x", "harness_stiffness_z",
+                         "harness_stiffness_pitch", "timestep")
+        require_nonnegative(self, "cuff_damping", "belt_damping", "harness_damping_x", "harness_damping_z",
+                            "harness_damping_pitch")
+        require_in_range(self, "body_weight_support", 0.0, 1.0)
+        require_in_range(self, "timestep", 1e-4, 0.01)
+
+
+def _world() -> mjcf.RootElement:
+    with resources.as_file(resources.files("exo_hri_bench.assets").joinpath("mjcf", "world.xml")) as path:
+        return mjcf.from_path(str(path))
+
+
+def _add_root_dofs(frame, cfg: SceneConfig | None, spring_ref_z: float = 0.0) -> None:
+    """Sagittal root DOFs on an attachment frame; harness springs when ``cfg`` is given."""
+    specs = (("x", "slide", [1, 0, 0]), ("z", "slide", [0, 0, 1]), ("pitch", "hinge", [0, -1, 0]))
+    for axis_name, jtype, axis in specs:
+        kwargs = {}
+        if cfg is not None:
+            k = getattr(cfg, f"harness_stiffness_{axis_name}")
+            c = getattr(cfg, f"harness_damping_{axis_name}")
+            kwargs = dict(stiffness=k, damping=c, springref=spring_ref_z if axis_name == "z" else 0.0)
+        # dm_control names a frame's joint "<model>/<name>/": "human/root_x/", "indego/root_x/".
+        frame.add("joint", name=f"root_{axis_name}", type=jtype, axis=axis, **kwargs)
+
+
+def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
+    """The composed ``mjcf`` model for ``cfg`` (compile it with :func:`make_physics`)."""
+    cfg = cfg or SceneConfig()
+    user = cfg.user
+    world = _world()
+    world.option.timestep = cfg.timestep
+    human = build_human(user)
+    exo = load_indego(user)
+    if cfg.mode == "treadmill":
+        hip_z = user.hip_height_m
+    else:
+        hip_z = user.hip_height_m + SUSPENDED_CLEARANCE_M
+        world.find("body", "treadmill").remove()
+        world.find("actuator", "belt").remove()
+    human_frame = world.attach(human)
+    human_frame.pos = [0, 0, hip_z]
+    exo_frame = world.attach(exo)
+    exo_frame.pos = [0, 0, hip_z]
+    if cfg.mode == "treadmill":
+        total_weight = (user.mass_kg + sum(b.inertial.mass for b in exo.find_all("body"))) * GRAVITY
+        _add_root_dofs(human_frame, cfg, spring_ref_z=cfg.body_weight_support * total_weight /
+                       cfg.harness_stiffness_z)
+        _add_root_dofs(exo_frame, None)
+
+    cuffs = LIMB_CUFFS + (BELT_CUFFS if cfg.mode == "treadmill" else ())
+    for name in cuffs:
+        exo_site, human_site = CUFF_SITES[name]
+        belt = name in BELT_CUFFS
+        tendon = world.tendon.add(
+            "spatial", name=f"cuff_{name}", stiffness=cfg.belt_stiffness if belt else cfg.cuff_stiffness,
+            damping=cfg.belt_damping if belt else cfg.cuff_damping, springlength=[0.0, 0.0],
+            width=0.006, rgba=[0.1, 0.6, 0.9, 1],
+        )
+        tendon.add("site", site=exo.find("site", exo_site))
+        tendon.add("site", site=human.find("site", human_site))
+    return world
+
+
+def make_physics(cfg: SceneConfig | None = None):
+    """Compile the scene into an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics`."""
+    from exo_hri_bench.model.physics import ExoHRIPhysics
+
+    root = build_scene(cfg)
+    physics = ExoHRIPhysics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    physics.scene_config = cfg or SceneConfig()
+    return physics
+
+
+__all__ = ["SIDES", "SceneConfig", "build_scene", "make_physics", "MODES"]
