@@ -20,7 +20,8 @@ def test_model_info_json_contract():
     assert set(info["max_isometric_torque_nm"]) == {"hip_flexion", "hip_extension", "knee_flexion",
                                                      "knee_extension", "ankle_plantarflexion", "ankle_dorsiflexion"}
     full = json.loads(CliRunner().invoke(main, ["model", "info", "--height", "1.8", "--mass", "80", "--json"]).output)
-    ratio = info["max_isometric_torque_nm"]["ankle_dorsiflexion"] / full["max_isometric_torque_nm"]["ankle_dorsiflexion"]
+    weak, strong = info["max_isometric_torque_nm"], full["max_isometric_torque_nm"]
+    ratio = weak["ankle_dorsiflexion"] / strong["ankle_dorsiflexion"]
     assert 0.55 < ratio < 0.65  # active scales by 0.6; passive force at neutral is tiny
 
 
