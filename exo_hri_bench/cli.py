@@ -119,6 +119,27 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
         click.echo(f"{mode}: mj_step {res['mj_step_us']:.1f} µs (median), {res['realtime_factor']:.0f}x real time")
 
 
+@bench.command("estimator")
+@click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True, help="Trial length (s).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--learned/--no-learned", default=True, show_default=True, help="Also train and score the learned one.")
+@click.option("--json", "as_json", is_flag=True)
+def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
+    """Interaction-torque estimation against ground truth on nominal gait trials (weak and strong users)."""
+    from exo_hri_bench.estimation_bench import bench_estimator
+
+    res = bench_estimator(duration_s=duration, seed=seed, learned=learned)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    for label in ("noise_free", "realistic", "learned"):
+        if label in res:
+            r = res[label]
+            click.echo(f"{label:<11} nrmse {r['nrmse']:.4f}  rmse {r['rmse_nm']:.2f} N·m  corr {r['correlation']:.4f}  "
+                       f"lag {r['lag_ms']:.0f} ms  energy error {r['energy_error_pct']:.1f} %")
+    click.echo(f"us_per_update {res['us_per_update']:.1f}")
+
+
 def _fail(msg: str) -> None:
     click.echo(f"error: {msg}", err=True)
     sys.exit(2)

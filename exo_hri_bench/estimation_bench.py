@@ -1,0 +1,150 @@
+"""Estimator trials and metrics behind ``exo-hri-bench bench estimator``.
+
+A trial: the exo's PD follows the nominal iCPG gait (E_eff = 0, so ω = Ω) while the user pulls
+toward their own desired gait (:class:`exo_hri_bench.user.GaitIntentUser`) — a faster one — so the
+cuffs carry real interaction. Every physics step is one 200 Hz sensor sample. Ground truth is the cuff
+forces' generalized torque on the exo joints (:meth:`ExoHRIPhysics.interaction_torques`), taken from
+the same simulator state the sample describes.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from exo_hri_bench.cpg import ICPG, ICPGParams
+from exo_hri_bench.dynamics import ExoDynamics, ModelMismatch
+from exo_hri_bench.energy import cumulative_energy
+from exo_hri_bench.estimator import InverseDynamicsEstimator
+from exo_hri_bench.model.anthropometry import UserConfig
+from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
+from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.sensors import SensorConfig, SensorModel
+from exo_hri_bench.user import GaitIntentUser, IntentConfig
+
+#: Users of the benchmark trials: strength factor and desired frequency (rad/s).
+TRIAL_USERS = {"weak": UserConfig(strength=0.3), "strong": UserConfig(strength=1.0)}
+WARMUP_S = 1.0  # filter settling and gait start-up are excluded from the metrics
+
+
+@dataclass
+class Trial:
+    """Time series of one trial at the sensor rate; joints in cpg.JOINTS order."""
+
+    t: np.ndarray
+    tau_true: np.ndarray
+    tau_est: np.ndarray
+    qdot_true: np.ndarray
+    energy_est: np.ndarray
+    update_s: list[float] = field(default_factory=list)
+    # the raw sensor stream, for training a learned estimator
+    samples: list = field(default_factory=list)
+
+
+def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0, seed: int = 0,
+              mismatch: ModelMismatch | None = None, mode: str = "treadmill", estimator=None,
+              intent: IntentConfig | None = None, keep_samples: bool = False) -> Trial:
+    """Simulate one trial and stream its samples through ``estimator`` (default: inverse dynamics)."""
+    cfg = SceneConfig(user=user, mode=mode)
+    physics = make_physics(cfg)
+    m, d = physics.model.ptr, physics.data.ptr
+    dt = float(m.opt.timestep)
+    if abs(dt - sensors.dt) > 1e-12:
+        raise ValueError(f"sensor period {sensors.dt} s must equal the physics step {dt} s")
+    rng = np.random.default_rng(seed)
+    sensor_model = SensorModel(sensors, rng)
+    if estimator is None:
+        estimator = InverseDynamicsEstimator(ExoDynamics(user, floating=mode == "treadmill", mismatch=mismatch),
+                                             sensors)
+    estimator.reset()
+    cpg = ICPG(ICPGParams(dt=dt))
+    human = GaitIntentUser(physics, intent or IntentConfig())
+    physics.set_belt_speed(walking_speed(user.hip_height_m, cpg.params.omega_ss))
+    root = [physics._idx.root_qpos.get(f"exo_{a}") for a in ("x", "z", "pitch")]
+    root_dof = None
+    if root[0] is not None:
+        jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"indego/root_{a}/") for a in ("x", "z", "pitch")]
+        root_dof = np.array([m.jnt_dofadr[j] for j in jids])
+    n = round(duration_s / dt)
+    out = {k: np.zeros((n, 4)) for k in ("tau_true", "tau_est", "qdot_true", "energy_est")}
+    times, samples, costs = np.arange(n) * dt, [], []
+    for k in range(n):
+        cpg.step(0.0)
+        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+        human.control()
+        q_true, v_true = physics.exo_joint_angles(), physics.exo_joint_velocities()
+        if root_dof is not None:
+            pitch, pitch_rate = float(d.qpos[root[2]]), float(d.qvel[root_dof[2]])
+        mujoco.mj_step(m, d)
+        # After mj_step, forces, tendon states and qacc describe the state the step started from.
+        base = None
+        if root_dof is not None:
+            base = np.array([pitch, pitch_rate, d.qacc[root_dof[0]], d.qacc[root_dof[1]]])
+        sample = sensor_model.sample(times[k], q_true, physics.motor_torques(), base)
+        t0 = time.perf_counter()
+        est = estimator.update(sample)
+        costs.append(time.perf_counter() - t0)
+        out["tau_est"][k] = est.torque
+        out["tau_true"][k] = physics.interaction_torques()
+        out["qdot_true"][k] = v_true
+        out["energy_est"][k] = est.energy
+        if keep_samples:
+            samples.append(sample)
+    return Trial(times, out["tau_true"], out["tau_est"], out["qdot_true"], out["energy_est"], costs[1:], samples)
+
+
+def trial_metrics(tr: Trial, warmup_s: float = WARMUP_S) -> dict[str, float]:
+    """NRMSE (RMSE / peak-to-peak of the truth, joints pooled), RMSE, correlation, lag and energy error."""
+    m = tr.t >= warmup_s
+    true, est = tr.tau_true[m], tr.tau_est[m]
+    err = est - true
+    rmse = float(np.sqrt(np.mean(err**2)))
+    ptp = float(true.max() - true.min())
+    corr = float(np.corrcoef(true.ravel(), est.ravel())[0, 1])
+    dt = float(tr.t[1] - tr.t[0])
+    lags = range(0, int(0.1 / dt) + 1)
+    xc = [np.sum((true[: len(true) - lag] - true.mean(0)) * (est[lag:] - est.mean(0))) for lag in lags]
+    lag_ms = float(lags[int(np.argmax(xc))] * dt * 1e3)
+    e_true = cumulative_energy(tr.tau_true[m], tr.qdot_true[m], dt).sum(axis=1)
+    e_est = (tr.energy_est[m] - tr.energy_est[m][0]).sum(axis=1)
+    scale = max(float(np.max(np.abs(e_true))), 1e-9)
+    return {
+        "nrmse": rmse / ptp if ptp > 0 else float("nan"),
+        "rmse_nm": rmse,
+        "correlation": corr,
+        "lag_ms": lag_ms,
+        "energy_error_pct": 100.0 * abs(float(e_est[-1] - e_true[-1])) / scale,
+        "energy_true_j": float(e_true[-1]),
+        "energy_est_j": float(e_est[-1]),
+    }
+
+
+def bench_estimator(duration_s: float = 10.0, seed: int = 0, learned: bool = False) -> dict:
+    """The estimator benchmark: weak and strong users, noise-free and realistic sensors."""
+    results: dict = {"duration_s": duration_s, "users": {k: v.strength for k, v in TRIAL_USERS.items()}}
+    costs: list[float] = []
+    for label, sensors in (("noise_free", SensorConfig.noise_free()), ("realistic", SensorConfig.realistic())):
+        per_user = {}
+        for name, user in TRIAL_USERS.items():
+            tr = run_trial(user, sensors, duration_s=duration_s, seed=seed)
+            per_user[name] = trial_metrics(tr)
+            costs += tr.update_s
+        results[label] = _pool(per_user)
+    if learned:
+        from exo_hri_bench.learned_estimator import bench_learned
+
+        results["learned"] = bench_learned(duration_s=duration_s, seed=seed)
+    results["us_per_update"] = statistics.median(costs) * 1e6
+    return results
+
+
+def _pool(per_user: dict[str, dict]) -> dict:
+    keys = ("nrmse", "rmse_nm", "correlation", "lag_ms", "energy_error_pct")
+    out = {k: max(v[k] for v in per_user.values()) if k != "correlation" else min(v[k] for v in per_user.values())
+           for k in keys}
+    out["per_user"] = per_user
+    return out

@@ -1,0 +1,117 @@
+"""What a real Indego senses, synthesized from the simulator with noise and quantization models.
+
+Joint encoders (hip and knee angles), motor torque from current, and an IMU on the hip module
+(tilt, pitch rate, linear acceleration after the device's own fusion) — REFERENCE.md §2 lists joint
+angles, gyros and accelerometers. The sampling rate is 200 Hz by default (the Indego research
+logging rate, REFERENCE.md §2). Noise levels are **assumptions** of a typical 14-bit absolute
+encoder, a current-sensed motor torque and a MEMS IMU.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from exo_hri_bench.validation import ConfigError, require_nonnegative, require_positive
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Sampling, noise (1 σ) and quantization of the exo's sensors."""
+
+    rate_hz: float = 200.0
+    #: Encoder resolution in bits per revolution; 0 means no quantization.
+    encoder_bits: int = 14
+    encoder_noise_rad: float = 2e-4
+    #: Motor torque from current: noise (N·m) and a gain error (fraction, e.g. 0.02 = 2 %).
+    torque_noise_nm: float = 0.3
+    torque_gain_error: float = 0.0
+    tilt_noise_rad: float = 2e-3
+    gyro_noise_rad_s: float = 5e-3
+    accel_noise_m_s2: float = 0.05
+    #: A gap between samples longer than this is a fault (s).
+    timeout_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        require_positive(self, "rate_hz", "timeout_s")
+        require_nonnegative(self, "encoder_noise_rad", "torque_noise_nm", "tilt_noise_rad", "gyro_noise_rad_s",
+                            "accel_noise_m_s2")
+        if not isinstance(self.encoder_bits, int) or not 0 <= self.encoder_bits <= 32:
+            raise ConfigError(f"SensorConfig.encoder_bits must be an int in [0, 32] (got {self.encoder_bits!r})")
+        if self.timeout_s <= 1.0 / self.rate_hz:
+            raise ConfigError("SensorConfig.timeout_s must exceed one sample period")
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate_hz
+
+    @property
+    def encoder_step_rad(self) -> float:
+        return 0.0 if self.encoder_bits == 0 else 2.0 * math.pi / 2**self.encoder_bits
+
+    @classmethod
+    def noise_free(cls, rate_hz: float = 200.0) -> SensorConfig:
+        return cls(rate_hz=rate_hz, encoder_bits=0, encoder_noise_rad=0.0, torque_noise_nm=0.0, tilt_noise_rad=0.0,
+                   gyro_noise_rad_s=0.0, accel_noise_m_s2=0.0)
+
+    @classmethod
+    def realistic(cls, rate_hz: float = 200.0) -> SensorConfig:
+        return cls(rate_hz=rate_hz)
+
+
+class SensorSample:
+    """One sample at time ``t`` (s). Joint arrays follow :data:`exo_hri_bench.cpg.JOINTS`; ``base`` is
+    the IMU's (pitch rad, pitch rate rad/s, ẍ m/s², z̈ m/s²) or ``None`` for a fixed hip module.
+
+    The readings are stored in one flat array, :attr:`values` = (q[4], motor_torque[4], base[4]?), so
+    a 200 Hz consumer touches a single buffer; ``q``, ``motor_torque`` and ``base`` are views of it.
+    """
+
+    __slots__ = ("t", "values")
+
+    def __init__(self, t: float, q, motor_torque, base=None) -> None:
+        self.t = float(t)
+        parts = [np.asarray(q, float).ravel(), np.asarray(motor_torque, float).ravel()]
+        if base is not None:
+            parts.append(np.asarray(base, float).ravel())
+        self.values = np.concatenate(parts)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.values[0:4]
+
+    @property
+    def motor_torque(self) -> np.ndarray:
+        return self.values[4:8]
+
+    @property
+    def base(self) -> np.ndarray | None:
+        return self.values[8:12] if self.values.size > 8 else None
+
+    def __repr__(self) -> str:
+        return f"SensorSample(t={self.t}, values={self.values!r})"
+
+
+class SensorModel:
+    """Turns true quantities into sensor readings; all noise from the generator it is given."""
+
+    def __init__(self, config: SensorConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self.rng = rng
+
+    def sample(self, t: float, q: np.ndarray, motor_torque: np.ndarray, base: np.ndarray | None = None
+               ) -> SensorSample:
+        c, rng = self.config, self.rng
+        q_meas = q + c.encoder_noise_rad * rng.standard_normal(q.shape) if c.encoder_noise_rad else q.copy()
+        if c.encoder_step_rad:
+            q_meas = np.round(q_meas / c.encoder_step_rad) * c.encoder_step_rad
+        tau = motor_torque * (1.0 + c.torque_gain_error)
+        if c.torque_noise_nm:
+            tau = tau + c.torque_noise_nm * rng.standard_normal(tau.shape)
+        imu = None
+        if base is not None:
+            sig = np.array([c.tilt_noise_rad, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.accel_noise_m_s2])
+            imu = base + sig * rng.standard_normal(4) if sig.any() else base.copy()
+        return SensorSample(float(t), q_meas, tau, imu)

@@ -1,0 +1,145 @@
+"""Pinocchio exo dynamics and the inverse-dynamics interaction-torque estimator."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from exo_hri_bench.dynamics import ExoDynamics, ModelMismatch
+from exo_hri_bench.estimation_bench import TRIAL_USERS, run_trial, trial_metrics
+from exo_hri_bench.estimator import InverseDynamicsEstimator, SensorFault
+from exo_hri_bench.model.anthropometry import UserConfig
+from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.sensors import SensorConfig, SensorSample
+from exo_hri_bench.validation import ConfigError
+
+
+def _exo_indices(physics, dyn):
+    m = physics.model.ptr
+    names = [m.joint(i).name for i in range(m.njnt)]
+    jids = [names.index("indego/" + n + ("/" if n.startswith("root") else "")) for n in dyn.dof_names]
+    return np.array([m.jnt_qposadr[j] for j in jids]), np.array([m.jnt_dofadr[j] for j in jids])
+
+
+@pytest.mark.parametrize("mode", ["treadmill", "suspended"])
+def test_pinocchio_and_mujoco_dynamics_agree(mode):
+    physics = make_physics(SceneConfig(mode=mode))
+    m, d = physics.model.ptr, physics.data.ptr
+    dyn = ExoDynamics(floating=mode == "treadmill")
+    qadr, vadr = _exo_indices(physics, dyn)
+    rng = np.random.default_rng(1)
+    M = np.zeros((m.nv, m.nv))
+    for _ in range(25):
+        d.qpos[:] = rng.uniform(-0.5, 0.5, m.nq)
+        d.qvel[:] = rng.normal(0, 2, m.nv)
+        mujoco.mj_forward(m, d)
+        q, v = d.qpos[qadr].copy(), d.qvel[vadr].copy()
+        mujoco.mj_fullM(m, M, d.qM) if hasattr(d, "qM") else mujoco.mj_fullM(m, d, M)
+        assert np.max(np.abs(M[np.ix_(vadr, vadr)] - dyn.mass_matrix(q))) < 1e-8
+        assert np.max(np.abs(d.qfrc_bias[vadr] - dyn.bias(q, v))) < 1e-8
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        assert np.max(np.abs(d.qfrc_bias[vadr] - dyn.gravity(q))) < 1e-8
+
+
+def test_perfect_model_and_true_accelerations_recover_ground_truth_exactly():
+    """With the true (q, q̇, q̈) and motor torque, eq. (1) gives the cuffs' torque to 1e−6 N·m."""
+    from exo_hri_bench.cpg import ICPG, ICPGParams
+    from exo_hri_bench.model.render import fourier_to_exo_targets
+    from exo_hri_bench.user import GaitIntentUser
+
+    physics = make_physics(SceneConfig())
+    m, d = physics.model.ptr, physics.data.ptr
+    dyn = ExoDynamics()
+    qadr, vadr = _exo_indices(physics, dyn)
+    cpg, user = ICPG(ICPGParams(dt=m.opt.timestep)), GaitIntentUser(physics)
+    compared, worst = 0, 0.0
+    for _ in range(600):
+        cpg.step(0.0)
+        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+        user.control()
+        q, v = d.qpos[qadr].copy(), d.qvel[vadr].copy()
+        mujoco.mj_step(m, d)
+        if np.any(np.abs(d.qfrc_constraint[vadr]) > 0):  # a hard stop is not a cuff force (documented)
+            continue
+        est = dyn.interaction_torque(q, v, d.qacc[vadr].copy(), physics.motor_torques())
+        worst = max(worst, float(np.max(np.abs(est - physics.interaction_torques()))))
+        compared += 1
+    assert compared > 500 and worst < 1e-6
+    assert np.max(np.abs(physics.interaction_torques())) > 1.0  # the cuffs do carry load
+
+
+def test_noise_free_and_realistic_errors_are_within_their_bounds():
+    noise_free = trial_metrics(run_trial(TRIAL_USERS["weak"], SensorConfig.noise_free(), duration_s=4.0))
+    realistic = trial_metrics(run_trial(TRIAL_USERS["weak"], SensorConfig.realistic(), duration_s=4.0, seed=3))
+    assert noise_free["nrmse"] < 0.05 and noise_free["correlation"] > 0.99
+    # Realistic: the 0.3 N·m motor-torque noise passes straight into τ̂, so the RMSE cannot be below it;
+    # encoder noise amplified by the twice-differentiating filter and the inertia adds a few N·m. The
+    # issue's 0.15 NRMSE is the upper bound.
+    assert 0.3 * 0.9 < realistic["rmse_nm"] and realistic["nrmse"] < 0.15
+    assert realistic["rmse_nm"] > noise_free["rmse_nm"]
+
+
+def test_energy_integral_matches_an_analytic_case():
+    """Synthetic stream on a fixed hip module: q = A sin ωt on every joint, motor torque chosen so the
+    human's torque is B sin ωt. Then E_i(T) − E_i(t0) = ∫ B sin(ωt) A ω cos(ωt) dt = (A B / 2) sin²(ωT)
+    for ωt0 = π (the filter has settled by t0 = 1 s; it starts from rest, so earlier is a transient)."""
+    dyn = ExoDynamics(floating=False)
+    sensors = SensorConfig.noise_free()
+    est = InverseDynamicsEstimator(dyn, sensors)
+    amp, torque_amp, w, dt = 0.3, 5.0, 2.0 * np.pi * 0.5, sensors.dt
+    q0 = np.array([0.2, 0.2, 0.6, 0.6])
+    T = 3.3
+    for k in range(round(T / dt) + 1):
+        t = k * dt
+        qj = q0 + amp * np.sin(w * t)
+        vj = amp * w * np.cos(w * t) * np.ones(4)
+        aj = -amp * w * w * np.sin(w * t) * np.ones(4)
+        q, v, a = np.zeros(4), np.zeros(4), np.zeros(4)
+        q[dyn.joint_dofs], v[dyn.joint_dofs], a[dyn.joint_dofs] = qj, vj, aj
+        tau_h = torque_amp * np.sin(w * t) * np.ones(4)
+        motor = dyn.interaction_torque(q, v, a, np.zeros(4)) - tau_h
+        out = est.update(SensorSample(t, qj, motor))
+        if k == round(1.0 / dt):
+            e0 = out.energy.copy()
+    analytic = amp * torque_amp / 2.0 * np.sin(w * T) ** 2
+    # The causal filter's acceleration lags; times the hips' large inertia it leaves a torque error in
+    # phase with q̇ that the integral accumulates (≈3 % at the hips, <1 % at the knees here).
+    assert out.energy - e0 == pytest.approx(np.full(4, analytic), rel=0.05)
+    assert out.energy_total - e0.sum() == pytest.approx(4 * analytic, rel=0.05)
+    # and the estimate itself is tight once settled
+    assert np.max(np.abs(out.torque - torque_amp * np.sin(w * T))) < 0.05
+
+
+def test_model_mismatch_degrades_accuracy_monotonically():
+    errors = [trial_metrics(run_trial(TRIAL_USERS["strong"], SensorConfig.noise_free(), duration_s=3.0,
+                                      mismatch=ModelMismatch(mass_error_pct=p, com_error_pct=p)))["nrmse"]
+              for p in (0.0, 10.0, 25.0, 50.0)]
+    assert all(a < b for a, b in zip(errors, errors[1:], strict=False)), errors
+    with pytest.raises(ConfigError, match="mass_error_pct"):
+        ModelMismatch(mass_error_pct=-100.0)
+
+
+def test_bad_samples_raise_clear_errors_and_lose_nothing():
+    dyn = ExoDynamics(UserConfig(), floating=False)
+    est = InverseDynamicsEstimator(dyn, SensorConfig.realistic())
+    z = np.zeros(4)
+    est.update(SensorSample(0.0, z + 0.1, z))
+    est.update(SensorSample(0.005, z + 0.1, z))
+    with pytest.raises(SensorFault, match="encoder"):
+        est.update(SensorSample(0.010, np.array([0.1, np.nan, 0.1, 0.1]), z))
+    with pytest.raises(SensorFault, match="motor torque"):
+        est.update(SensorSample(0.010, z + 0.1, np.array([0, np.inf, 0, 0])))
+    with pytest.raises(SensorFault, match="backwards"):
+        est.update(SensorSample(0.004, z + 0.1, z))
+    with pytest.raises(SensorFault, match="timeout"):
+        est.update(SensorSample(0.5, z + 0.1, z))
+    with pytest.raises(SensorFault, match="needs 8 values"):
+        est.update(SensorSample(0.010, z, z, np.zeros(4)))
+    # The rejected samples changed nothing: the next good sample continues the stream.
+    fresh = InverseDynamicsEstimator(dyn, SensorConfig.realistic())
+    for t in (0.0, 0.005, 0.010):
+        ref = fresh.update(SensorSample(t, z + 0.1, z))
+    assert np.array_equal(est.update(SensorSample(0.010, z + 0.1, z)).torque, ref.torque)
+    floating = InverseDynamicsEstimator(ExoDynamics(), SensorConfig.realistic())
+    with pytest.raises(SensorFault, match="needs 12 values"):
+        floating.update(SensorSample(0.0, z, z))
