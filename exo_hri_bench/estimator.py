@@ -153,4 +153,5 @@ class InverseDynamicsEstimator:
         if self._x is not None:
             self._energy = self._energy + (power + self._last_power) * (0.5 * dt)
         self._x, self._t, self._last_power = x, t, power
+        self.last_state = qva  # filtered (q, q̇, q̈) of the exo model, for feature-based estimators
         return Estimate(t, tau, vel, self._energy, float(self._energy.sum()))

@@ -143,3 +143,22 @@ def test_bad_samples_raise_clear_errors_and_lose_nothing():
     floating = InverseDynamicsEstimator(ExoDynamics(), SensorConfig.realistic())
     with pytest.raises(SensorFault, match="needs 12 values"):
         floating.update(SensorSample(0.0, z, z))
+
+
+def test_learned_estimator_trains_on_other_users_and_generalizes():
+    import subprocess
+    import sys
+
+    from exo_hri_bench.learned_estimator import LearnedConfig, LearnedEstimator, training_streams
+
+    # importing the learned estimator does not import torch; only fit() does
+    code = "import sys, exo_hri_bench.learned_estimator; print('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+    sensors = SensorConfig.realistic()
+    est = LearnedEstimator(ExoDynamics(), sensors, LearnedConfig(epochs=150))
+    with pytest.raises(RuntimeError, match="before fit"):
+        est.update(SensorSample(0.0, np.zeros(4), np.zeros(4), np.zeros(4)))
+    info = est.fit(training_streams(3.0, sensors, seed=0))
+    assert info["n_samples"] == 4 * 600
+    held_out = trial_metrics(run_trial(TRIAL_USERS["weak"], sensors, duration_s=3.0, seed=7, estimator=est))
+    assert held_out["nrmse"] < 0.1 and held_out["correlation"] > 0.95
