@@ -21,17 +21,23 @@ def main(verbose: bool) -> None:
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True, help="Output folder.")
 @click.option("--trials", type=click.IntRange(min=1), default=30, show_default=True)
 @click.option("--seed", type=int, default=10, show_default=True, help="The paper's seed is 10.")
+@click.option("--train-episodes", type=click.IntRange(min=1), default=5, show_default=True,
+              help="TD3 training episodes of 300 steps (the paper's protocol is 5).")
 @click.option("--train-steps", type=click.IntRange(min=1), default=None,
-              help="Override the paper's 5 training episodes (1500 steps), e.g. for a smoke run.")
+              help="Exact TD3 training steps (overrides --train-episodes), e.g. for a smoke run.")
+@click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True,
+              help="TD3's action: E_eff in joules (the paper) or a log gain on E.")
 @click.option("--no-progress", is_flag=True, help="Hide progress bars.")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
-def reproduce(scenario, out_dir, trials, seed, train_steps, no_progress, no_plots) -> None:
+def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, no_progress,
+              no_plots) -> None:
     """Train TD3 and compare it with the ACPG on the paper's reduced scenario."""
     from exo_hri_bench.reproduce import format_summary
     from exo_hri_bench.reproduce import reproduce as run
 
     results = run(scenario, out_dir, trials=trials, seed=seed, train_steps=train_steps,
-                  progress=not no_progress, plots=not no_plots)
+                  train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
+                  plots=not no_plots)
     click.echo(format_summary(results))
     click.echo(f"wrote {out_dir}/results.json")
 

@@ -28,13 +28,14 @@ Two guards sit *outside* equation (2) and never act for ordinary inputs:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from exo_hri_bench.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG, FourierGait
 from exo_hri_bench.validation import (
     ConfigError,
+    replace_checked,
     require_finite,
     require_less,
     require_nonnegative,
@@ -119,11 +120,7 @@ class ICPGParams:
 
     def replace(self, **changes: float) -> ICPGParams:
         """A copy with ``changes`` applied (validated)."""
-        valid = {f.name for f in fields(self)}
-        bad = sorted(set(changes) - valid)
-        if bad:
-            raise ConfigError(f"unknown ICPGParams field(s) {bad}; valid: {sorted(valid)}")
-        return replace(self, **changes)
+        return replace_checked(self, **changes)
 
     def steady_state_frequency(self, e_eff: float) -> float:
         """ω the dynamics settle at for a constant E_eff below the barrier threshold (rad/s)."""

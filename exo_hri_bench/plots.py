@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-_COLORS = {"acpg": "#8c564b", "td3": "#1f77b4"}
+_COLORS = {"acpg": "#8c564b", "fixed_gain": "#2ca02c", "td3": "#1f77b4"}
 
 
 def _pyplot():
@@ -29,15 +29,8 @@ def plot_paper_figures(trajectories: dict[str, dict[str, np.ndarray]], env, out_
     for method, tr in trajectories.items():
         ax.plot(tr["t"], tr["energy"], "-.", color=_COLORS.get(method), label=f"E ({method})")
         ax.plot(tr["t"], tr["e_eff"], "-", color=_COLORS.get(method), alpha=0.8, label=f"E_eff ({method})")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("energy (J)")
-    ax.set_title(f"HRI energy and effective energy — {env.scenario.name} user")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out_dir / "energy.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(_finish(plt, fig, ax, "energy (J)", f"HRI energy and effective energy — {env.scenario.name} user",
+                         out_dir / "energy.png"))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     any_tr = next(iter(trajectories.values()))
@@ -46,13 +39,19 @@ def plot_paper_figures(trajectories: dict[str, dict[str, np.ndarray]], env, out_
     ax.step(t, wd, "k--", where="pre", lw=1, label="desired ω_d (hidden)")
     for method, tr in trajectories.items():
         ax.plot(tr["t"], tr["omega"], color=_COLORS.get(method), label=f"ω ({method})")
+    paths.append(_finish(plt, fig, ax, "gait frequency (rad/s)",
+                         f"Gait frequency against the hidden desired frequency — {env.scenario.name} user",
+                         out_dir / "frequency.png"))
+    return paths
+
+
+def _finish(plt, fig, ax, ylabel: str, title: str, path: Path) -> Path:
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("gait frequency (rad/s)")
-    ax.set_title(f"Gait frequency against the hidden desired frequency — {env.scenario.name} user")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    paths.append(out_dir / "frequency.png")
-    fig.savefig(paths[-1], dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
-    return paths
+    return path

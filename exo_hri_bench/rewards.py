@@ -38,8 +38,11 @@ TERM_NAMES: tuple[str, ...] = (
 class RewardConfig:
     """Constants of eqs. (11)–(13). All are assumptions except τ_E = 0.05 s (paper Sec. IV)."""
 
-    #: K_E (1/J²): a 100 J swing of E about its average costs 1 per step.
-    k_energy: float = 1e-4
+    #: K_E (1/J²): a 100 J swing of E about its average costs 0.1 per step. Chosen on the training
+    #: schedules so no term swamps the others: at 1e-4 the strong user's swings of hundreds of J made
+    #: this term ~10× all others, and the reward then preferred a gain (0.5) that tracks worse than
+    #: the 0.2–0.3 the other terms prefer (README, "Reproducing the paper").
+    k_energy: float = 1e-5
     #: K_ω ((s/rad)²): a 0.3 rad/s change of ω from its average costs 0.09 per step.
     k_omega: float = 1.0
     #: K_ω̈ ((s²/rad)²).

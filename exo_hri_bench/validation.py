@@ -60,6 +60,15 @@ def require_less(obj: Any, small: str, large: str) -> None:
         raise ConfigError(f"{_name(obj, small)} ({a}) must be < {_name(obj, large)} ({b})")
 
 
+def replace_checked(obj: T, **changes: Any) -> T:
+    """``dataclasses.replace`` that refuses unknown fields by name (and re-validates)."""
+    valid = {f.name for f in dataclasses.fields(obj)}  # type: ignore[arg-type]
+    bad = sorted(set(changes) - valid)
+    if bad:
+        raise ConfigError(f"unknown {type(obj).__name__} field(s) {bad}; valid: {sorted(valid)}")
+    return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
+
+
 def from_dict(cls: type[T], data: Mapping[str, Any], *, source: str = "") -> T:
     """Build dataclass ``cls`` from a mapping, refusing keys it does not define."""
     if not isinstance(data, Mapping):

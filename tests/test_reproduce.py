@@ -19,13 +19,14 @@ def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
     assert res.exit_code == 0, res.output
     data = json.loads((out / "results.json").read_text())
     assert data["scenario"] == scenario and data["seed"] == 3 and data["package_version"]
-    for method in ("acpg", "td3"):
+    for method in ("acpg", "fixed_gain", "td3"):
         r = data[method]
         assert len(r["time_to_band_s"]) == 2 and all(len(seg) == 3 for seg in r["time_to_band_s"])
         assert all(v is None or 0 <= v <= 10 for seg in r["time_to_band_s"] for v in seg)
         assert len(r["steady_iae"]) == 2 and all(v >= 0 for v in r["steady_iae"])
         assert len(r["amplification"]) == 2
-    assert isinstance(data["iae_reduction"], float)
+    assert isinstance(data["iae_reduction"], float) and isinstance(data["iae_reduction_fixed_gain"], float)
+    assert data["fixed_gain"]["gain"] > 0 and len(data["fixed_gain"]["tuning_returns"]) > 5
     assert (out / "energy.png").stat().st_size > 10_000 and (out / "frequency.png").stat().st_size > 10_000
     assert "iae_reduction" in res.output
     if scenario == "weak":  # the ACPG can never reach the band for the weak user

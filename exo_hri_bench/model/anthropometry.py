@@ -8,9 +8,9 @@ The pelvis carries the rest of the body (head, arms, trunk): the human's total m
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
-from exo_hri_bench.validation import ConfigError, from_dict, require_in_range, require_positive
+from exo_hri_bench.validation import ConfigError, from_dict, replace_checked, require_in_range, require_positive
 
 SEXES = ("male", "female")
 
@@ -110,13 +110,8 @@ class UserConfig:
         return from_dict(cls, d)
 
     def replace(self, **changes) -> UserConfig:
-        valid = {f.name for f in fields(self)}
-        bad = sorted(set(changes) - valid)
-        if bad:
-            raise ConfigError(f"unknown UserConfig field(s) {bad}; valid: {sorted(valid)}")
-        from dataclasses import replace
-
-        return replace(self, **changes)
+        """A copy with ``changes`` applied (validated)."""
+        return replace_checked(self, **changes)
 
     def muscle_strength(self, group: str) -> float:
         return self.strength * self.groups.factor(group)
