@@ -212,3 +212,19 @@ def test_headless_rendering(treadmill, camera):
     treadmill.forward()
     frame = treadmill.render(height=120, width=160, camera_id=camera)
     assert frame.shape == (120, 160, 3) and frame.std() > 5  # not a blank image
+
+
+def test_optional_ankle_foot_orthosis():
+    physics = make_physics(SceneConfig(afo=True))
+    m, d = physics.model.ptr, physics.data.ptr
+    physics.forward()
+    assert set(physics.cuff_names) >= {"left_foot", "right_foot"}
+    assert all(abs(physics.cuff_tension(n)) < 1e-9 for n in physics.cuff_names)
+    assert m.nv == 19  # two passive AFO ankles on top of the default 17 DOFs
+    exo = sum(m.body_mass[i] for i in range(m.nbody) if m.body(i).name.startswith("indego/"))
+    assert 12.0 < exo < 13.0  # REFERENCE.md §2: 26 lb ≈ 11.8–13 kg, with the orthoses
+    # Dorsiflexing the human foot stretches the foot strap: the AFO follows through its cuff.
+    ankle = physics._idx.human_qpos[HUMAN_JOINT_ORDER.index("left_ankle")]
+    d.qpos[ankle] = 0.2
+    physics.forward()
+    assert physics.cuff_tension("left_foot") < -1.0 and abs(physics.cuff_tension("right_foot")) < 1e-9

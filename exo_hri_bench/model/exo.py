@@ -30,6 +30,11 @@ THIGH_CUFF_FRACTION = 0.5
 SHANK_CUFF_FRACTION = 0.4
 #: Link centre of mass as a fraction of its length (assumption).
 LINK_COM_FRACTION = 0.4
+#: Optional passive ankle-foot orthosis (Indego is used with a carbon-fibre AFO, REFERENCE.md §2):
+#: mass per side (kg), ankle stiffness (N·m/rad) and damping (N·m·s/rad). Assumptions.
+AFO_MASS_KG = 0.35
+AFO_STIFFNESS = 8.0
+AFO_DAMPING = 0.3
 
 
 @dataclass(frozen=True)
@@ -50,8 +55,9 @@ def fit_to_user(user: UserConfig) -> ExoFit:
     return ExoFit(thigh, shank)
 
 
-def load_indego(user: UserConfig) -> mjcf.RootElement:
-    """Load ``indego.xml`` and adjust link lengths, masses and cuff sites to ``user``."""
+def load_indego(user: UserConfig, afo: bool = False) -> mjcf.RootElement:
+    """Load ``indego.xml`` and adjust link lengths, masses and cuff sites to ``user``; with ``afo`` add a
+    passive ankle-foot orthosis (a sprung ankle hinge and a foot plate strapped to the foot) per side."""
     fit = fit_to_user(user)
     with resources.as_file(resources.files("exo_hri_bench.assets").joinpath("mjcf", "indego.xml")) as path:
         exo = mjcf.from_path(str(path))
@@ -73,7 +79,21 @@ def load_indego(user: UserConfig) -> mjcf.RootElement:
             # aligned at rest means a zero-length, force-free cuff.
             body.find("site", f"{side}_{body.name.split('_')[1]}_cuff").pos = [0, y_leg - y_exo, -cuff_frac * length]
         shank.pos = [0, 0, -fit.thigh_m]
+        if afo:
+            _add_afo(shank, side, fit, user, y_leg - y_exo)
     return exo
+
+
+def _add_afo(shank, side: str, fit: ExoFit, user: UserConfig, dy: float) -> None:
+    foot_len = user.segment("foot").length
+    plate = shank.add("body", name=f"{side}_afo", pos=[0, 0, -fit.shank_m])
+    plate.add("joint", name=f"{side}_afo_ankle", type="hinge", axis=[0, -1, 0], range=[-0.6, 0.4],
+              stiffness=AFO_STIFFNESS, damping=AFO_DAMPING, armature=0.002)
+    plate.add("inertial", pos=[0.25 * foot_len, dy, -0.5 * user.ankle_height_m], mass=AFO_MASS_KG,
+              diaginertia=[2e-4, 1.5e-3, 1.5e-3])
+    plate.add("geom", name=f"{side}_afo", type="box", size=[0.45 * foot_len, 0.05, 0.004],
+              pos=[0.3 * foot_len, dy, -user.ankle_height_m - 0.006])
+    plate.add("site", name=f"{side}_foot_cuff", pos=[0.3 * foot_len, dy, -0.5 * user.ankle_height_m])
 
 
 def exo_mass(exo: mjcf.RootElement) -> float:

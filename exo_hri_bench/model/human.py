@@ -130,6 +130,7 @@ def build_human(user: UserConfig) -> mjcf.RootElement:
                 r = FOOT_SPHERE_RADIUS_M
                 body.add("geom", name=f"{side}_foot", type="box", pos=[0.5 * (heel_x + toe_x), 0, -0.5 * h],
                          size=[0.5 * lf, 0.045, 0.5 * h])
+                body.add("site", name=f"{side}_foot_cuff", pos=[0.3 * lf, 0, -0.5 * h])
                 for tag, x in (("heel", heel_x + r), ("toe", toe_x - r)):
                     body.add("geom", name=f"{side}_{tag}", type="sphere", pos=[x, 0, -h + r], size=[r],
                              contype=1, conaffinity=1, condim=3, friction=[1.0, 0.005, 0.0001], group=3)

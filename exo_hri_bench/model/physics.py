@@ -18,7 +18,7 @@ from dm_control import mujoco as dm_mujoco
 from exo_hri_bench.cpg import JOINTS as EXO_JOINT_ORDER
 from exo_hri_bench.model.human import HUMAN_JOINTS, SIDES
 from exo_hri_bench.model.muscles import MUSCLE_NAMES
-from exo_hri_bench.model.scene import BELT_CUFFS, LIMB_CUFFS
+from exo_hri_bench.model.scene import BELT_CUFFS, FOOT_CUFFS, LIMB_CUFFS
 
 HUMAN_JOINT_ORDER: tuple[str, ...] = tuple(f"{s}_{j}" for s in SIDES for j in HUMAN_JOINTS)
 HUMAN_PREFIX, EXO_PREFIX = "human/", "indego/"
@@ -47,7 +47,7 @@ class _Indices:
         self.muscle_names = tuple(f"{s}_{n}" for s in SIDES for n in MUSCLE_NAMES)
         self.muscles = np.array([aid(HUMAN_PREFIX + n) for n in self.muscle_names])
         self.muscle_act = np.array([m.actuator_actadr[a] for a in self.muscles])
-        names = [n for n in LIMB_CUFFS + BELT_CUFFS
+        names = [n for n in LIMB_CUFFS + BELT_CUFFS + FOOT_CUFFS
                  if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"cuff_{n}") >= 0]
         self.cuff_names = tuple(names)
         self.cuffs = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"cuff_{n}") for n in names])

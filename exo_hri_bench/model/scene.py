@@ -35,8 +35,11 @@ CUFF_SITES = {
     "right_shank": ("right_shank_cuff", "right_shank_cuff"),
     "belt_upper": ("belt_upper", "belt_upper"),
     "belt_lower": ("belt_lower", "belt_lower"),
+    "left_foot": ("left_foot_cuff", "left_foot_cuff"),
+    "right_foot": ("right_foot_cuff", "right_foot_cuff"),
 }
 LIMB_CUFFS = ("left_thigh", "left_shank", "right_thigh", "right_shank")
+FOOT_CUFFS = ("left_foot", "right_foot")
 BELT_CUFFS = ("belt_upper", "belt_lower")
 GRAVITY = 9.81
 SUSPENDED_CLEARANCE_M = 0.25
@@ -64,6 +67,8 @@ class SceneConfig:
     harness_damping_x: float = 300.0  # N·s/m
     harness_damping_z: float = 600.0  # N·s/m
     harness_damping_pitch: float = 200.0  # N·m·s/rad
+    #: Add the passive ankle-foot orthosis (exo.py) strapped to each foot by a cuff.
+    afo: bool = False
     #: Physics step (s). 5 ms is stable for every element (random muscle and motor commands give no
     #: MuJoCo warning; contacts keep solref 0.02 s ≥ 2 steps; activation τ 10 ms ≥ 2 steps) and
     #: keeps raw physics fast; see the README's speed table.
@@ -107,7 +112,7 @@ def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
     world = _world()
     world.option.timestep = cfg.timestep
     human = build_human(user)
-    exo = load_indego(user)
+    exo = load_indego(user, afo=cfg.afo)
     if cfg.mode == "treadmill":
         hip_z = user.hip_height_m
     else:
@@ -124,7 +129,7 @@ def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
                        cfg.harness_stiffness_z)
         _add_root_dofs(exo_frame, None)
 
-    cuffs = LIMB_CUFFS + (BELT_CUFFS if cfg.mode == "treadmill" else ())
+    cuffs = LIMB_CUFFS + (BELT_CUFFS if cfg.mode == "treadmill" else ()) + (FOOT_CUFFS if cfg.afo else ())
     for name in cuffs:
         exo_site, human_site = CUFF_SITES[name]
         belt = name in BELT_CUFFS
