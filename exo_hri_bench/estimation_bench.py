@@ -53,8 +53,9 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
     physics = make_physics(cfg)
     m, d = physics.model.ptr, physics.data.ptr
     dt = float(m.opt.timestep)
-    if abs(dt - sensors.dt) > 1e-12:
-        raise ValueError(f"sensor period {sensors.dt} s must equal the physics step {dt} s")
+    every = round(sensors.dt / dt)
+    if every < 1 or abs(every * dt - sensors.dt) > 1e-9:
+        raise ValueError(f"sensor period {sensors.dt} s must be a whole number of physics steps ({dt} s)")
     rng = np.random.default_rng(seed)
     sensor_model = SensorModel(sensors, rng)
     if estimator is None:
@@ -69,10 +70,10 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
     if root[0] is not None:
         jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"indego/root_{a}/") for a in ("x", "z", "pitch")]
         root_dof = np.array([m.jnt_dofadr[j] for j in jids])
-    n = round(duration_s / dt)
+    n = round(duration_s / sensors.dt)
     out = {k: np.zeros((n, 4)) for k in ("tau_true", "tau_est", "qdot_true", "energy_est")}
-    times, samples, costs = np.arange(n) * dt, [], []
-    for k in range(n):
+    times, samples, costs = np.arange(n) * sensors.dt, [], []
+    for k in range(n * every):
         cpg.step(0.0)
         physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
         human.control()
@@ -80,18 +81,21 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
         if root_dof is not None:
             pitch, pitch_rate = float(d.qpos[root[2]]), float(d.qvel[root_dof[2]])
         mujoco.mj_step(m, d)
+        if k % every:
+            continue
         # After mj_step, forces, tendon states and qacc describe the state the step started from.
+        i = k // every
         base = None
         if root_dof is not None:
             base = np.array([pitch, pitch_rate, d.qacc[root_dof[0]], d.qacc[root_dof[1]]])
-        sample = sensor_model.sample(times[k], q_true, physics.motor_torques(), base)
+        sample = sensor_model.sample(times[i], q_true, physics.motor_torques(), base)
         t0 = time.perf_counter()
         est = estimator.update(sample)
         costs.append(time.perf_counter() - t0)
-        out["tau_est"][k] = est.torque
-        out["tau_true"][k] = physics.interaction_torques()
-        out["qdot_true"][k] = v_true
-        out["energy_est"][k] = est.energy
+        out["tau_est"][i] = est.torque
+        out["tau_true"][i] = physics.interaction_torques()
+        out["qdot_true"][i] = v_true
+        out["energy_est"][i] = est.energy
         if keep_samples:
             samples.append(sample)
     return Trial(times, out["tau_true"], out["tau_est"], out["qdot_true"], out["energy_est"], costs[1:], samples)

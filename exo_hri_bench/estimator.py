@@ -13,6 +13,8 @@ constraint forces, and a real device friction and model error. In this benchmark
 friction loss, and trials keep the joints inside their limits (the nominal gait uses 0–70° of a
 0–110° knee range), so the residual is sensor noise, filter lag and — when configured — model
 mismatch; a hard-stop event would show up as estimated interaction torque, as it would on a device.
+The estimator's model has no ankle-foot orthosis (its passive joint has no encoder): with
+``SceneConfig(afo=True)`` the orthosis's mass and spring appear as model error.
 
 Faults raise :class:`SensorFault` (a ``ValueError``): a non-finite sample, a time that does not
 advance, or a gap longer than ``SensorConfig.timeout_s``. The estimator's state is untouched by a

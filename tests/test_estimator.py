@@ -79,6 +79,15 @@ def test_noise_free_and_realistic_errors_are_within_their_bounds():
     assert realistic["rmse_nm"] > noise_free["rmse_nm"]
 
 
+def test_sensors_at_a_lower_rate_than_physics():
+    slow = SensorConfig(rate_hz=100.0)
+    tr = run_trial(TRIAL_USERS["weak"], slow, duration_s=3.0)
+    assert len(tr.t) == 300 and tr.t[1] - tr.t[0] == pytest.approx(0.01)
+    assert trial_metrics(tr)["nrmse"] < 0.15
+    with pytest.raises(ValueError, match="whole number of physics steps"):
+        run_trial(TRIAL_USERS["weak"], SensorConfig(rate_hz=150.0), duration_s=1.0)
+
+
 def test_energy_integral_matches_an_analytic_case():
     """Synthetic stream on a fixed hip module: q = A sin ωt on every joint, motor torque chosen so the
     human's torque is B sin ωt. Then E_i(T) − E_i(t0) = ∫ B sin(ωt) A ω cos(ωt) dt = (A B / 2) sin²(ωT)
