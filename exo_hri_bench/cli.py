@@ -143,7 +143,8 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
             r = res[label]
             click.echo(f"{label:<11} nrmse {r['nrmse']:.4f}  rmse {r['rmse_nm']:.2f} N·m  corr {r['correlation']:.4f}  "
                        f"lag {r['lag_ms']:.0f} ms  energy error {r['energy_error_pct']:.1f} %")
-    click.echo(f"us_per_update {res['us_per_update']:.1f}")
+    click.echo(f"us_per_update {res['us_per_update']:.1f} (in the simulation loop), "
+               f"{res['us_per_update_isolated']:.1f} (replayed stream)")
 
 
 def _fail(msg: str) -> None:

@@ -51,24 +51,28 @@ class FilterConfig:
         require_positive(self, "joint_jerk_psd", "pitch_jerk_psd", "min_measurement_var")
 
 
-@dataclass
 class Estimate:
     """One estimator output: time, τ̂_HRI per joint (N·m, order cpg.JOINTS), filtered q̇ (rad/s), and the
     streamed interaction energy per joint and in total (J, eq. 3)."""
 
-    t: float
-    torque: np.ndarray
-    velocity: np.ndarray
-    energy: np.ndarray
-    energy_total: float
+    __slots__ = ("t", "torque", "velocity", "energy")
+
+    def __init__(self, t: float, torque: np.ndarray, velocity: np.ndarray, energy: np.ndarray) -> None:
+        self.t, self.torque, self.velocity, self.energy = t, torque, velocity, energy
+
+    @property
+    def energy_total(self) -> float:
+        return float(self.energy.sum())
 
 
 class InverseDynamicsEstimator:
     """Streams τ̂_HRI and E(t) from exo sensor samples, one update per sample.
 
-    The per-sample work is a handful of array operations: every filter channel (four joints, and the
-    hip module's pitch when it floats) lives in one block-diagonal state-space model, and fixed
-    matrices gather the filtered state and the IMU's accelerometer into Pinocchio's (q, q̇, q̈).
+    Every filter channel (four joints, and the hip module's pitch when it floats) lives in one
+    block-diagonal state-space model, and the per-sample work is a few fused matrix products over one
+    buffer ``[filter state, sensor values]``: advance the filter, gather Pinocchio's (q, q̇, q̈), and
+    read damping torque, motor torque and velocity — each numpy call costs about a microsecond, so
+    their number, not the arithmetic, sets the cost at 200 Hz.
     """
 
     name = "inverse_dynamics"
@@ -86,39 +90,46 @@ class InverseDynamicsEstimator:
         if dynamics.floating:
             channels.append((ConstantAccelerationFilter(1, sensors.dt, f.pitch_jerk_psd, var_p), 8, 2))
             self.n_values = 12
-        n, nv = len(channels), dynamics.nv
-        self._A = np.zeros((3 * n, 3 * n))
-        self._K = np.zeros((3 * n, self.n_values))
-        self._init = np.zeros((3 * n, self.n_values))
-        gather = np.zeros((3 * nv, 3 * n))  # (q, v, a) of the dynamics from the filter state
-        accel = np.zeros((3 * nv, self.n_values))
+        ns, nv, nz = 3 * len(channels), dynamics.nv, self.n_values
+        self._ns, self._nv = ns, nv
+        step = np.zeros((ns, ns + nz))  # x⁺ = A x + K z, over the buffer [x, z]
+        init = np.zeros((ns, ns + nz))  # first sample: positions = measurements, rates 0
+        gather = np.zeros((3 * nv, ns + nz))  # (q, q̇, q̈) of the dynamics from [x⁺, z]
         for c, (filt, meas, dof) in enumerate(channels):
             blk = slice(3 * c, 3 * c + 3)
-            self._A[blk, blk] = filt._FmKHF
-            self._K[blk, meas] = filt.gain
-            self._init[3 * c, meas] = 1.0
+            step[blk, blk] = filt._FmKHF
+            step[blk, ns + meas] = filt.gain
+            init[3 * c, ns + meas] = 1.0
             for j in range(3):
                 gather[j * nv + dof, 3 * c + j] = 1.0
         if dynamics.floating:  # IMU linear acceleration → q̈ of root_x, root_z
-            accel[2 * nv + 0, 10] = 1.0
-            accel[2 * nv + 1, 11] = 1.0
-        self._gather, self._accel, self._nv = gather, accel, nv
+            gather[2 * nv + 0, ns + 10] = 1.0
+            gather[2 * nv + 1, ns + 11] = 1.0
         jd = dynamics.joint_dofs
-        self._select = np.zeros((4, nv))
-        self._select[np.arange(4), jd] = 1.0
-        # τ̂ = S·rnea + damping·q̇ − τ_motor, with q̇ read from the gathered (q, v, a) vector
-        self._passive = np.zeros((4, 3 * nv))
-        self._passive[np.arange(4), nv + jd] = dynamics.damping[jd]
-        self._velocity = np.zeros((4, 3 * nv))
-        self._velocity[np.arange(4), nv + jd] = 1.0
+        # rows 0–3: damping·q̇ − τ_motor; rows 4–7: q̇ of the four joints — both read from [x⁺, z]
+        extra = np.zeros((8, ns + nz))
+        for j, dof in enumerate(jd):
+            c = j  # joint channels come first, in cpg.JOINTS order
+            extra[j, 3 * c + 1] = dynamics.damping[dof]
+            extra[j, ns + 4 + j] = -1.0
+            extra[4 + j, 3 * c + 1] = 1.0
+        # One product does it all: y = C [x, z] = [x⁺, (q, q̇, q̈), damping·q̇ − τ_motor, q̇], since
+        # every output is linear in the buffer *before* the update (x⁺ = S [x, z]).
+        def fused(advance: np.ndarray) -> np.ndarray:
+            lift = np.vstack([advance, np.hstack([np.zeros((nz, ns)), np.eye(nz)])])  # [x, z] -> [x⁺, z]
+            return np.vstack([advance, gather @ lift, extra @ lift])
+
+        self._fused_step, self._fused_init = fused(step), fused(init)
+        self._jd = jd
         self._pin, self._model, self._data = dynamics._pin, dynamics.model, dynamics.data
         self.reset()
 
     def reset(self) -> None:
-        self._x: np.ndarray | None = None
+        self._buf = np.zeros(self._ns + self.n_values)
         self._t: float | None = None
         self._energy = np.zeros(4)
         self._last_power = np.zeros(4)
+        self.last_state = np.zeros(3 * self._nv)
 
     def _fault(self, s: SensorSample) -> SensorFault:
         """The precise complaint about a sample that failed the fast checks."""
@@ -134,26 +145,27 @@ class InverseDynamicsEstimator:
         if vals.shape != (self.n_values,):
             raise SensorFault(f"sensor sample needs {self.n_values} values (q, motor torque"
                               f"{', IMU' if self.n_values == 12 else ''}), got {vals.shape}")
-        if not math.isfinite(vals.sum() + t):  # NaN or inf anywhere makes the sum non-finite
+        # z·z is non-finite iff some value is NaN or ±inf (squares cannot cancel), and warns of nothing
+        if not (math.isfinite(t) and math.isfinite(vals.dot(vals))):
             raise self._fault(s)
-        if self._t is None:
-            x, dt = self._init @ vals, 0.0
-        else:
+        first = self._t is None
+        if not first:
             dt = t - self._t
             if not dt > 0.0:
                 raise SensorFault(f"sensor time went backwards or repeated ({self._t} -> {t})")
             if dt > self.sensors.timeout_s:
                 raise SensorFault(f"sensor gap of {dt * 1e3:.1f} ms exceeds the "
                                   f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
-            x = self._A @ self._x + self._K @ vals
-        qva = self._gather @ x + self._accel @ vals
-        nv = self._nv
+        buf, ns, nv = self._buf, self._ns, self._nv
+        buf[ns:] = vals  # the sample is accepted: from here on the state changes
+        y = (self._fused_init if first else self._fused_step) @ buf
+        buf[:ns] = y[:ns]
+        qva = y[ns: ns + 3 * nv]
         rnea = self._pin.rnea(self._model, self._data, qva[:nv], qva[nv:2 * nv], qva[2 * nv:])
-        tau = self._select @ rnea + self._passive @ qva - vals[4:8]
-        vel = self._velocity @ qva
+        tau = rnea[self._jd] + y[ns + 3 * nv: ns + 3 * nv + 4]
+        vel = y[ns + 3 * nv + 4: ns + 3 * nv + 8]
         power = tau * vel
-        if self._x is not None:
+        if not first:
             self._energy = self._energy + (power + self._last_power) * (0.5 * dt)
-        self._x, self._t, self._last_power = x, t, power
-        self.last_state = qva  # filtered (q, q̇, q̈) of the exo model, for feature-based estimators
-        return Estimate(t, tau, vel, self._energy, float(self._energy.sum()))
+        self._t, self._last_power, self.last_state = t, power, qva
+        return Estimate(t, tau, vel, self._energy)

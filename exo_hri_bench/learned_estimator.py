@@ -76,7 +76,7 @@ class LearnedEstimator:
         if self._t is not None:
             self._energy = self._energy + (power + self._last_power) * (0.5 * (sample.t - self._t))
         self._t, self._last_power = sample.t, power
-        return Estimate(sample.t, tau, front.velocity, self._energy, float(self._energy.sum()))
+        return Estimate(sample.t, tau, front.velocity, self._energy)
 
     def fit(self, streams: list[tuple[list[SensorSample], np.ndarray]]) -> dict:
         """Train on ``(samples, true torques)`` streams; returns the final training loss."""
