@@ -110,9 +110,7 @@ def trial_metrics(tr: Trial, warmup_s: float = WARMUP_S) -> dict[str, float]:
     ptp = float(true.max() - true.min())
     corr = float(np.corrcoef(true.ravel(), est.ravel())[0, 1])
     dt = float(tr.t[1] - tr.t[0])
-    lags = range(0, int(0.1 / dt) + 1)
-    xc = [np.sum((true[: len(true) - lag] - true.mean(0)) * (est[lag:] - est.mean(0))) for lag in lags]
-    lag_ms = float(lags[int(np.argmax(xc))] * dt * 1e3)
+    lag_ms = _lag_ms(true, est, dt)
     e_true = cumulative_energy(tr.tau_true[m], tr.qdot_true[m], dt).sum(axis=1)
     e_est = (tr.energy_est[m] - tr.energy_est[m][0]).sum(axis=1)
     scale = max(float(np.max(np.abs(e_true))), 1e-9)
@@ -125,6 +123,21 @@ def trial_metrics(tr: Trial, warmup_s: float = WARMUP_S) -> dict[str, float]:
         "energy_true_j": float(e_true[-1]),
         "energy_est_j": float(e_est[-1]),
     }
+
+
+def _lag_ms(true: np.ndarray, est: np.ndarray, dt: float, max_s: float = 0.1) -> float:
+    """Delay of ``est`` behind ``true`` (ms) at the cross-correlation peak, refined to a fraction of a
+    sample by a parabola through the peak and its neighbours; negative means ``est`` leads."""
+    a, b = true - true.mean(0), est - est.mean(0)
+    n, kmax = len(a), int(max_s / dt)
+    lags = np.arange(-kmax, kmax + 1)
+    xc = np.array([np.sum(a[: n - k] * b[k:]) if k >= 0 else np.sum(a[-k:] * b[: n + k]) for k in lags])
+    i = int(np.argmax(xc))
+    shift = 0.0
+    if 0 < i < len(xc) - 1:
+        den = xc[i - 1] - 2 * xc[i] + xc[i + 1]
+        shift = 0.5 * (xc[i - 1] - xc[i + 1]) / den if den != 0 else 0.0
+    return float((lags[i] + shift) * dt * 1e3)
 
 
 def bench_estimator(duration_s: float = 10.0, seed: int = 0, learned: bool = False) -> dict:

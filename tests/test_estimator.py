@@ -171,3 +171,14 @@ def test_learned_estimator_trains_on_other_users_and_generalizes():
     assert info["n_samples"] == 4 * 600
     held_out = trial_metrics(run_trial(TRIAL_USERS["weak"], sensors, duration_s=3.0, seed=7, estimator=est))
     assert held_out["nrmse"] < 0.1 and held_out["correlation"] > 0.95
+
+
+def test_lag_metric_recovers_a_known_delay():
+    from exo_hri_bench.estimation_bench import _lag_ms
+
+    t = np.arange(0, 10, 0.005)
+    true = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t)], axis=1)
+    late = np.stack([np.sin(2 * np.pi * 0.7 * (t - 0.0123)), np.cos(2 * np.pi * 1.3 * (t - 0.0123))], axis=1)
+    assert _lag_ms(true, late, 0.005) == pytest.approx(12.3, abs=0.3)
+    assert _lag_ms(late, true, 0.005) == pytest.approx(-12.3, abs=0.3)
+    assert _lag_ms(true, true, 0.005) == 0.0
