@@ -131,7 +131,8 @@ def _lag_ms(true: np.ndarray, est: np.ndarray, dt: float, max_s: float = 0.1) ->
     a, b = true - true.mean(0), est - est.mean(0)
     n, kmax = len(a), int(max_s / dt)
     lags = np.arange(-kmax, kmax + 1)
-    xc = np.array([np.sum(a[: n - k] * b[k:]) if k >= 0 else np.sum(a[-k:] * b[: n + k]) for k in lags])
+    # mean over the overlap (not the sum), so fewer overlapping samples at long lags bias nothing
+    xc = np.array([np.mean(a[: n - k] * b[k:]) if k >= 0 else np.mean(a[-k:] * b[: n + k]) for k in lags])
     i = int(np.argmax(xc))
     shift = 0.0
     if 0 < i < len(xc) - 1:
