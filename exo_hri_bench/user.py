@@ -89,16 +89,113 @@ class GaitIntentUser:
         self._k += 1
 
     def _solve(self, tau: np.ndarray) -> np.ndarray:
-        arms = self._phys.muscle_moment_arms()  # (18, 6), torque per N of pull
-        u = np.zeros(len(self._capacity))
-        for side, legs in ((0, self._left), (1, ~self._left)):
-            A = arms[legs][:, 3 * side: 3 * side + 3].T * self._capacity[legs]  # (3, 9)
-            A_aug = np.vstack([A, self._reg * np.max(np.abs(A))])
-            b_aug = np.concatenate([tau[3 * side: 3 * side + 3], np.zeros(legs.sum())])
-            u[legs] = lsq_linear(A_aug, b_aug, bounds=(0.0, 1.0), method="bvls").x
-        return u
+        return _redundancy_solve(self._phys.muscle_moment_arms(), self._capacity, self._left, self._reg, tau)
 
 
 def _derivative(gait, phase: float) -> float:
     k = np.arange(1, gait.n_harmonics + 1)
     return float(np.sum(k * (-np.asarray(gait.a) * np.sin(k * phase) + np.asarray(gait.b) * np.cos(k * phase))))
+
+
+@dataclass(frozen=True)
+class InteractionConfig:
+    """How an interacting user pushes (paper Sec. IV-A, on physics). Torques and timing are assumptions.
+
+    Every ``pulse_period_s`` the user compares the gait frequency they perceive (delayed by
+    ``reaction_delay_s``) with their hidden desired frequency: below the band they *assist* for
+    ``pulse_duration_s`` (a torque along each hip and knee's motion, positive interaction power),
+    above it they *resist* (against the motion), inside it they relax. The torque they ask for is
+    ``assist_torque_nm`` per joint, shaped by tanh(q̇ / ``velocity_scale``) so it follows the motion;
+    what their muscles deliver is limited by their strength through the redundancy solve.
+    """
+
+    assist_torque_nm: float = 20.0
+    velocity_scale_rad_s: float = 0.3
+    pulse_period_s: float = 0.5
+    pulse_duration_s: float = 0.2
+    reaction_delay_s: float = 0.3
+    rate_hz: float = 100.0
+    neural_delay_s: float = 0.02
+    effort_weight: float = 1e-2
+
+    def __post_init__(self) -> None:
+        require_positive(self, "velocity_scale_rad_s", "pulse_period_s", "pulse_duration_s", "rate_hz")
+        require_nonnegative(self, "assist_torque_nm", "reaction_delay_s", "neural_delay_s", "effort_weight")
+        if self.pulse_duration_s > self.pulse_period_s:
+            raise ValueError("InteractionConfig.pulse_duration_s must be <= pulse_period_s")
+
+
+class InteractingUser:
+    """Pushes or resists the exo through the muscles, in pulses, toward a hidden desired frequency."""
+
+    def __init__(self, physics, config: InteractionConfig, band_rad_s: float) -> None:
+        self.config = c = config
+        self.band = band_rad_s
+        self._phys = physics
+        dt = float(physics.model.opt.timestep)
+        self._dt = dt
+        self._every = max(1, round(1.0 / (c.rate_hz * dt)))
+        self._period = max(1, round(c.pulse_period_s / dt))
+        self._pulse = max(1, round(c.pulse_duration_s / dt))
+        self._perception = max(0, round(c.reaction_delay_s / dt))
+        self._neural = max(0, round(c.neural_delay_s / dt))
+        idx = physics._idx
+        self._capacity = np.array(physics.model.actuator_gainprm[idx.muscles, 2])
+        self._left = np.array([n.startswith("left_") for n in physics.muscle_names])
+        self._reg = np.sqrt(c.effort_weight) * np.eye(len(self._capacity) // 2)
+        # hips and knees act; ankles relax (order HUMAN_JOINT_ORDER)
+        self._acting = np.array([j.split("_", 1)[1] in ("hip", "knee") for j in HUMAN_JOINT_ORDER], float)
+
+    def reset(self, omega0: float, rng: np.random.Generator) -> None:
+        self._k = 0
+        self._next_pulse = int(rng.integers(0, self._period))
+        self._pulse_left = 0
+        self.direction = 0.0
+        self._seen = deque([omega0] * (self._perception + 1), maxlen=self._perception + 1)
+        n = len(self._capacity)
+        self._queue = deque([np.zeros(n)] * (self._neural + 1), maxlen=self._neural + 1)
+        self._excitation = np.zeros(n)
+        self.desired_torque = np.zeros(len(HUMAN_JOINT_ORDER))
+
+    def control(self, omega: float, omega_desired: float) -> None:
+        """One physics step: see the exo's cadence ``omega``, decide, and drive the muscles."""
+        self._seen.append(omega)
+        if self._k == self._next_pulse:
+            self._next_pulse += self._period
+            seen = self._seen[0]
+            self.direction = (1.0 if seen < omega_desired - self.band
+                              else -1.0 if seen > omega_desired + self.band else 0.0)
+            self._pulse_left = self._pulse if self.direction else 0
+        pushing = self._pulse_left > 0
+        if self._k % self._every == 0:
+            if pushing:
+                v = self._phys.human_joint_velocities()
+                c = self.config
+                self.desired_torque = (self.direction * c.assist_torque_nm * self._acting
+                                       * np.tanh(v / c.velocity_scale_rad_s))
+                self._excitation = _redundancy_solve(self._phys.muscle_moment_arms(), self._capacity, self._left,
+                                                     self._reg, self.desired_torque)
+            else:
+                self.desired_torque = np.zeros_like(self.desired_torque)
+                self._excitation = np.zeros_like(self._excitation)
+        self._queue.append(self._excitation)
+        self._phys.set_muscle_excitations(self._queue[0])
+        if pushing:
+            self._pulse_left -= 1
+        self._k += 1
+
+    @property
+    def pushing(self) -> float:
+        """+1 assisting, −1 resisting, 0 relaxed (at this step)."""
+        return self.direction if self._pulse_left > 0 else 0.0
+
+
+def _redundancy_solve(arms, capacity, left, reg, tau) -> np.ndarray:
+    """Bounded least squares per leg: min ‖R F u − τ‖² + λ‖u‖², u ∈ [0, 1]."""
+    u = np.zeros(len(capacity))
+    for side, legs in ((0, left), (1, ~left)):
+        A = arms[legs][:, 3 * side: 3 * side + 3].T * capacity[legs]
+        A_aug = np.vstack([A, reg * np.max(np.abs(A))])
+        b_aug = np.concatenate([tau[3 * side: 3 * side + 3], np.zeros(legs.sum())])
+        u[legs] = lsq_linear(A_aug, b_aug, bounds=(0.0, 1.0), method="bvls").x
+    return u

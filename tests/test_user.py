@@ -1,0 +1,50 @@
+"""Simulated users act through their muscles: pulses assist, resist or relax, limited by strength."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from exo_hri_bench.cpg import ICPG, ICPGParams
+from exo_hri_bench.model.anthropometry import UserConfig
+from exo_hri_bench.model.render import fourier_to_exo_targets
+from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.user import InteractingUser, InteractionConfig
+
+
+def _interaction_energy(strength: float, desired: float, torque: float = 25.0, seconds: float = 6.0):
+    """Ground-truth ∫ τ_cuff·q̇ on the exo joints (J) while the exo walks at Ω = 1.5 rad/s."""
+    physics = make_physics(SceneConfig(user=UserConfig(strength=strength), mode="suspended"))
+    m, d = physics.model.ptr, physics.data.ptr
+    cpg = ICPG(ICPGParams(dt=m.opt.timestep))
+    user = InteractingUser(physics, InteractionConfig(assist_torque_nm=torque), band_rad_s=0.1)
+    user.reset(cpg.state.omega, np.random.default_rng(0))
+    energy, pushes = 0.0, set()
+    for _ in range(round(seconds / m.opt.timestep)):
+        cpg.step(0.0)
+        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+        user.control(cpg.state.omega, desired)
+        v = physics.exo_joint_velocities()
+        mujoco.mj_step(m, d)
+        energy += float(physics.interaction_torques() @ v) * m.opt.timestep
+        pushes.add(user.pushing)
+    return energy, pushes
+
+
+def test_users_assist_when_too_slow_resist_when_too_fast_and_relax_in_band():
+    passive, p0 = _interaction_energy(1.0, desired=1.5)  # Ω = 1.5 is inside the band: relaxed
+    assist, p1 = _interaction_energy(1.0, desired=2.0)
+    resist, p2 = _interaction_energy(1.0, desired=1.0)
+    assert p0 == {0.0} and 1.0 in p1 and -1.0 in p2
+    assert assist > passive + 5.0 > resist + 10.0  # J over 6 s
+
+
+def test_a_weak_user_cannot_push_as_hard_as_a_strong_one():
+    passive, _ = _interaction_energy(1.0, desired=1.5)
+    strong, _ = _interaction_energy(1.0, desired=2.0, torque=60.0)
+    weak, _ = _interaction_energy(0.1, desired=2.0, torque=60.0)
+    assert strong - passive > 2.0 * (weak - passive) > 0.0
+
+
+def test_interaction_config_validation():
+    with pytest.raises(ValueError, match="pulse_duration_s"):
+        InteractionConfig(pulse_duration_s=1.0, pulse_period_s=0.5)
