@@ -122,7 +122,8 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
     if as_json:
         click.echo(json.dumps(res, indent=2))
     else:
-        click.echo(f"{mode}: mj_step {res['mj_step_us']:.1f} µs (median), {res['realtime_factor']:.0f}x real time")
+        click.echo(f"{mode}: mj_step {res['mj_step_us']:.1f} µs (median), {res['realtime_factor']:.0f}x real time; "
+                   f"dm_control walker {res['walker_mj_step_us']:.1f} µs on this machine")
 
 
 @bench.command("estimator")

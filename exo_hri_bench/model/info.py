@@ -55,6 +55,7 @@ def bench_physics(cfg: SceneConfig | None = None, steps: int = 2000, repeats: in
         mujoco.mj_step(m, d, nstep=steps)
         times.append((time.perf_counter() - t0) / steps)
     us = statistics.median(times) * 1e6
+    walker = walker_step_us(steps, repeats)
     return {
         "mode": cfg.mode,
         "timestep_s": float(m.opt.timestep),
@@ -63,4 +64,21 @@ def bench_physics(cfg: SceneConfig | None = None, steps: int = 2000, repeats: in
         "realtime_factor": float(m.opt.timestep) / (us * 1e-6),
         "steps_per_repeat": steps,
         "finite": bool(np.all(np.isfinite(d.qpos))),
+        # dm_control's walker on the same machine, for scale against published figures
+        "walker_mj_step_us": walker,
+        "ratio_to_walker": us / walker,
     }
+
+
+def walker_step_us(steps: int = 2000, repeats: int = 7) -> float:
+    """Median µs per raw ``mj_step`` of dm_control's ``walker`` (a common speed yardstick)."""
+    from dm_control import suite
+
+    physics = suite.load("walker", "walk", task_kwargs={"random": 0}).physics
+    m, d = physics.model.ptr, physics.data.ptr
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=steps)
+        times.append((time.perf_counter() - t0) / steps)
+    return statistics.median(times) * 1e6
