@@ -65,7 +65,7 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
     cpg = ICPG(ICPGParams(dt=dt))
     human = GaitIntentUser(physics, intent or IntentConfig())
     physics.set_belt_speed(walking_speed(user.hip_height_m, cpg.params.omega_ss))
-    root = [physics._idx.root_qpos.get(f"exo_{a}") for a in ("x", "z", "pitch")]
+    root = [physics.indices.root_qpos.get(f"exo_{a}") for a in ("x", "z", "pitch")]
     root_dof = None
     if root[0] is not None:
         jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"indego/root_{a}/") for a in ("x", "z", "pitch")]

@@ -27,7 +27,6 @@ class ConstantAccelerationFilter:
         H = np.array([[1.0, 0.0, 0.0]])
         P = solve_discrete_are(F.T, H.T, Q, np.array([[measurement_var]]))
         self.gain = (P @ H.T / (H @ P @ H.T + measurement_var)).ravel()  # (3,)
-        self._F = F
         self._FmKHF = (np.eye(3) - np.outer(self.gain, H)) @ F  # x⁺ = (I − KH) F x + K z
         self.state: np.ndarray | None = None
 

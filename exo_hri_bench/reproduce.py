@@ -145,7 +145,7 @@ def reproduce(
 
 
 class _NoBar:
-    def update(self, n: int) -> None:  # noqa: D401 - tqdm's signature
+    def update(self, n: int) -> None:
         pass
 
     def close(self) -> None:

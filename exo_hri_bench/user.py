@@ -55,7 +55,7 @@ class GaitIntentUser:
         self._phase = phase
         self._dt = dt
         self._k = 0
-        idx = physics._idx
+        idx = physics.indices
         self._capacity = np.array(m.actuator_gainprm[idx.muscles, 2])  # active F_max × strength (N)
         n = len(physics.muscle_names)
         self._left = np.array([name.startswith("left_") for name in physics.muscle_names])
@@ -139,7 +139,7 @@ class InteractingUser:
         self._pulse = max(1, round(c.pulse_duration_s / dt))
         self._perception = max(0, round(c.reaction_delay_s / dt))
         self._neural = max(0, round(c.neural_delay_s / dt))
-        idx = physics._idx
+        idx = physics.indices
         self._capacity = np.array(physics.model.actuator_gainprm[idx.muscles, 2])
         self._left = np.array([n.startswith("left_") for n in physics.muscle_names])
         self._reg = np.sqrt(c.effort_weight) * np.eye(len(self._capacity) // 2)

@@ -87,7 +87,7 @@ def test_every_moment_arm_has_the_right_sign_over_the_joint_range(suspended):
     grids = [np.linspace(*JOINT_PROPERTIES[j].range, 7) for j in ("hip", "knee", "ankle")]
     names = list(physics.muscle_names)
     for q in itertools.product(*grids):
-        physics.data.qpos[physics._idx.human_qpos[:3]] = q
+        physics.data.qpos[physics.indices.human_qpos[:3]] = q
         physics.forward()
         arms = physics.muscle_moment_arms()
         for spec in MUSCLES:
@@ -130,7 +130,7 @@ def test_strength_halves_active_force_exactly():
     # Passive force does not scale: at zero activation both pull the same.
     for ph in (full, half):
         ph.data.act[:] = 0.0
-        ph.data.qpos[ph._idx.human_qpos[1]] = 1.8  # deep knee flexion stretches the quadriceps
+        ph.data.qpos[ph.indices.human_qpos[1]] = 1.8  # deep knee flexion stretches the quadriceps
         ph.forward()
     assert np.allclose(full.muscle_forces(), half.muscle_forces())
     assert np.min(full.muscle_forces()) < -1.0
@@ -152,7 +152,7 @@ def test_cuff_force_is_zero_aligned_and_grows_with_misalignment_as_stiffness_say
     assert np.allclose(physics.interaction_torques(), 0.0)
     cfg = SceneConfig()
     user = cfg.user
-    exo_hip = physics._idx.exo_qpos[0]  # left hip
+    exo_hip = physics.indices.exo_qpos[0]  # left hip
     physics.data.qpos[exo_hip] = delta
     physics.forward()
     r = 0.5 * user.segment("thigh").length  # thigh cuff at mid-thigh
@@ -224,7 +224,7 @@ def test_optional_ankle_foot_orthosis():
     exo = sum(m.body_mass[i] for i in range(m.nbody) if m.body(i).name.startswith("indego/"))
     assert 12.0 < exo < 13.0  # REFERENCE.md §2: 26 lb ≈ 11.8–13 kg, with the orthoses
     # Dorsiflexing the human foot stretches the foot strap: the AFO follows through its cuff.
-    ankle = physics._idx.human_qpos[HUMAN_JOINT_ORDER.index("left_ankle")]
+    ankle = physics.indices.human_qpos[HUMAN_JOINT_ORDER.index("left_ankle")]
     d.qpos[ankle] = 0.2
     physics.forward()
     assert physics.cuff_tension("left_foot") < -1.0 and abs(physics.cuff_tension("right_foot")) < 1e-9

@@ -69,81 +69,83 @@ class ExoHRIPhysics(dm_mujoco.Physics):
     scene_config = None
 
     @functools.cached_property
-    def _idx(self) -> _Indices:
+    def indices(self) -> _Indices:
+        """Addresses (qpos, dof, actuator, activation, tendon) of every named quantity, looked up once:
+        for code that must write state in bulk, e.g. setting a pose, without numbering it by hand."""
         return _Indices(self.model.ptr)
 
     # --------------------------------------------------------------------------------- joints
     def exo_joint_angles(self) -> np.ndarray:
         """Exo joint angles (rad), order left hip, right hip, left knee, right knee; flexion positive."""
-        return self.data.qpos[self._idx.exo_qpos].copy()
+        return self.data.qpos[self.indices.exo_qpos].copy()
 
     def exo_joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._idx.exo_dof].copy()
+        return self.data.qvel[self.indices.exo_dof].copy()
 
     def exo_joint_angle(self, side: str, joint: str) -> float:
-        return float(self.data.qpos[self._idx.exo_qpos[EXO_JOINT_ORDER.index(f"{side}_{joint}")]])
+        return float(self.data.qpos[self.indices.exo_qpos[EXO_JOINT_ORDER.index(f"{side}_{joint}")]])
 
     def human_joint_angles(self) -> np.ndarray:
         """Human joint angles (rad), order :data:`HUMAN_JOINT_ORDER`; flexion / dorsiflexion positive."""
-        return self.data.qpos[self._idx.human_qpos].copy()
+        return self.data.qpos[self.indices.human_qpos].copy()
 
     def human_joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._idx.human_dof].copy()
+        return self.data.qvel[self.indices.human_dof].copy()
 
     def human_joint_angle(self, side: str, joint: str) -> float:
-        return float(self.data.qpos[self._idx.human_qpos[HUMAN_JOINT_ORDER.index(f"{side}_{joint}")]])
+        return float(self.data.qpos[self.indices.human_qpos[HUMAN_JOINT_ORDER.index(f"{side}_{joint}")]])
 
     @property
     def exo_dofs(self) -> np.ndarray:
-        return self._idx.exo_dof.copy()
+        return self.indices.exo_dof.copy()
 
     @property
     def human_dofs(self) -> np.ndarray:
-        return self._idx.human_dof.copy()
+        return self.indices.human_dof.copy()
 
     def root_position(self, who: str = "human") -> dict[str, float]:
         """Sagittal root coordinates (x, z in m from standing, pitch in rad); empty when suspended."""
         out = {}
-        for key, adr in self._idx.root_qpos.items():
+        for key, adr in self.indices.root_qpos.items():
             if key.startswith(who + "_"):
                 out[key.split("_", 1)[1]] = float(self.data.qpos[adr])
         return out
 
     def pelvis_height(self) -> float:
         """Height of the human's mid-hip point above the floor (m)."""
-        return float(self.data.xpos[self._idx.pelvis, 2])
+        return float(self.data.xpos[self.indices.pelvis, 2])
 
     # ------------------------------------------------------------------------------ actuators
     def set_exo_targets(self, q: np.ndarray) -> None:
         """PD position targets of the four exo motors (rad), order :data:`EXO_JOINT_ORDER`."""
-        self.data.ctrl[self._idx.motors] = q
+        self.data.ctrl[self.indices.motors] = q
 
     def motor_torques(self) -> np.ndarray:
         """Exo motor torques (N·m) after saturation at the motor limit, order :data:`EXO_JOINT_ORDER`."""
-        return self.data.actuator_force[self._idx.motors].copy()
+        return self.data.actuator_force[self.indices.motors].copy()
 
     @property
     def motor_torque_limits(self) -> np.ndarray:
-        return self.model.actuator_forcerange[self._idx.motors, 1].copy()
+        return self.model.actuator_forcerange[self.indices.motors, 1].copy()
 
     @property
     def muscle_names(self) -> tuple[str, ...]:
-        return self._idx.muscle_names
+        return self.indices.muscle_names
 
     def set_muscle_excitations(self, u: np.ndarray) -> None:
         """Neural excitations in [0, 1], order :attr:`muscle_names`."""
-        self.data.ctrl[self._idx.muscles] = u
+        self.data.ctrl[self.indices.muscles] = u
 
     def muscle_activations(self) -> np.ndarray:
-        return self.data.act[self._idx.muscle_act].copy()
+        return self.data.act[self.indices.muscle_act].copy()
 
     def muscle_forces(self) -> np.ndarray:
         """Muscle forces (N, negative = pulling, MuJoCo's sign), order :attr:`muscle_names`."""
-        return self.data.actuator_force[self._idx.muscles].copy()
+        return self.data.actuator_force[self.indices.muscles].copy()
 
     def muscle_lengths(self) -> np.ndarray:
         """Muscle–tendon unit lengths (m)."""
-        return self.data.actuator_length[self._idx.muscles].copy()
+        return self.data.actuator_length[self.indices.muscles].copy()
 
     def muscle_moment_arms(self) -> np.ndarray:
         """Torque per unit pulling force, (n_muscles, human joints) in m: −∂L/∂q, so a positive
@@ -151,34 +153,34 @@ class ExoHRIPhysics(dm_mujoco.Physics):
         m, d = self.model.ptr, self.data.ptr
         dense = np.zeros((m.nu, m.nv))
         mujoco.mju_sparse2dense(dense, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
-        return -dense[np.ix_(self._idx.muscles, self._idx.human_dof)]
+        return -dense[np.ix_(self.indices.muscles, self.indices.human_dof)]
 
     def set_belt_speed(self, speed_m_s: float) -> None:
         """Treadmill belt surface speed (m/s, positive carries the feet backward)."""
-        if self._idx.belt >= 0:
-            self.data.ctrl[self._idx.belt] = -speed_m_s
+        if self.indices.belt >= 0:
+            self.data.ctrl[self.indices.belt] = -speed_m_s
 
     # -------------------------------------------------------------------------------- cuffs
     @property
     def cuff_names(self) -> tuple[str, ...]:
-        return self._idx.cuff_names
+        return self.indices.cuff_names
 
     def _cuff(self, name: str) -> int:
         try:
-            return self._idx.cuff_names.index(name)
+            return self.indices.cuff_names.index(name)
         except ValueError:
-            raise KeyError(f"unknown cuff {name!r}; valid: {list(self._idx.cuff_names)}") from None
+            raise KeyError(f"unknown cuff {name!r}; valid: {list(self.indices.cuff_names)}") from None
 
     def cuff_tension(self, name: str) -> float:
         """Scalar spring-damper force of a cuff (N), −k·d − c·ḋ; ≤ 0 while it stretches."""
-        t = self._idx.cuffs[self._cuff(name)]
+        t = self.indices.cuffs[self._cuff(name)]
         m, d = self.model, self.data
         return float(-m.tendon_stiffness[t] * d.ten_length[t] - m.tendon_damping[t] * d.ten_velocity[t])
 
     def cuff_force(self, name: str) -> np.ndarray:
         """World-frame force (N) the cuff applies to the exo, pulling it toward the limb."""
         i = self._cuff(name)
-        exo_site, human_site = self._idx.cuff_sites[i]
+        exo_site, human_site = self.indices.cuff_sites[i]
         delta = self.data.site_xpos[exo_site] - self.data.site_xpos[human_site]
         length = np.linalg.norm(delta)
         if length < 1e-12:
@@ -187,12 +189,12 @@ class ExoHRIPhysics(dm_mujoco.Physics):
 
     def cuff_exo_torque(self, name: str) -> np.ndarray:
         """Generalized force (N·m) of one cuff on the four exo joints, order :data:`EXO_JOINT_ORDER`."""
-        t = self._idx.cuffs[self._cuff(name)]
-        return self._ten_jac(t)[self._idx.exo_dof] * self.cuff_tension(name)
+        t = self.indices.cuffs[self._cuff(name)]
+        return self._ten_jac(t)[self.indices.exo_dof] * self.cuff_tension(name)
 
     def interaction_torques(self) -> np.ndarray:
         """Ground-truth interaction torque on the exo joints (N·m): the sum over all cuffs."""
-        return sum(self.cuff_exo_torque(n) for n in self._idx.cuff_names)
+        return sum(self.cuff_exo_torque(n) for n in self.indices.cuff_names)
 
     def _ten_jac(self, t: int) -> np.ndarray:
         """Row ``t`` of the tendon Jacobian ∂L/∂q. MuJoCo 4 stores it sparse, its structure in the

@@ -31,7 +31,7 @@ def max_isometric_torques(physics, side: str = "left", pose: dict[str, float] | 
     try:
         qpos = physics.data.qpos
         for k, name in enumerate(HUMAN_JOINT_ORDER):
-            qpos[physics._idx.human_qpos[k]] = (pose or {}).get(name.split("_", 1)[1], 0.0)
+            qpos[physics.indices.human_qpos[k]] = (pose or {}).get(name.split("_", 1)[1], 0.0)
         physics.data.qvel[:] = 0.0
         physics.forward()
         arms = physics.muscle_moment_arms()
@@ -43,7 +43,7 @@ def max_isometric_torques(physics, side: str = "left", pose: dict[str, float] | 
             chosen = leg & (sign * arms[:, col] > 1e-6)
             total = 0.0
             for level in ((1.0, 0.0) if active_only else (1.0,)):
-                physics.data.act[physics._idx.muscle_act] = np.where(chosen, level, 0.0)
+                physics.data.act[physics.indices.muscle_act] = np.where(chosen, level, 0.0)
                 physics.forward()
                 pull = -physics.muscle_forces()
                 torque = float(np.sum(sign * arms[chosen, col] * pull[chosen]))
