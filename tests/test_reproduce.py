@@ -47,12 +47,12 @@ def test_reproduce_is_deterministic(tmp_path):
 def test_import_is_light_and_silent():
     import subprocess
 
-    code = ("import sys, time; t = time.time(); import exo_hri_bench; dt = time.time() - t; "
-            "print(dt, 'torch' in sys.modules, 'stable_baselines3' in sys.modules, 'mujoco' in sys.modules)")
+    # (how long the import takes is measured by a command, not a test: see the README's speed table)
+    code = "import sys, exo_hri_bench; print('torch' in sys.modules, 'stable_baselines3' in sys.modules, " \
+           "'mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    dt, torch_loaded, sb3_loaded, mujoco_loaded = out.stdout.split()
-    assert out.stderr == "" and float(dt) < 1.0
-    assert (torch_loaded, sb3_loaded, mujoco_loaded) == ("False", "False", "False")
+    assert out.stderr == ""
+    assert out.stdout.split() == ["False", "False", "False"]
 
 
 def test_assets_and_tasks_ship_as_package_data():
