@@ -113,6 +113,19 @@ def test_max_isometric_knee_extension_in_published_range(suspended):
     assert all(v > 0 for v in torques.values())
 
 
+# Ankle peak torques of 200 healthy adults (dominant side, mean ± SD): dorsiflexion 47.9 ± 14.3 N·m,
+# plantarflexion 136.4 ± 43.5 N·m — da Fonseca et al., "Normative values of ankle strength", World J Orthop
+# 2025;16(10):108858, doi:10.5312/wjo.v16.i10.108858. The published range taken is mean ± 2 SD.
+def test_max_isometric_ankle_dorsiflexion_in_published_range(suspended):
+    assert 47.9 - 2 * 14.3 <= max_isometric_torques(suspended)["ankle_dorsiflexion"] <= 47.9 + 2 * 14.3
+
+
+@pytest.mark.xfail(reason="SOL 4000 N and GAS 1500 N (Geyer–Herr) at ≈5 cm give ≈260 N·m of plantarflexion, above "
+                          "the published mean + 2 SD (223 N·m).", strict=True)
+def test_max_isometric_ankle_plantarflexion_in_published_range(suspended):
+    assert 136.4 - 2 * 43.5 <= max_isometric_torques(suspended)["ankle_plantarflexion"] <= 136.4 + 2 * 43.5
+
+
 @pytest.mark.xfail(reason="The Geyer–Herr forces (HAM 3000 N, GAS 1500 N) with REFERENCE's moment arms give "
                           "≈200 N·m of knee flexion, above the published 51.8–137.2 N·m range for men.", strict=True)
 def test_max_isometric_knee_flexion_in_published_range(suspended):
