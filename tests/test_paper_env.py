@@ -137,3 +137,15 @@ def test_scenario_files_load_and_bad_files_name_the_field():
         load_paper_scenario("medium")
     with pytest.raises(ConfigError, match="schedule"):
         PaperEnv("weak", schedule="validation")
+
+
+def test_a_sample_at_a_change_of_desired_frequency_belongs_to_the_new_segment():
+    """ω held at Ω = 1.5 rad/s is outside the first segment's band (1.4 ± 0.05) and inside the second's
+    (1.5 ± 0.05) from the instant of the change: time to band 0 there, never in the first."""
+    from exo_hri_bench.scenarios import PaperScenario, PaperUser
+
+    sc = PaperScenario("probe", PaperUser(pulse_energy_j=1.0), band_rad_s=0.05,
+                       train_schedule_rad_s=(1.4, 1.5), test_schedule_rad_s=(1.4, 1.5))
+    env = PaperEnv(sc)
+    _, info = _rollout(env, seed=0, policy=lambda o: env.action_for_energy(0.0))
+    assert info["episode_metrics"]["time_to_band_s"] == [None, 0.0]

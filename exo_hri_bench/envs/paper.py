@@ -230,10 +230,15 @@ class PaperEnv(gym.Env):
         # ω at t = 0 belongs to the record too: a trajectory that starts inside the band counts.
         t = np.concatenate([[0.0], tr["t"]])
         w = np.concatenate([[self.icpg_params.omega_ss], tr["omega"]])
-        wd = np.concatenate([[self.omega_schedule[0]], tr["omega_d"]])
+        sched, seg = np.asarray(self.omega_schedule), self.scenario.segment_s
+        last = len(sched) - 1
+        # ω_d from the schedule itself: a sample exactly at a change belongs to the new segment for the
+        # time to band, and closes the old segment's steady-state window for the IAE.
+        wd_new = sched[np.clip(np.floor(t / seg + 1e-9).astype(int), 0, last)]
+        wd_old = sched[np.clip(np.ceil(t / seg - 1e-9).astype(int) - 1, 0, last)]
         return {
-            "time_to_band_s": metrics.time_to_band(t, w, wd, self.scenario.band_rad_s, self.segment_starts_s),
-            "steady_iae": metrics.integral_abs_error(t, w, wd),
+            "time_to_band_s": metrics.time_to_band(t, w, wd_new, self.scenario.band_rad_s, self.segment_starts_s),
+            "steady_iae": metrics.integral_abs_error(t, w, wd_old),
             "amplification": metrics.amplification(tr["energy"], tr["e_eff"]),
             "interaction_jumps": metrics.interaction_jumps(tr["pushing"] != 0),
             "smoothness_rms_omega_ddot": metrics.rms(tr["omega_ddot"]),
