@@ -31,7 +31,7 @@ def main(verbose: bool) -> None:
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
 def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, no_progress,
               no_plots) -> None:
-    """Train TD3 and compare it with the ACPG on the paper's reduced scenario."""
+    """Reproduce the paper: ACPG, a fixed gain and TD3 on the reduced scenario's test schedule."""
     from exo_hri_bench.reproduce import format_summary
     from exo_hri_bench.reproduce import reproduce as run
 
@@ -49,18 +49,20 @@ def _user_options(f):
         click.option("--sex", type=click.Choice(["male", "female"]), default="male", show_default=True),
         click.option("--strength", type=float, default=1.0, show_default=True, help="Global muscle strength."),
         click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True),
+        click.option("--afo", is_flag=True, help="Add the passive ankle-foot orthoses."),
     ]):
         f = opt(f)
     return f
 
 
-def _scene(height_m, mass_kg, sex, strength, mode):
+def _scene(height_m, mass_kg, sex, strength, mode, afo=False):
     from exo_hri_bench.model.anthropometry import UserConfig
     from exo_hri_bench.model.scene import SceneConfig
     from exo_hri_bench.validation import ConfigError
 
     try:
-        return SceneConfig(user=UserConfig(height_m=height_m, mass_kg=mass_kg, sex=sex, strength=strength), mode=mode)
+        return SceneConfig(user=UserConfig(height_m=height_m, mass_kg=mass_kg, sex=sex, strength=strength), mode=mode,
+                           afo=afo)
     except ConfigError as exc:
         _fail(str(exc))
 
@@ -73,13 +75,13 @@ def model() -> None:
 @model.command("info")
 @_user_options
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
-def model_info_cmd(height_m, mass_kg, sex, strength, mode, as_json) -> None:
+def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None:
     """Model dimensions, masses and the simulator-measured peak isometric joint torques."""
     from exo_hri_bench.model.info import model_info
     from exo_hri_bench.validation import ConfigError
 
     try:
-        info = model_info(_scene(height_m, mass_kg, sex, strength, mode))
+        info = model_info(_scene(height_m, mass_kg, sex, strength, mode, afo))
     except ConfigError as exc:
         _fail(str(exc))
     if as_json:
@@ -94,12 +96,12 @@ def model_info_cmd(height_m, mass_kg, sex, strength, mode, as_json) -> None:
 @click.option("--out", type=click.Path(dir_okay=False), default="runs/nominal_gait.mp4", show_default=True)
 @click.option("--duration", type=click.FloatRange(min=0.1), default=4.0, show_default=True, help="Seconds.")
 @click.option("--camera", type=click.Choice(["side", "front"]), default="side", show_default=True)
-def model_render_cmd(height_m, mass_kg, sex, strength, mode, out, duration, camera) -> None:
+def model_render_cmd(height_m, mass_kg, sex, strength, mode, afo, out, duration, camera) -> None:
     """Render an MP4 of the model under the nominal gait trajectory (headless: MUJOCO_GL=egl)."""
     from exo_hri_bench.model.render import render_nominal_gait
 
     path = render_nominal_gait(out, duration_s=duration, camera=camera,
-                               cfg=_scene(height_m, mass_kg, sex, strength, mode))
+                               cfg=_scene(height_m, mass_kg, sex, strength, mode, afo))
     click.echo(f"wrote {path}")
 
 

@@ -25,6 +25,11 @@ def test_model_info_json_contract():
     assert 0.55 < ratio < 0.65  # active scales by 0.6; passive force at neutral is tiny
 
 
+def test_model_info_with_orthoses():
+    info = json.loads(CliRunner().invoke(main, ["model", "info", "--afo", "--json"]).output)
+    assert "left_foot" in info["cuffs"] and info["nv"] == 19 and 12.0 < info["exo_mass_kg"] < 13.0
+
+
 def test_model_info_rejects_bad_users_with_a_clear_error():
     res = CliRunner().invoke(main, ["model", "info", "--height", "2.5", "--json"])
     assert res.exit_code == 2 and "height_m" in res.output
