@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
 from exo_hri_bench.gait import HIP, KNEE
 from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
 from exo_hri_bench.validation import require_nonnegative, require_positive
@@ -117,6 +118,9 @@ class InteractionConfig:
     rate_hz: float = 100.0
     neural_delay_s: float = 0.02
     effort_weight: float = 1e-2
+    #: Muscle fatigue (3CC-r, :mod:`exo_hri_bench.fatigue`); ``None`` for a user who never tires. The
+    #: 3CC-r recruitment controller adds its own lag (1/L_D = 0.1 s) on top of the activation dynamics.
+    fatigue: FatigueConfig | None = None
 
     def __post_init__(self) -> None:
         require_positive(self, "velocity_scale_rad_s", "pulse_period_s", "pulse_duration_s", "rate_hz")
@@ -154,6 +158,7 @@ class InteractingUser:
         self._seen = deque([omega0] * (self._perception + 1), maxlen=self._perception + 1)
         n = len(self._capacity)
         self._queue = deque([np.zeros(n)] * (self._neural + 1), maxlen=self._neural + 1)
+        self.fatigue = MuscleFatigue(n, self.config.fatigue) if self.config.fatigue is not None else None
         self._excitation = np.zeros(n)
         self.desired_torque = np.zeros(len(HUMAN_JOINT_ORDER))
 
@@ -179,7 +184,10 @@ class InteractingUser:
                 self.desired_torque = np.zeros_like(self.desired_torque)
                 self._excitation = np.zeros_like(self._excitation)
         self._queue.append(self._excitation)
-        self._phys.set_muscle_excitations(self._queue[0])
+        drive = self._queue[0]
+        if self.fatigue is not None:  # the excitation asked for is the target load; M_A is what arrives
+            drive = self.fatigue.step(drive, self._dt)
+        self._phys.set_muscle_excitations(drive)
         if pushing:
             self._pulse_left -= 1
         self._k += 1

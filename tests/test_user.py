@@ -45,6 +45,32 @@ def test_a_weak_user_cannot_push_as_hard_as_a_strong_one():
     assert strong - passive > 2.0 * (weak - passive) > 0.0
 
 
+def test_a_fatiguing_user_delivers_less_and_less():
+    """Continuous maximal pushing for 60 s: with 3CC-r fatigue the activation reaching the muscles falls
+    from the first 10 s to the last and their capacity drops; without fatigue it does not fall."""
+    from exo_hri_bench.fatigue import FatigueConfig
+
+    def windows(fatigue):
+        physics = make_physics(SceneConfig(mode="suspended"))
+        m, d = physics.model.ptr, physics.data.ptr
+        cpg = ICPG(ICPGParams(dt=m.opt.timestep))
+        cfg = InteractionConfig(assist_torque_nm=200.0, pulse_period_s=0.5, pulse_duration_s=0.5, fatigue=fatigue)
+        user = InteractingUser(physics, cfg, band_rad_s=0.1)
+        user.reset(cpg.state.omega, np.random.default_rng(0))
+        activation = np.zeros(6)
+        for k in range(round(60.0 / m.opt.timestep)):
+            cpg.step(0.0)
+            physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+            user.control(cpg.state.omega, 2.5)
+            mujoco.mj_step(m, d)
+            activation[int(k * m.opt.timestep // 10.0)] += physics.muscle_activations().mean()
+        return activation, user
+
+    (tired, user), (fresh, _) = windows(FatigueConfig()), windows(None)
+    assert tired[-1] < 0.93 * tired[0] and user.fatigue.capacity.min() < 0.8
+    assert fresh[-1] >= fresh[0]
+
+
 def test_interaction_config_validation():
     with pytest.raises(ValueError, match="pulse_duration_s"):
         InteractionConfig(pulse_duration_s=1.0, pulse_period_s=0.5)
