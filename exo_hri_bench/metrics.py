@@ -93,3 +93,32 @@ def safety_violations(omega: np.ndarray, rho: np.ndarray, omega_range, rho_range
     w, r = np.asarray(omega), np.asarray(rho)
     bad = (w < omega_range[0]) | (w > omega_range[1]) | (r < rho_range[0]) | (r > rho_range[1])
     return int(bad.sum())
+
+
+def user_effort(t: np.ndarray, activation: np.ndarray) -> float:
+    """∫ Σ_muscles a² dt: the user's muscular effort (s), activations sampled at times ``t``."""
+    a = np.asarray(activation, float)
+    return float(np.trapezoid(np.sum(a.reshape(len(t), -1) ** 2, axis=1), np.asarray(t, float)))
+
+
+def absolute_work(t: np.ndarray, power: np.ndarray) -> float:
+    """∫ Σ_joints |P| dt (J): every joule the user puts in or takes out, so pushes and resistance both count."""
+    p = np.abs(np.asarray(power, float)).reshape(len(t), -1).sum(axis=1)
+    return float(np.trapezoid(p, np.asarray(t, float)))
+
+
+def peak_abs(x: np.ndarray) -> float:
+    """Largest magnitude over samples and channels (e.g. peak interaction torque, N·m)."""
+    x = np.asarray(x, float)
+    return float(np.max(np.abs(x))) if x.size else 0.0
+
+
+def tracking_error_deg(reference: np.ndarray, actual: np.ndarray) -> dict[str, float]:
+    """Exo joint tracking error, max and RMS over samples and joints, in degrees (inputs in rad)."""
+    err = np.degrees(np.asarray(actual, float) - np.asarray(reference, float))
+    return {"max_deg": peak_abs(err), "rms_deg": rms(err)}
+
+
+def success(times_to_band: list[float | None]) -> bool:
+    """An episode succeeds when ω reached and held the band in every segment."""
+    return bool(times_to_band) and all(v is not None for v in times_to_band)

@@ -112,3 +112,17 @@ def test_steady_iae_and_amplification():
     assert metrics.amplification(np.array([0.0, 2.0, 4.0]), np.array([5.0, 8.0, 16.0])) == pytest.approx(4.0)
     assert metrics.amplification(np.zeros(3), np.ones(3)) is None
     assert metrics.interaction_jumps(np.array([0, 1, 1, 0, 1, 0, 0, 1])) == 3
+
+
+def test_effort_work_peak_tracking_and_success_metrics():
+    t = np.linspace(0.0, 2.0, 201)
+    act = np.stack([np.full_like(t, 0.5), np.zeros_like(t)], axis=1)
+    assert metrics.user_effort(t, act) == pytest.approx(0.25 * 2.0)
+    power = np.stack([np.sin(np.pi * t), -np.sin(np.pi * t)], axis=1)  # one joint gives, one takes
+    assert metrics.absolute_work(t, power) == pytest.approx(2 * 2 * 2 / np.pi, rel=1e-3)
+    assert metrics.peak_abs(np.array([[1.0, -3.0], [2.0, 0.5]])) == 3.0
+    ref = np.zeros((3, 2))
+    act_q = np.radians(np.array([[1.0, -2.0], [0.0, 0.0], [2.0, 1.0]]))
+    err = metrics.tracking_error_deg(ref, act_q)
+    assert err["max_deg"] == pytest.approx(2.0) and err["rms_deg"] == pytest.approx(np.sqrt(10 / 6))
+    assert metrics.success([1.0, 2.0, 0.0]) and not metrics.success([1.0, None]) and not metrics.success([])

@@ -149,3 +149,4 @@ def test_a_sample_at_a_change_of_desired_frequency_belongs_to_the_new_segment():
     env = PaperEnv(sc)
     _, info = _rollout(env, seed=0, policy=lambda o: env.action_for_energy(0.0))
     assert info["episode_metrics"]["time_to_band_s"] == [None, 0.0]
+    assert info["episode_metrics"]["success"] is False and info["episode_metrics"]["safety_violations"] == 0

@@ -56,8 +56,10 @@ class PaperEnv(gym.Env):
     is drawn uniformly within one period.
 
     **Episode end.** Never terminates; truncated after the schedule's duration (30 s = 300 steps).
-    At the last step ``info["episode_metrics"]`` holds ``time_to_band_s`` (per segment),
-    ``steady_iae`` (∫|ω − ω_d| over 7–10, 18–20, 27–30 s) and ``amplification`` (mean E_eff/E).
+    At the last step ``info["episode_metrics"]`` holds ``time_to_band_s`` (per segment), ``success``
+    (every segment reached), ``steady_iae`` (∫|ω − ω_d| over 7–10, 18–20, 27–30 s), ``safety_violations``
+    (agent steps with ω or ρ outside the reward's safe ranges), ``amplification`` (mean E_eff/E),
+    ``interaction_jumps`` and ``smoothness_rms_omega_ddot``; definitions in :mod:`exo_hri_bench.metrics`.
 
     **Arguments.** ``scenario`` (``"weak"``, ``"strong"`` or a :class:`PaperScenario`),
     ``schedule`` (``"train"`` or ``"test"``), ``action_mode``, ``e_eff_max_j``, ``gain_max``,
@@ -236,9 +238,14 @@ class PaperEnv(gym.Env):
         # time to band, and closes the old segment's steady-state window for the IAE.
         wd_new = sched[np.clip(np.floor(t / seg + 1e-9).astype(int), 0, last)]
         wd_old = sched[np.clip(np.ceil(t / seg - 1e-9).astype(int) - 1, 0, last)]
+        ttb = metrics.time_to_band(t, w, wd_new, self.scenario.band_rad_s, self.segment_starts_s)
+        rc = self.reward_config
         return {
-            "time_to_band_s": metrics.time_to_band(t, w, wd_new, self.scenario.band_rad_s, self.segment_starts_s),
+            "time_to_band_s": ttb,
+            "success": metrics.success(ttb),
             "steady_iae": metrics.integral_abs_error(t, w, wd_old),
+            "safety_violations": metrics.safety_violations(tr["omega"], tr["rho"], (rc.omega_min, rc.omega_max),
+                                                           (rc.rho_min, rc.rho_max)),
             "amplification": metrics.amplification(tr["energy"], tr["e_eff"]),
             "interaction_jumps": metrics.interaction_jumps(tr["pushing"] != 0),
             "smoothness_rms_omega_ddot": metrics.rms(tr["omega_ddot"]),
