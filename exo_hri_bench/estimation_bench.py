@@ -13,13 +13,13 @@ import statistics
 import time
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
 from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.dynamics import ExoDynamics, ModelMismatch
 from exo_hri_bench.energy import cumulative_energy
 from exo_hri_bench.estimator import InverseDynamicsEstimator
+from exo_hri_bench.interface import SimulatedExo
 from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
 from exo_hri_bench.model.scene import SceneConfig, make_physics
@@ -51,50 +51,27 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
     """Simulate one trial and stream its samples through ``estimator`` (default: inverse dynamics)."""
     cfg = SceneConfig(user=user, mode=mode)
     physics = make_physics(cfg)
-    m, d = physics.model.ptr, physics.data.ptr
-    dt = float(m.opt.timestep)
-    every = round(sensors.dt / dt)
-    if every < 1 or abs(every * dt - sensors.dt) > 1e-9:
-        raise ValueError(f"sensor period {sensors.dt} s must be a whole number of physics steps ({dt} s)")
-    rng = np.random.default_rng(seed)
-    sensor_model = SensorModel(sensors, rng)
+    exo = SimulatedExo(physics, SensorModel(sensors, np.random.default_rng(seed)))
     if estimator is None:
         estimator = InverseDynamicsEstimator(ExoDynamics(user, floating=mode == "treadmill", mismatch=mismatch),
                                              sensors)
     estimator.reset()
-    cpg = ICPG(ICPGParams(dt=dt))
+    cpg = ICPG(ICPGParams(dt=sensors.dt))  # the device's controller runs at the sensor rate
     human = GaitIntentUser(physics, intent or IntentConfig())
     physics.set_belt_speed(walking_speed(user.hip_height_m, cpg.params.omega_ss))
-    root = [physics.indices.root_qpos.get(f"exo_{a}") for a in ("x", "z", "pitch")]
-    root_dof = None
-    if root[0] is not None:
-        jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"indego/root_{a}/") for a in ("x", "z", "pitch")]
-        root_dof = np.array([m.jnt_dofadr[j] for j in jids])
     n = round(duration_s / sensors.dt)
     out = {k: np.zeros((n, 4)) for k in ("tau_true", "tau_est", "qdot_true", "energy_est")}
     times, samples, costs = np.arange(n) * sensors.dt, [], []
-    for k in range(n * every):
+    for i in range(n):
         cpg.step(0.0)
-        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
-        human.control()
-        q_true, v_true = physics.exo_joint_angles(), physics.exo_joint_velocities()
-        if root_dof is not None:
-            pitch, pitch_rate = float(d.qpos[root[2]]), float(d.qvel[root_dof[2]])
-        mujoco.mj_step(m, d)
-        if k % every:
-            continue
-        # After mj_step, forces, tendon states and qacc describe the state the step started from.
-        i = k // every
-        base = None
-        if root_dof is not None:
-            base = np.array([pitch, pitch_rate, d.qacc[root_dof[0]], d.qacc[root_dof[1]]])
-        sample = sensor_model.sample(times[i], q_true, physics.motor_torques(), base)
+        exo.write(fourier_to_exo_targets(cpg.joint_references()))
+        exo.advance(human.control)
+        sample = exo.read()
         t0 = time.perf_counter()
         est = estimator.update(sample)
         costs.append(time.perf_counter() - t0)
+        out["tau_true"][i], out["qdot_true"][i] = exo.ground_truth()
         out["tau_est"][i] = est.torque
-        out["tau_true"][i] = physics.interaction_torques()
-        out["qdot_true"][i] = v_true
         out["energy_est"][i] = est.energy
         if keep_samples:
             samples.append(sample)

@@ -182,3 +182,26 @@ def test_lag_metric_recovers_a_known_delay():
     assert _lag_ms(true, late, 0.005) == pytest.approx(12.3, abs=0.3)
     assert _lag_ms(late, true, 0.005) == pytest.approx(-12.3, abs=0.3)
     assert _lag_ms(true, true, 0.005) == 0.0
+
+
+def test_simulated_exo_interface():
+    from exo_hri_bench.interface import SimulatedExo
+    from exo_hri_bench.sensors import SensorModel
+
+    physics = make_physics(SceneConfig())
+    exo = SimulatedExo(physics, SensorModel(SensorConfig.noise_free(), np.random.default_rng(0)))
+    with pytest.raises(RuntimeError, match="before the first advance"):
+        exo.read()
+    exo.write(np.array([0.4, 0.2, -0.1, 0.3]))
+    # the sensed torque is the servo's law: identical to MuJoCo's actuator force for this state and command
+    physics.forward()
+    assert np.allclose(exo.motor_torque(), physics.motor_torques(), atol=1e-12)
+    q0 = physics.exo_joint_angles()
+    exo.advance()
+    s = exo.read()
+    assert s.t == 0.0 and exo.now() == pytest.approx(0.005)  # a sample arrives one period after it is taken
+    assert np.array_equal(s.q, q0) and s.base is not None
+    tau, v = exo.ground_truth()
+    assert tau.shape == (4,) and v.shape == (4,)
+    with pytest.raises(ValueError, match="whole number"):
+        SimulatedExo(physics, SensorModel(SensorConfig(rate_hz=150.0), np.random.default_rng(0)))
