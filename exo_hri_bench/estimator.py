@@ -97,7 +97,7 @@ class InverseDynamicsEstimator:
         gather = np.zeros((3 * nv, ns + nz))  # (q, q̇, q̈) of the dynamics from [x⁺, z]
         for c, (filt, meas, dof) in enumerate(channels):
             blk = slice(3 * c, 3 * c + 3)
-            step[blk, blk] = filt._FmKHF
+            step[blk, blk] = filt.transition
             step[blk, ns + meas] = filt.gain
             init[3 * c, ns + meas] = 1.0
             for j in range(3):

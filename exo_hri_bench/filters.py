@@ -27,7 +27,8 @@ class ConstantAccelerationFilter:
         H = np.array([[1.0, 0.0, 0.0]])
         P = solve_discrete_are(F.T, H.T, Q, np.array([[measurement_var]]))
         self.gain = (P @ H.T / (H @ P @ H.T + measurement_var)).ravel()  # (3,)
-        self._FmKHF = (np.eye(3) - np.outer(self.gain, H)) @ F  # x⁺ = (I − KH) F x + K z
+        #: x⁺ = transition · x + gain · z, with transition = (I − K H) F
+        self.transition = (np.eye(3) - np.outer(self.gain, H)) @ F
         self.state: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -39,5 +40,5 @@ class ConstantAccelerationFilter:
             self.state = np.zeros((3, self.n))
             self.state[0] = z
         else:
-            self.state = self._FmKHF @ self.state + np.outer(self.gain, z)
+            self.state = self.transition @ self.state + np.outer(self.gain, z)
         return self.state

@@ -126,3 +126,18 @@ def test_effort_work_peak_tracking_and_success_metrics():
     err = metrics.tracking_error_deg(ref, act_q)
     assert err["max_deg"] == pytest.approx(2.0) and err["rms_deg"] == pytest.approx(np.sqrt(10 / 6))
     assert metrics.success([1.0, 2.0, 0.0]) and not metrics.success([1.0, None]) and not metrics.success([])
+
+
+def test_constant_acceleration_filter_differentiates_a_sinusoid():
+    from exo_hri_bench.filters import ConstantAccelerationFilter
+
+    dt, w = 0.005, 2 * np.pi * 0.8
+    f = ConstantAccelerationFilter(2, dt, jerk_psd=2e4, measurement_var=1e-10)
+    t = np.arange(0, 4, dt)
+    for tk in t:
+        x = f.update(np.array([np.sin(w * tk), 2.0 * np.sin(w * tk)]))
+    T = t[-1]
+    assert x[1] == pytest.approx([w * np.cos(w * T), 2 * w * np.cos(w * T)], abs=0.02 * w)
+    assert x[2] == pytest.approx([-w * w * np.sin(w * T), -2 * w * w * np.sin(w * T)], abs=0.1 * w * w)
+    with pytest.raises(ValueError):
+        ConstantAccelerationFilter(1, 0.0, 1.0, 1.0)
