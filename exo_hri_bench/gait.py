@@ -48,6 +48,12 @@ class FourierGait:
         k = np.arange(1, self.n_harmonics + 1)
         return (np.cos(k * phi) @ np.asarray(self.a)) + (np.sin(k * phi) @ np.asarray(self.b))
 
+    def derivative(self, phase: np.ndarray | float) -> np.ndarray:
+        """dq/dφ (rad per rad of phase): multiply by φ̇ for the joint velocity."""
+        phi = np.asarray(phase, dtype=float)[..., None]
+        k = np.arange(1, self.n_harmonics + 1)
+        return (k * -np.sin(k * phi)) @ np.asarray(self.a) + (k * np.cos(k * phi)) @ np.asarray(self.b)
+
     def __call__(self, phase: np.ndarray | float) -> np.ndarray:
         """Joint angle (rad) at gait phase φ = 2πs."""
         return self.a0 + self.oscillation(phase)

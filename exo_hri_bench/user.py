@@ -22,6 +22,29 @@ from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
 from exo_hri_bench.validation import require_nonnegative, require_positive
 
 
+class MuscleRedundancySolver:
+    """Excitations for desired joint torques: bounded least squares per leg,
+    ``min ‖R F u − τ‖² + λ‖u‖²`` over ``u ∈ [0, 1]``, with ``R`` the current moment arms and ``F`` each
+    muscle's active force capacity (F_max × strength)."""
+
+    def __init__(self, physics, effort_weight: float) -> None:
+        self._phys = physics
+        self.capacity = np.array(physics.model.actuator_gainprm[physics.indices.muscles, 2])
+        self._left = np.array([n.startswith("left_") for n in physics.muscle_names])
+        self._reg = np.sqrt(effort_weight) * np.eye(len(self.capacity) // 2)
+
+    def solve(self, tau: np.ndarray) -> np.ndarray:
+        """Excitations (order ``physics.muscle_names``) for torques ``tau`` (order HUMAN_JOINT_ORDER)."""
+        arms = self._phys.muscle_moment_arms()
+        u = np.zeros(len(self.capacity))
+        for side, legs in ((0, self._left), (1, ~self._left)):
+            A = arms[legs][:, 3 * side: 3 * side + 3].T * self.capacity[legs]
+            A_aug = np.vstack([A, self._reg * np.max(np.abs(A))])
+            b_aug = np.concatenate([tau[3 * side: 3 * side + 3], np.zeros(legs.sum())])
+            u[legs] = lsq_linear(A_aug, b_aug, bounds=(0.0, 1.0), method="bvls").x
+        return u
+
+
 @dataclass(frozen=True)
 class IntentConfig:
     """How the user acts. Gains and rates are assumptions."""
@@ -56,13 +79,9 @@ class GaitIntentUser:
         self._phase = phase
         self._dt = dt
         self._k = 0
-        idx = physics.indices
-        self._capacity = np.array(m.actuator_gainprm[idx.muscles, 2])  # active F_max × strength (N)
-        n = len(physics.muscle_names)
-        self._left = np.array([name.startswith("left_") for name in physics.muscle_names])
-        self._reg = np.sqrt(self.config.effort_weight) * np.eye(n // 2)
+        self._solver = MuscleRedundancySolver(physics, self.config.effort_weight)
         self.desired_torque = np.zeros(len(HUMAN_JOINT_ORDER))
-        self._excitation = np.zeros(n)
+        self._excitation = np.zeros(len(physics.muscle_names))
 
     def desired_angles(self) -> tuple[np.ndarray, np.ndarray]:
         """Desired human joint angles and velocities (order HUMAN_JOINT_ORDER; knee flexion positive)."""
@@ -70,10 +89,8 @@ class GaitIntentUser:
         out_q, out_v = [], []
         for offset in (0.0, np.pi):  # left, right
             phi = self._phase + offset
-            dq_h = _derivative(HIP, phi) * w
-            dq_k = _derivative(KNEE, phi) * w
             out_q += [float(HIP(phi)), -float(KNEE(phi)), 0.0]
-            out_v += [dq_h, -dq_k, 0.0]
+            out_v += [float(HIP.derivative(phi)) * w, -float(KNEE.derivative(phi)) * w, 0.0]
         return np.array(out_q), np.array(out_v)
 
     def control(self) -> None:
@@ -83,19 +100,12 @@ class GaitIntentUser:
             q_d, v_d = self.desired_angles()
             q, v = ph.human_joint_angles(), ph.human_joint_velocities()
             self.desired_torque = c.effort * (c.kp * (q_d - q) + c.kd * (v_d - v))
-            self._excitation = self._solve(self.desired_torque)
+            self._excitation = self._solver.solve(self.desired_torque)
         self._delay.append(self._excitation)
         ph.set_muscle_excitations(self._delay.popleft())
         self._phase += c.desired_frequency * self._dt
         self._k += 1
 
-    def _solve(self, tau: np.ndarray) -> np.ndarray:
-        return _redundancy_solve(self._phys.muscle_moment_arms(), self._capacity, self._left, self._reg, tau)
-
-
-def _derivative(gait, phase: float) -> float:
-    k = np.arange(1, gait.n_harmonics + 1)
-    return float(np.sum(k * (-np.asarray(gait.a) * np.sin(k * phase) + np.asarray(gait.b) * np.cos(k * phase))))
 
 
 @dataclass(frozen=True)
@@ -143,10 +153,7 @@ class InteractingUser:
         self._pulse = max(1, round(c.pulse_duration_s / dt))
         self._perception = max(0, round(c.reaction_delay_s / dt))
         self._neural = max(0, round(c.neural_delay_s / dt))
-        idx = physics.indices
-        self._capacity = np.array(physics.model.actuator_gainprm[idx.muscles, 2])
-        self._left = np.array([n.startswith("left_") for n in physics.muscle_names])
-        self._reg = np.sqrt(c.effort_weight) * np.eye(len(self._capacity) // 2)
+        self._solver = MuscleRedundancySolver(physics, c.effort_weight)
         # hips and knees act; ankles relax (order HUMAN_JOINT_ORDER)
         self._acting = np.array([j.split("_", 1)[1] in ("hip", "knee") for j in HUMAN_JOINT_ORDER], float)
 
@@ -156,7 +163,7 @@ class InteractingUser:
         self._pulse_left = 0
         self.direction = 0.0
         self._seen = deque([omega0] * (self._perception + 1), maxlen=self._perception + 1)
-        n = len(self._capacity)
+        n = len(self._solver.capacity)
         self._queue = deque([np.zeros(n)] * (self._neural + 1), maxlen=self._neural + 1)
         self.fatigue = MuscleFatigue(n, self.config.fatigue) if self.config.fatigue is not None else None
         self._excitation = np.zeros(n)
@@ -178,8 +185,7 @@ class InteractingUser:
                 c = self.config
                 self.desired_torque = (self.direction * c.assist_torque_nm * self._acting
                                        * np.tanh(v / c.velocity_scale_rad_s))
-                self._excitation = _redundancy_solve(self._phys.muscle_moment_arms(), self._capacity, self._left,
-                                                     self._reg, self.desired_torque)
+                self._excitation = self._solver.solve(self.desired_torque)
             else:
                 self.desired_torque = np.zeros_like(self.desired_torque)
                 self._excitation = np.zeros_like(self._excitation)
@@ -196,14 +202,3 @@ class InteractingUser:
     def pushing(self) -> float:
         """+1 assisting, −1 resisting, 0 relaxed (at this step)."""
         return self.direction if self._pulse_left > 0 else 0.0
-
-
-def _redundancy_solve(arms, capacity, left, reg, tau) -> np.ndarray:
-    """Bounded least squares per leg: min ‖R F u − τ‖² + λ‖u‖², u ∈ [0, 1]."""
-    u = np.zeros(len(capacity))
-    for side, legs in ((0, left), (1, ~left)):
-        A = arms[legs][:, 3 * side: 3 * side + 3].T * capacity[legs]
-        A_aug = np.vstack([A, reg * np.max(np.abs(A))])
-        b_aug = np.concatenate([tau[3 * side: 3 * side + 3], np.zeros(legs.sum())])
-        u[legs] = lsq_linear(A_aug, b_aug, bounds=(0.0, 1.0), method="bvls").x
-    return u

@@ -138,3 +138,11 @@ def test_invalid_params_raise_naming_the_field(field, value):
 def test_nonfinite_energy_raises():
     with pytest.raises(ValueError, match="E_eff"):
         ICPG().step(float("nan"))
+
+
+def test_gait_derivative_matches_finite_difference():
+    phi = np.linspace(0, 2 * np.pi, 37)
+    h = 1e-6
+    for gait in (HIP, KNEE):
+        fd = (gait(phi + h) - gait(phi - h)) / (2 * h)
+        assert np.allclose(gait.derivative(phi), fd, atol=1e-7)

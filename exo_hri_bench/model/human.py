@@ -29,7 +29,6 @@ from exo_hri_bench.model.muscles import (
     MUSCLE_VMAX,
     MUSCLES,
     REFERENCE_STATURE_M,
-    MuscleSpec,
 )
 
 SIDES: tuple[str, ...] = ("left", "right")
@@ -224,9 +223,3 @@ def _set_length_ranges(root: mjcf.RootElement, samples: int = 13) -> None:
             lengths.append(d.ten_length[tid])
         root.find("actuator", f"{side}_{spec.name}").lengthrange = [float(min(lengths)), float(max(lengths))]
 
-
-def muscle_spec(name: str) -> MuscleSpec:
-    for spec in MUSCLES:
-        if spec.name == name:
-            return spec
-    raise KeyError(name)
