@@ -213,6 +213,8 @@ class ICPG:
             self._a[i, : g.n_harmonics] = np.asarray(g.a) / NOMINAL_HIP_AMPLITUDE_DEG
             self._b[i, : g.n_harmonics] = np.asarray(g.b) / NOMINAL_HIP_AMPLITUDE_DEG
         self._k = np.arange(1, n + 1, dtype=float)
+        off = self.params.phase_offsets
+        self._pairs = tuple((i, j, off[i] - off[j]) for i, j in COUPLED_PAIRS)
         self.state = self.initial_state()
 
     def initial_state(self, phase: float = 0.0) -> ICPGState:
@@ -225,19 +227,39 @@ class ICPG:
 
     def step(self, e_eff: float) -> None:
         """Advance one integration step ``dt`` with effective energy ``e_eff`` (J)."""
+        self.rollout(e_eff, 1)
+
+    def rollout(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
+        """Hold ``e_eff`` (J) for ``n`` steps; returns the state after each step as arrays:
+        ``omega``, ``omega_ddot``, ``rho`` (n,) and ``phase`` (n, 4).
+
+        Scalar float arithmetic: on 4 phases, Python floats beat numpy's per-call overhead several
+        times over, and the agent holds E_eff for a whole period anyway."""
         if not math.isfinite(e_eff):
             raise ValueError(f"ICPG.step: E_eff must be finite (got {e_eff!r})")
         p, s, dt = self.params, self.state, self.params.dt
-        w_dd = frequency_acceleration(s.omega, s.omega_dot, e_eff, p)
-        r_dd = amplitude_acceleration(s.rho, s.rho_dot, e_eff, p)
-        omega_dot = s.omega_dot + dt * w_dd
-        rho_dot = s.rho_dot + dt * r_dd
-        omega = s.omega + dt * omega_dot
-        rho = s.rho + dt * rho_dot
-        omega, omega_dot = _project(omega, omega_dot, p.omega_max - p.guard_margin)
-        rho, rho_dot = _project(rho, rho_dot, p.rho_max - p.guard_margin)
-        s.phase = s.phase + dt * phase_velocity(s.phase, omega, p, _adj=self._adj, _off=self._off)
+        w_up, r_up = p.omega_max - p.guard_margin, p.rho_max - p.guard_margin
+        eta, pairs, sin = p.coupling, self._pairs, math.sin
+        phase = [float(x) for x in s.phase]
+        omega, omega_dot, rho, rho_dot, w_dd = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
+        out_w, out_wdd, out_r, out_phase = np.empty(n), np.empty(n), np.empty(n), np.empty((n, len(JOINTS)))
+        for k in range(n):
+            w_dd = frequency_acceleration(omega, omega_dot, e_eff, p)
+            r_dd = amplitude_acceleration(rho, rho_dot, e_eff, p)
+            omega_dot += dt * w_dd
+            rho_dot += dt * r_dd
+            omega, omega_dot = _project(omega + dt * omega_dot, omega_dot, w_up)
+            rho, rho_dot = _project(rho + dt * rho_dot, rho_dot, r_up)
+            rate = [omega] * len(phase)
+            for i, j, off in pairs:
+                c = eta * sin(phase[i] - phase[j] - off)
+                rate[i] += c
+                rate[j] -= c  # sin is odd: the partner's term is the same with the opposite sign
+            phase = [x + dt * v for x, v in zip(phase, rate, strict=True)]
+            out_w[k], out_wdd[k], out_r[k], out_phase[k] = omega, w_dd, rho, phase
+        s.phase = np.array(phase)
         s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot = omega, omega_dot, rho, rho_dot, w_dd
+        return {"omega": out_w, "omega_ddot": out_wdd, "rho": out_r, "phase": out_phase}
 
     def advance(self, e_eff: float, duration: float) -> None:
         """Hold ``e_eff`` for ``duration`` seconds (rounded to whole steps)."""
@@ -249,12 +271,14 @@ class ICPG:
         """The left hip's phase wrapped to [0, 2π): the gait-cycle position s = φ / 2π."""
         return float(self.state.phase[0] % _TWO_PI)
 
-    def joint_references(self, phase: np.ndarray | None = None, rho: float | None = None) -> np.ndarray:
-        """Eq. (4): reference joint angles (rad), order ``JOINTS``."""
+    def joint_references(self, phase: np.ndarray | None = None, rho: float | np.ndarray | None = None) -> np.ndarray:
+        """Eq. (4): reference joint angles (rad), order ``JOINTS``; ``phase`` of shape (4,) or (n, 4)
+        with ``rho`` scalar or (n,) gives (4,) or (n, 4)."""
         phi = self.state.phase if phase is None else np.asarray(phase, float)
-        r = self.state.rho if rho is None else rho
-        kphi = phi[:, None] * self._k
-        return self._xi + r * np.sum(self._a * np.cos(kphi) + self._b * np.sin(kphi), axis=1)
+        r = self.state.rho if rho is None else np.asarray(rho, float)
+        kphi = phi[..., None] * self._k
+        series = np.sum(self._a * np.cos(kphi) + self._b * np.sin(kphi), axis=-1)
+        return self._xi + (r[..., None] if np.ndim(r) else r) * series
 
     def joint_reference_velocities(self) -> np.ndarray:
         """Time derivative of eq. (4) along the current state (rad/s), for PD feed-forward."""

@@ -65,7 +65,7 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
     for i in range(n):
         cpg.step(0.0)
         exo.write(fourier_to_exo_targets(cpg.joint_references()))
-        exo.advance(human.control)
+        exo.advance(lambda _: human.control())
         sample = exo.read()
         t0 = time.perf_counter()
         est = estimator.update(sample)

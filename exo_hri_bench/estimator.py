@@ -140,6 +140,11 @@ class InverseDynamicsEstimator:
                 return SensorFault(f"sensor sample has non-finite {name}: {part!r}")
         return SensorFault(f"sensor sample time is not finite ({s.t!r})")
 
+    @property
+    def joint_velocities(self) -> np.ndarray:
+        """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
+        return self.last_state[self._nv + np.asarray(self._jd)].copy()
+
     def update(self, s: SensorSample) -> Estimate:
         vals, t = s.values, s.t
         if vals.shape != (self.n_values,):
@@ -169,3 +174,50 @@ class InverseDynamicsEstimator:
             self._energy = self._energy + (power + self._last_power) * (0.5 * dt)
         self._t, self._last_power, self.last_state = t, power, qva
         return Estimate(t, tau, vel, self._energy)
+
+    def update_block(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,), bit for bit the same
+        numbers, at a fraction of the per-sample Python cost. Returns τ̂_HRI, q̇ and the energy per joint
+        after each sample, (n, 4) each. A faulty sample rejects the whole block, state untouched."""
+        t, values = np.asarray(t, float), np.asarray(values, float)
+        n = len(t)
+        if values.shape != (n, self.n_values):
+            raise SensorFault(f"sensor block needs shape ({n}, {self.n_values}), got {values.shape}")
+        bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
+                                           values[i, 8:] if self.n_values == 12 else None))
+        first = self._t is None
+        times = t if first else np.concatenate([[self._t], t])
+        gaps = np.diff(times)
+        if np.any(gaps <= 0.0):
+            k = int(np.argmax(gaps <= 0.0))
+            raise SensorFault(f"sensor time went backwards or repeated ({times[k]} -> {times[k + 1]})")
+        if np.any(gaps > self.sensors.timeout_s):
+            g = float(gaps[np.argmax(gaps > self.sensors.timeout_s)])
+            raise SensorFault(f"sensor gap of {g * 1e3:.1f} ms exceeds the {self.sensors.timeout_s * 1e3:.0f} ms timeout")
+        buf, ns, nv = self._buf, self._ns, self._nv
+        out = np.empty((n, self._fused_step.shape[0]))
+        for i in range(n):
+            buf[ns:] = values[i]
+            y = (self._fused_init if first and i == 0 else self._fused_step) @ buf
+            buf[:ns] = y[:ns]
+            out[i] = y
+        qva = out[:, ns: ns + 3 * nv]
+        rnea, model, data = self._pin.rnea, self._model, self._data
+        inv = np.array([rnea(model, data, x[:nv], x[nv:2 * nv], x[2 * nv:]) for x in qva])
+        tau = inv[:, self._jd] + out[:, ns + 3 * nv: ns + 3 * nv + 4]
+        vel = out[:, ns + 3 * nv + 4: ns + 3 * nv + 8]
+        power = tau * vel
+        prev = np.vstack([self._last_power[None], power[:-1]])
+        inc = (power + prev) * (0.5 * (gaps if not first else np.concatenate([[0.0], gaps])))[:, None]
+        if first:
+            inc[0] = 0.0
+        # sequential sums from the running energy: the same additions, in the same order, as update()
+        energy = np.cumsum(np.vstack([self._energy[None], inc]), axis=0)[1:]
+        if first:  # update() leaves the energy untouched (not += 0) on the first sample
+            energy[0] = self._energy
+        self._t, self._last_power, self.last_state = float(t[-1]), power[-1], qva[-1]
+        self._energy = energy[-1].copy()
+        return tau, vel, energy

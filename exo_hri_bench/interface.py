@@ -65,7 +65,8 @@ class SimulatedExo:
         if min(jids) >= 0:
             self._root = (np.array([m.jnt_qposadr[j] for j in jids]), np.array([m.jnt_dofadr[j] for j in jids]))
         self._t = 0.0
-        self._pending: tuple | None = None
+        self._block: dict | None = None
+        self._measured: np.ndarray | None = None
 
     @property
     def rate_hz(self) -> float:
@@ -78,41 +79,90 @@ class SimulatedExo:
         """τ = clip(kp·(q* − q) − kv·q̇): the position servo's output for the present command (itself held
         to the joint's command range, as the drive does) and state."""
         d = self.physics.data
-        q, v = self.physics.exo_joint_angles(), self.physics.exo_joint_velocities()
-        cmd = np.clip(d.ctrl[self._motors], self._ctrl_range[:, 0], self._ctrl_range[:, 1])
-        tau = self._gain * cmd + self._bias[:, 0] + self._bias[:, 1] * q + self._bias[:, 2] * v
-        return np.clip(tau, self._limit[:, 0], self._limit[:, 1])
+        return self._servo(self.physics.exo_joint_angles(), self.physics.exo_joint_velocities(), d.ctrl[self._motors])
 
     def read(self) -> SensorSample:
         """The sample taken at the start of the last period (raises before the first ``advance``)."""
-        if self._pending is None:
+        t, values = self.read_block()
+        out = SensorSample.__new__(SensorSample)
+        out.t, out.values = float(t[-1]), values[-1]
+        return out
+
+    def read_block(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times (n,) and readings (n, 8 or 12; layout of :attr:`SensorSample.values`) of the samples
+        the last :meth:`advance_block` took. Noise is drawn once per block and kept."""
+        if self._block is None:
             raise RuntimeError("SimulatedExo.read before the first advance(): no sample has been taken yet")
-        t, q, tau, base = self._pending
-        return self.sensors.sample(t, q, tau, base)
+        if self._measured is None:
+            self._measured = self.sensors.measure(self._block["true"])
+        return self._block["t"], self._measured
 
     def write(self, joint_targets: np.ndarray) -> None:
         self.physics.set_exo_targets(joint_targets)
 
-    def advance(self, each_physics_step: Callable[[], None] | None = None) -> None:
+    def advance(self, each_physics_step: Callable[[int], None] | None = None) -> None:
         """Take a sample of the present instant and step the plant one sensor period, calling
-        ``each_physics_step`` (the rest of the plant, e.g. the user's muscles) before every physics step."""
-        m, d, ph = self.physics.model.ptr, self.physics.data.ptr, self.physics
-        for k in range(self._steps):
-            if each_physics_step is not None:
-                each_physics_step()
-            if k == 0:
-                q, v, tau = ph.exo_joint_angles(), ph.exo_joint_velocities(), self.motor_torque()
-                if self._root is not None:
-                    qadr, vadr = self._root
-                    tilt, rate = float(d.qpos[qadr[2]]), float(d.qvel[vadr[2]])
-            mujoco.mj_step(m, d)
-            if k == 0:  # qacc, tendon states and forces now describe the instant sampled above
-                base = None if self._root is None else np.array([tilt, rate, d.qacc[vadr[0]], d.qacc[vadr[1]]])
-                self._pending = (self._t, q, tau, base)
-                self._truth = (ph.interaction_torques(), v)
-        self._t += self.sensors.config.dt
+        ``each_physics_step(0)`` (the rest of the plant, e.g. the user's muscles) before every physics step."""
+        self.advance_block(1, each_physics_step)
+
+    def advance_block(self, n: int, each_physics_step: Callable[[int], None] | None = None,
+                      targets: np.ndarray | None = None) -> None:
+        """``n`` sensor periods in a row: before period ``i`` write ``targets[i]`` (when given), call
+        ``each_physics_step(i)`` before each physics step, and take sample ``i`` at the period's start.
+
+        The hot loop only copies raw MuJoCo arrays; motor torques, readings and ground truth are
+        computed for the whole block afterwards, with the same formulas as for one sample."""
+        m, d = self.physics.model.ptr, self.physics.data.ptr
+        idx = self.physics.indices
+        motors, exo_q, exo_v, cuffs = self._motors, idx.exo_qpos, idx.exo_dof, idx.cuffs
+        q, v, ctrl = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
+        ten_l, ten_v = np.empty((n, len(cuffs))), np.empty((n, len(cuffs)))
+        ten_j = np.empty((n, d.ten_J.size))
+        root = np.empty((n, 4)) if self._root is not None else None
+        mj_step, steps = mujoco.mj_step, self._steps
+        for i in range(n):
+            if targets is not None:
+                d.ctrl[motors] = targets[i]
+            for k in range(steps):
+                if each_physics_step is not None:
+                    each_physics_step(i)
+                if k == 0:
+                    q[i], v[i], ctrl[i] = d.qpos[exo_q], d.qvel[exo_v], d.ctrl[motors]
+                    if root is not None:
+                        qadr, vadr = self._root
+                        root[i, 0], root[i, 1] = d.qpos[qadr[2]], d.qvel[vadr[2]]
+                mj_step(m, d)
+                if k == 0:  # qacc and tendon states now describe the instant sampled above
+                    ten_l[i], ten_v[i], ten_j[i] = d.ten_length[cuffs], d.ten_velocity[cuffs], d.ten_J
+                    if root is not None:
+                        root[i, 2], root[i, 3] = d.qacc[vadr[0]], d.qacc[vadr[1]]
+        t = self._t + self.sensors.config.dt * np.arange(n)
+        self._t = float(t[-1]) + self.sensors.config.dt
+        tau = self._servo(q, v, ctrl)
+        true = np.hstack([q, tau] if root is None else [q, tau, root])
+        tension = -idx.cuff_stiffness * ten_l - idx.cuff_damping * ten_v
+        if idx.cuff_jac is not None:
+            truth = np.einsum("nc,ncj->nj", tension, self.physics.cuff_jacobian(ten_j))
+        else:  # dense-Jacobian MuJoCo: per sample, through the named accessor
+            truth = np.array([self.physics.interaction_torques() for _ in range(n)])
+        self._block = {"t": t, "true": true, "truth": truth, "v": v}
+        self._measured = None
+
+    def _servo(self, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
+        cmd = np.clip(ctrl, self._ctrl_range[:, 0], self._ctrl_range[:, 1])
+        tau = self._gain * cmd + self._bias[:, 0] + self._bias[:, 1] * q + self._bias[:, 2] * v
+        return np.clip(tau, self._limit[:, 0], self._limit[:, 1])
 
     def ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
         """Simulation only, for scoring: the cuffs' torque on the exo joints and the joint velocities at
         the instant of the last sample (what a device can never read)."""
-        return self._truth
+        tau, v = self.ground_truth_block()
+        return tau[-1], v[-1]
+
+    def true_joint_angles_block(self) -> np.ndarray:
+        """Simulation only: the exo joint angles (rad, before sensor noise) at the last block's samples."""
+        return self._block["true"][:, :4]
+
+    def ground_truth_block(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ground_truth` for every sample of the last block, (n, 4) each."""
+        return self._block["truth"], self._block["v"]

@@ -122,3 +122,32 @@ def tracking_error_deg(reference: np.ndarray, actual: np.ndarray) -> dict[str, f
 def success(times_to_band: list[float | None]) -> bool:
     """An episode succeeds when ω reached and held the band in every segment."""
     return bool(times_to_band) and all(v is not None for v in times_to_band)
+
+
+def steady_windows(segment_s: float, n_segments: int) -> tuple[tuple[float, float], ...]:
+    """Steady-state windows of a schedule: the paper's for its 3 × 10 s schedule, otherwise the last
+    30 % of every segment (the share of the paper's windows in its segments, 7 of 30 s)."""
+    if n_segments == 3 and abs(segment_s - 10.0) < 1e-9:
+        return PAPER_STEADY_WINDOWS_S
+    return tuple(((k + 0.7) * segment_s, (k + 1.0) * segment_s) for k in range(n_segments))
+
+
+def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float], segment_s: float,
+                      band: float, omega0: float | None = None) -> dict:
+    """Time to band per segment, success and steady-state IAE of a gait-frequency record.
+
+    ``t`` are the sample times (s from the episode start) and ``omega`` the gait frequency there;
+    ``omega0``, when given, is ω at t = 0 and joins the record, so a start inside the band counts.
+    ω_d comes from the schedule itself: a sample exactly at a change belongs to the new segment for
+    the time to band and closes the old segment's window for the IAE.
+    """
+    t, w = np.asarray(t, float), np.asarray(omega, float)
+    if omega0 is not None:
+        t, w = np.concatenate([[0.0], t]), np.concatenate([[omega0], w])
+    sched, last = np.asarray(schedule, float), len(schedule) - 1
+    wd_new = sched[np.clip(np.floor(t / segment_s + 1e-9).astype(int), 0, last)]
+    wd_old = sched[np.clip(np.ceil(t / segment_s - 1e-9).astype(int) - 1, 0, last)]
+    starts = [k * segment_s for k in range(len(schedule))]
+    ttb = time_to_band(t, w, wd_new, band, starts)
+    return {"time_to_band_s": ttb, "success": success(ttb),
+            "steady_iae": integral_abs_error(t, w, wd_old, steady_windows(segment_s, len(schedule)))}

@@ -100,18 +100,26 @@ class SensorModel:
     def __init__(self, config: SensorConfig, rng: np.random.Generator) -> None:
         self.config = config
         self.rng = rng
+        c = config
+        self._sigma = np.array([c.encoder_noise_rad] * 4 + [c.torque_noise_nm] * 4
+                               + [c.tilt_noise_rad, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.accel_noise_m_s2])
 
     def sample(self, t: float, q: np.ndarray, motor_torque: np.ndarray, base: np.ndarray | None = None
                ) -> SensorSample:
-        c, rng = self.config, self.rng
-        q_meas = q + c.encoder_noise_rad * rng.standard_normal(q.shape) if c.encoder_noise_rad else q.copy()
+        parts = [q, motor_torque] if base is None else [q, motor_torque, base]
+        out = SensorSample.__new__(SensorSample)
+        out.t, out.values = float(t), self.measure(np.concatenate(parts)[None])[0]
+        return out
+
+    def measure(self, true_values: np.ndarray) -> np.ndarray:
+        """Readings for true values of shape (n, 8) or (n, 12) — rows (q[4], motor torque[4], IMU[4]?),
+        the layout of :attr:`SensorSample.values`. One draw of (n, width) normals per call, so a block
+        of samples and the same samples one by one see the same noise."""
+        c, n, width = self.config, true_values.shape[0], true_values.shape[1]
+        sigma = self._sigma[:width]
+        out = true_values + sigma * self.rng.standard_normal((n, width)) if sigma.any() else true_values.copy()
+        if c.torque_gain_error:
+            out[:, 4:8] += c.torque_gain_error * true_values[:, 4:8]
         if c.encoder_step_rad:
-            q_meas = np.round(q_meas / c.encoder_step_rad) * c.encoder_step_rad
-        tau = motor_torque * (1.0 + c.torque_gain_error)
-        if c.torque_noise_nm:
-            tau = tau + c.torque_noise_nm * rng.standard_normal(tau.shape)
-        imu = None
-        if base is not None:
-            sig = np.array([c.tilt_noise_rad, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.accel_noise_m_s2])
-            imu = base + sig * rng.standard_normal(4) if sig.any() else base.copy()
-        return SensorSample(float(t), q_meas, tau, imu)
+            out[:, :4] = np.round(out[:, :4] / c.encoder_step_rad) * c.encoder_step_rad
+        return out

@@ -3,7 +3,7 @@
 The user has a desired gait (the nominal gait at their own desired frequency, phase-locked to where
 they start) and asks for joint torques that pull their legs toward it (a PD law with an effort gain).
 Muscle excitations come from a muscle-redundancy solve at a physiological rate: bounded least
-squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]``, with ``R`` the current moment arms and
+squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]`` (:mod:`exo_hri_bench.redundancy`), with ``R`` the current moment arms and
 ``F`` the muscles' active force capacity (F_max × strength), so a weak user truly cannot produce what
 a strong one can. Excitations reach the muscles after a neural delay.
 """
@@ -14,35 +14,12 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
 from exo_hri_bench.gait import HIP, KNEE
 from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
+from exo_hri_bench.redundancy import MuscleRedundancySolver
 from exo_hri_bench.validation import require_nonnegative, require_positive
-
-
-class MuscleRedundancySolver:
-    """Excitations for desired joint torques: bounded least squares per leg,
-    ``min ‖R F u − τ‖² + λ‖u‖²`` over ``u ∈ [0, 1]``, with ``R`` the current moment arms and ``F`` each
-    muscle's active force capacity (F_max × strength)."""
-
-    def __init__(self, physics, effort_weight: float) -> None:
-        self._phys = physics
-        self.capacity = np.array(physics.model.actuator_gainprm[physics.indices.muscles, 2])
-        self._left = np.array([n.startswith("left_") for n in physics.muscle_names])
-        self._reg = np.sqrt(effort_weight) * np.eye(len(self.capacity) // 2)
-
-    def solve(self, tau: np.ndarray) -> np.ndarray:
-        """Excitations (order ``physics.muscle_names``) for torques ``tau`` (order HUMAN_JOINT_ORDER)."""
-        arms = self._phys.muscle_moment_arms()
-        u = np.zeros(len(self.capacity))
-        for side, legs in ((0, self._left), (1, ~self._left)):
-            A = arms[legs][:, 3 * side: 3 * side + 3].T * self.capacity[legs]
-            A_aug = np.vstack([A, self._reg * np.max(np.abs(A))])
-            b_aug = np.concatenate([tau[3 * side: 3 * side + 3], np.zeros(legs.sum())])
-            u[legs] = lsq_linear(A_aug, b_aug, bounds=(0.0, 1.0), method="bvls").x
-        return u
 
 
 @dataclass(frozen=True)

@@ -229,21 +229,11 @@ class PaperEnv(gym.Env):
 
     def episode_metrics(self) -> dict[str, Any]:
         tr = self.trajectory()
-        # ω at t = 0 belongs to the record too: a trajectory that starts inside the band counts.
-        t = np.concatenate([[0.0], tr["t"]])
-        w = np.concatenate([[self.icpg_params.omega_ss], tr["omega"]])
-        sched, seg = np.asarray(self.omega_schedule), self.scenario.segment_s
-        last = len(sched) - 1
-        # ω_d from the schedule itself: a sample exactly at a change belongs to the new segment for the
-        # time to band, and closes the old segment's steady-state window for the IAE.
-        wd_new = sched[np.clip(np.floor(t / seg + 1e-9).astype(int), 0, last)]
-        wd_old = sched[np.clip(np.ceil(t / seg - 1e-9).astype(int) - 1, 0, last)]
-        ttb = metrics.time_to_band(t, w, wd_new, self.scenario.band_rad_s, self.segment_starts_s)
+        out = metrics.frequency_metrics(tr["t"], tr["omega"], self.omega_schedule, self.scenario.segment_s,
+                                        self.scenario.band_rad_s, omega0=self.icpg_params.omega_ss)
         rc = self.reward_config
         return {
-            "time_to_band_s": ttb,
-            "success": metrics.success(ttb),
-            "steady_iae": metrics.integral_abs_error(t, w, wd_old),
+            **out,
             "safety_violations": metrics.safety_violations(tr["omega"], tr["rho"], (rc.omega_min, rc.omega_max),
                                                            (rc.rho_min, rc.rho_max)),
             "amplification": metrics.amplification(tr["energy"], tr["e_eff"]),

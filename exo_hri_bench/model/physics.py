@@ -53,6 +53,19 @@ class _Indices:
         self.cuffs = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"cuff_{n}") for n in names])
         self.cuff_sites = np.array([[m.wrap_objid[m.tendon_adr[t]], m.wrap_objid[m.tendon_adr[t] + 1]]
                                     for t in self.cuffs])
+        self.cuff_stiffness = np.array(m.tendon_stiffness[self.cuffs])
+        self.cuff_damping = np.array(m.tendon_damping[self.cuffs])
+        # Where each (cuff, exo joint) entry of the sparse tendon Jacobian sits in data.ten_J (MuJoCo 4
+        # keeps the sparsity structure in the model, so these addresses are fixed); -1 = structural 0.
+        self.cuff_jac = None
+        if hasattr(m, "ten_J_rownnz"):
+            self.cuff_jac = np.full((len(self.cuffs), len(self.exo_dof)), -1)
+            for c, t in enumerate(self.cuffs):
+                adr, nnz = m.ten_J_rowadr[t], m.ten_J_rownnz[t]
+                cols = list(m.ten_J_colind[adr:adr + nnz])
+                for j, dof in enumerate(self.exo_dof):
+                    if dof in cols:
+                        self.cuff_jac[c, j] = adr + cols.index(dof)
         self.belt = aid("belt")
         self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, HUMAN_PREFIX + "pelvis")
         self.root_qpos = {}
@@ -67,6 +80,16 @@ class ExoHRIPhysics(dm_mujoco.Physics):
     """Physics of the human + Indego scene with named accessors (SI units, radians)."""
 
     scene_config = None
+
+    def rebuild(self, cfg) -> None:
+        """Recompile in place for another :class:`~exo_hri_bench.model.scene.SceneConfig` (e.g. the next
+        cohort user's body); every cached index is looked up again."""
+        from exo_hri_bench.model.scene import build_scene
+
+        root = build_scene(cfg)
+        self.reload_from_xml_string(root.to_xml_string(), assets=root.get_assets())
+        self.__dict__.pop("indices", None)
+        self.scene_config = cfg
 
     @functools.cached_property
     def indices(self) -> _Indices:
@@ -194,7 +217,17 @@ class ExoHRIPhysics(dm_mujoco.Physics):
 
     def interaction_torques(self) -> np.ndarray:
         """Ground-truth interaction torque on the exo joints (N·m): the sum over all cuffs."""
-        return sum(self.cuff_exo_torque(n) for n in self.indices.cuff_names)
+        idx = self.indices
+        if idx.cuff_jac is None:
+            return sum(self.cuff_exo_torque(n) for n in idx.cuff_names)
+        d = self.data.ptr
+        tension = -idx.cuff_stiffness * d.ten_length[idx.cuffs] - idx.cuff_damping * d.ten_velocity[idx.cuffs]
+        return tension @ self.cuff_jacobian(d.ten_J)
+
+    def cuff_jacobian(self, ten_j: np.ndarray) -> np.ndarray:
+        """(cuffs, exo joints) block of ∂L/∂q from a copy of ``data.ten_J`` (MuJoCo ≥ 4 layout)."""
+        jac = self.indices.cuff_jac
+        return np.where(jac >= 0, np.asarray(ten_j)[..., jac], 0.0)
 
     def _ten_jac(self, t: int) -> np.ndarray:
         """Row ``t`` of the tendon Jacobian ∂L/∂q. MuJoCo 4 stores it sparse, its structure in the

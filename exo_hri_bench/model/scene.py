@@ -143,12 +143,13 @@ def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
     return world
 
 
-def make_physics(cfg: SceneConfig | None = None):
-    """Compile the scene into an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics`."""
+def make_physics(cfg: SceneConfig | None = None, physics_class=None):
+    """Compile the scene into an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics` (or the subclass
+    ``physics_class``)."""
     from exo_hri_bench.model.physics import ExoHRIPhysics
 
     root = build_scene(cfg)
-    physics = ExoHRIPhysics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    physics = (physics_class or ExoHRIPhysics).from_xml_string(root.to_xml_string(), assets=root.get_assets())
     physics.scene_config = cfg or SceneConfig()
     return physics
 

@@ -1,0 +1,260 @@
+"""The device loop of one episode: iCPG → joint references → PD servos, the user in the plant, and the
+HRI energy from the estimator — everything between two agent decisions.
+
+Per sensor sample (200 Hz by default, one physics step of 5 ms):
+
+1. the iCPG advances one step with the E_eff the agent set (held for the agent period, 10 Hz) and
+   its Fourier references become the four motors' position commands (``ExoDevice.write``);
+2. the plant advances: the user perceives the cadence (delayed), decides, solves for muscle
+   excitations at 100 Hz, and MuJoCo steps with the native PD position servos (torque-limited);
+3. the controller reads the sample (``ExoDevice.read``) and the Pinocchio estimator turns it into
+   τ̂_HRI and the energy E(t) (eq. 3) — or, as an option, the simulator's ground truth does.
+
+The controller touches the plant only through :class:`~exo_hri_bench.interface.ExoDevice`, so the
+same loop runs on a device. Ground truth (cuff torques, muscle states) is read only to score.
+
+A *warm-up* walk (the relaxed user at Ω, ``warmup_s``) precedes every episode, so t = 0 finds a
+steady gait; E and the energy baseline restart at 0 there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from exo_hri_bench import metrics
+from exo_hri_bench.cpg import ICPG, ICPGParams
+from exo_hri_bench.dynamics import ExoDynamics
+from exo_hri_bench.energy import StepDetector
+from exo_hri_bench.estimator import InverseDynamicsEstimator
+from exo_hri_bench.interface import SimulatedExo
+from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
+from exo_hri_bench.profile import UserProfile
+from exo_hri_bench.rewards import RewardConfig
+from exo_hri_bench.sensors import SensorConfig, SensorModel
+from exo_hri_bench.user import InteractingUser
+from exo_hri_bench.validation import ConfigError, require_nonnegative
+
+ENERGY_SOURCES = ("estimator", "ground_truth")
+SENSOR_MODELS = ("realistic", "noise_free")
+#: Agent period (s): the paper's 10 Hz.
+AGENT_DT_S = 0.1
+
+#: Per-sample channels of the episode record (:meth:`ClosedLoop.record`); arrays are (n, width).
+RECORD_CHANNELS: dict[str, int] = {
+    "t": 1, "omega": 1, "omega_desired": 1, "rho": 1, "omega_ddot": 1, "energy": 1, "energy_true": 1,
+    "e_eff": 1, "user_pushing": 1, "activation_sq": 1, "human_power": 6, "exo_q": 4, "exo_q_ref": 4,
+    "tau_hri_true": 4, "tau_hri_est": 4,
+}
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """How the device loop runs. ``sensors`` picks the noise model of :class:`SensorConfig`."""
+
+    sensors: str = "realistic"
+    sensor_rate_hz: float = 200.0
+    energy_source: str = "estimator"
+    warmup_s: float = 2.0
+    icpg: ICPGParams = field(default_factory=ICPGParams)
+
+    def __post_init__(self) -> None:
+        if self.sensors not in SENSOR_MODELS:
+            raise ConfigError(f"LoopConfig.sensors must be one of {SENSOR_MODELS} (got {self.sensors!r})")
+        if self.energy_source not in ENERGY_SOURCES:
+            raise ConfigError(f"LoopConfig.energy_source must be one of {ENERGY_SOURCES} "
+                              f"(got {self.energy_source!r})")
+        require_nonnegative(self, "warmup_s")
+        if not isinstance(self.icpg, ICPGParams):
+            raise ConfigError("LoopConfig.icpg must be an ICPGParams")
+
+    def sensor_config(self) -> SensorConfig:
+        make = SensorConfig.realistic if self.sensors == "realistic" else SensorConfig.noise_free
+        return make(rate_hz=self.sensor_rate_hz)
+
+
+class PhysicsDiverged(RuntimeError):
+    """The simulation produced a MuJoCo warning or a non-finite state."""
+
+
+class ClosedLoop:
+    """Controller + plant for episodes of one user on one compiled physics."""
+
+    def __init__(self, physics, profile: UserProfile, config: LoopConfig, reward: RewardConfig) -> None:
+        self.physics, self.profile, self.config = physics, profile, config
+        sens = config.sensor_config()
+        dt_phys = float(physics.model.opt.timestep)
+        self.dt = sens.dt
+        if round(self.dt / dt_phys) < 1 or abs(round(self.dt / dt_phys) * dt_phys - self.dt) > 1e-9:
+            raise ConfigError(f"sensor period {self.dt} s must be a whole number of physics steps ({dt_phys} s)")
+        self.ticks_per_agent_step = round(AGENT_DT_S / self.dt)
+        if abs(self.ticks_per_agent_step * self.dt - AGENT_DT_S) > 1e-9:
+            raise ConfigError(f"sensor period {self.dt} s must divide the agent period {AGENT_DT_S} s")
+        self._sensor_config = sens
+        self._sensor_model = SensorModel(sens, np.random.default_rng(0))
+        self.exo = SimulatedExo(physics, self._sensor_model)
+        floating = physics.scene_config.mode == "treadmill"
+        self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
+        self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
+        self.user = InteractingUser(physics, profile.interaction(), profile.band_rad_s)
+        self.reward_config = reward
+        self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
+        idx = physics.indices
+        self._human_dof, self._muscle_act, self._exo_qpos = idx.human_dof, idx.muscle_act, idx.exo_qpos
+        self._leg_length = profile.body.hip_height_m
+        self._m, self._d = physics.model.ptr, physics.data.ptr
+
+    # ------------------------------------------------------------------------------- episode
+    def reset(self, schedule: tuple[float, ...], segment_s: float, rng: np.random.Generator) -> None:
+        """Start an episode: pose on the gait, seed sensor noise and user from ``rng``, warm up."""
+        self.schedule, self.segment_s = tuple(schedule), float(segment_s)
+        self.n_ticks = round(segment_s * len(schedule) / self.dt)
+        self._sensor_model.rng = np.random.default_rng(rng.integers(2**63))
+        ph = self.physics
+        mujoco.mj_resetData(self._m, self._d)
+        self.cpg.reset()
+        q = fourier_to_exo_targets(self.cpg.joint_references())
+        v = fourier_to_exo_targets(self.cpg.joint_reference_velocities())
+        idx = ph.indices
+        d = self._d
+        d.qpos[idx.exo_qpos], d.qvel[idx.exo_dof] = q, v
+        # human hips and knees on the exo's (cuffs at rest), ankles neutral; order HUMAN_JOINT_ORDER
+        d.qpos[idx.human_qpos[[0, 1, 3, 4]]] = q[[0, 2, 1, 3]]
+        d.qvel[idx.human_dof[[0, 1, 3, 4]]] = v[[0, 2, 1, 3]]
+        ph.set_exo_targets(q)
+        mujoco.mj_forward(self._m, d)
+        self.exo = SimulatedExo(ph, self._sensor_model)
+        self.estimator.reset()
+        self.user.reset(self.cpg.state.omega, rng)
+        self.physics_error: str | None = None
+        self.tick = 0
+        self._e_est_raw = self._e_true_raw = 0.0
+        self._p_true_last = np.zeros(4)
+        self._rec = None
+        for _ in range(round(self.config.warmup_s / AGENT_DT_S)):
+            self._period(0.0, None)  # relaxed: the user wants what they get
+        self._e_base, self._e_true_base = self._e_est_raw, self._e_true_raw
+        self.energy, self.energy_true = 0.0, 0.0
+        self._jump.reset(0.0)
+        self.tau_est = np.zeros(4)
+        self._omega0 = self.cpg.state.omega
+        self._rec = {k: np.zeros((self.n_ticks, w)) for k, w in RECORD_CHANNELS.items()}
+        self.tick = 0
+
+    def desired_frequency(self, tick: int | None = None) -> float:
+        """ω_d (hidden from the agent) at a tick of the episode."""
+        k = self.tick if tick is None else tick
+        seg = min(int(k * self.dt / self.segment_s + 1e-9), len(self.schedule) - 1)
+        return float(self.schedule[seg])
+
+    @property
+    def time_s(self) -> float:
+        return self.tick * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.tick >= self.n_ticks or self.physics_error is not None
+
+    def run_agent_period(self, e_eff: float) -> None:
+        """Hold ``e_eff`` (J) for one agent period; stops early if the physics diverges."""
+        if not math.isfinite(e_eff):
+            raise ValueError(f"E_eff must be finite (got {e_eff!r})")
+        if self.done:
+            return
+        try:
+            self._period(e_eff, self.desired_frequency())
+        except PhysicsDiverged as exc:
+            self.physics_error = str(exc)
+
+    # ----------------------------------------------------------------------------- one period
+    def _period(self, e_eff: float, omega_d: float | None) -> None:
+        """One agent period of the device loop (``omega_d=None``: the relaxed warm-up user)."""
+        n = self.ticks_per_agent_step
+        if self._rec is not None:
+            n = min(n, self.n_ticks - self.tick)
+            if self.desired_frequency(self.tick + n - 1) != omega_d:  # periods never straddle a change
+                raise ConfigError("segment_s must be a whole number of agent periods")
+        cpg, user, d = self.cpg, self.user, self._d
+        s = cpg.state
+        self.physics.set_belt_speed(walking_speed(self._leg_length, s.omega, s.rho))
+        roll = cpg.rollout(e_eff, n)
+        q_ref = fourier_to_exo_targets(cpg.joint_references(roll["phase"], roll["rho"]))
+        omega = roll["omega"]
+        act, qfrc, qvel = np.empty((n, self._m.na)), np.empty((n, self._m.nv)), np.empty((n, self._m.nv))
+        pushing = np.empty(n)
+        warnings_before = int(d.warning.number.sum())
+
+        def plant_step(i: int) -> None:
+            w = float(omega[i])
+            user.control(w, w if omega_d is None else omega_d)
+            act[i], qfrc[i], qvel[i], pushing[i] = d.act, d.qfrc_actuator, d.qvel, user.pushing
+
+        self.exo.advance_block(n, plant_step, q_ref)
+        if int(d.warning.number.sum()) > warnings_before or not np.isfinite(d.qacc).all():
+            bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
+            raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
+        t, values = self.exo.read_block()
+        tau_est, _, energy = self.estimator.update_block(t, values)
+        tau_true, v_true = self.exo.ground_truth_block()
+        p_true = np.sum(tau_true * v_true, axis=1)
+        prev = np.concatenate([[self._p_true_last.sum()], p_true[:-1]])
+        e_true = self._e_true_raw + np.cumsum(0.5 * (p_true + prev) * self.dt)
+        e_est = energy.sum(axis=1)
+        self._p_true_last = tau_true[-1] * v_true[-1]
+        self._e_est_raw, self._e_true_raw = float(e_est[-1]), float(e_true[-1])
+        if self._rec is None:
+            return
+        e_est, e_true = e_est - self._e_base, e_true - self._e_true_base
+        used = e_est if self.config.energy_source == "estimator" else e_true
+        for e in used:
+            self._jump.update(float(e))
+        self.energy, self.energy_true, self.tau_est = float(e_est[-1]), float(e_true[-1]), tau_est[-1]
+        k, r, hd = slice(self.tick, self.tick + n), self._rec, self._human_dof
+        r["t"][k, 0] = (np.arange(self.tick, self.tick + n) + 1) * self.dt
+        r["omega"][k, 0], r["omega_desired"][k, 0] = omega, omega_d
+        r["rho"][k, 0], r["omega_ddot"][k, 0] = roll["rho"], roll["omega_ddot"]
+        r["energy"][k, 0], r["energy_true"][k, 0], r["e_eff"][k, 0] = e_est, e_true, e_eff
+        r["user_pushing"][k, 0] = pushing
+        r["activation_sq"][k, 0] = np.sum(act[:, self._muscle_act] ** 2, axis=1)
+        r["human_power"][k] = qfrc[:, hd] * qvel[:, hd]
+        r["exo_q"][k] = self.exo.true_joint_angles_block()
+        r["exo_q_ref"][k] = q_ref
+        r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est
+        self.tick += n
+
+    @property
+    def energy_used(self) -> float:
+        """E as the controller sees it: the estimate, or the ground truth when configured."""
+        return self.energy if self.config.energy_source == "estimator" else self.energy_true
+
+    @property
+    def jump(self) -> float:
+        return self._jump.jump
+
+    # --------------------------------------------------------------------------- the record
+    def record(self) -> dict[str, np.ndarray]:
+        """The episode so far at the sensor rate (channels :data:`RECORD_CHANNELS`; 1-wide flattened)."""
+        return {k: (v[: self.tick, 0] if v.shape[1] == 1 else v[: self.tick]) for k, v in self._rec.items()}
+
+    def episode_metrics(self) -> dict:
+        """The benchmark's metrics (:mod:`exo_hri_bench.metrics`) over the episode so far."""
+        r, rc = self.record(), self.reward_config
+        out = metrics.frequency_metrics(r["t"], r["omega"], self.schedule, self.segment_s, self.profile.band_rad_s,
+                                        omega0=self._omega0)
+        out.update({
+            "user_effort_activation": metrics.user_effort(r["t"], r["activation_sq"]) if len(r["t"]) > 1 else 0.0,
+            "user_effort_work_j": metrics.absolute_work(r["t"], r["human_power"]) if len(r["t"]) > 1 else 0.0,
+            "interaction_jumps": metrics.interaction_jumps(r["user_pushing"] != 0),
+            "peak_interaction_torque_nm": metrics.peak_abs(r["tau_hri_true"]),
+            "safety_violations": metrics.safety_violations(r["omega"], r["rho"], (rc.omega_min, rc.omega_max),
+                                                           (rc.rho_min, rc.rho_max)),
+            "smoothness_rms_omega_ddot": metrics.rms(r["omega_ddot"]),
+            "tracking_error_deg": metrics.tracking_error_deg(r["exo_q_ref"], r["exo_q"]),
+            "amplification": metrics.amplification(r["energy"], r["e_eff"]),
+            "energy_estimation_error_j": float(abs(r["energy"][-1] - r["energy_true"][-1])) if len(r["t"]) else 0.0,
+            "physics_error": self.physics_error,
+        })
+        return out

@@ -1,0 +1,199 @@
+"""Who wears the exo: a typed user profile, and cohorts drawn from documented distributions.
+
+A :class:`UserProfile` is everything the simulated user is: their body (anthropometry and muscle
+strength, :class:`~exo_hri_bench.model.anthropometry.UserConfig`), how hard they push, how fast they
+react, how much cadence error they accept, when they act, and whether they tire. The hidden desired
+gait is *not* part of the profile: it is the task's schedule.
+
+A :class:`UserDistribution` draws profiles from per-field distributions written as data (``tasks/``):
+a number (fixed), ``{"uniform": [a, b]}``, ``{"normal": [mean, sd], "clip": [lo, hi]}``,
+``{"lognormal": [median, sigma], "clip": [lo, hi]}`` or ``{"choice": [...], "p": [...]}``. Every draw
+comes from the generator it is given, in a fixed field order, so a seed fixes the cohort.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench.fatigue import FatigueConfig
+from exo_hri_bench.model.anthropometry import MUSCLE_GROUPS, GroupStrength, UserConfig
+from exo_hri_bench.user import InteractionConfig
+from exo_hri_bench.validation import (
+    ConfigError,
+    from_dict,
+    replace_checked,
+    require_nonnegative,
+    require_positive,
+)
+
+
+@dataclass(frozen=True)
+class UserProfile:
+    """A simulated user. Values other than the body's are **assumptions** (no public source gives a
+    person's interaction pulses); the paper's user pushes in pulses (Sec. IV-A), hence the timing."""
+
+    body: UserConfig = field(default_factory=UserConfig)
+    #: Torque asked of each hip and knee while pushing (N·m), before the muscles limit it.
+    effort_nm: float = 20.0
+    #: Delay with which the user perceives the exo's cadence (s).
+    reaction_delay_s: float = 0.3
+    #: Half width of the cadence error the user accepts without acting (rad/s).
+    band_rad_s: float = 0.05
+    pulse_period_s: float = 0.5
+    pulse_duration_s: float = 0.2
+    #: Neural delay between the redundancy solve and the muscles (s).
+    neural_delay_s: float = 0.02
+    #: λ of the redundancy solve (activation effort against torque error).
+    effort_weight: float = 1e-2
+    #: Muscle fatigue (3CC-r); ``None`` for a user who never tires.
+    fatigue: FatigueConfig | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.body, UserConfig):
+            raise ConfigError("UserProfile.body must be a UserConfig")
+        if self.fatigue is not None and not isinstance(self.fatigue, FatigueConfig):
+            raise ConfigError("UserProfile.fatigue must be a FatigueConfig or None")
+        require_positive(self, "band_rad_s", "pulse_period_s", "pulse_duration_s")
+        require_nonnegative(self, "effort_nm", "reaction_delay_s", "neural_delay_s", "effort_weight")
+        if self.pulse_duration_s > self.pulse_period_s:
+            raise ConfigError(f"UserProfile.pulse_duration_s ({self.pulse_duration_s}) must be <= "
+                              f"pulse_period_s ({self.pulse_period_s})")
+
+    def interaction(self) -> InteractionConfig:
+        """The :class:`~exo_hri_bench.user.InteractingUser` settings of this profile."""
+        return InteractionConfig(
+            assist_torque_nm=self.effort_nm, pulse_period_s=self.pulse_period_s,
+            pulse_duration_s=self.pulse_duration_s, reaction_delay_s=self.reaction_delay_s,
+            neural_delay_s=self.neural_delay_s, effort_weight=self.effort_weight, fatigue=self.fatigue)
+
+    def replace(self, **changes: Any) -> UserProfile:
+        return replace_checked(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "UserProfile") -> UserProfile:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{source}: expected a mapping, got {type(data).__name__}")
+        d = dict(data)
+        if "body" in d:
+            if not isinstance(d["body"], Mapping):
+                raise ConfigError(f"{source}: field 'body' must be a mapping")
+            body = dict(d["body"])
+            if "groups" in body:
+                body["groups"] = from_dict(GroupStrength, body["groups"], source=f"{source} body.groups")
+            d["body"] = from_dict(UserConfig, body, source=f"{source} body")
+        if d.get("fatigue") is not None:
+            d["fatigue"] = from_dict(FatigueConfig, d["fatigue"], source=f"{source} fatigue")
+        return from_dict(cls, d, source=source)
+
+
+# --------------------------------------------------------------------------------- distributions
+_BODY_FIELDS = ("height_m", "bmi", "sex", "strength")
+_PROFILE_FIELDS = ("effort_nm", "reaction_delay_s", "band_rad_s")
+
+
+def _check_spec(name: str, spec: Any, source: str) -> None:
+    where = f"{source}: field {name!r}"
+    if isinstance(spec, bool) or not isinstance(spec, int | float | str | Mapping):
+        raise ConfigError(f"{where} must be a number, a string or a distribution mapping (got {spec!r})")
+    if isinstance(spec, int | float) and not math.isfinite(spec):
+        raise ConfigError(f"{where} must be finite (got {spec!r})")
+    if not isinstance(spec, Mapping):
+        return
+    kinds = [k for k in ("uniform", "normal", "lognormal", "choice") if k in spec]
+    extra = sorted(set(spec) - {"uniform", "normal", "lognormal", "choice", "clip", "p"})
+    if len(kinds) != 1 or extra:
+        raise ConfigError(f"{where} needs exactly one of uniform/normal/lognormal/choice (got keys {sorted(spec)})")
+    kind = kinds[0]
+    args = spec[kind]
+    if kind == "choice":
+        if not isinstance(args, list) or not args:
+            raise ConfigError(f"{where}: choice needs a non-empty list")
+        p = spec.get("p")
+        if p is not None and (len(p) != len(args) or abs(sum(p) - 1.0) > 1e-9 or min(p) < 0):
+            raise ConfigError(f"{where}: p must be {len(args)} non-negative numbers summing to 1")
+        return
+    if not (isinstance(args, list) and len(args) == 2 and all(isinstance(a, int | float) for a in args)):
+        raise ConfigError(f"{where}: {kind} needs two numbers")
+    if kind == "uniform" and not args[0] <= args[1]:
+        raise ConfigError(f"{where}: uniform needs low <= high (got {args})")
+    if kind in ("normal", "lognormal") and args[1] < 0:
+        raise ConfigError(f"{where}: {kind} needs a non-negative spread (got {args[1]})")
+    if kind == "lognormal" and args[0] <= 0:
+        raise ConfigError(f"{where}: lognormal needs a positive median (got {args[0]})")
+    clip = spec.get("clip")
+    if clip is not None and not (isinstance(clip, list) and len(clip) == 2 and clip[0] <= clip[1]):
+        raise ConfigError(f"{where}: clip must be [low, high] with low <= high (got {clip!r})")
+
+
+def _draw(spec: Any, rng: np.random.Generator) -> Any:
+    if not isinstance(spec, Mapping):
+        return spec
+    if "choice" in spec:
+        return spec["choice"][int(rng.choice(len(spec["choice"]), p=spec.get("p")))]
+    if "uniform" in spec:
+        x = rng.uniform(*spec["uniform"])
+    elif "normal" in spec:
+        x = rng.normal(*spec["normal"])
+    else:
+        median, sigma = spec["lognormal"]
+        x = median * math.exp(sigma * rng.standard_normal())
+    if "clip" in spec:
+        x = min(max(x, spec["clip"][0]), spec["clip"][1])
+    return float(x)
+
+
+@dataclass(frozen=True)
+class UserDistribution:
+    """Per-field distributions of a cohort. Body mass is drawn through the body-mass index
+    (mass = BMI × height², kept within the model's 35–150 kg); per-group strength factors multiply the
+    global strength. Fields not listed keep :class:`UserProfile`'s defaults (``base``)."""
+
+    fields: Mapping[str, Any]
+    groups: Mapping[str, Any] = field(default_factory=dict)
+    base: UserProfile = field(default_factory=UserProfile)
+
+    def __post_init__(self) -> None:
+        src = "UserDistribution"
+        unknown = sorted(set(self.fields) - set(_BODY_FIELDS + _PROFILE_FIELDS))
+        if unknown:
+            raise ConfigError(f"{src}: unknown field(s) {unknown}; valid: {sorted(_BODY_FIELDS + _PROFILE_FIELDS)}")
+        bad_groups = sorted(set(self.groups) - set(MUSCLE_GROUPS))
+        if bad_groups:
+            raise ConfigError(f"{src}: unknown muscle group(s) {bad_groups}; valid: {list(MUSCLE_GROUPS)}")
+        for name, spec in {**self.fields, **self.groups}.items():
+            _check_spec(name, spec, src)
+
+    def sample(self, rng: np.random.Generator) -> UserProfile:
+        """One user; the draws follow a fixed field order so the same generator state gives the same user."""
+        f, b = self.fields, self.base.body
+        height = float(_draw(f.get("height_m", b.height_m), rng))
+        bmi = _draw(f.get("bmi", b.mass_kg / b.height_m**2), rng)
+        sex = _draw(f.get("sex", b.sex), rng)
+        strength = float(_draw(f.get("strength", b.strength), rng))
+        groups = GroupStrength(**{g: float(_draw(self.groups[g], rng)) for g in MUSCLE_GROUPS if g in self.groups})
+        mass = min(max(float(bmi) * height**2, 35.0), 150.0)
+        body = UserConfig(height_m=round(height, 4), mass_kg=round(mass, 2), sex=sex,
+                          strength=round(strength, 4), groups=groups)
+        extra = {k: round(float(_draw(f[k], rng)), 4) for k in _PROFILE_FIELDS if k in f}
+        return self.base.replace(body=body, **extra)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "users") -> UserDistribution:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{source}: expected a mapping")
+        d = dict(data)
+        base = UserProfile.from_dict(d.pop("base", {}), source=f"{source} base")
+        groups = d.pop("groups", {})
+        try:
+            return cls(fields=d, groups=groups, base=base)
+        except ConfigError as exc:
+            raise ConfigError(str(exc).replace("UserDistribution", source, 1)) from exc

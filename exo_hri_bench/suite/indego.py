@@ -1,0 +1,249 @@
+"""Domain ``indego``: a muscle-actuated user in an iCPG-driven Indego on a treadmill (dm_control).
+
+Three pieces, as in dm_control's suite: :class:`Physics` (the scene's named accessors), :class:`IndegoTask`
+(the simulated user, the device loop, observations and reward) and factories per task, built from the
+data files in ``tasks/indego/``. An agent step is the paper's 10 Hz decision: the agent sets E_eff and
+the device loop (:mod:`exo_hri_bench.closed_loop`) runs 20 sensor periods of 5 ms with it.
+
+dm_control's ``Environment.step`` would step the physics itself after ``before_step``; here the plant
+must be stepped by the device loop (user and sensors between physics steps), so
+:class:`IndegoEnvironment` asks the task to advance instead. Everything else — time limit,
+observations, ``TimeStep`` — is dm_control's.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import dm_env
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from exo_hri_bench.closed_loop import AGENT_DT_S, ClosedLoop, LoopConfig
+from exo_hri_bench.energy import MovingAverage
+from exo_hri_bench.model.physics import ExoHRIPhysics
+from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.profile import UserProfile
+from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+from exo_hri_bench.taskspec import SPLITS, TaskSpec, load_task
+from exo_hri_bench.validation import ConfigError
+
+ACTION_MODES = ("energy", "gain")
+OBSERVATION_MODES = ("paper", "extended")
+#: Window of E_avg and ω_avg (s): the paper's 10 s.
+AVERAGE_WINDOW_S = 10.0
+#: Default E_eff scale of the ``energy`` action (J): a ∈ [−1, 1] ↔ E_eff ∈ [−250, 250] J, which spans
+#: ω from Ω − 1.8 to the barrier (ψ_ω = 0.0072 rad/s per J).
+E_EFF_MAX_J = 250.0
+GAIN_MAX = 100.0
+
+#: Observation keys and widths per mode (the Gymnasium env flattens them in this order).
+OBSERVATION_KEYS: dict[str, tuple[tuple[str, int], ...]] = {
+    "paper": (("energy", 1), ("energy_avg", 1), ("omega", 1), ("omega_avg", 1)),
+}
+OBSERVATION_KEYS["extended"] = OBSERVATION_KEYS["paper"] + (
+    ("exo_joint_angles", 4), ("exo_joint_velocities", 4), ("cpg_phase", 2), ("rho", 1), ("tau_hri", 4),
+)
+
+
+class Physics(ExoHRIPhysics):
+    """The human + Indego scene (named accessors of :class:`ExoHRIPhysics`)."""
+
+
+class IndegoTask(base.Task):
+    """The iCPG personalization task of one :class:`~exo_hri_bench.taskspec.TaskSpec`.
+
+    ``split`` picks the training users and schedules or the evaluation ones (held-out users for
+    cohorts; the paper's test schedules). ``user_index`` fixes a held-out user (evaluation only).
+    ``random`` seeds the task's one generator (an int, or a ``numpy.random.Generator``).
+    """
+
+    def __init__(self, spec: TaskSpec, split: str = "train", action_mode: str = "energy",
+                 observation_mode: str = "paper", loop: LoopConfig | None = None,
+                 reward: RewardConfig | None = None, e_eff_max_j: float = E_EFF_MAX_J, gain_max: float = GAIN_MAX,
+                 user_index: int | None = None, random=None) -> None:
+        if split not in SPLITS:
+            raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
+        if action_mode not in ACTION_MODES:
+            raise ConfigError(f"action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
+        if observation_mode not in OBSERVATION_MODES:
+            raise ConfigError(f"observation_mode must be one of {OBSERVATION_MODES} (got {observation_mode!r})")
+        if not (math.isfinite(e_eff_max_j) and e_eff_max_j > 0):
+            raise ConfigError(f"e_eff_max_j must be > 0 (got {e_eff_max_j!r})")
+        if not (math.isfinite(gain_max) and gain_max > 1):
+            raise ConfigError(f"gain_max must be > 1 (got {gain_max!r})")
+        if user_index is not None and (split != "test" or spec.users is None):
+            raise ConfigError("user_index selects a held-out user: only for split='test' of a cohort task")
+        super().__init__(random=None)
+        self.spec, self.split, self.action_mode, self.observation_mode = spec, split, action_mode, observation_mode
+        self.loop_config = loop or LoopConfig()
+        self.reward_config = reward or spec.reward_config()
+        self.e_eff_max_j, self.gain_max, self.user_index = float(e_eff_max_j), float(gain_max), user_index
+        self.seed(random)
+        self._loops: dict[UserProfile, ClosedLoop] = {}
+        self.loop: ClosedLoop | None = None
+        window = round(AVERAGE_WINDOW_S / AGENT_DT_S)
+        self._e_avg, self._w_avg = MovingAverage(window), MovingAverage(window)
+        self.e_eff = 0.0
+        self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
+
+    def seed(self, random=None) -> None:
+        """Re-seed the task's one generator (all episode randomness flows from it)."""
+        self.rng = random if isinstance(random, np.random.Generator) else np.random.default_rng(random)
+
+    # ------------------------------------------------------------------------------- episode
+    def initialize_episode(self, physics: Physics) -> None:
+        profile = self.spec.episode_user(self.split, self.rng, self.user_index)
+        if physics.scene_config is None or physics.scene_config.user != profile.body:
+            physics.rebuild(SceneConfig(user=profile.body))
+            self._loops.clear()  # compiled for the old body
+        if profile not in self._loops:
+            if len(self._loops) > 8:
+                self._loops.clear()
+            self._loops[profile] = ClosedLoop(physics, profile, self.loop_config, self.reward_config)
+        self.loop = self._loops[profile]
+        self.profile = profile
+        schedule = self.spec.schedule(self.split, self.rng, start=self.loop_config.icpg.omega_ss)
+        self.loop.reset(schedule, self.spec.segment_s, self.rng)
+        self._e_avg.reset(0.0)
+        self._w_avg.reset(self.loop.cpg.state.omega)
+        self.e_eff = 0.0
+        self.reward_terms = dict.fromkeys(TERM_NAMES, 0.0)
+
+    def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="e_eff" if self.action_mode == "energy" else
+                                  "log_gain")
+
+    def effective_energy(self, a: float) -> float:
+        """E_eff (J) for a normalized action ``a`` ∈ [−1, 1] in the task's action mode."""
+        if self.action_mode == "energy":
+            return a * self.e_eff_max_j
+        return (self.gain_max ** a) * self.loop.energy_used
+
+    def action_for_energy(self, e_eff_j: float) -> np.ndarray:
+        """The ``energy``-mode action for E_eff = ``e_eff_j`` (clipped to the box)."""
+        return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)])
+
+    def before_step(self, action, physics: Physics) -> None:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,):
+            raise ValueError(f"action must have shape (1,) (got {np.shape(action)})")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf ({action!r}): E_eff would be undefined")
+        self.e_eff = self.effective_energy(float(np.clip(a[0], -1.0, 1.0)))
+
+    def advance(self, physics: Physics) -> None:
+        """One agent period of the device loop with the E_eff of :meth:`before_step`."""
+        self.loop.run_agent_period(self.e_eff)
+
+    def after_step(self, physics: Physics) -> None:
+        lp, rc = self.loop, self.reward_config
+        s = lp.cpg.state
+        e = lp.energy_used
+        e_avg, w_avg = self._e_avg.update(e), self._w_avg.update(s.omega)
+        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc)
+
+    # -------------------------------------------------------------------------- observations
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        lp = self.loop
+        s = lp.cpg.state
+        obs = collections.OrderedDict(
+            energy=np.array([lp.energy_used]), energy_avg=np.array([self._e_avg.value]),
+            omega=np.array([s.omega]), omega_avg=np.array([self._w_avg.value]))
+        if self.observation_mode == "extended":
+            if lp.exo._block is not None:  # what the device senses: the last encoder sample
+                q = lp.exo.read_block()[1][-1, :4].copy()
+            else:
+                q = physics.exo_joint_angles()
+            phase = lp.cpg.gait_phase
+            obs["exo_joint_angles"] = q
+            obs["exo_joint_velocities"] = lp.estimator.joint_velocities
+            obs["cpg_phase"] = np.array([math.sin(phase), math.cos(phase)])
+            obs["rho"] = np.array([s.rho])
+            obs["tau_hri"] = np.array(lp.tau_est, dtype=float)
+        return obs
+
+    def get_reward(self, physics: Physics) -> float:
+        return total_reward(self.reward_terms)
+
+    def get_termination(self, physics: Physics):
+        # Never terminates: the harness means no fall. A diverged simulation truncates (discount 1).
+        return 1.0 if self.loop.physics_error is not None else None
+
+    # ------------------------------------------------------------------------------ metrics
+    def episode_metrics(self) -> dict:
+        return self.loop.episode_metrics()
+
+    def info(self) -> dict:
+        """Per-step diagnostics (hidden state included: for metrics and oracles, not for agents)."""
+        lp = self.loop
+        s = lp.cpg.state
+        return {
+            "time_s": lp.time_s, "omega": s.omega, "omega_desired": lp.desired_frequency(max(lp.tick - 1, 0)),
+            "rho": s.rho, "energy": lp.energy_used, "energy_estimated": lp.energy, "energy_true": lp.energy_true,
+            "e_eff": self.e_eff, "user_pushing": lp.user.pushing, "energy_jump": lp.jump,
+            "physics_error": lp.physics_error,
+            **{f"reward_{k}": v for k, v in self.reward_terms.items()},
+        }
+
+
+class IndegoEnvironment(control.Environment):
+    """dm_control ``Environment`` whose plant is advanced by the task's device loop."""
+
+    def step(self, action) -> dm_env.TimeStep:
+        if self._reset_next_step:
+            return self.reset()
+        self._task.before_step(action, self._physics)
+        self._task.advance(self._physics)
+        self._task.after_step(self._physics)
+        reward = self._task.get_reward(self._physics)
+        observation = self._task.get_observation(self._physics)
+        if self._flat_observation:
+            observation = control.flatten_observation(observation)
+        self._step_count += 1
+        discount = 1.0 if self._step_count >= self._step_limit else self._task.get_termination(self._physics)
+        if discount is not None or self._task.loop.done:
+            self._reset_next_step = True
+            return dm_env.TimeStep(dm_env.StepType.LAST, reward, 1.0, observation)
+        return dm_env.TimeStep(dm_env.StepType.MID, reward, 1.0, observation)
+
+
+def make(task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
+         ) -> IndegoEnvironment:
+    """The environment of task ``task_name`` (a file in ``tasks/indego/``)."""
+    spec = load_task(task_name)
+    task = IndegoTask(spec, **(task_kwargs or {}))
+    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    physics = make_physics(SceneConfig(user=profile.body), physics_class=Physics)
+    env_kwargs = dict(environment_kwargs or {})
+    env_kwargs.setdefault("time_limit", spec.duration_s)
+    return IndegoEnvironment(physics, task, control_timestep=AGENT_DT_S, **env_kwargs)
+
+
+def weak_muscle(**kwargs) -> IndegoEnvironment:
+    return make("weak_muscle", **kwargs)
+
+
+def strong_muscle(**kwargs) -> IndegoEnvironment:
+    return make("strong_muscle", **kwargs)
+
+
+def changing_intent(**kwargs) -> IndegoEnvironment:
+    return make("changing_intent", **kwargs)
+
+
+def fatigue(**kwargs) -> IndegoEnvironment:
+    return make("fatigue", **kwargs)
+
+
+def cohort(**kwargs) -> IndegoEnvironment:
+    return make("cohort", **kwargs)
+
+
+#: Task name → factory, tagged as dm_control's suite does.
+TASKS = {"weak_muscle": weak_muscle, "strong_muscle": strong_muscle, "changing_intent": changing_intent,
+         "fatigue": fatigue, "cohort": cohort}
+BENCHMARKING = ("weak_muscle", "strong_muscle", "changing_intent", "fatigue", "cohort")

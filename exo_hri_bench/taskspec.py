@@ -1,0 +1,198 @@
+"""Benchmark task definitions on physics: data files in ``tasks/indego/``, loaded and validated.
+
+A task file says who the users are (one :class:`~exo_hri_bench.profile.UserProfile`, or a
+:class:`~exo_hri_bench.profile.UserDistribution` for training plus a versioned file of held-out
+evaluation users), what they want (the hidden desired-frequency schedule: fixed train/test lists as in
+the paper, or random segments), and how long an episode lasts. Errors name the file and the field.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench.profile import UserDistribution, UserProfile
+from exo_hri_bench.rewards import RewardConfig
+from exo_hri_bench.validation import ConfigError, from_dict, replace_checked, require_positive
+
+SPLITS = ("train", "test")
+#: Gait frequencies a schedule may ask for (rad/s): inside the reward's safe range (rewards.py).
+FREQUENCY_RANGE = (1.0, 2.6)
+
+
+@dataclass(frozen=True)
+class RandomSchedule:
+    """Piecewise-constant ω_d: ``n_segments`` draws, uniform in [low, high], each at least
+    ``min_change`` away from the previous one (and from Ω for the first: the user must act)."""
+
+    n_segments: int = 3
+    low: float = 1.6
+    high: float = 2.3
+    min_change: float = 0.15
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_segments, int) or self.n_segments < 1:
+            raise ConfigError(f"RandomSchedule.n_segments must be an int >= 1 (got {self.n_segments!r})")
+        require_positive(self, "low", "high", "min_change")
+        if not FREQUENCY_RANGE[0] <= self.low < self.high <= FREQUENCY_RANGE[1]:
+            raise ConfigError(f"RandomSchedule needs {FREQUENCY_RANGE[0]} <= low < high <= {FREQUENCY_RANGE[1]}")
+        if self.min_change >= self.high - self.low:
+            raise ConfigError("RandomSchedule.min_change must be < high - low")
+
+    def draw(self, rng: np.random.Generator, start: float) -> tuple[float, ...]:
+        out, prev = [], start
+        for _ in range(self.n_segments):
+            while True:  # rejection sampling: accepted with probability > 0 by the check above
+                w = float(rng.uniform(self.low, self.high))
+                if abs(w - prev) >= self.min_change:
+                    break
+            out.append(round(w, 4))
+            prev = w
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One benchmark task. ``user`` or ``users`` is set; ``train_schedule``/``test_schedule`` or
+    ``random_schedule`` is set."""
+
+    name: str
+    version: int
+    description: str
+    segment_s: float
+    user: UserProfile | None = None
+    users: UserDistribution | None = None
+    heldout_users: tuple[UserProfile, ...] = ()
+    heldout_file: str = ""
+    train_schedule: tuple[float, ...] = ()
+    test_schedule: tuple[float, ...] = ()
+    random_schedule: RandomSchedule | None = None
+    #: RewardConfig overrides (rewards.py).
+    reward: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        require_positive(self, "segment_s")
+        if not isinstance(self.reward, Mapping):
+            raise ConfigError("TaskSpec.reward must be a mapping of RewardConfig fields")
+        self.reward_config()  # validates the overrides, naming the field
+        if (self.user is None) == (self.users is None):
+            raise ConfigError("TaskSpec needs exactly one of 'user' and 'users'")
+        if self.users is not None and not self.heldout_users:
+            raise ConfigError("TaskSpec with a user distribution needs 'heldout_file' of evaluation users")
+        fixed = bool(self.train_schedule) or bool(self.test_schedule)
+        if fixed == (self.random_schedule is not None):
+            raise ConfigError("TaskSpec needs either train_schedule and test_schedule, or random_schedule")
+        if fixed:
+            for key in ("train_schedule", "test_schedule"):
+                sched = getattr(self, key)
+                if not sched or not all(isinstance(w, int | float) and FREQUENCY_RANGE[0] <= w <= FREQUENCY_RANGE[1]
+                                        for w in sched):
+                    raise ConfigError(f"TaskSpec.{key} must be a non-empty list of frequencies in "
+                                      f"{list(FREQUENCY_RANGE)} rad/s (got {sched!r})")
+            if len(self.train_schedule) != len(self.test_schedule):
+                raise ConfigError("TaskSpec.train_schedule and test_schedule must have the same length")
+
+    def reward_config(self) -> RewardConfig:
+        """The reward constants of this task: the defaults with the file's overrides."""
+        return replace_checked(RewardConfig(), **self.reward)
+
+    @property
+    def n_segments(self) -> int:
+        return self.random_schedule.n_segments if self.random_schedule else len(self.train_schedule)
+
+    @property
+    def duration_s(self) -> float:
+        return self.segment_s * self.n_segments
+
+    def schedule(self, split: str, rng: np.random.Generator, start: float) -> tuple[float, ...]:
+        """ω_d per segment for an episode of ``split`` (random schedules draw from ``rng``)."""
+        if split not in SPLITS:
+            raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
+        if self.random_schedule is not None:
+            return self.random_schedule.draw(rng, start)
+        return self.train_schedule if split == "train" else self.test_schedule
+
+    def episode_user(self, split: str, rng: np.random.Generator, index: int | None = None) -> UserProfile:
+        """The user of an episode: the task's user, a draw from the training distribution, or
+        held-out user ``index`` (cycled by episode when ``None`` is given with a seeded draw)."""
+        if self.user is not None:
+            return self.user
+        if split == "train":
+            return self.users.sample(rng)
+        i = int(rng.integers(len(self.heldout_users))) if index is None else index
+        if not 0 <= i < len(self.heldout_users):
+            raise ConfigError(f"held-out user index {i} out of range (task {self.name!r} has "
+                              f"{len(self.heldout_users)})")
+        return self.heldout_users[i]
+
+
+def _read(name: str) -> str:
+    return resources.files("exo_hri_bench.tasks").joinpath("indego", name).read_text()
+
+
+def parse_task(text: str, source: str = "<string>", read=_read) -> TaskSpec:
+    """Parse and validate one task file; every error names ``source`` and the field."""
+    def fail(msg: str) -> ConfigError:
+        return ConfigError(msg if msg.startswith(source) else f"{source}: {msg}")
+
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise fail(f"not valid JSON ({exc})") from exc
+    if not isinstance(data, Mapping):
+        raise fail("expected a JSON object")
+    d = dict(data)
+    try:
+        if "user" in d:
+            d["user"] = UserProfile.from_dict(d["user"], source=f"{source} user")
+        if "users" in d:
+            d["users"] = UserDistribution.from_dict(d["users"], source=f"{source} users")
+        if "random_schedule" in d:
+            d["random_schedule"] = from_dict(RandomSchedule, d["random_schedule"], source=f"{source} random_schedule")
+        for key in ("train_schedule", "test_schedule"):
+            if key in d:
+                if not isinstance(d[key], list):
+                    raise fail(f"field {key!r} must be a list")
+                d[key] = tuple(d[key])
+        if "heldout_users" in d:
+            raise fail("held-out users belong in 'heldout_file', not inline")
+        if d.get("heldout_file"):
+            d["heldout_users"] = load_heldout(d["heldout_file"], read)
+        return from_dict(TaskSpec, d, source=source)
+    except ConfigError as exc:
+        raise fail(str(exc)) from exc
+
+
+def load_heldout(name: str, read=_read) -> tuple[UserProfile, ...]:
+    """A versioned file of held-out users: ``{"version": N, "users": [profile, ...]}``."""
+    src = f"tasks/indego/{name}"
+    try:
+        data = json.loads(read(name))
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{src}: held-out user file not found") from exc
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{src}: not valid JSON ({exc})") from exc
+    if not isinstance(data, Mapping) or not isinstance(data.get("users"), list) or not data["users"]:
+        raise ConfigError(f"{src}: needs a non-empty list 'users'")
+    return tuple(UserProfile.from_dict(u, source=f"{src} users[{i}]") for i, u in enumerate(data["users"]))
+
+
+TASK_FILES = {
+    "weak_muscle": "weak_muscle.json",
+    "strong_muscle": "strong_muscle.json",
+    "changing_intent": "changing_intent.json",
+    "fatigue": "fatigue.json",
+    "cohort": "cohort.json",
+}
+
+
+def load_task(name: str) -> TaskSpec:
+    """Load ``tasks/indego/<name>.json``."""
+    if name not in TASK_FILES:
+        raise ConfigError(f"unknown task {name!r}; valid: {sorted(TASK_FILES)}")
+    return parse_task(_read(TASK_FILES[name]), source=f"tasks/indego/{TASK_FILES[name]}")
