@@ -196,7 +196,8 @@ class InverseDynamicsEstimator:
             raise SensorFault(f"sensor time went backwards or repeated ({times[k]} -> {times[k + 1]})")
         if np.any(gaps > self.sensors.timeout_s):
             g = float(gaps[np.argmax(gaps > self.sensors.timeout_s)])
-            raise SensorFault(f"sensor gap of {g * 1e3:.1f} ms exceeds the {self.sensors.timeout_s * 1e3:.0f} ms timeout")
+            raise SensorFault(f"sensor gap of {g * 1e3:.1f} ms exceeds the "
+                              f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
         buf, ns, nv = self._buf, self._ns, self._nv
         out = np.empty((n, self._fused_step.shape[0]))
         for i in range(n):

@@ -3,9 +3,9 @@
 The user has a desired gait (the nominal gait at their own desired frequency, phase-locked to where
 they start) and asks for joint torques that pull their legs toward it (a PD law with an effort gain).
 Muscle excitations come from a muscle-redundancy solve at a physiological rate: bounded least
-squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]`` (:mod:`exo_hri_bench.redundancy`), with ``R`` the current moment arms and
-``F`` the muscles' active force capacity (F_max × strength), so a weak user truly cannot produce what
-a strong one can. Excitations reach the muscles after a neural delay.
+squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]`` (:mod:`exo_hri_bench.redundancy`), with
+``R`` the current moment arms and ``F`` the muscles' active force capacity (F_max × strength), so a
+weak user truly cannot produce what a strong one can. Excitations reach the muscles after a neural delay.
 """
 
 from __future__ import annotations
