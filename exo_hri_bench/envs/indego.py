@@ -1,0 +1,165 @@
+"""Gymnasium envs over the dm_control ``indego`` tasks (one core: :mod:`exo_hri_bench.suite.indego`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from exo_hri_bench.closed_loop import LoopConfig
+from exo_hri_bench.rewards import RewardConfig
+from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS
+
+#: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
+#: could leave them, and it ends the episode).
+_BOUNDS = {
+    "energy": (-1e6, 1e6), "energy_avg": (-1e6, 1e6), "omega": (0.0, 3.0), "omega_avg": (0.0, 3.0),
+    "exo_joint_angles": (-np.pi, np.pi), "exo_joint_velocities": (-100.0, 100.0), "cpg_phase": (-1.0, 1.0),
+    "rho": (0.0, 100.0), "tau_hri": (-1e4, 1e4),
+}
+
+
+class IndegoEnv(gym.Env):
+    """iCPG personalization on physics: a muscle-driven user walks in an Indego on a treadmill.
+
+    **Description.** The user (:class:`~exo_hri_bench.profile.UserProfile`) has a hidden desired gait
+    frequency ω_d that changes every segment (the task's schedule). Every ``pulse_period_s`` they
+    compare the cadence they perceive (delayed) with ω_d and, through their Hill-type muscles (a
+    muscle-redundancy solve at 100 Hz, so strength limits what they deliver), push along the motion
+    when the gait is too slow, resist when too fast, and relax inside their band. The exo follows the
+    iCPG's Fourier references with torque-limited PD servos at 200 Hz; the HRI energy E comes from the
+    Pinocchio inverse-dynamics estimator over noisy encoder and motor-current samples. The agent sets
+    E_eff, the energy that drives the iCPG, at 10 Hz.
+
+    **Tasks** (``task``): ``weak_muscle``, ``strong_muscle`` (the paper's scenarios and schedules),
+    ``changing_intent`` (random schedules), ``fatigue`` (120 s, 3CC-r fatigue), ``cohort`` (a new user
+    per episode; ``split="test"`` uses the held-out users). Definitions: ``tasks/indego/*.json``.
+
+    **Action** (``Box(-1, 1, (1,), float32)``), clipped to the box; NaN or ±inf raise ``ValueError``.
+
+    | mode | meaning |
+    |---|---|
+    | ``energy`` (default) | E_eff = a · ``e_eff_max_j`` (J); default 250 J |
+    | ``gain`` | E_eff = g · E with g = ``gain_max`` ** a (a = 0 is the ACPG, E_eff = E) |
+
+    **Observation** (``Box(float32)``; each value clipped to its bound):
+
+    | index | name | unit | mode |
+    |---|---|---|---|
+    | 0 | E, HRI energy since the episode start (eq. 3) | J | paper |
+    | 1 | E_avg, its 10 s moving average | J | paper |
+    | 2 | ω, iCPG gait frequency | rad/s | paper |
+    | 3 | ω_avg, its 10 s moving average | rad/s | paper |
+    | 4–7 | exo joint angles (encoders; L hip, R hip, L knee, R knee) | rad | extended |
+    | 8–11 | exo joint velocities (estimator's filter) | rad/s | extended |
+    | 12–13 | sin, cos of the iCPG gait phase | – | extended |
+    | 14 | ρ, iCPG amplitude | deg | extended |
+    | 15–18 | estimated τ_HRI per joint | N·m | extended |
+
+    **Reward.** Eq. (11)–(13) (:mod:`exo_hri_bench.rewards`) on the controller's E, at every agent step;
+    every term is in ``info`` as ``reward_<term>`` and they sum to the reward. The physics tasks raise
+    ε_E to 1 J (task files): estimated energy moves by more than the paper's 0.01 J in 50 ms without
+    any push.
+
+    **Starting state.** After a 2 s warm-up walk with the relaxed user at Ω (ω = 1.5 rad/s, ρ = A_ρ),
+    E = 0 and the averages at those values; sensor noise, pulse timing, random schedules and cohort
+    users come from the env's seeded generator.
+
+    **Episode end.** Never terminates (the harness keeps the user up); truncated after the task's
+    duration (30 s = 300 steps; fatigue 120 s; changing_intent 40 s) or when the simulation diverges
+    (``info["physics_error"]``). At the last step ``info["episode_metrics"]`` holds the metrics of
+    :mod:`exo_hri_bench.metrics`: time to band per segment, success, steady-state IAE, user effort (∫a²,
+    ∫|P|), interaction jumps, peak interaction torque, safety violations, smoothness, tracking error.
+
+    **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``
+    (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.closed_loop.LoopConfig`: sensors,
+    energy source ``"estimator"``/``"ground_truth"``), ``reward`` (:class:`RewardConfig`),
+    ``e_eff_max_j``, ``gain_max``, ``user_index`` (a held-out cohort user), ``render_mode``
+    (``"rgb_array"``), ``camera`` (``"side"``/``"front"``).
+
+    **Pickling.** A pickled env carries its arguments and generator state, not the simulator state:
+    the copy must be reset before stepping.
+
+    **Version history.** v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, task: str = "weak_muscle", split: str = "train", action_mode: str = "energy",
+                 observation_mode: str = "paper", loop: LoopConfig | None = None, reward: RewardConfig | None = None,
+                 e_eff_max_j: float = E_EFF_MAX_J, gain_max: float = GAIN_MAX, user_index: int | None = None,
+                 render_mode: str | None = None, camera: str = "side", width: int = 480, height: int = 360) -> None:
+        from exo_hri_bench import suite
+
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} (got {render_mode!r})")
+        self._args = dict(task=task, split=split, action_mode=action_mode, observation_mode=observation_mode,
+                          loop=loop, reward=reward, e_eff_max_j=e_eff_max_j, gain_max=gain_max,
+                          user_index=user_index, render_mode=render_mode, camera=camera, width=width, height=height)
+        task_kwargs = dict(split=split, action_mode=action_mode, observation_mode=observation_mode, loop=loop,
+                           reward=reward, e_eff_max_j=e_eff_max_j, gain_max=gain_max, user_index=user_index)
+        self._env = suite.load("indego", task, task_kwargs=task_kwargs)
+        self.task = self._env.task
+        self.render_mode, self.camera, self.width, self.height = render_mode, camera, width, height
+        self._keys = OBSERVATION_KEYS[observation_mode]
+        low = np.concatenate([[_BOUNDS[k][0]] * w for k, w in self._keys]).astype(np.float32)
+        high = np.concatenate([[_BOUNDS[k][1]] * w for k, w in self._keys]).astype(np.float32)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.max_episode_steps = round(self.task.spec.duration_s / 0.1)
+        self._seeded = False
+
+    @property
+    def physics(self):
+        return self._env.physics
+
+    def _flatten(self, obs) -> np.ndarray:
+        flat = np.concatenate([np.asarray(obs[k], float).ravel() for k, _ in self._keys]).astype(np.float32)
+        return np.clip(flat, self.observation_space.low, self.observation_space.high)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None or not self._seeded:
+            self.task.seed(self.np_random)  # one generator: the env's
+            self._seeded = True
+        if options and "user_index" in options:
+            self.task.user_index = options["user_index"]
+        ts = self._env.reset()
+        info = self.task.info()
+        info["user"] = self.task.profile.to_dict()
+        info["schedule_rad_s"] = list(self.task.loop.schedule)
+        return self._flatten(ts.observation), info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,):
+            raise ValueError(f"IndegoEnv.step: action must have shape (1,) (got {np.shape(action)})")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"IndegoEnv.step: action contains NaN or inf ({action!r})")
+        ts = self._env.step(a)
+        info = self.task.info()
+        truncated = ts.last()
+        if truncated:
+            info["episode_metrics"] = self.task.episode_metrics()
+        return self._flatten(ts.observation), float(ts.reward), False, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self.physics.render(height=self.height, width=self.width, camera_id=self.camera)
+
+    def close(self) -> None:
+        self._env.physics.free()
+        super().close()
+
+    def __getstate__(self) -> dict:
+        return {"args": self._args, "rng": self.task.rng.bit_generator.state if self._seeded else None}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state["args"])
+        if state["rng"] is not None:
+            self.task.rng.bit_generator.state = state["rng"]
+            self._np_random = self.task.rng
+            self._seeded = True

@@ -1,0 +1,145 @@
+"""Contract tests over every registered physics task (as dm_control's suite_test does), through both the
+dm_control loader and the Gymnasium ids."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import exo_hri_bench  # noqa: F401  (registers the ids)
+from exo_hri_bench import suite
+from exo_hri_bench.envs.registration import INDEGO_IDS
+from exo_hri_bench.rewards import TERM_NAMES
+
+TASKS = [t for _, t in suite.ALL_TASKS]
+
+
+def _rollout(env, seed: int, n: int, action_seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(action_seed)
+    out, rewards = [obs], []
+    for _ in range(n):
+        obs, r, term, trunc, _ = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
+        out.append(obs)
+        rewards.append(r)
+    return np.array(out), np.array(rewards)
+
+
+def test_every_task_has_a_gymnasium_id_and_a_benchmark_tag():
+    assert sorted(INDEGO_IDS) == sorted(TASKS)
+    assert set(suite.BENCHMARK_TASKS) <= set(suite.ALL_TASKS)
+    with pytest.raises(ValueError, match="valid"):
+        suite.load("indego", "walk")
+    with pytest.raises(ValueError, match="valid"):
+        suite.load("cheetah", "run")
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_dm_control_specs_match_and_observations_are_finite(task):
+    env = suite.load("indego", task, task_kwargs={"random": 0, "observation_mode": "extended"})
+    ts = env.reset()
+    spec = env.observation_spec()
+    assert set(spec) == set(ts.observation)
+    a_spec = env.action_spec()
+    assert a_spec.shape == (1,) and a_spec.minimum == -1 and a_spec.maximum == 1
+    for _ in range(3):
+        prev = {k: v.copy() for k, v in ts.observation.items()}
+        ts = env.step(np.array([0.1]))
+        for k, v in ts.observation.items():
+            assert v.shape == spec[k].shape and v.dtype == spec[k].dtype
+            assert np.all(np.isfinite(v)), k
+            assert not np.shares_memory(v, prev[k])  # consecutive observations don't alias
+        assert np.isfinite(ts.reward)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_gymnasium_contract(task):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(INDEGO_IDS[task])
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=True)
+    obs, info = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+    obs, r, term, trunc, info = env.step(np.array([0.3], np.float32))
+    assert not term
+    terms = [info[f"reward_{k}"] for k in TERM_NAMES]
+    assert r == pytest.approx(sum(terms), abs=1e-12) and all(t <= 0 for t in terms)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([np.nan], np.float32))
+    env.close()
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_same_seed_same_rollout_bit_for_bit_and_other_seeds_differ(task):
+    env = gym.make(INDEGO_IDS[task]).unwrapped
+    o1, r1 = _rollout(env, seed=5, n=15)
+    o2, r2 = _rollout(env, seed=5, n=15)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+    o3, _ = _rollout(env, seed=6, n=15)
+    assert not np.array_equal(o1, o3)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(task):
+    env = gym.make(INDEGO_IDS[task]).unwrapped
+    env.reset(seed=2)
+    rng = np.random.default_rng(2)
+    physics = env.physics
+    standing = env.task.profile.body.hip_height_m
+    low = np.inf
+    steps, trunc = 0, False
+    while not trunc:
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
+        low = min(low, physics.pelvis_height())
+        steps += 1
+    assert steps == env.max_episode_steps
+    assert info["physics_error"] is None
+    assert int(physics.data.warning.number.sum()) == 0
+    assert low > 0.8 * standing  # the harness keeps the pelvis up: no fall
+    m = info["episode_metrics"]
+    assert len(m["time_to_band_s"]) == env.task.spec.n_segments
+    for key in ("steady_iae", "user_effort_activation", "user_effort_work_j", "peak_interaction_torque_nm",
+                "smoothness_rms_omega_ddot"):
+        assert np.isfinite(m[key]) and m[key] >= 0, key
+
+
+def test_pickling_keeps_arguments_and_generator():
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v0", observation_mode="extended").unwrapped
+    o1, r1 = _rollout(env, seed=9, n=5)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.observation_space == env.observation_space
+    o2, r2 = _rollout(clone, seed=9, n=5)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+
+
+def test_vector_envs():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    ids = ["ExoHRI/Indego-WeakMuscle-v0"] * 2
+    for vec in (gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv):
+        envs = vec([lambda i=i: gym.make(i) for i in ids])
+        obs, _ = envs.reset(seed=0)
+        assert obs.shape == (2, 4)
+        obs, r, term, trunc, _ = envs.step(np.zeros((2, 1), np.float32))
+        assert np.all(np.isfinite(obs)) and r.shape == (2,)
+        envs.close()
+    venv = make_vec_env("ExoHRI/Indego-StrongMuscle-v0", n_envs=2, seed=0)
+    obs = venv.reset()
+    obs, r, done, _ = venv.step(np.zeros((2, 1), np.float32))
+    assert obs.shape == (2, 4) and np.all(np.isfinite(obs))
+    venv.close()
+
+
+def test_rendering_gives_frames():
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    env.step(np.zeros(1, np.float32))
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # a scene, not a blank
+    env.close()
