@@ -82,3 +82,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any], *, source: str = "") -> T:
         return cls(**data)
     except TypeError as exc:
         raise ConfigError(f"{source or cls.__name__}: {exc}") from exc
+    except ConfigError as exc:
+        if not source or str(exc).startswith(source):
+            raise
+        raise ConfigError(f"{source}: {exc}") from exc
