@@ -1,19 +1,26 @@
-"""ACPG baseline: no learning, the effective energy is the user's own, E_eff = E (paper's control case)."""
+"""ACPG baseline: no learning, the effective energy is the user's own, E_eff = E (the paper's control case)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from baselines.base import BaseAgent
 
-class ACPGAgent:
-    """E_eff = E. Works with any env exposing ``action_for_energy`` (energy mode) or gain mode."""
+
+class ACPGAgent(BaseAgent):
+    """E_eff = E, in the env's action mode (gain mode: a = 0; energy mode: a = E / E_eff,max)."""
 
     name = "acpg"
 
-    def __init__(self, env) -> None:
-        self._env = env.unwrapped
+    def __init__(self, env=None, **config) -> None:
+        super().__init__(**config)
+        if env is not None:
+            self.bind(lambda: env)
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        if getattr(self._env, "action_mode", "energy") == "gain":
-            return np.zeros(1, dtype=np.float32)  # gain = gain_max ** 0 = 1
-        return self._env.action_for_energy(float(obs[0]))
+    def bind(self, env_factory) -> None:
+        from baselines.base import ActionMap
+
+        self.actions = ActionMap(env_factory())
+
+    def act(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
+        return self._require_bound().for_gain(1.0, float(obs[0]))

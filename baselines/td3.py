@@ -3,23 +3,17 @@
 Paper: seed 10, 64 random start steps, Gaussian exploration noise σ = 0.1, batch 512, γ = 0.99,
 τ = 0.005, target policy noise 0.2, policy delay 2. Everything the paper does not name keeps
 stable-baselines3's default (learning rate 1e-3, networks [400, 300], target noise clip 0.5, one
-gradient step per env step). Observations are standardized with SB3's ``VecNormalize`` running
-statistics (frozen after training), since E spans 1–100 J across users while ω spans ~1 rad/s.
-
-torch is imported only when an agent is trained or loaded, and runs on one thread by default:
-on this 2-core class of machine a small MLP trains fastest single-threaded.
+gradient step per env step). Observation standardization and threading: :mod:`baselines.sb3_agents`.
 """
 
 from __future__ import annotations
 
-import json
-import pickle
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from baselines.sb3_agents import SB3Agent
 from exo_hri_bench.validation import require_in_range, require_nonnegative, require_positive
 
 
@@ -46,78 +40,27 @@ class TD3Config:
         require_in_range(self, "tau", 0.0, 1.0)
 
 
-class TD3Agent:
-    """Train on an env factory within a step budget; act deterministically afterwards."""
+class TD3Agent(SB3Agent):
+    """TD3 with :class:`TD3Config`; ``train``'s seed overrides the config's when given."""
 
-    name = "td3"
+    name, algorithm = "td3", "TD3"
 
-    def __init__(self, config: TD3Config | None = None) -> None:
-        self.config = config or TD3Config()
-        self._model = None
-        self._obs_rms = None  # VecNormalize statistics, frozen after training
+    def __init__(self, config: TD3Config | None = None, **overrides) -> None:
+        names = {f.name for f in fields(TD3Config)}
+        self.config = config or TD3Config(**{k: v for k, v in overrides.items() if k in names})
+        super().__init__(self.config.normalize_observations, self.config.torch_threads)
 
-    def train(self, env_factory: Callable[[], object], steps: int, progress: bool = False) -> TD3Agent:
-        import torch
-        from stable_baselines3 import TD3
+    def _algorithm_kwargs(self, venv, seed):
         from stable_baselines3.common.noise import NormalActionNoise
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-        c = self.config
-        torch.set_num_threads(c.torch_threads)
-        venv = DummyVecEnv([env_factory])
-        if c.normalize_observations:
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
-        venv.seed(c.seed)
-        n_act = venv.action_space.shape[0]
-        self._model = TD3(
-            "MlpPolicy",
-            venv,
-            learning_rate=c.learning_rate,
-            learning_starts=c.learning_starts,
-            batch_size=c.batch_size,
-            gamma=c.gamma,
-            tau=c.tau,
-            policy_delay=c.policy_delay,
-            target_policy_noise=c.target_policy_noise,
-            action_noise=NormalActionNoise(np.zeros(n_act), c.action_noise_sigma * np.ones(n_act)),
-            seed=c.seed,
-            verbose=0,
-            device="cpu",
-        )
-        self._model.learn(total_timesteps=int(steps), progress_bar=progress)
-        if c.normalize_observations:
-            self._obs_rms = venv.obs_rms
-        return self
+        c, n = self.config, venv.action_space.shape[0]
+        return dict(learning_rate=c.learning_rate, learning_starts=c.learning_starts, batch_size=c.batch_size,
+                    gamma=c.gamma, tau=c.tau, policy_delay=c.policy_delay, target_policy_noise=c.target_policy_noise,
+                    action_noise=NormalActionNoise(np.zeros(n), c.action_noise_sigma * np.ones(n)))
 
-    def _normalize(self, obs: np.ndarray) -> np.ndarray:
-        if self._obs_rms is None:
-            return obs
-        eps, clip = 1e-8, 10.0  # VecNormalize's defaults
-        return np.clip((obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + eps), -clip, clip)
+    def train(self, env_factory: Callable[[], object], budget_steps: int, seed: int | None = None,
+              progress: bool = False) -> TD3Agent:
+        return super().train(env_factory, budget_steps, self.config.seed if seed is None else seed, progress)
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        if self._model is None:
-            raise RuntimeError("TD3Agent.act called before train() or load()")
-        action, _ = self._model.predict(self._normalize(np.asarray(obs, np.float32)), deterministic=True)
-        if not np.all(np.isfinite(action)):
-            raise FloatingPointError(f"TD3 policy returned a non-finite action {action!r}")
-        return np.asarray(action, np.float32)
-
-    def save(self, path: str | Path) -> None:
-        path = Path(path)
-        path.mkdir(parents=True, exist_ok=True)
-        self._model.save(path / "td3.zip")
-        (path / "config.json").write_text(json.dumps(asdict(self.config), indent=2))
-        with open(path / "obs_rms.pkl", "wb") as f:
-            pickle.dump(self._obs_rms, f)
-
-    @classmethod
-    def load(cls, path: str | Path) -> TD3Agent:
-        from stable_baselines3 import TD3
-
-        path = Path(path)
-        agent = cls(TD3Config(**json.loads((path / "config.json").read_text())))
-        agent._model = TD3.load(path / "td3.zip", device="cpu")
-        with open(path / "obs_rms.pkl", "rb") as f:
-            agent._obs_rms = pickle.load(f)
-        return agent
+    def _config(self):
+        return asdict(self.config)

@@ -115,6 +115,26 @@ class IndegoEnv(gym.Env):
     def physics(self):
         return self._env.physics
 
+    @property
+    def action_mode(self) -> str:
+        return self.task.action_mode
+
+    @property
+    def e_eff_max_j(self) -> float:
+        return self.task.e_eff_max_j
+
+    @property
+    def gain_max(self) -> float:
+        return self.task.gain_max
+
+    def action_for_energy(self, e_eff_j: float) -> np.ndarray:
+        """The ``energy``-mode action for E_eff = ``e_eff_j`` J (clipped to the box)."""
+        return self.task.action_for_energy(e_eff_j).astype(np.float32)
+
+    def energy_for_frequency(self, omega: float) -> float:
+        """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
+        return self.task.loop_config.icpg.energy_for_frequency(omega)
+
     def _flatten(self, obs) -> np.ndarray:
         flat = np.concatenate([np.asarray(obs[k], float).ravel() for k, _ in self._keys]).astype(np.float32)
         return np.clip(flat, self.observation_space.low, self.observation_space.high)

@@ -126,6 +126,10 @@ class PaperEnv(gym.Env):
         """The action that yields E_eff = ``e_eff_j`` in ``energy`` mode (clipped to the box)."""
         return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)], dtype=np.float32)
 
+    def energy_for_frequency(self, omega: float) -> float:
+        """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
+        return self.icpg_params.energy_for_frequency(omega)
+
     def desired_frequency(self, substep: int | None = None) -> float:
         """ω_d at a substep (hidden from the agent; for metrics and the oracle)."""
         k = self._k if substep is None else substep
@@ -153,7 +157,7 @@ class PaperEnv(gym.Env):
         self._e_avg.reset(0.0)
         self._w_avg.reset(self._cpg.state.omega)
         self._history = {k: [] for k in ("t", "omega", "omega_d", "energy", "e_eff", "rho", "pushing", "omega_ddot")}
-        return self._obs(), {"time_s": 0.0}
+        return self._obs(), {"time_s": 0.0, "omega_desired": self.desired_frequency(0)}
 
     def _effective_energy(self, a: float) -> float:
         if self.action_mode == "energy":

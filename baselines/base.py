@@ -1,0 +1,124 @@
+"""The Agent protocol every leaderboard entry follows, and a small base class for it.
+
+An agent is trained on an *env factory* (each call gives a fresh Gymnasium env of the task's
+training split) within a budget of environment steps and a seed, then acts on observations. It may
+be saved and loaded. ``act`` also receives the step's ``info``; only agents marked ``privileged``
+(the oracle) may read hidden state from it — the leaderboard marks their rows as upper bounds.
+
+To submit an algorithm: copy ``baselines/template_agent.py``, keep the four methods, register the
+class in ``baselines/registry.py`` (or pass ``module:Class`` to ``--agents``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+EnvFactory = Callable[[], Any]
+
+
+@runtime_checkable
+class Agent(Protocol):
+    name: str
+    #: True when ``act`` reads hidden state (ω_d) from ``info``: an upper bound, not a method.
+    privileged: bool
+
+    def train(self, env_factory: EnvFactory, budget_steps: int, seed: int) -> None:
+        """Learn on envs from ``env_factory`` using at most ``budget_steps`` env steps."""
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The action (float32, shape (1,), in [-1, 1]) for observation ``obs``."""
+
+    def save(self, path: str | Path) -> None:
+        """Write everything :meth:`load` needs into folder ``path``."""
+
+    @classmethod
+    def load(cls, path: str | Path) -> Agent:
+        """The agent saved in ``path``."""
+
+
+class ActionMap:
+    """The env's action semantics, read once from a probe env: E_eff ↔ normalized action."""
+
+    def __init__(self, env) -> None:
+        base = env.unwrapped
+        self.mode = getattr(base, "action_mode", "energy")
+        self.e_eff_max_j = float(getattr(base, "e_eff_max_j", 250.0))
+        self.gain_max = float(getattr(base, "gain_max", 100.0))
+        self.energy_for_frequency = getattr(base, "energy_for_frequency", None)
+
+    def for_energy(self, e_eff_j: float) -> np.ndarray:
+        """Energy mode: the action giving E_eff = ``e_eff_j`` (clipped)."""
+        if self.mode != "energy":
+            raise ValueError("for_energy needs an env in 'energy' action mode")
+        return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)], np.float32)
+
+    def for_gain(self, gain: float, energy: float) -> np.ndarray:
+        """E_eff = gain · E in either mode."""
+        if self.mode == "gain":
+            return np.array([np.clip(np.log(gain) / np.log(self.gain_max), -1.0, 1.0)], np.float32)
+        return self.for_energy(gain * energy)
+
+    def to_dict(self) -> dict:
+        return {"mode": self.mode, "e_eff_max_j": self.e_eff_max_j, "gain_max": self.gain_max}
+
+
+class BaseAgent:
+    """Helpers for simple agents: binds the action map at training time, saves ``state`` as JSON."""
+
+    name = "base"
+    privileged = False
+
+    def __init__(self, **config: Any) -> None:
+        self.config = dict(config)
+        self.actions: ActionMap | None = None
+        self.state: dict[str, Any] = {}
+
+    def bind(self, env_factory: EnvFactory) -> None:
+        env = env_factory()
+        self.actions = ActionMap(env)
+        env.close()
+
+    def train(self, env_factory: EnvFactory, budget_steps: int, seed: int) -> None:
+        self.bind(env_factory)
+
+    def _require_bound(self) -> ActionMap:
+        if self.actions is None:
+            raise RuntimeError(f"{type(self).__name__}.act called before train() or load()")
+        return self.actions
+
+    def save(self, path: str | Path) -> None:
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        doc = {"name": self.name, "config": self.config, "state": self.state,
+               "actions": self.actions.to_dict() if self.actions else None}
+        (path / "agent.json").write_text(json.dumps(doc, indent=2))
+
+    @classmethod
+    def load(cls, path: str | Path) -> BaseAgent:
+        doc = json.loads((Path(path) / "agent.json").read_text())
+        agent = cls(**doc["config"])
+        agent.state = doc["state"]
+        if doc["actions"] is not None:
+            amap = ActionMap.__new__(ActionMap)
+            a = doc["actions"]
+            amap.mode, amap.e_eff_max_j, amap.gain_max = a["mode"], a["e_eff_max_j"], a["gain_max"]
+            amap.energy_for_frequency = None
+            agent.actions = amap
+        return agent
+
+
+def run_episode(env, act: Callable[[np.ndarray, dict], np.ndarray], seed: int | None) -> tuple[float, int, dict]:
+    """One episode: total reward, steps, and the last step's info."""
+    obs, info = env.reset(seed=seed)
+    total, steps, done = 0.0, 0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(act(obs, info))
+        total += r
+        steps += 1
+        done = term or trunc
+    return total, steps, info

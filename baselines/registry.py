@@ -1,0 +1,38 @@
+"""Agents by name. ``make_agent("td3")``; an unknown name lists the valid ones. A researcher's own
+agent can be named ``package.module:Class`` without registering it."""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+#: name -> "module:Class"
+AGENTS: dict[str, str] = {
+    "acpg": "baselines.acpg:ACPGAgent",
+    "fixed_gain": "baselines.fixed_gain:FixedGainAgent",
+    "oracle": "baselines.oracle:OracleAgent",
+    "random": "baselines.random_agent:RandomAgent",
+    "td3": "baselines.td3:TD3Agent",
+    "sac": "baselines.sb3_agents:SACAgent",
+    "ppo": "baselines.sb3_agents:PPOAgent",
+    "ddpg": "baselines.sb3_agents:DDPGAgent",
+    "template": "baselines.template_agent:TemplateAgent",
+}
+#: Agents that learn (they get the training budget); the others only calibrate or bind.
+LEARNERS = ("td3", "sac", "ppo", "ddpg")
+
+
+def agent_class(name: str):
+    target = AGENTS.get(name, name if ":" in name else None)
+    if target is None:
+        raise ValueError(f"unknown agent {name!r}; valid: {sorted(AGENTS)} (or 'module:Class')")
+    module, cls = target.split(":")
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"agent {name!r}: cannot import {target} ({exc})") from exc
+
+
+def make_agent(name: str, **config: Any):
+    """A fresh agent of registered name ``name`` (or ``module:Class``)."""
+    return agent_class(name)(**config)
