@@ -150,6 +150,59 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
                f"{res['us_per_update_isolated']:.1f} (replayed stream)")
 
 
+def _task_names() -> list[str]:
+    from exo_hri_bench.taskspec import TASK_FILES
+
+    return sorted(TASK_FILES)
+
+
+@bench.command("env")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--episodes", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option("--steps", type=click.IntRange(min=1), default=None, help="Agent steps per episode (default: all).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_env_cmd(task, episodes, steps, seed, as_json) -> None:
+    """Cost of a physics task, everything included, against raw mj_step of the same model (one core)."""
+    from exo_hri_bench.env_bench import bench_env
+
+    res = bench_env(task, episodes=episodes, seed=seed, steps=steps)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    click.echo(f"{task}: {res['realtime_factor']:.1f}x real time (env), {res['raw_physics_realtime_factor']:.1f}x "
+               f"(raw mj_step); ratio to raw physics {res['ratio_to_raw_physics']:.2f}; "
+               f"env step {res['env_step_ms']:.2f} ms; reset {res['reset_s']:.2f} s")
+
+
+@main.command("rollout")
+@click.option("--task", type=click.Choice(_task_names()), required=True)
+@click.option("--agent", default="acpg", show_default=True, help="A registered agent or module:Class.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--split", type=click.Choice(["train", "test"]), default="test", show_default=True)
+@click.option("--user", "user_index", type=click.IntRange(min=0), default=None, help="Held-out cohort user index.")
+@click.option("--budget", "budget_steps", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Training steps for learning agents.")
+@click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True)
+@click.option("--video/--no-video", default=True, show_default=True)
+def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, action_mode, video) -> None:
+    """Run one episode and write its time series (CSV), metrics (JSON), plots and an MP4."""
+    from exo_hri_bench.rollout import rollout
+    from exo_hri_bench.validation import ConfigError
+
+    try:
+        m = rollout(task, agent, out_dir, seed=seed, split=split, user_index=user_index,
+                    budget_steps=budget_steps, action_mode=action_mode, video=video)
+    except (ConfigError, ValueError) as exc:
+        _fail(str(exc))
+    ttb = ", ".join("never" if v is None else f"{v:.1f} s" for v in m["time_to_band_s"])
+    click.echo(f"{task} / {agent}: time to band {ttb}; steady IAE {m['steady_iae']:.3f}; "
+               f"return {m['return']:.1f}; success {m['success']}")
+    click.echo(f"wrote {out_dir}/timeseries.csv, metrics.json, omega.png, energy.png, joints.png"
+               + (", rollout.mp4" if video else ""))
+
+
 def _fail(msg: str) -> None:
     click.echo(f"error: {msg}", err=True)
     sys.exit(2)

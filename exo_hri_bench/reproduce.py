@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +18,7 @@ import numpy as np
 
 from exo_hri_bench import __version__
 from exo_hri_bench.envs.paper import PaperEnv
+from exo_hri_bench.io import atomic_write
 from exo_hri_bench.scenarios import PAPER_SCENARIOS
 
 log = logging.getLogger(__name__)
@@ -63,13 +62,6 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
             "median_amplification": float(np.median(amp)) if amp else None,
         }
     return out
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def reproduce(
@@ -136,7 +128,7 @@ def reproduce(
     results["iae_reduction"] = 1.0 - td3_iae / acpg_iae if acpg_iae > 0 else None
     results["iae_reduction_fixed_gain"] = 1.0 - fixed_iae / acpg_iae if acpg_iae > 0 else None
     results["summary"] = summarize(results)
-    _atomic_write(out / "results.json", json.dumps(results, indent=2))
+    atomic_write(out / "results.json", json.dumps(results, indent=2))
     if plots:
         from exo_hri_bench.plots import plot_paper_figures
 

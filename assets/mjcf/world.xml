@@ -10,6 +10,8 @@
   <visual>
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
     <global offwidth="640" offheight="480"/>
+    <!-- software (EGL/llvmpipe) rendering: a small shadow map and no multisampling keep a frame ~0.1 s -->
+    <quality shadowsize="1024" offsamples="0"/>
   </visual>
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.28 0.3" rgb2="0.3 0.33 0.35" width="256" height="256"/>

@@ -1,0 +1,72 @@
+"""``bench env``: the cost of a physics task against the raw physics of the same model.
+
+``realtime_factor`` is simulated seconds per wall second of ``env.step`` with everything a step does
+(user model and redundancy solve, iCPG, PD servos, sensors, estimator, reward, observations), the
+ACPG acting (E_eff = E). ``ratio_to_raw_physics`` divides that cost by the cost of plain ``mj_step``
+on the same compiled model, from the same walking state, for the same simulated time. Both are
+medians over repeats, on one core (the process is pinned where the OS allows). Resets (a 2 s
+warm-up walk, and for cohorts a recompile) are reported on their own, not in the ratio.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import mujoco
+import numpy as np
+
+
+def _pin_one_core() -> int | None:
+    try:
+        cpu = sorted(os.sched_getaffinity(0))[0]
+        os.sched_setaffinity(0, {cpu})
+        return cpu
+    except (AttributeError, OSError):
+        return None
+
+
+def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps: int | None = None) -> dict:
+    """Time ``episodes`` ACPG episodes of ``task`` (``steps`` agent steps each, default the whole
+    episode) and the raw physics of the same model."""
+    from baselines.acpg import ACPGAgent
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    cpu = _pin_one_core()
+    env = IndegoEnv(task, split="test")
+    agent = ACPGAgent(env)
+    n_steps = steps or env.max_episode_steps
+    env_s, reset_s, raw_s, sim_s = [], [], [], 0.0
+    for ep in range(episodes):
+        t0 = time.perf_counter()
+        obs, info = env.reset(seed=seed + ep)
+        reset_s.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            obs, r, term, trunc, info = env.step(agent.act(obs, info))
+            if trunc:
+                break
+        env_s.append(time.perf_counter() - t0)
+        sim_s = env.task.loop.time_s
+        # raw physics: the same model from the state the episode ended in, controls held
+        m, d = env.physics.model.ptr, env.physics.data.ptr
+        n_phys = round(sim_s / m.opt.timestep)
+        scratch = mujoco.MjData(m)
+        mujoco.mj_copyData(scratch, m, d)
+        t0 = time.perf_counter()
+        for _ in range(n_phys):
+            mujoco.mj_step(m, scratch)
+        raw_s.append(time.perf_counter() - t0)
+    env_med, raw_med = float(np.median(env_s)), float(np.median(raw_s))
+    return {
+        "task": task,
+        "episodes": episodes,
+        "simulated_s_per_episode": sim_s,
+        "realtime_factor": sim_s / env_med,
+        "ratio_to_raw_physics": env_med / raw_med,
+        "raw_physics_realtime_factor": sim_s / raw_med,
+        "env_step_ms": 1e3 * env_med / max(1, round(sim_s / 0.1)),
+        "mj_step_us": 1e6 * raw_med / max(1, round(sim_s / env.physics.model.opt.timestep)),
+        "reset_s": float(np.median(reset_s)),
+        "pinned_cpu": cpu,
+    }

@@ -1,0 +1,120 @@
+"""One episode of a physics task with an agent, written out: time series, metrics, plots, video."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench import __version__
+from exo_hri_bench.closed_loop import RECORD_CHANNELS
+from exo_hri_bench.io import atomic_write, jsonable
+
+log = logging.getLogger(__name__)
+
+
+def write_timeseries(path: Path, record: dict[str, np.ndarray]) -> None:
+    """CSV of the sensor-rate record, one column per channel element (``exo_q_0`` … ``exo_q_3``)."""
+    cols, names = [], []
+    for key, width in RECORD_CHANNELS.items():
+        arr = np.asarray(record[key], float).reshape(len(record["t"]), -1)
+        cols.append(arr)
+        names += [key] if width == 1 else [f"{key}_{i}" for i in range(width)]
+    data = np.hstack(cols)
+    tmp = path.with_name(f".{path.name}.tmp")
+    np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    os.replace(tmp, path)
+
+
+def plot_rollout(record: dict[str, np.ndarray], band: float, out: Path, title: str) -> list[Path]:
+    """ω vs ω_d (with the band), E vs E_eff (and the ground-truth E), joint angles vs references."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = record["t"]
+    paths = []
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.fill_between(t, record["omega_desired"] - band, record["omega_desired"] + band, color="0.85", label="band")
+    ax.plot(t, record["omega_desired"], "k--", lw=1, label="ω_d (hidden)")
+    ax.plot(t, record["omega"], "C0", label="ω")
+    ax.set(xlabel="t (s)", ylabel="gait frequency (rad/s)", title=title)
+    ax.legend(loc="best")
+    paths.append(out / "omega.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, record["energy"], "C0", label="E (estimated)")
+    ax.plot(t, record["energy_true"], "C0:", label="E (ground truth)")
+    ax.plot(t, record["e_eff"], "C3", label="E_eff (agent)")
+    ax.set(xlabel="t (s)", ylabel="energy (J)", title=title)
+    ax.legend(loc="best")
+    paths.append(out / "energy.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5), sharex=True)
+    names = ("left hip", "right hip", "left knee", "right knee")
+    for j, ax in enumerate(axes.T.ravel()):
+        ax.plot(t, np.degrees(record["exo_q_ref"][:, j]), "k--", lw=1, label="reference")
+        ax.plot(t, np.degrees(record["exo_q"][:, j]), "C0", lw=1, label="exo")
+        ax.set(title=names[j], ylabel="deg")
+    axes[0, 0].legend(loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    paths.append(out / "joints.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: str = "test",
+            user_index: int | None = None, budget_steps: int = 0, action_mode: str = "energy",
+            video: bool = True, fps: int = 5) -> dict[str, Any]:
+    """Train ``agent`` (``budget_steps`` on the training split), run one ``split`` episode and write
+    ``timeseries.csv``, ``metrics.json``, ``omega.png``, ``energy.png``, ``joints.png`` and ``rollout.mp4``."""
+    from baselines.registry import make_agent
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    policy = make_agent(agent)
+    policy.train(lambda: IndegoEnv(task, split="train", action_mode=action_mode), budget_steps, seed)
+    env = IndegoEnv(task, split=split, action_mode=action_mode, user_index=user_index,
+                    render_mode="rgb_array" if video else None)
+    obs, info = env.reset(seed=seed)
+    frames = [env.render()] if video else []
+    every = max(1, round(10 / fps))
+    done, total, steps = False, 0.0, 0
+    while not done:
+        obs, r, term, trunc, info = env.step(policy.act(obs, info))
+        total += r
+        steps += 1
+        done = term or trunc
+        if video and steps % every == 0:
+            frames.append(env.render())
+    record = env.task.loop.record()
+    metrics = {
+        "task": task, "task_version": env.task.spec.version, "agent": agent,
+        "privileged": bool(getattr(policy, "privileged", False)), "split": split, "seed": seed,
+        "budget_steps": budget_steps, "action_mode": action_mode, "package_version": __version__,
+        "user": env.task.profile.to_dict(), "schedule_rad_s": list(env.task.loop.schedule),
+        "return": total, "steps": steps, **info["episode_metrics"],
+    }
+    write_timeseries(out / "timeseries.csv", record)
+    atomic_write(out / "metrics.json", json.dumps(jsonable(metrics), indent=2))
+    plot_rollout(record, env.task.profile.band_rad_s, out, f"{task} · {agent} · seed {seed}")
+    if video:
+        import imageio.v2 as imageio
+
+        with imageio.get_writer(out / "rollout.mp4", fps=fps, codec="libx264", macro_block_size=8) as writer:
+            for frame in frames:
+                writer.append_data(frame)
+    env.close()
+    return metrics
