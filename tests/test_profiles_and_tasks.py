@@ -17,6 +17,7 @@ from exo_hri_bench.validation import ConfigError
 def test_bounded_least_squares_matches_scipy_bvls():
     rng = np.random.default_rng(0)
     hit_top = 0
+    warm = [0] * 9  # one warm-started sequence through all problems: the start never changes the optimum
     for _ in range(200):
         A = rng.normal(size=(3, 9)) * rng.uniform(10, 300)
         b = rng.normal(size=3) * rng.uniform(1, 400)
@@ -25,6 +26,7 @@ def test_bounded_least_squares_matches_scipy_bvls():
         aug = np.vstack([A, np.sqrt(reg) * np.eye(9)])
         ref = lsq_linear(aug, np.concatenate([b, np.zeros(9)]), bounds=(0, 1), method="bvls").x
         np.testing.assert_allclose(u, ref, atol=1e-9)
+        np.testing.assert_allclose(bounded_least_squares(A, b, reg, warm=warm), ref, atol=1e-9)
         hit_top += np.any(u >= 1 - 1e-12)
     assert hit_top > 10  # the upper bound was exercised, not only nnls
 

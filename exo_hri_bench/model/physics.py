@@ -47,6 +47,9 @@ class _Indices:
         self.muscle_names = tuple(f"{s}_{n}" for s in SIDES for n in MUSCLE_NAMES)
         self.muscles = np.array([aid(HUMAN_PREFIX + n) for n in self.muscle_names])
         self.muscle_act = np.array([m.actuator_actadr[a] for a in self.muscles])
+        # (muscle, human joint) entries of the dense actuator-moment matrix, as flat indices
+        self.moment_buffer = np.zeros((m.nu, m.nv))
+        self.muscle_arm_flat = (self.muscles[:, None] * m.nv + self.human_dof[None, :])
         names = [n for n in LIMB_CUFFS + BELT_CUFFS + FOOT_CUFFS
                  if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"cuff_{n}") >= 0]
         self.cuff_names = tuple(names)
@@ -174,9 +177,10 @@ class ExoHRIPhysics(dm_mujoco.Physics):
         """Torque per unit pulling force, (n_muscles, human joints) in m: −∂L/∂q, so a positive
         value means the muscle flexes (dorsiflexes) that joint."""
         m, d = self.model.ptr, self.data.ptr
-        dense = np.zeros((m.nu, m.nv))
+        idx = self.indices
+        dense = idx.moment_buffer
         mujoco.mju_sparse2dense(dense, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
-        return -dense[np.ix_(self.indices.muscles, self.indices.human_dof)]
+        return -dense.ravel()[idx.muscle_arm_flat]
 
     def set_belt_speed(self, speed_m_s: float) -> None:
         """Treadmill belt surface speed (m/s, positive carries the feet backward)."""
