@@ -239,17 +239,30 @@ class ICPG:
             raise ValueError(f"ICPG.step: E_eff must be finite (got {e_eff!r})")
         p, s, dt = self.params, self.state, self.params.dt
         w_up, r_up = p.omega_max - p.guard_margin, p.rho_max - p.guard_margin
-        eta, pairs, sin = p.coupling, self._pairs, math.sin
+        eta, pairs, sin, log = p.coupling, self._pairs, math.sin, math.log
+        # eq. (2) spelled out (frequency_acceleration / amplitude_acceleration / barrier, inlined)
+        gw, gr, gw4, gr4 = p.gamma_omega, p.gamma_rho, 0.25 * p.gamma_omega, 0.25 * p.gamma_rho
+        w_target, r_target = p.omega_ss + p.psi_omega * e_eff, p.amplitude_ss + p.psi_rho * e_eff
+        w_th, r_th, w_span, r_span = p.omega_threshold, p.rho_threshold, p.omega_max - p.omega_threshold, \
+            p.rho_max - p.rho_threshold
         phase = [float(x) for x in s.phase]
         omega, omega_dot, rho, rho_dot, w_dd = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
         out_w, out_wdd, out_r, out_phase = np.empty(n), np.empty(n), np.empty(n), np.empty((n, len(JOINTS)))
         for k in range(n):
-            w_dd = frequency_acceleration(omega, omega_dot, e_eff, p)
-            r_dd = amplitude_acceleration(rho, rho_dot, e_eff, p)
+            w_dd = gw * (gw4 * (w_target - omega) - omega_dot)
+            if omega > w_th:
+                w_dd += p.k_omega * log(max((p.omega_max - omega) / w_span, LOG_ARG_FLOOR))
+            r_dd = gr * (gr4 * (r_target - rho) - rho_dot)
+            if rho > r_th:
+                r_dd += p.k_rho * log(max((p.rho_max - rho) / r_span, LOG_ARG_FLOOR))
             omega_dot += dt * w_dd
             rho_dot += dt * r_dd
-            omega, omega_dot = _project(omega + dt * omega_dot, omega_dot, w_up)
-            rho, rho_dot = _project(rho + dt * rho_dot, rho_dot, r_up)
+            omega += dt * omega_dot
+            rho += dt * rho_dot
+            if omega > w_up or omega < 0.0:
+                omega, omega_dot = _project(omega, omega_dot, w_up)
+            if rho > r_up or rho < 0.0:
+                rho, rho_dot = _project(rho, rho_dot, r_up)
             rate = [omega] * len(phase)
             for i, j, off in pairs:
                 c = eta * sin(phase[i] - phase[j] - off)

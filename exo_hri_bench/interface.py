@@ -114,37 +114,47 @@ class SimulatedExo:
         computed for the whole block afterwards, with the same formulas as for one sample."""
         m, d = self.physics.model.ptr, self.physics.data.ptr
         idx = self.physics.indices
-        motors, exo_q, exo_v, cuffs = self._motors, idx.exo_qpos, idx.exo_dof, idx.cuffs
-        q, v, ctrl = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
-        ten_l, ten_v = np.empty((n, len(cuffs))), np.empty((n, len(cuffs)))
-        ten_j = np.empty((n, d.ten_J.size))
-        root = np.empty((n, 4)) if self._root is not None else None
-        mj_step, steps = mujoco.mj_step, self._steps
+        motors = self._motors
+        # a contiguous slice writes faster than a fancy index, 200 times per simulated second
+        write_at = slice(motors[0], motors[-1] + 1) if np.array_equal(motors, np.arange(motors[0], motors[-1] + 1)) \
+            else motors
+        sparse = idx.cuff_jac is not None
+        qpos, qvel, ctrl = np.empty((n, m.nq)), np.empty((n, m.nv)), np.empty((n, m.nu))
+        qacc, ten_l, ten_v = np.empty((n, m.nv)), np.empty((n, m.ntendon)), np.empty((n, m.ntendon))
+        ten_j = np.empty((n, d.ten_J.size)) if sparse else None
+        dense_truth = None if sparse else np.empty((n, 4))
+        mj_step, extra = mujoco.mj_step, self._steps - 1
         for i in range(n):
             if targets is not None:
-                d.ctrl[motors] = targets[i]
-            for k in range(steps):
+                d.ctrl[write_at] = targets[i]
+            if each_physics_step is not None:
+                each_physics_step(i)
+            qpos[i], qvel[i], ctrl[i] = d.qpos, d.qvel, d.ctrl
+            mj_step(m, d)
+            # qacc and tendon states now describe the instant sampled above
+            qacc[i], ten_l[i], ten_v[i] = d.qacc, d.ten_length, d.ten_velocity
+            if sparse:
+                ten_j[i] = d.ten_J
+            else:  # dense-Jacobian MuJoCo: through the named accessor, per sample
+                dense_truth[i] = self.physics.interaction_torques()
+            for _ in range(extra):
                 if each_physics_step is not None:
                     each_physics_step(i)
-                if k == 0:
-                    q[i], v[i], ctrl[i] = d.qpos[exo_q], d.qvel[exo_v], d.ctrl[motors]
-                    if root is not None:
-                        qadr, vadr = self._root
-                        root[i, 0], root[i, 1] = d.qpos[qadr[2]], d.qvel[vadr[2]]
                 mj_step(m, d)
-                if k == 0:  # qacc and tendon states now describe the instant sampled above
-                    ten_l[i], ten_v[i], ten_j[i] = d.ten_length[cuffs], d.ten_velocity[cuffs], d.ten_J
-                    if root is not None:
-                        root[i, 2], root[i, 3] = d.qacc[vadr[0]], d.qacc[vadr[1]]
+        q, v = qpos[:, idx.exo_qpos], qvel[:, idx.exo_dof]
+        root = None
+        if self._root is not None:
+            qadr, vadr = self._root
+            root = np.stack([qpos[:, qadr[2]], qvel[:, vadr[2]], qacc[:, vadr[0]], qacc[:, vadr[1]]], axis=1)
         t = self._t + self.sensors.config.dt * np.arange(n)
         self._t = float(t[-1]) + self.sensors.config.dt
-        tau = self._servo(q, v, ctrl)
+        tau = self._servo(q, v, ctrl[:, motors])
         true = np.hstack([q, tau] if root is None else [q, tau, root])
-        tension = -idx.cuff_stiffness * ten_l - idx.cuff_damping * ten_v
-        if idx.cuff_jac is not None:
+        if sparse:
+            tension = -idx.cuff_stiffness * ten_l[:, idx.cuffs] - idx.cuff_damping * ten_v[:, idx.cuffs]
             truth = np.einsum("nc,ncj->nj", tension, self.physics.cuff_jacobian(ten_j))
-        else:  # dense-Jacobian MuJoCo: per sample, through the named accessor
-            truth = np.array([self.physics.interaction_torques() for _ in range(n)])
+        else:
+            truth = dense_truth
         self._block = {"t": t, "true": true, "truth": truth, "v": v}
         self._measured = None
 

@@ -116,7 +116,11 @@ class MuscleRedundancySolver:
         left = np.array([n.startswith("left_") for n in physics.muscle_names])
         self._legs = (np.flatnonzero(left), np.flatnonzero(~left))
         self.effort_weight = float(effort_weight)
-        self._warm = ([0] * int(left.sum()), [0] * int((~left).sum()))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the warm-start active sets (a new episode starts from the same solver state)."""
+        self._warm = tuple([0] * len(legs) for legs in self._legs)
 
     def set_capacity(self, capacity: np.ndarray) -> None:
         """Force capacity per muscle (N), e.g. after fatigue or a strength change."""

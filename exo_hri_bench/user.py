@@ -141,10 +141,12 @@ class InteractingUser:
         self.direction = 0.0
         self._seen = deque([omega0] * (self._perception + 1), maxlen=self._perception + 1)
         n = len(self._solver.capacity)
-        self._queue = deque([np.zeros(n)] * (self._neural + 1), maxlen=self._neural + 1)
+        self._solver.reset()
         self.fatigue = MuscleFatigue(n, self.config.fatigue) if self.config.fatigue is not None else None
-        self._excitation = np.zeros(n)
-        self.desired_torque = np.zeros(len(HUMAN_JOINT_ORDER))
+        self._zeros, self._zero_torque = np.zeros(n), np.zeros(len(HUMAN_JOINT_ORDER))
+        self._excitation, self.desired_torque = self._zeros, self._zero_torque
+        self._queue = deque([self._zeros] * (self._neural + 1), maxlen=self._neural + 1)
+        self._last_drive = None
 
     def control(self, omega: float, omega_desired: float) -> None:
         """One physics step: see the exo's cadence ``omega``, decide, and drive the muscles."""
@@ -163,14 +165,17 @@ class InteractingUser:
                 self.desired_torque = (self.direction * c.assist_torque_nm * self._acting
                                        * np.tanh(v / c.velocity_scale_rad_s))
                 self._excitation = self._solver.solve(self.desired_torque)
-            else:
-                self.desired_torque = np.zeros_like(self.desired_torque)
-                self._excitation = np.zeros_like(self._excitation)
+            elif self._excitation is not self._zeros:  # relaxing: shared zero arrays, nothing to solve
+                self.desired_torque = self._zero_torque
+                self._excitation = self._zeros
         self._queue.append(self._excitation)
         drive = self._queue[0]
         if self.fatigue is not None:  # the excitation asked for is the target load; M_A is what arrives
             drive = self.fatigue.step(drive, self._dt)
-        self._phys.set_muscle_excitations(drive)
+            self._phys.set_muscle_excitations(drive)
+        elif drive is not self._last_drive:  # excitations are held between solves: write on change only
+            self._phys.set_muscle_excitations(drive)
+            self._last_drive = drive
         if pushing:
             self._pulse_left -= 1
         self._k += 1
