@@ -183,16 +183,16 @@ class ClosedLoop:
         roll = cpg.rollout(e_eff, n)
         q_ref = fourier_to_exo_targets(cpg.joint_references(roll["phase"], roll["rho"]))
         omega = roll["omega"]
-        act, qfrc, qvel = np.empty((n, self._m.na)), np.empty((n, self._m.nv)), np.empty((n, self._m.nv))
         pushing = np.empty(n)
         warnings_before = int(d.warning.number.sum())
 
         def plant_step(i: int) -> None:
             w = float(omega[i])
             user.control(w, w if omega_d is None else omega_d)
-            act[i], qfrc[i], qvel[i], pushing[i] = d.act, d.qfrc_actuator, d.qvel, user.pushing
+            pushing[i] = user.pushing
 
-        self.exo.advance_block(n, plant_step, q_ref)
+        probes = ("act", "qfrc_actuator") if self._rec is not None else ()
+        self.exo.advance_block(n, plant_step, q_ref, probes=probes)
         if int(d.warning.number.sum()) > warnings_before or not np.isfinite(d.qacc).all():
             bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
@@ -218,8 +218,9 @@ class ClosedLoop:
         r["rho"][k, 0], r["omega_ddot"][k, 0] = roll["rho"], roll["omega_ddot"]
         r["energy"][k, 0], r["energy_true"][k, 0], r["e_eff"][k, 0] = e_est, e_true, e_eff
         r["user_pushing"][k, 0] = pushing
-        r["activation_sq"][k, 0] = np.sum(act[:, self._muscle_act] ** 2, axis=1)
-        r["human_power"][k] = qfrc[:, hd] * qvel[:, hd]
+        exo = self.exo
+        r["activation_sq"][k, 0] = np.sum(exo.probe_block("act")[:, self._muscle_act] ** 2, axis=1)
+        r["human_power"][k] = exo.probe_block("qfrc_actuator")[:, hd] * exo.probe_block("qvel")[:, hd]
         r["exo_q"][k] = self.exo.true_joint_angles_block()
         r["exo_q_ref"][k] = q_ref
         r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est

@@ -106,12 +106,14 @@ class SimulatedExo:
         self.advance_block(1, each_physics_step)
 
     def advance_block(self, n: int, each_physics_step: Callable[[int], None] | None = None,
-                      targets: np.ndarray | None = None) -> None:
+                      targets: np.ndarray | None = None, probes: tuple[str, ...] = ()) -> None:
         """``n`` sensor periods in a row: before period ``i`` write ``targets[i]`` (when given), call
         ``each_physics_step(i)`` before each physics step, and take sample ``i`` at the period's start.
 
         The hot loop only copies raw MuJoCo arrays; motor torques, readings and ground truth are
-        computed for the whole block afterwards, with the same formulas as for one sample."""
+        computed for the whole block afterwards, with the same formulas as for one sample. ``probes``
+        names further ``MjData`` arrays to copy at each sample (simulation only, for scoring), read
+        back with :meth:`probe_block`."""
         m, d = self.physics.model.ptr, self.physics.data.ptr
         idx = self.physics.indices
         motors = self._motors
@@ -124,12 +126,16 @@ class SimulatedExo:
         ten_j = np.empty((n, d.ten_J.size)) if sparse else None
         dense_truth = None if sparse else np.empty((n, 4))
         mj_step, extra = mujoco.mj_step, self._steps - 1
+        probed = {name: np.empty((n, getattr(d, name).size)) for name in probes}
+        probe_pairs = [(probed[name], name) for name in probes]
         for i in range(n):
             if targets is not None:
                 d.ctrl[write_at] = targets[i]
             if each_physics_step is not None:
                 each_physics_step(i)
             qpos[i], qvel[i], ctrl[i] = d.qpos, d.qvel, d.ctrl
+            for arr, name in probe_pairs:
+                arr[i] = getattr(d, name)
             mj_step(m, d)
             # qacc and tendon states now describe the instant sampled above
             qacc[i], ten_l[i], ten_v[i] = d.qacc, d.ten_length, d.ten_velocity
@@ -155,7 +161,7 @@ class SimulatedExo:
             truth = np.einsum("nc,ncj->nj", tension, self.physics.cuff_jacobian(ten_j))
         else:
             truth = dense_truth
-        self._block = {"t": t, "true": true, "truth": truth, "v": v}
+        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probed}
         self._measured = None
 
     def _servo(self, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
@@ -168,6 +174,10 @@ class SimulatedExo:
         the instant of the last sample (what a device can never read)."""
         tau, v = self.ground_truth_block()
         return tau[-1], v[-1]
+
+    def probe_block(self, name: str) -> np.ndarray:
+        """Simulation only: ``MjData.<name>`` at each sample of the last block (``qvel`` always)."""
+        return self._block["qvel"] if name == "qvel" else self._block["probes"][name]
 
     def true_joint_angles_block(self) -> np.ndarray:
         """Simulation only: the exo joint angles (rad, before sensor noise) at the last block's samples."""

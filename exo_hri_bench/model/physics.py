@@ -176,7 +176,7 @@ class ExoHRIPhysics(dm_mujoco.Physics):
     def muscle_moment_arms(self) -> np.ndarray:
         """Torque per unit pulling force, (n_muscles, human joints) in m: −∂L/∂q, so a positive
         value means the muscle flexes (dorsiflexes) that joint."""
-        m, d = self.model.ptr, self.data.ptr
+        d = self.data.ptr
         idx = self.indices
         dense = idx.moment_buffer
         mujoco.mju_sparse2dense(dense, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
