@@ -203,6 +203,42 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
                + (", rollout.mp4" if video else ""))
 
 
+@main.command("leaderboard")
+@click.option("--agents", required=True, help="Comma-separated agent names (or module:Class).")
+@click.option("--tasks", required=True, help="Comma-separated task names.")
+@click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option("--budget", "budget_steps", type=click.IntRange(min=0), default=3000, show_default=True,
+              help="Training env steps per cell.")
+@click.option("--eval-episodes", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Test episodes per cell (cohort: every held-out user once).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True)
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Parallel cells (default: 2 or CPUs).")
+@click.option("--address", default=None, help="Ray cluster address (default: a local Ray instance).")
+@click.option("--no-progress", is_flag=True)
+@click.option("--no-plots", is_flag=True)
+def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, backend, workers, address,
+                    no_progress, no_plots) -> None:
+    """Train every agent on every task's training users, score on held-out users, write the tables."""
+    from exo_hri_bench.leaderboard import run_leaderboard
+
+    try:
+        board = run_leaderboard([a.strip() for a in agents.split(",") if a.strip()],
+                                [t.strip() for t in tasks.split(",") if t.strip()], seeds, out_dir,
+                                budget_steps=budget_steps, backend=backend, workers=workers,
+                                eval_episodes=eval_episodes, address=address, progress=not no_progress,
+                                plots=not no_plots)
+    except ValueError as exc:
+        _fail(str(exc))
+    for r in board["rows"]:
+        score = ("failed" if r["score"] is None
+                 else f"{r['score']:.1f} [{r['score_ci_low']:.1f}, {r['score_ci_high']:.1f}]")
+        click.echo(f"{r['task']:<16} {r['agent']:<12} rank {r['rank'] or '-':<3} score {score}"
+                   + (" (privileged: upper bound)" if r["privileged"] else "")
+                   + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
+    click.echo(f"wrote {out_dir}/leaderboard.md, leaderboard.csv, leaderboard.json, index.html")
+
+
 def _fail(msg: str) -> None:
     click.echo(f"error: {msg}", err=True)
     sys.exit(2)

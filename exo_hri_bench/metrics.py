@@ -134,7 +134,9 @@ def steady_windows(segment_s: float, n_segments: int) -> tuple[tuple[float, floa
 
 def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float], segment_s: float,
                       band: float, omega0: float | None = None) -> dict:
-    """Time to band per segment, success and steady-state IAE of a gait-frequency record.
+    """Time to band per segment, success, steady-state IAE, and per segment the overshoot (how far
+    ω went past the band on the far side of the change, rad/s) and band exits after first entry
+    (oscillation), of a gait-frequency record.
 
     ``t`` are the sample times (s from the episode start) and ``omega`` the gait frequency there;
     ``omega0``, when given, is ω at t = 0 and joins the record, so a start inside the band counts.
@@ -149,5 +151,22 @@ def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float
     wd_old = sched[np.clip(np.ceil(t / segment_s - 1e-9).astype(int) - 1, 0, last)]
     starts = [k * segment_s for k in range(len(schedule))]
     ttb = time_to_band(t, w, wd_new, band, starts)
+    seg = np.clip(np.floor(t / segment_s + 1e-9).astype(int), 0, last)
+    over, exits = [], []
+    for k in range(len(schedule)):
+        m = seg == k
+        if not m.any():
+            over.append(0.0)
+            exits.append(0)
+            continue
+        before = float(w[m][0])  # where the segment starts from
+        up = sched[k] >= before
+        excess = (w[m] - (sched[k] + band)) if up else ((sched[k] - band) - w[m])
+        over.append(float(max(0.0, excess.max())))
+        inside = in_band(w[m], sched[k], band)
+        first = int(np.argmax(inside)) if inside.any() else len(inside)
+        after = inside[first:]
+        exits.append(int(np.sum(after[:-1] & ~after[1:])))
     return {"time_to_band_s": ttb, "success": success(ttb),
-            "steady_iae": integral_abs_error(t, w, wd_old, steady_windows(segment_s, len(schedule)))}
+            "steady_iae": integral_abs_error(t, w, wd_old, steady_windows(segment_s, len(schedule))),
+            "overshoot_rad_s": over, "band_exits": exits}

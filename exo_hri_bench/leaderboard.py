@@ -1,0 +1,420 @@
+"""Leaderboards: every agent trained on each task's training users, scored on its held-out users.
+
+A *cell* is (agent, task, seed). It trains the agent on the task's training split within the step
+budget, then runs the evaluation episodes: every held-out user once for ``cohort``, and
+``eval_episodes`` test-split episodes for the other tasks. Evaluation seeds depend on (task, seed)
+only, so every agent meets the same users, schedules and sensor noise.
+
+Each finished cell is written at once (atomically) to ``<out>/cells/``; a rerun reuses cells whose
+configuration hash matches and computes only the rest, so an interrupted leaderboard resumes. Cells
+run in a local process pool or as Ray tasks; a cell is a pure function of its configuration, so
+both give identical numbers. An agent that raises (or returns NaN, which the env refuses) becomes a
+failed cell with its error; the rest completes.
+
+**Score** (per episode, 0–100, higher is better)::
+
+    score = 100 · (0.5 · reached + 0.5 · exp(−IAE / 0.5 rad))
+
+with ``reached`` the fraction of schedule segments whose band was reached and held (time to band
+not None) and IAE the steady-state integral of |ω − ω_d| (metrics.py). Rows are ranked by the mean
+score; privileged agents (the oracle) are shown as upper bounds and not ranked.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import logging
+import math
+import os
+import subprocess
+import traceback
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench import __version__
+from exo_hri_bench.io import atomic_write, jsonable
+from exo_hri_bench.stats import mean_ci
+
+log = logging.getLogger(__name__)
+
+DEFAULT_BUDGET = 3000
+EVAL_EPISODES = 3
+IAE_SCALE_RAD = 0.5
+BACKENDS = ("local", "ray")
+#: Per-episode metrics aggregated in every row (name -> how to read it from an episode).
+ROW_METRICS = ("score", "success", "reached_fraction", "steady_iae", "mean_time_to_band_s", "return",
+               "user_effort_activation", "user_effort_work_j", "interaction_jumps", "peak_interaction_torque_nm",
+               "safety_violations", "smoothness_rms_omega_ddot", "tracking_error_max_deg", "tracking_error_rms_deg",
+               "energy_estimation_error_j")
+
+
+def episode_score(time_to_band: list[float | None], steady_iae: float) -> float:
+    reached = float(np.mean([v is not None for v in time_to_band])) if time_to_band else 0.0
+    return 100.0 * (0.5 * reached + 0.5 * math.exp(-steady_iae / IAE_SCALE_RAD))
+
+
+@dataclass(frozen=True)
+class Cell:
+    agent: str
+    task: str
+    seed: int
+    budget_steps: int = DEFAULT_BUDGET
+    eval_episodes: int = EVAL_EPISODES
+    action_mode: str = "energy"
+
+    @property
+    def key(self) -> str:
+        return f"{self.agent.replace(':', '.')}__{self.task}__seed{self.seed}"
+
+    def config(self) -> dict[str, Any]:
+        from exo_hri_bench.taskspec import load_task
+
+        return {**asdict(self), "task_version": load_task(self.task).version, "package_version": __version__}
+
+    def config_hash(self) -> str:
+        return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _eval_seeds(task: str, seed: int, n: int) -> list[int]:
+    salt = int(hashlib.sha256(task.encode()).hexdigest()[:8], 16)
+    return [int(s) for s in np.random.SeedSequence([seed, salt]).generate_state(n)]
+
+
+def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, dict]:
+    obs, info = env.reset(seed=seed, options=options)
+    total, done, omega, omega_d = 0.0, False, [], []
+    while not done:
+        obs, r, term, trunc, info = env.step(agent.act(obs, info))
+        total += r
+        omega.append(info["omega"])
+        omega_d.append(info["omega_desired"])
+        done = term or trunc
+    m = info["episode_metrics"]
+    ttb = m["time_to_band_s"]
+    reached = [v for v in ttb if v is not None]
+    row = {
+        "score": episode_score(ttb, m["steady_iae"]), "success": float(m["success"]),
+        "reached_fraction": float(np.mean([v is not None for v in ttb])), "steady_iae": m["steady_iae"],
+        "mean_time_to_band_s": float(np.mean(reached)) if reached else None, "return": total,
+        "user_effort_activation": m["user_effort_activation"], "user_effort_work_j": m["user_effort_work_j"],
+        "interaction_jumps": m["interaction_jumps"], "peak_interaction_torque_nm": m["peak_interaction_torque_nm"],
+        "safety_violations": m["safety_violations"], "smoothness_rms_omega_ddot": m["smoothness_rms_omega_ddot"],
+        "tracking_error_max_deg": m["tracking_error_deg"]["max_deg"],
+        "tracking_error_rms_deg": m["tracking_error_deg"]["rms_deg"],
+        "energy_estimation_error_j": m["energy_estimation_error_j"], "time_to_band_s": ttb,
+        "physics_error": m["physics_error"],
+    }
+    return row, {"omega": omega, "omega_desired": omega_d}
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Train and evaluate one cell; never raises (a failure is recorded in the result)."""
+    import time
+
+    from baselines.registry import agent_class
+    from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.taskspec import load_task
+
+    out: dict[str, Any] = {"cell": asdict(cell), "key": cell.key, "config_hash": cell.config_hash(),
+                           "status": "ok", "error": None, "episodes": [], "trajectory": None}
+    t0 = time.perf_counter()
+    try:
+        spec = load_task(cell.task)
+        agent = agent_class(cell.agent)()
+        out["privileged"] = bool(getattr(agent, "privileged", False))
+        agent.train(lambda: IndegoEnv(cell.task, split="train", action_mode=cell.action_mode),
+                    cell.budget_steps, cell.seed)
+        out["train_s"] = time.perf_counter() - t0
+        env = IndegoEnv(cell.task, split="test", action_mode=cell.action_mode)
+        if spec.users is not None:  # every held-out user once
+            runs = [(s, {"user_index": i}) for i, s in
+                    enumerate(_eval_seeds(cell.task, cell.seed, len(spec.heldout_users)))]
+        else:
+            runs = [(s, None) for s in _eval_seeds(cell.task, cell.seed, cell.eval_episodes)]
+        for i, (s, options) in enumerate(runs):
+            row, traj = _episode(env, agent, s, options)
+            row["eval_seed"], row["user_index"] = s, (options or {}).get("user_index")
+            out["episodes"].append(row)
+            if i == 0:
+                out["trajectory"] = traj
+        env.close()
+    except Exception as exc:  # a failed cell is a result, not a crash of the leaderboard
+        out["status"], out["error"] = "failed", f"{type(exc).__name__}: {exc}"
+        out["traceback"] = traceback.format_exc(limit=6)
+    out["wall_s"] = time.perf_counter() - t0
+    return jsonable(out)
+
+
+def _validate(agents: Iterable[str], tasks: Iterable[str]) -> None:
+    from baselines.registry import agent_class
+    from exo_hri_bench.taskspec import TASK_FILES
+
+    for t in tasks:
+        if t not in TASK_FILES:
+            raise ValueError(f"unknown task {t!r}; valid: {sorted(TASK_FILES)}")
+    for a in agents:
+        agent_class(a)  # raises listing the valid names
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                              cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _execute(cells: list[Cell], backend: str, workers: int, address: str | None, on_result, progress: bool):
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(cells), desc="leaderboard cells", unit="cell")
+    if backend == "local":
+        if workers <= 1:
+            for c in cells:
+                on_result(run_cell(c))
+                bar and bar.update(1)
+        else:
+            import multiprocessing
+
+            # spawn: MuJoCo, OpenGL and torch do not survive fork reliably
+            with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+                for fut in as_completed([pool.submit(run_cell, c) for c in cells]):
+                    on_result(fut.result())
+                    bar and bar.update(1)
+    else:
+        import ray
+
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     **({} if address else {"num_cpus": workers}))
+        try:
+            remote = ray.remote(num_cpus=1)(run_cell)
+            pending = [remote.remote(c) for c in cells]
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                on_result(ray.get(done[0]))
+                bar and bar.update(1)
+        finally:
+            if started:
+                ray.shutdown()
+    if bar:
+        bar.close()
+
+
+def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: str | Path,
+                    budget_steps: int = DEFAULT_BUDGET, backend: str = "local", workers: int | None = None,
+                    eval_episodes: int = EVAL_EPISODES, address: str | None = None, progress: bool = True,
+                    plots: bool = True) -> dict[str, Any]:
+    """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
+    if seeds < 1 or budget_steps < 0 or eval_episodes < 1:
+        raise ValueError("seeds and eval_episodes must be >= 1 and budget_steps >= 0")
+    _validate(agents, tasks)
+    out = Path(out_dir)
+    (out / "cells").mkdir(parents=True, exist_ok=True)
+    cells = [Cell(a, t, s, budget_steps, eval_episodes) for t in tasks for a in agents for s in range(seeds)]
+    results: dict[str, dict] = {}
+    todo = []
+    for c in cells:
+        path = out / "cells" / f"{c.key}.json"
+        try:
+            prev = json.loads(path.read_text()) if path.exists() else None
+        except json.JSONDecodeError:  # a corrupt cell (not written by us) is recomputed
+            prev = None
+        if prev is not None and prev.get("config_hash") == c.config_hash():
+            results[c.key] = prev
+        else:
+            todo.append(c)
+    log.info("%d cells, %d to run, %d reused", len(cells), len(todo), len(results))
+
+    def on_result(res: dict) -> None:
+        results[res["key"]] = res
+        atomic_write(out / "cells" / f"{res['key']}.json", json.dumps(res, indent=1))
+
+    workers = workers or min(2, os.cpu_count() or 1)
+    _execute(todo, backend, workers, address, on_result, progress)
+    board = aggregate([results[c.key] for c in cells], agents, tasks)
+    board["provenance"] = provenance(cells, seeds)
+    write_outputs(board, out, plots=plots, results=[results[c.key] for c in cells])
+    return board
+
+
+def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
+    import mujoco
+
+    from exo_hri_bench.taskspec import load_task
+
+    tasks = sorted({c.task for c in cells})
+    return {"package_version": __version__, "git_commit": _git_commit(), "mujoco_version": mujoco.__version__,
+            "task_versions": {t: load_task(t).version for t in tasks}, "seeds": list(range(seeds)),
+            "budget_steps": cells[0].budget_steps if cells else None,
+            "config_hash": hashlib.sha256("".join(c.config_hash() for c in cells).encode()).hexdigest()[:16]}
+
+
+def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[str, Any]:
+    """One row per (agent, task): mean and 95 % CI of every metric over seeds and users, and ranks."""
+    rows = []
+    for task in tasks:
+        task_rows = []
+        for agent in agents:
+            cells = [r for r in results if r["cell"]["agent"] == agent and r["cell"]["task"] == task]
+            eps = [e for r in cells if r["status"] == "ok" for e in r["episodes"]]
+            row: dict[str, Any] = {"agent": agent, "task": task,
+                                   "privileged": any(r.get("privileged") for r in cells),
+                                   "cells": len(cells), "failed_cells": sum(r["status"] != "ok" for r in cells),
+                                   "errors": sorted({r["error"] for r in cells if r["error"]}), "episodes": len(eps),
+                                   "config_hashes": [r["config_hash"] for r in cells]}
+            for i, name in enumerate(ROW_METRICS):
+                stat = mean_ci([e[name] for e in eps], seed=i)
+                row[name] = stat["mean"]
+                row[f"{name}_ci_low"], row[f"{name}_ci_high"] = stat["ci_low"], stat["ci_high"]
+            task_rows.append(row)
+        ranked = sorted((r for r in task_rows if not r["privileged"] and r["score"] is not None),
+                        key=lambda r: -r["score"])
+        for i, r in enumerate(ranked):
+            r["rank"] = i + 1
+        for r in task_rows:
+            r.setdefault("rank", None)
+        rows += task_rows
+    return {"rows": rows, "score": "100·(0.5·reached + 0.5·exp(−IAE / 0.5 rad)), per episode; mean over "
+            "seeds and held-out users; 95 % percentile-bootstrap CI"}
+
+
+def _fmt(x, digits=2) -> str:
+    return "—" if x is None else f"{x:.{digits}f}"
+
+
+def _markdown(board: dict) -> str:
+    p = board["provenance"]
+    lines = ["# exo-hri-bench leaderboard", "",
+             f"package {p['package_version']} · commit {p['git_commit'][:12]} · mujoco {p['mujoco_version']} · "
+             f"seeds {p['seeds']} · budget {p['budget_steps']} steps · config {p['config_hash']}", "",
+             f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked.", ""]
+    for task in dict.fromkeys(r["task"] for r in board["rows"]):
+        v = p["task_versions"][task]
+        lines += [f"## {task} (v{v})", "",
+                  "| rank | agent | score [95 % CI] | success | reached | steady IAE | time to band (s) | effort ∫a² "
+                  "| jumps | peak τ (N·m) | failed |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        rows = sorted((r for r in board["rows"] if r["task"] == task),
+                      key=lambda r: (r["rank"] is None, r["rank"] or 0))
+        for r in rows:
+            name = r["agent"] + (" †" if r["privileged"] else "")
+            lines.append(
+                f"| {r['rank'] or '—'} | {name} | {_fmt(r['score'], 1)} [{_fmt(r['score_ci_low'], 1)}, "
+                f"{_fmt(r['score_ci_high'], 1)}] | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
+                f"{_fmt(r['steady_iae'], 3)} | {_fmt(r['mean_time_to_band_s'])} | "
+                f"{_fmt(r['user_effort_activation'])} | "
+                f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
+                f"{r['failed_cells']}/{r['cells']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _csv(board: dict) -> str:
+    keys = [k for k in board["rows"][0] if k not in ("errors", "config_hashes")] + ["errors"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys + list(board["provenance"]), extrasaction="ignore")
+    w.writeheader()
+    prov = {k: json.dumps(v) if isinstance(v, dict | list) else v for k, v in board["provenance"].items()}
+    for r in board["rows"]:
+        w.writerow({**{k: r.get(k) for k in keys}, "errors": "; ".join(r["errors"]), **prov})
+    return buf.getvalue()
+
+
+def _plots(board: dict, results: list[dict], out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = []
+    for task in dict.fromkeys(r["task"] for r in board["rows"]):
+        rows = [r for r in board["rows"] if r["task"] == task]
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        shown = False
+        for res in results:
+            c = res["cell"]
+            if c["task"] == task and c["seed"] == 0 and res["trajectory"]:
+                tr = res["trajectory"]
+                t = 0.1 * (np.arange(len(tr["omega"])) + 1)
+                if not shown:
+                    ax.plot(t, tr["omega_desired"], "k--", lw=1, label="ω_d (hidden)")
+                    shown = True
+                ax.plot(t, tr["omega"], lw=1.2, label=c["agent"])
+        ax.set(xlabel="t (s)", ylabel="ω (rad/s)", title=f"{task}: first evaluation episode, seed 0")
+        ax.legend(loc="best", fontsize=8)
+        names.append(f"omega_{task}.png")
+        fig.savefig(out / names[-1], dpi=110, bbox_inches="tight")
+        plt.close(fig)
+
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        ok = [r for r in rows if r["score"] is not None]
+        x = np.arange(len(ok))
+        means = np.array([r["score"] for r in ok])
+        err = np.array([[m - r["score_ci_low"], r["score_ci_high"] - m] for m, r in zip(means, ok, strict=True)]).T
+        ax.bar(x, means, yerr=err if len(ok) else None, capsize=4,
+               color=["0.6" if r["privileged"] else "C0" for r in ok])
+        ax.set_xticks(x, [r["agent"] + (" †" if r["privileged"] else "") for r in ok], rotation=30, ha="right")
+        ax.set(ylabel="score (95 % CI)", title=task, ylim=(0, 100))
+        names.append(f"score_{task}.png")
+        fig.savefig(out / names[-1], dpi=110, bbox_inches="tight")
+        plt.close(fig)
+    return names
+
+
+def _html(board: dict, images: list[str]) -> str:
+    import html
+
+    md = _markdown(board)
+    body = []
+    for line in md.splitlines():
+        if line.startswith("# "):
+            body.append(f"<h1>{html.escape(line[2:])}</h1>")
+        elif line.startswith("## "):
+            task = line[3:].split(" ")[0]
+            body.append(f"<h2>{html.escape(line[3:])}</h2>")
+            body += [f'<img src="{n}" alt="{n}">' for n in images if n.endswith(f"_{task}.png")]
+        elif line.startswith("|---"):
+            continue
+        elif line.startswith("|"):
+            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
+            tag = "th" if cells[0] == "rank" else "td"
+            body.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
+        elif line:
+            body.append(f"<p>{html.escape(line)}</p>")
+    text, out, in_table = "\n".join(body), [], False
+    for line in text.splitlines():  # wrap runs of rows in tables
+        if line.startswith("<tr>") and not in_table:
+            out.append("<table>")
+            in_table = True
+        if not line.startswith("<tr>") and in_table:
+            out.append("</table>")
+            in_table = False
+        out.append(line)
+    if in_table:
+        out.append("</table>")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}img{max-width:48%}")
+    return (f"<!doctype html><html><head><meta charset='utf-8'><title>exo-hri-bench leaderboard</title>"
+            f"<style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
+
+
+def write_outputs(board: dict, out: Path, plots: bool = True, results: list[dict] | None = None) -> None:
+    atomic_write(out / "leaderboard.json", json.dumps(jsonable(board), indent=1))
+    atomic_write(out / "leaderboard.csv", _csv(board))
+    atomic_write(out / "leaderboard.md", _markdown(board))
+    images = _plots(board, results or [], out) if plots else []
+    atomic_write(out / "index.html", _html(board, images))

@@ -1,0 +1,33 @@
+"""Statistics of leaderboard cells: means with 95 % bootstrap confidence intervals.
+
+The interval is scipy's ``stats.bootstrap`` (percentile method, 2000 resamples) with a seeded
+generator, so the same numbers give the same interval. One value has no spread: its interval is
+that value. Non-finite values (an episode whose metric is undefined) are dropped first, and the
+count that remains is reported.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95
+RESAMPLES = 2000
+
+
+def mean_ci(values: Sequence[float], seed: int = 0, confidence: float = CONFIDENCE,
+            resamples: int = RESAMPLES) -> dict[str, float | int | None]:
+    """``{"mean", "ci_low", "ci_high", "n"}`` of the finite ``values`` (None when there are none)."""
+    x = np.asarray([v for v in values if v is not None], float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"mean": None, "ci_low": None, "ci_high": None, "n": 0}
+    mean = float(x.mean())
+    if x.size == 1 or np.all(x == x[0]):
+        return {"mean": mean, "ci_low": mean, "ci_high": mean, "n": int(x.size)}
+    res = stats.bootstrap((x,), np.mean, confidence_level=confidence, n_resamples=resamples,
+                          method="percentile", rng=np.random.default_rng(seed))
+    return {"mean": mean, "ci_low": float(res.confidence_interval.low),
+            "ci_high": float(res.confidence_interval.high), "n": int(x.size)}

@@ -1,0 +1,100 @@
+"""Leaderboards: statistics on known data, resume, reproducibility across runs and backends, failed
+cells, the template agent, and name errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.base import BaseAgent
+from exo_hri_bench import leaderboard as lb
+from exo_hri_bench.stats import mean_ci
+
+TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False)
+
+
+class NaNAgent(BaseAgent):
+    """Returns NaN actions: its cells must fail, cleanly."""
+
+    name = "nan"
+
+    def act(self, obs, info=None):
+        return np.array([np.nan], np.float32)
+
+
+def test_mean_ci_on_known_data():
+    s = mean_ci([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert s["mean"] == 3.0 and s["n"] == 5 and s["ci_low"] < 3.0 < s["ci_high"]
+    assert s == mean_ci([1.0, 2.0, 3.0, 4.0, 5.0])  # seeded: same data, same interval
+    rng = np.random.default_rng(0)
+    x = rng.normal(10.0, 2.0, 400)
+    s = mean_ci(x)
+    half = 1.96 * 2.0 / np.sqrt(400)  # the normal-theory half width the bootstrap should approach
+    assert s["ci_high"] - s["ci_low"] == pytest.approx(2 * half, rel=0.15)
+    assert mean_ci([7.0]) == {"mean": 7.0, "ci_low": 7.0, "ci_high": 7.0, "n": 1}
+    assert mean_ci([None, float("nan")])["mean"] is None
+    assert mean_ci([1.0, None, 3.0])["n"] == 2
+
+
+def test_score_definition():
+    assert lb.episode_score([1.0, 2.0], 0.0) == 100.0
+    assert lb.episode_score([None, None], 1e9) == pytest.approx(0.0)
+    assert lb.episode_score([1.0, None], 0.5) == pytest.approx(100 * (0.25 + 0.5 * np.exp(-1)))
+
+
+def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
+    board = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
+    for name in ("leaderboard.md", "leaderboard.csv", "leaderboard.json", "index.html",
+                 "omega_weak_muscle.png", "score_weak_muscle.png"):
+        assert (tmp_path / "a" / name).stat().st_size > 0
+    rows = {r["agent"]: r for r in board["rows"]}
+    assert rows["acpg"]["failed_cells"] == 0 and rows["template"]["episodes"] == 1
+    assert {"package_version", "git_commit", "mujoco_version", "task_versions", "seeds", "config_hash"} <= set(
+        board["provenance"])
+    # the same command again: identical numbers, and nothing recomputed
+    calls = []
+    real = lb.run_cell
+    monkeypatch.setattr(lb, "run_cell", lambda c: calls.append(c.key) or real(c))
+    again = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
+    assert calls == [] and again["rows"] == board["rows"]
+    # simulated interruption: one cell lost, one half-written; only those two are recomputed
+    cells = tmp_path / "a" / "cells"
+    (cells / "acpg__weak_muscle__seed0.json").unlink()
+    (cells / "template__weak_muscle__seed0.json").write_text('{"key": "templ')
+    resumed = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
+    assert sorted(calls) == ["acpg__weak_muscle__seed0", "template__weak_muscle__seed0"]
+    assert resumed["rows"] == board["rows"]
+    # a fresh folder gives the same numbers bit for bit
+    fresh = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "b", **TINY)
+    assert fresh["rows"] == board["rows"]
+    doc = json.loads((tmp_path / "b" / "leaderboard.json").read_text())
+    assert doc["rows"][0]["agent"] == "acpg"
+
+
+def test_a_failing_agent_is_a_failed_cell_and_the_rest_completes(tmp_path):
+    board = lb.run_leaderboard(["acpg", f"{__name__}:NaNAgent"], out_dir=tmp_path, **TINY)
+    rows = {r["agent"]: r for r in board["rows"]}
+    bad = rows[f"{__name__}:NaNAgent"]
+    assert bad["failed_cells"] == 1 and bad["score"] is None and "NaN" in bad["errors"][0]
+    assert rows["acpg"]["failed_cells"] == 0 and rows["acpg"]["rank"] == 1
+
+
+def test_unknown_names_list_the_valid_ones(tmp_path):
+    with pytest.raises(ValueError, match="valid.*acpg"):
+        lb.run_leaderboard(["acpgg"], out_dir=tmp_path, **TINY)
+    with pytest.raises(ValueError, match="valid.*weak_muscle"):
+        lb.run_leaderboard(["acpg"], out_dir=tmp_path, **{**TINY, "tasks": ["walking"]})
+    with pytest.raises(ValueError, match="backend"):
+        lb.run_leaderboard(["acpg"], out_dir=tmp_path, backend="slurm", **TINY)
+
+
+def test_local_pool_and_ray_give_identical_numbers(tmp_path):
+    pytest.importorskip("ray")
+    kw = {**TINY, "workers": 2}
+    agents = ["acpg", "td3"]
+    local = lb.run_leaderboard(agents, out_dir=tmp_path / "local", **{**kw, "budget_steps": 100})
+    ray_board = lb.run_leaderboard(agents, out_dir=tmp_path / "ray", backend="ray", **{**kw, "budget_steps": 100})
+    assert ray_board["rows"] == local["rows"]
+    assert all(r["failed_cells"] == 0 for r in local["rows"])
