@@ -147,7 +147,8 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
             click.echo(f"{label:<11} nrmse {r['nrmse']:.4f}  rmse {r['rmse_nm']:.2f} N·m  corr {r['correlation']:.4f}  "
                        f"lag {r['lag_ms']:.0f} ms  energy error {r['energy_error_pct']:.1f} %")
     click.echo(f"us_per_update {res['us_per_update']:.1f} (in the simulation loop), "
-               f"{res['us_per_update_isolated']:.1f} (replayed stream)")
+               f"{res['us_per_update_isolated']:.1f} (replayed stream), "
+               f"{res['us_per_update_block']:.1f} (replayed, blocks of 20)")
 
 
 def _task_names() -> list[str]:

@@ -135,20 +135,31 @@ def bench_estimator(duration_s: float = 10.0, seed: int = 0, learned: bool = Fal
         results["learned"] = bench_learned(duration_s=duration_s, seed=seed)
     results["us_per_update"] = statistics.median(costs) * 1e6
     results["us_per_update_isolated"] = replay_cost(TRIAL_USERS["weak"], SensorConfig.realistic(), seed=seed)
+    results["us_per_update_block"] = replay_cost(TRIAL_USERS["weak"], SensorConfig.realistic(), seed=seed,
+                                                 block=20)
     return results
 
 
-def replay_cost(user: UserConfig, sensors: SensorConfig, seed: int = 0, repeats: int = 5) -> float:
+def replay_cost(user: UserConfig, sensors: SensorConfig, seed: int = 0, repeats: int = 5,
+                block: int | None = None) -> float:
     """Median µs per update when a recorded 2 s stream is replayed in a tight loop (no physics in
-    between, so caches stay warm): the estimator's own cost, apart from the simulator's."""
+    between, so caches stay warm): the estimator's own cost, apart from the simulator's. With
+    ``block``, samples go through ``update_block`` that many at a time (as the physics tasks do,
+    one agent period per block; the numbers are bit-identical to one by one)."""
     tr = run_trial(user, sensors, duration_s=2.0, seed=seed, keep_samples=True)
     est = InverseDynamicsEstimator(ExoDynamics(user), sensors)
+    times = np.array([s.t for s in tr.samples])
+    values = np.array([s.values for s in tr.samples])
     per = []
     for _ in range(repeats):
         est.reset()
         t0 = time.perf_counter()
-        for sample in tr.samples:
-            est.update(sample)
+        if block:
+            for a in range(0, len(times), block):
+                est.update_block(times[a:a + block], values[a:a + block])
+        else:
+            for sample in tr.samples:
+                est.update(sample)
         per.append((time.perf_counter() - t0) / len(tr.samples))
     return statistics.median(per) * 1e6
 

@@ -191,6 +191,15 @@ TASK_FILES = {
 }
 
 
+def task_file_digest(name: str) -> str:
+    """SHA-256 (16 hex) of a task's file and its held-out users file: any edit changes it."""
+    import hashlib
+
+    spec = load_task(name)
+    text = _read(TASK_FILES[name]) + (_read(spec.heldout_file) if spec.heldout_file else "")
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def load_task(name: str) -> TaskSpec:
     """Load ``tasks/indego/<name>.json``."""
     if name not in TASK_FILES:

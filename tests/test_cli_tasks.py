@@ -1,0 +1,46 @@
+"""CLI contracts of ``rollout``, ``bench env`` and ``leaderboard``."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from click.testing import CliRunner
+
+from exo_hri_bench.cli import main
+
+
+def test_rollout_writes_series_metrics_plots(tmp_path):
+    out = tmp_path / "ro"
+    res = CliRunner().invoke(main, ["rollout", "--task", "cohort", "--agent", "acpg", "--user", "2", "--out",
+                                    str(out), "--no-video"])
+    assert res.exit_code == 0, res.output
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["task"] == "cohort" and m["agent"] == "acpg" and m["steps"] == 300
+    assert len(m["time_to_band_s"]) == 3 and "user_effort_activation" in m and m["physics_error"] is None
+    with open(out / "timeseries.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 30 * 200 and {"t", "omega", "omega_desired", "exo_q_0", "tau_hri_est_3"} <= set(rows[0])
+    for name in ("omega.png", "energy.png", "joints.png"):
+        assert (out / name).stat().st_size > 1000
+    bad = CliRunner().invoke(main, ["rollout", "--task", "weak_muscle", "--agent", "nope", "--out", str(out)])
+    assert bad.exit_code == 2 and "valid" in bad.output
+
+
+def test_bench_env_prints_the_contract_keys():
+    res = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "1", "--steps", "20",
+                                    "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert d["realtime_factor"] > 0 and d["ratio_to_raw_physics"] > 1.0  # the env does more than mj_step
+    assert d["simulated_s_per_episode"] == 2.0
+
+
+def test_leaderboard_cli_and_its_errors(tmp_path):
+    res = CliRunner().invoke(main, ["leaderboard", "--agents", "acpg,random", "--tasks", "strong_muscle",
+                                    "--seeds", "1", "--budget", "0", "--eval-episodes", "1", "--workers", "1",
+                                    "--out", str(tmp_path), "--no-progress", "--no-plots"])
+    assert res.exit_code == 0, res.output
+    assert "strong_muscle" in res.output and (tmp_path / "leaderboard.md").exists()
+    bad = CliRunner().invoke(main, ["leaderboard", "--agents", "acpg", "--tasks", "swim", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "valid" in bad.output
