@@ -176,6 +176,28 @@ def bench_env_cmd(task, episodes, steps, seed, as_json) -> None:
                f"env step {res['env_step_ms']:.2f} ms; reset {res['reset_s']:.2f} s")
 
 
+@bench.command("behaviour")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--episodes", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
+    """What the ACPG (E_eff = E, no learning) does on a task's test split: time to band, overshoot."""
+    from exo_hri_bench.env_bench import behaviour_without_learning
+
+    res = behaviour_without_learning(task, episodes=episodes, seed=seed)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    for r in res["episodes"]:
+        ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in r["time_to_band_s"])
+        click.echo(f"seed {r['seed']}: time to band (s) {ttb}; overshoot (rad/s) "
+                   f"{', '.join(f'{v:.3f}' for v in r['overshoot_rad_s'])}; band exits {r['band_exits']}; "
+                   f"E est/true {r['energy_estimated_j']:.0f}/{r['energy_true_j']:.0f} J")
+    click.echo(f"reached per segment {res['reached_fraction_per_segment']}; max overshoot "
+               f"{res['max_overshoot_rad_s']:.3f} rad/s")
+
+
 @main.command("rollout")
 @click.option("--task", type=click.Choice(_task_names()), required=True)
 @click.option("--agent", default="acpg", show_default=True, help="A registered agent or module:Class.")

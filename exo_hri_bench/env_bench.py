@@ -70,3 +70,35 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
         "reset_s": float(np.median(reset_s)),
         "pinned_cpu": cpu,
     }
+
+
+def behaviour_without_learning(task: str, episodes: int = 10, seed: int = 0) -> dict:
+    """The ACPG (E_eff = E, no learning) on the test split of ``task``: per episode, time to band,
+    overshoot and band exits per segment, and the estimated vs true energy at the end."""
+    from baselines.acpg import ACPGAgent
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    env = IndegoEnv(task, split="test")
+    agent = ACPGAgent(env)
+    rows = []
+    for ep in range(episodes):
+        obs, info = env.reset(seed=seed + ep)
+        done = False
+        while not done:
+            obs, r, term, trunc, info = env.step(agent.act(obs, info))
+            done = term or trunc
+        m = info["episode_metrics"]
+        rows.append({"seed": seed + ep, "schedule_rad_s": list(env.task.loop.schedule),
+                     "time_to_band_s": m["time_to_band_s"], "overshoot_rad_s": m["overshoot_rad_s"],
+                     "band_exits": m["band_exits"], "steady_iae": m["steady_iae"],
+                     "energy_estimated_j": info["energy_estimated"], "energy_true_j": info["energy_true"]})
+    n_seg = len(rows[0]["time_to_band_s"])
+    return {
+        "task": task, "episodes": rows,
+        "reached_fraction_per_segment": [float(np.mean([r["time_to_band_s"][k] is not None for r in rows]))
+                                         for k in range(n_seg)],
+        "median_overshoot_rad_s_per_segment": [float(np.median([r["overshoot_rad_s"][k] for r in rows]))
+                                               for k in range(n_seg)],
+        "max_overshoot_rad_s": float(max(max(r["overshoot_rad_s"]) for r in rows)),
+        "median_band_exits_per_segment": [float(np.median([r["band_exits"][k] for r in rows])) for k in range(n_seg)],
+    }

@@ -140,6 +140,23 @@ class InverseDynamicsEstimator:
                 return SensorFault(f"sensor sample has non-finite {name}: {part!r}")
         return SensorFault(f"sensor sample time is not finite ({s.t!r})")
 
+    def _block_matrices(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """(P, G) with states x_k = A^k x_0 + Σ_{j<k} A^(k−1−j) B z_j for k = 0..m−1, stacked."""
+        cache = self.__dict__.setdefault("_blocks", {})
+        if m not in cache:
+            ns, nz = self._ns, self.n_values
+            A, B = self._fused_step[:ns, :ns], self._fused_step[:ns, ns:]
+            powers = [np.eye(ns)]
+            for _ in range(m):
+                powers.append(A @ powers[-1])
+            P = np.vstack(powers[:m])
+            G = np.zeros((m * ns, m * nz))
+            for k in range(m):
+                for j in range(k):
+                    G[k * ns:(k + 1) * ns, j * nz:(j + 1) * nz] = powers[k - 1 - j] @ B
+            cache[m] = (P, G)
+        return cache[m]
+
     @property
     def joint_velocities(self) -> np.ndarray:
         """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
@@ -176,8 +193,9 @@ class InverseDynamicsEstimator:
         return Estimate(t, tau, vel, self._energy)
 
     def update_block(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,), bit for bit the same
-        numbers, at a fraction of the per-sample Python cost. Returns τ̂_HRI, q̇ and the energy per joint
+        """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,): the same numbers to
+        rounding (≈1e−12 relative; the sums run in another order), at a fraction of the per-sample
+        Python cost. The same blocks always give the same numbers bit for bit. Returns τ̂_HRI, q̇ and the energy per joint
         after each sample, (n, 4) each. A faulty sample rejects the whole block, state untouched."""
         t, values = np.asarray(t, float), np.asarray(values, float)
         n = len(t)
@@ -200,11 +218,22 @@ class InverseDynamicsEstimator:
                               f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
         buf, ns, nv = self._buf, self._ns, self._nv
         out = np.empty((n, self._fused_step.shape[0]))
-        for i in range(n):
-            buf[ns:] = values[i]
-            y = (self._fused_init if first and i == 0 else self._fused_step) @ buf
-            buf[:ns] = y[:ns]
-            out[i] = y
+        start = 0
+        if first:  # the first sample initializes the filter (positions = measurements)
+            buf[ns:] = values[0]
+            out[0] = self._fused_init @ buf
+            buf[:ns] = out[0, :ns]
+            start = 1
+        if n > start:
+            # The filter is linear and time-invariant: every state of the block follows from the
+            # state before it and the block's samples in one product (block Toeplitz matrices,
+            # cached per block length), instead of one small product per sample.
+            m = n - start
+            P, G = self._block_matrices(m)
+            states = (P @ buf[:ns] + G @ values[start:].ravel()).reshape(m, ns)
+            out[start:] = np.hstack([states, values[start:]]) @ self._fused_step.T
+            buf[:ns] = out[-1, :ns]
+        buf[ns:] = values[-1]
         qva = out[:, ns: ns + 3 * nv]
         rnea, model, data = self._pin.rnea, self._model, self._data
         inv = np.array([rnea(model, data, x[:nv], x[nv:2 * nv], x[2 * nv:]) for x in qva])

@@ -111,6 +111,7 @@ def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, 
         "tracking_error_max_deg": m["tracking_error_deg"]["max_deg"],
         "tracking_error_rms_deg": m["tracking_error_deg"]["rms_deg"],
         "energy_estimation_error_j": m["energy_estimation_error_j"], "time_to_band_s": ttb,
+        "overshoot_rad_s": m["overshoot_rad_s"], "band_exits": m["band_exits"],
         "physics_error": m["physics_error"],
     }
     return row, {"omega": omega, "omega_desired": omega_d}
@@ -125,7 +126,8 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     from exo_hri_bench.taskspec import load_task
 
     out: dict[str, Any] = {"cell": asdict(cell), "key": cell.key, "config_hash": cell.config_hash(),
-                           "status": "ok", "error": None, "episodes": [], "trajectory": None}
+                           "git_commit": _git_commit(), "status": "ok", "error": None, "episodes": [],
+                           "trajectory": None}
     t0 = time.perf_counter()
     try:
         spec = load_task(cell.task)
@@ -248,6 +250,8 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
     _execute(todo, backend, workers, address, on_result, progress)
     board = aggregate([results[c.key] for c in cells], agents, tasks)
     board["provenance"] = provenance(cells, seeds)
+    # the commits the cells were computed at (a resumed leaderboard may span several)
+    board["provenance"]["cell_commits"] = sorted({results[c.key].get("git_commit", "unknown") for c in cells})
     write_outputs(board, out, plots=plots, results=[results[c.key] for c in cells])
     return board
 

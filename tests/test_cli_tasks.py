@@ -44,3 +44,12 @@ def test_leaderboard_cli_and_its_errors(tmp_path):
     assert "strong_muscle" in res.output and (tmp_path / "leaderboard.md").exists()
     bad = CliRunner().invoke(main, ["leaderboard", "--agents", "acpg", "--tasks", "swim", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "valid" in bad.output
+
+
+def test_bench_behaviour_reports_per_episode_segments():
+    res = CliRunner().invoke(main, ["bench", "behaviour", "--task", "weak_muscle", "--episodes", "1", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    ep = d["episodes"][0]
+    assert len(ep["time_to_band_s"]) == len(ep["overshoot_rad_s"]) == len(ep["band_exits"]) == 3
+    assert ep["schedule_rad_s"] == [1.7, 2.0, 1.8] and all(v >= 0 for v in ep["overshoot_rad_s"])

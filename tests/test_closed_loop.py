@@ -40,7 +40,7 @@ def test_cpg_rollout_is_semi_implicit_euler_of_eq2_with_the_coupling_formula():
     np.testing.assert_allclose(q_batch[7], cpg.joint_references(roll["phase"][7], roll["rho"][7]), atol=1e-15)
 
 
-def test_block_estimator_and_block_sensors_equal_their_streaming_forms_bit_for_bit():
+def test_block_estimator_and_block_sensors_equal_their_streaming_forms():
     user, sens = UserConfig(), SensorConfig.realistic()
     tr = run_trial(user, sens, duration_s=1.0, keep_samples=True)
     stream = InverseDynamicsEstimator(ExoDynamics(user, floating=True), sens)
@@ -49,8 +49,13 @@ def test_block_estimator_and_block_sensors_equal_their_streaming_forms_bit_for_b
     t = np.array([s.t for s in tr.samples])
     v = np.array([s.values for s in tr.samples])
     outs = [block.update_block(t[a:a + 17], v[a:a + 17]) for a in range(0, len(t), 17)]
-    assert np.array_equal(np.vstack([o[0] for o in outs]), np.array([e.torque for e in ref]))
-    assert np.array_equal(np.vstack([o[2] for o in outs]), np.array([e.energy for e in ref]))
+    # to rounding: the block product sums in another order than 17 small products
+    np.testing.assert_allclose(np.vstack([o[0] for o in outs]), np.array([e.torque for e in ref]), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.vstack([o[2] for o in outs]), np.array([e.energy for e in ref]), rtol=0, atol=1e-9)
+    # and the same blocks again give the same numbers bit for bit
+    again = InverseDynamicsEstimator(ExoDynamics(user, floating=True), sens)
+    outs2 = [again.update_block(t[a:a + 17], v[a:a + 17]) for a in range(0, len(t), 17)]
+    assert all(np.array_equal(x[0], y[0]) for x, y in zip(outs, outs2, strict=True))
     # a bad block is refused whole and changes nothing
     before = block._buf.copy()
     bad = v[:3].copy()

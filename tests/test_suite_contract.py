@@ -117,18 +117,19 @@ def test_pickling_keeps_arguments_and_generator():
     assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
 
 
-def test_vector_envs():
+@pytest.mark.parametrize("task", TASKS)
+def test_vector_envs(task):
     from stable_baselines3.common.env_util import make_vec_env
 
-    ids = ["ExoHRI/Indego-WeakMuscle-v0"] * 2
+    env_id = INDEGO_IDS[task]
     for vec in (gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv):
-        envs = vec([lambda i=i: gym.make(i) for i in ids])
+        envs = vec([lambda: gym.make(env_id)] * 2)
         obs, _ = envs.reset(seed=0)
         assert obs.shape == (2, 4)
         obs, r, term, trunc, _ = envs.step(np.zeros((2, 1), np.float32))
         assert np.all(np.isfinite(obs)) and r.shape == (2,)
         envs.close()
-    venv = make_vec_env("ExoHRI/Indego-StrongMuscle-v0", n_envs=2, seed=0)
+    venv = make_vec_env(env_id, n_envs=2, seed=0)
     obs = venv.reset()
     obs, r, done, _ = venv.step(np.zeros((2, 1), np.float32))
     assert obs.shape == (2, 4) and np.all(np.isfinite(obs))
