@@ -2,8 +2,10 @@
 
 ``realtime_factor`` is simulated seconds per wall second of ``env.step`` with everything a step does
 (user model and redundancy solve, iCPG, PD servos, sensors, estimator, reward, observations), the
-ACPG acting (E_eff = E). ``ratio_to_raw_physics`` divides that cost by the cost of plain ``mj_step``
-on the same compiled model, from the same walking state, for the same simulated time. Both are
+ACPG acting (E_eff = E). ``ratio_to_raw_physics`` divides that cost by the wall time of the
+episode's own ``mj_step`` calls (timed inside the episode: the same model, states and simulated
+time). ``mj_step_us_held_controls`` is plain ``mj_step`` from the final state with the controls held,
+for comparison (legs settling under held commands step faster than walking). Both are
 medians over repeats, on one core (the process is pinned where the OS allows). Resets (a 2 s
 warm-up walk, and for cohorts a recompile) are reported on their own, not in the ratio.
 """
@@ -36,37 +38,43 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     env = IndegoEnv(task, split="test")
     agent = ACPGAgent(env)
     n_steps = steps or env.max_episode_steps
-    env_s, reset_s, raw_s, sim_s = [], [], [], 0.0
+    env_s, phys_s, replay_s, reset_s, sim_s = [], [], [], [], 0.0
     for ep in range(episodes):
         t0 = time.perf_counter()
         obs, info = env.reset(seed=seed + ep)
         reset_s.append(time.perf_counter() - t0)
+        exo = env.task.loop.exo
+        exo.physics_wall_s = 0.0  # time spent inside mj_step during the episode
         t0 = time.perf_counter()
         for _ in range(n_steps):
             obs, r, term, trunc, info = env.step(agent.act(obs, info))
             if trunc:
                 break
         env_s.append(time.perf_counter() - t0)
+        phys_s.append(exo.physics_wall_s)
+        exo.physics_wall_s = None
         sim_s = env.task.loop.time_s
-        # raw physics: the same model from the state the episode ended in, controls held
+        # and plain mj_step on a copy of the final state, controls held (no Python between steps)
         m, d = env.physics.model.ptr, env.physics.data.ptr
-        n_phys = round(sim_s / m.opt.timestep)
         scratch = mujoco.MjData(m)
         mujoco.mj_copyData(scratch, m, d)
         t0 = time.perf_counter()
-        for _ in range(n_phys):
+        for _ in range(round(sim_s / m.opt.timestep)):
             mujoco.mj_step(m, scratch)
-        raw_s.append(time.perf_counter() - t0)
-    env_med, raw_med = float(np.median(env_s)), float(np.median(raw_s))
+        replay_s.append(time.perf_counter() - t0)
+    env_med, phys_med = float(np.median(env_s)), float(np.median(phys_s))
+    n_phys = max(1, round(sim_s / env.physics.model.opt.timestep))
     return {
         "task": task,
         "episodes": episodes,
         "simulated_s_per_episode": sim_s,
         "realtime_factor": sim_s / env_med,
-        "ratio_to_raw_physics": env_med / raw_med,
-        "raw_physics_realtime_factor": sim_s / raw_med,
+        # the same mj_step calls the episode made, timed inside it: same model, states and time
+        "ratio_to_raw_physics": env_med / phys_med,
+        "raw_physics_realtime_factor": sim_s / phys_med,
+        "mj_step_us": 1e6 * phys_med / n_phys,
+        "mj_step_us_held_controls": 1e6 * float(np.median(replay_s)) / n_phys,
         "env_step_ms": 1e3 * env_med / max(1, round(sim_s / 0.1)),
-        "mj_step_us": 1e6 * raw_med / max(1, round(sim_s / env.physics.model.opt.timestep)),
         "reset_s": float(np.median(reset_s)),
         "pinned_cpu": cpu,
     }

@@ -8,6 +8,7 @@ commanded.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Protocol
 
@@ -65,6 +66,8 @@ class SimulatedExo:
         if min(jids) >= 0:
             self._root = (np.array([m.jnt_qposadr[j] for j in jids]), np.array([m.jnt_dofadr[j] for j in jids]))
         self._t = 0.0
+        #: Benchmarks set this to accumulate the wall time spent inside ``mj_step`` (s).
+        self.physics_wall_s: float | None = None
         self._block: dict | None = None
         self._measured: np.ndarray | None = None
 
@@ -126,6 +129,13 @@ class SimulatedExo:
         ten_j = np.empty((n, d.ten_J.size)) if sparse else None
         dense_truth = None if sparse else np.empty((n, 4))
         mj_step, extra = mujoco.mj_step, self._steps - 1
+        if self.physics_wall_s is not None:  # timed stepping, for `bench env` only
+            clock, raw = time.perf_counter, mujoco.mj_step
+
+            def mj_step(m, d):
+                t0 = clock()
+                raw(m, d)
+                self.physics_wall_s += clock() - t0
         probed = {name: np.empty((n, getattr(d, name).size)) for name in probes}
         probe_pairs = [(probed[name], name) for name in probes]
         for i in range(n):
