@@ -86,3 +86,11 @@ def from_dict(cls: type[T], data: Mapping[str, Any], *, source: str = "") -> T:
         if not source or str(exc).startswith(source):
             raise
         raise ConfigError(f"{source}: {exc}") from exc
+
+
+def require_action_scales(owner: str, e_eff_max_j: float, gain_max: float) -> None:
+    """The two action scales of the iCPG envs: E_eff,max > 0 J (energy mode), gain_max > 1 (gain mode)."""
+    if not (isinstance(e_eff_max_j, int | float) and math.isfinite(e_eff_max_j) and e_eff_max_j > 0):
+        raise ConfigError(f"{owner}.e_eff_max_j must be > 0 (got {e_eff_max_j!r})")
+    if not (isinstance(gain_max, int | float) and math.isfinite(gain_max) and gain_max > 1):
+        raise ConfigError(f"{owner}.gain_max must be > 1 (got {gain_max!r})")

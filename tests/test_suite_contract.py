@@ -144,3 +144,15 @@ def test_rendering_gives_frames():
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # a scene, not a blank
     env.close()
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"e_eff_max_j": -1.0}, "e_eff_max_j"), ({"gain_max": 1.0}, "gain_max"), ({"split": "dev"}, "split"),
+    ({"action_mode": "torque"}, "action_mode"), ({"observation_mode": "pixels"}, "observation_mode"),
+    ({"user_index": 0}, "user_index"),
+])
+def test_invalid_task_arguments_name_the_argument(kwargs, field):
+    from exo_hri_bench.validation import ConfigError
+
+    with pytest.raises(ConfigError, match=field):
+        gym.make("ExoHRI/Indego-WeakMuscle-v0", **kwargs)

@@ -14,7 +14,7 @@ from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.energy import DelayLine, MovingAverage, StepDetector
 from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.scenarios import PaperScenario, load_paper_scenario
-from exo_hri_bench.validation import ConfigError
+from exo_hri_bench.validation import ConfigError, require_action_scales
 
 #: Agent (control) period (s): the paper's 10 Hz.
 AGENT_DT_S = 0.1
@@ -85,10 +85,7 @@ class PaperEnv(gym.Env):
         self.omega_schedule = self.scenario.schedule(schedule)
         if action_mode not in ACTION_MODES:
             raise ConfigError(f"PaperEnv.action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
-        if not (math.isfinite(e_eff_max_j) and e_eff_max_j > 0):
-            raise ConfigError(f"PaperEnv.e_eff_max_j must be > 0 (got {e_eff_max_j!r})")
-        if not (math.isfinite(gain_max) and gain_max > 1):
-            raise ConfigError(f"PaperEnv.gain_max must be > 1 (got {gain_max!r})")
+        require_action_scales("PaperEnv", e_eff_max_j, gain_max)
         self.action_mode = action_mode
         self.e_eff_max_j = float(e_eff_max_j)
         self.gain_max = float(gain_max)

@@ -29,7 +29,7 @@ from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.taskspec import SPLITS, TaskSpec, load_task
-from exo_hri_bench.validation import ConfigError
+from exo_hri_bench.validation import ConfigError, require_action_scales
 
 ACTION_MODES = ("energy", "gain")
 OBSERVATION_MODES = ("paper", "extended")
@@ -71,10 +71,7 @@ class IndegoTask(base.Task):
             raise ConfigError(f"action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
         if observation_mode not in OBSERVATION_MODES:
             raise ConfigError(f"observation_mode must be one of {OBSERVATION_MODES} (got {observation_mode!r})")
-        if not (math.isfinite(e_eff_max_j) and e_eff_max_j > 0):
-            raise ConfigError(f"e_eff_max_j must be > 0 (got {e_eff_max_j!r})")
-        if not (math.isfinite(gain_max) and gain_max > 1):
-            raise ConfigError(f"gain_max must be > 1 (got {gain_max!r})")
+        require_action_scales("IndegoTask", e_eff_max_j, gain_max)
         if user_index is not None and (split != "test" or spec.users is None):
             raise ConfigError("user_index selects a held-out user: only for split='test' of a cohort task")
         super().__init__(random=None)
