@@ -137,20 +137,23 @@ class SimulatedExo:
                 raw(m, d)
                 self.physics_wall_s += clock() - t0
         probed = {name: np.empty((n, getattr(d, name).size)) for name in probes}
-        probe_pairs = [(probed[name], name) for name in probes]
+        # MjData's arrays are views of buffers that never move: look them up once, not 200 times a second
+        d_qpos, d_qvel, d_ctrl, d_qacc = d.qpos, d.qvel, d.ctrl, d.qacc
+        d_ten_l, d_ten_v, d_ten_j = d.ten_length, d.ten_velocity, d.ten_J
+        probe_pairs = [(probed[name], getattr(d, name)) for name in probes]
         for i in range(n):
             if targets is not None:
-                d.ctrl[write_at] = targets[i]
+                d_ctrl[write_at] = targets[i]
             if each_physics_step is not None:
                 each_physics_step(i)
-            qpos[i], qvel[i], ctrl[i] = d.qpos, d.qvel, d.ctrl
-            for arr, name in probe_pairs:
-                arr[i] = getattr(d, name)
+            qpos[i], qvel[i], ctrl[i] = d_qpos, d_qvel, d_ctrl
+            for arr, view in probe_pairs:
+                arr[i] = view
             mj_step(m, d)
             # qacc and tendon states now describe the instant sampled above
-            qacc[i], ten_l[i], ten_v[i] = d.qacc, d.ten_length, d.ten_velocity
+            qacc[i], ten_l[i], ten_v[i] = d_qacc, d_ten_l, d_ten_v
             if sparse:
-                ten_j[i] = d.ten_J
+                ten_j[i] = d_ten_j
             else:  # dense-Jacobian MuJoCo: through the named accessor, per sample
                 dense_truth[i] = self.physics.interaction_torques()
             for _ in range(extra):

@@ -11,6 +11,7 @@ from gymnasium import spaces
 from exo_hri_bench.closed_loop import LoopConfig
 from exo_hri_bench.rewards import RewardConfig
 from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS
+from exo_hri_bench.validation import ConfigError
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
 #: could leave them, and it ends the episode).
@@ -146,7 +147,15 @@ class IndegoEnv(gym.Env):
             self.task.seed(self.np_random)  # one generator: the env's
             self._seeded = True
         if options and "user_index" in options:
-            self.task.user_index = options["user_index"]
+            i = options["user_index"]
+            spec = self.task.spec
+            if self.task.split != "test" or spec.users is None:
+                raise ConfigError("options['user_index'] selects a held-out user: only for split='test' of a "
+                                  "cohort task")
+            if not (isinstance(i, int | np.integer) and 0 <= i < len(spec.heldout_users)):
+                raise ConfigError(f"options['user_index'] must be an int in [0, {len(spec.heldout_users)}) "
+                                  f"(got {i!r})")
+            self.task.user_index = int(i)
         ts = self._env.reset()
         info = self.task.info()
         info["user"] = self.task.profile.to_dict()
