@@ -99,7 +99,7 @@ class ClosedLoop:
         floating = physics.scene_config.mode == "treadmill"
         self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
         self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
-        self.user = InteractingUser(physics, profile.interaction(), profile.band_rad_s)
+        self.user = InteractingUser(physics, profile)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
         idx = physics.indices

@@ -24,53 +24,24 @@ import numpy as np
 from exo_hri_bench.fatigue import FatigueConfig
 from exo_hri_bench.model.anthropometry import MUSCLE_GROUPS, GroupStrength, UserConfig
 from exo_hri_bench.user import InteractionConfig
-from exo_hri_bench.validation import (
-    ConfigError,
-    from_dict,
-    replace_checked,
-    require_nonnegative,
-    require_positive,
-)
+from exo_hri_bench.validation import ConfigError, from_dict, replace_checked
 
 
 @dataclass(frozen=True)
-class UserProfile:
-    """A simulated user. Values other than the body's are **assumptions** (no public source gives a
-    person's interaction pulses); the paper's user pushes in pulses (Sec. IV-A), hence the timing."""
+class UserProfile(InteractionConfig):
+    """A simulated user: how they interact (every field of
+    :class:`~exo_hri_bench.user.InteractionConfig`: effort, band, reaction delay, pulse timing,
+    redundancy-solve settings, optional fatigue) and their ``body``. A profile *is* the
+    :class:`~exo_hri_bench.user.InteractingUser`'s configuration. Values other than the body's are
+    **assumptions** (no public source gives a person's interaction pulses); the paper's user pushes
+    in pulses (Sec. IV-A), hence the timing."""
 
     body: UserConfig = field(default_factory=UserConfig)
-    #: Torque asked of each hip and knee while pushing (N·m), before the muscles limit it.
-    effort_nm: float = 20.0
-    #: Delay with which the user perceives the exo's cadence (s).
-    reaction_delay_s: float = 0.3
-    #: Half width of the cadence error the user accepts without acting (rad/s).
-    band_rad_s: float = 0.05
-    pulse_period_s: float = 0.5
-    pulse_duration_s: float = 0.2
-    #: Neural delay between the redundancy solve and the muscles (s).
-    neural_delay_s: float = 0.02
-    #: λ of the redundancy solve (activation effort against torque error).
-    effort_weight: float = 1e-2
-    #: Muscle fatigue (3CC-r); ``None`` for a user who never tires.
-    fatigue: FatigueConfig | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.body, UserConfig):
             raise ConfigError("UserProfile.body must be a UserConfig")
-        if self.fatigue is not None and not isinstance(self.fatigue, FatigueConfig):
-            raise ConfigError("UserProfile.fatigue must be a FatigueConfig or None")
-        require_positive(self, "band_rad_s", "pulse_period_s", "pulse_duration_s")
-        require_nonnegative(self, "effort_nm", "reaction_delay_s", "neural_delay_s", "effort_weight")
-        if self.pulse_duration_s > self.pulse_period_s:
-            raise ConfigError(f"UserProfile.pulse_duration_s ({self.pulse_duration_s}) must be <= "
-                              f"pulse_period_s ({self.pulse_period_s})")
-
-    def interaction(self) -> InteractionConfig:
-        """The :class:`~exo_hri_bench.user.InteractingUser` settings of this profile."""
-        return InteractionConfig(
-            assist_torque_nm=self.effort_nm, pulse_period_s=self.pulse_period_s,
-            pulse_duration_s=self.pulse_duration_s, reaction_delay_s=self.reaction_delay_s,
-            neural_delay_s=self.neural_delay_s, effort_weight=self.effort_weight, fatigue=self.fatigue)
+        super().__post_init__()
 
     def replace(self, **changes: Any) -> UserProfile:
         return replace_checked(self, **changes)
@@ -84,12 +55,7 @@ class UserProfile:
             raise ConfigError(f"{source}: expected a mapping, got {type(data).__name__}")
         d = dict(data)
         if "body" in d:
-            if not isinstance(d["body"], Mapping):
-                raise ConfigError(f"{source}: field 'body' must be a mapping")
-            body = dict(d["body"])
-            if "groups" in body:
-                body["groups"] = from_dict(GroupStrength, body["groups"], source=f"{source} body.groups")
-            d["body"] = from_dict(UserConfig, body, source=f"{source} body")
+            d["body"] = UserConfig.from_dict(d["body"], source=f"{source} body")
         if d.get("fatigue") is not None:
             d["fatigue"] = from_dict(FatigueConfig, d["fatigue"], source=f"{source} fatigue")
         return from_dict(cls, d, source=source)

@@ -19,7 +19,7 @@ from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
 from exo_hri_bench.gait import HIP, KNEE
 from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
 from exo_hri_bench.redundancy import MuscleRedundancySolver
-from exo_hri_bench.validation import require_nonnegative, require_positive
+from exo_hri_bench.validation import ConfigError, require_nonnegative, require_positive
 
 
 @dataclass(frozen=True)
@@ -97,31 +97,41 @@ class InteractionConfig:
     what their muscles deliver is limited by their strength through the redundancy solve.
     """
 
-    assist_torque_nm: float = 20.0
+    #: Torque asked of each hip and knee while pushing (N·m), before the muscles limit it.
+    effort_nm: float = 20.0
+    #: Half width of the cadence error the user accepts without acting (rad/s).
+    band_rad_s: float = 0.05
     velocity_scale_rad_s: float = 0.3
     pulse_period_s: float = 0.5
     pulse_duration_s: float = 0.2
+    #: Delay with which the user perceives the exo's cadence (s).
     reaction_delay_s: float = 0.3
+    #: Rate of the muscle-redundancy solve (Hz) and the neural delay to the muscles (s).
     rate_hz: float = 100.0
     neural_delay_s: float = 0.02
+    #: λ of the redundancy solve (activation effort against torque error).
     effort_weight: float = 1e-2
     #: Muscle fatigue (3CC-r, :mod:`exo_hri_bench.fatigue`); ``None`` for a user who never tires. The
     #: 3CC-r recruitment controller adds its own lag (1/L_D = 0.1 s) on top of the activation dynamics.
     fatigue: FatigueConfig | None = None
 
     def __post_init__(self) -> None:
-        require_positive(self, "velocity_scale_rad_s", "pulse_period_s", "pulse_duration_s", "rate_hz")
-        require_nonnegative(self, "assist_torque_nm", "reaction_delay_s", "neural_delay_s", "effort_weight")
+        name = type(self).__name__
+        if self.fatigue is not None and not isinstance(self.fatigue, FatigueConfig):
+            raise ConfigError(f"{name}.fatigue must be a FatigueConfig or None")
+        require_positive(self, "band_rad_s", "velocity_scale_rad_s", "pulse_period_s", "pulse_duration_s", "rate_hz")
+        require_nonnegative(self, "effort_nm", "reaction_delay_s", "neural_delay_s", "effort_weight")
         if self.pulse_duration_s > self.pulse_period_s:
-            raise ValueError("InteractionConfig.pulse_duration_s must be <= pulse_period_s")
+            raise ConfigError(f"{name}.pulse_duration_s ({self.pulse_duration_s}) must be <= pulse_period_s "
+                              f"({self.pulse_period_s})")
 
 
 class InteractingUser:
     """Pushes or resists the exo through the muscles, in pulses, toward a hidden desired frequency."""
 
-    def __init__(self, physics, config: InteractionConfig, band_rad_s: float) -> None:
+    def __init__(self, physics, config: InteractionConfig) -> None:
         self.config = c = config
-        self.band = band_rad_s
+        self.band = c.band_rad_s
         self._phys = physics
         dt = float(physics.model.opt.timestep)
         self._dt = dt
@@ -162,7 +172,7 @@ class InteractingUser:
             if pushing:
                 v = self._phys.human_joint_velocities()
                 c = self.config
-                self.desired_torque = (self.direction * c.assist_torque_nm * self._acting
+                self.desired_torque = (self.direction * c.effort_nm * self._acting
                                        * np.tanh(v / c.velocity_scale_rad_s))
                 self._excitation = self._solver.solve(self.desired_torque)
             elif self._excitation is not self._zeros:  # relaxing: shared zero arrays, nothing to solve

@@ -16,7 +16,7 @@ def _interaction_energy(strength: float, desired: float, torque: float = 25.0, s
     physics = make_physics(SceneConfig(user=UserConfig(strength=strength), mode="suspended"))
     m, d = physics.model.ptr, physics.data.ptr
     cpg = ICPG(ICPGParams(dt=m.opt.timestep))
-    user = InteractingUser(physics, InteractionConfig(assist_torque_nm=torque), band_rad_s=0.1)
+    user = InteractingUser(physics, InteractionConfig(effort_nm=torque, band_rad_s=0.1))
     user.reset(cpg.state.omega, np.random.default_rng(0))
     energy, pushes = 0.0, set()
     for _ in range(round(seconds / m.opt.timestep)):
@@ -54,8 +54,9 @@ def test_a_fatiguing_user_delivers_less_and_less():
         physics = make_physics(SceneConfig(mode="suspended"))
         m, d = physics.model.ptr, physics.data.ptr
         cpg = ICPG(ICPGParams(dt=m.opt.timestep))
-        cfg = InteractionConfig(assist_torque_nm=200.0, pulse_period_s=0.5, pulse_duration_s=0.5, fatigue=fatigue)
-        user = InteractingUser(physics, cfg, band_rad_s=0.1)
+        cfg = InteractionConfig(effort_nm=200.0, band_rad_s=0.1, pulse_period_s=0.5, pulse_duration_s=0.5,
+                                fatigue=fatigue)
+        user = InteractingUser(physics, cfg)
         user.reset(cpg.state.omega, np.random.default_rng(0))
         activation = np.zeros(6)
         for k in range(round(60.0 / m.opt.timestep)):

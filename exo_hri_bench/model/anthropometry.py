@@ -8,6 +8,7 @@ The pelvis carries the rest of the body (head, arms, trunk): the human's total m
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from exo_hri_bench.validation import ConfigError, from_dict, replace_checked, require_in_range, require_positive
@@ -103,11 +104,14 @@ class UserConfig:
             raise ConfigError("UserConfig.groups must be a GroupStrength")
 
     @classmethod
-    def from_dict(cls, data: dict) -> UserConfig:
+    def from_dict(cls, data: dict, source: str = "") -> UserConfig:
+        """Build from a mapping (``groups`` a nested mapping); errors name ``source`` and the field."""
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{source or cls.__name__}: expected a mapping, got {type(data).__name__}")
         d = dict(data)
         if "groups" in d and not isinstance(d["groups"], GroupStrength):
-            d["groups"] = from_dict(GroupStrength, d["groups"], source="UserConfig.groups")
-        return from_dict(cls, d)
+            d["groups"] = from_dict(GroupStrength, d["groups"], source=f"{source or 'UserConfig'}.groups")
+        return from_dict(cls, d, source=source)
 
     def replace(self, **changes) -> UserConfig:
         """A copy with ``changes`` applied (validated)."""
