@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.base import BaseAgent
+from baselines.base import ActionMap, BaseAgent
 
 
 class ACPGAgent(BaseAgent):
@@ -14,13 +14,8 @@ class ACPGAgent(BaseAgent):
 
     def __init__(self, env=None, **config) -> None:
         super().__init__(**config)
-        if env is not None:
-            self.bind(lambda: env)
-
-    def bind(self, env_factory) -> None:
-        from baselines.base import ActionMap
-
-        self.actions = ActionMap(env_factory())
+        if env is not None:  # bound to the caller's env directly (not closed, unlike bind())
+            self.actions = ActionMap.of(env)
 
     def act(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
         return self._require_bound().for_gain(1.0, float(obs[0]))

@@ -44,12 +44,15 @@ class Agent(Protocol):
 class ActionMap:
     """The env's action semantics, read once from a probe env: E_eff ↔ normalized action."""
 
-    def __init__(self, env) -> None:
+    def __init__(self, mode: str = "energy", e_eff_max_j: float = 250.0, gain_max: float = 100.0) -> None:
+        self.mode, self.e_eff_max_j, self.gain_max = mode, float(e_eff_max_j), float(gain_max)
+
+    @classmethod
+    def of(cls, env) -> ActionMap:
+        """The action semantics of ``env`` (either iCPG env, wrapped or not)."""
         base = env.unwrapped
-        self.mode = getattr(base, "action_mode", "energy")
-        self.e_eff_max_j = float(getattr(base, "e_eff_max_j", 250.0))
-        self.gain_max = float(getattr(base, "gain_max", 100.0))
-        self.energy_for_frequency = getattr(base, "energy_for_frequency", None)
+        return cls(getattr(base, "action_mode", "energy"), getattr(base, "e_eff_max_j", 250.0),
+                   getattr(base, "gain_max", 100.0))
 
     def for_energy(self, e_eff_j: float) -> np.ndarray:
         """Energy mode: the action giving E_eff = ``e_eff_j`` (clipped)."""
@@ -62,6 +65,13 @@ class ActionMap:
         if self.mode == "gain":
             return np.array([np.clip(np.log(gain) / np.log(self.gain_max), -1.0, 1.0)], np.float32)
         return self.for_energy(gain * energy)
+
+    def for_effective_energy(self, e_eff_j: float, energy: float) -> np.ndarray:
+        """E_eff = ``e_eff_j`` in either mode; gain mode can only scale E, so it takes the closest
+        positive gain (1 when E ≈ 0)."""
+        if self.mode == "energy":
+            return self.for_energy(e_eff_j)
+        return self.for_gain(max(e_eff_j / energy, 1e-9) if abs(energy) > 1e-6 else 1.0, energy)
 
     def to_dict(self) -> dict:
         return {"mode": self.mode, "e_eff_max_j": self.e_eff_max_j, "gain_max": self.gain_max}
@@ -79,8 +89,9 @@ class BaseAgent:
         self.state: dict[str, Any] = {}
 
     def bind(self, env_factory: EnvFactory) -> None:
+        """Read the action semantics from a fresh env of the factory."""
         env = env_factory()
-        self.actions = ActionMap(env)
+        self.actions = ActionMap.of(env)
         env.close()
 
     def train(self, env_factory: EnvFactory, budget_steps: int, seed: int) -> None:
@@ -104,11 +115,7 @@ class BaseAgent:
         agent = cls(**doc["config"])
         agent.state = doc["state"]
         if doc["actions"] is not None:
-            amap = ActionMap.__new__(ActionMap)
-            a = doc["actions"]
-            amap.mode, amap.e_eff_max_j, amap.gain_max = a["mode"], a["e_eff_max_j"], a["gain_max"]
-            amap.energy_for_frequency = None
-            agent.actions = amap
+            agent.actions = ActionMap(**doc["actions"])
         return agent
 
 

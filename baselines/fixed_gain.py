@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.base import BaseAgent, run_episode
+from baselines.base import ActionMap, BaseAgent, run_episode
 
 DEFAULT_GAINS = tuple(float(g) for g in np.geomspace(0.05, 100.0, 23))
 
@@ -36,9 +36,7 @@ class FixedGainAgent(BaseAgent):
 
     def act_on(self, env):
         """The policy for ``env`` as a function of the observation (for the paper reproduction)."""
-        from baselines.base import ActionMap
-
-        amap = ActionMap(env)
+        amap = ActionMap.of(env)
         return lambda obs: amap.for_gain(self.gain, float(obs[0]))
 
     def train(self, env_factory, budget_steps: int | None = None, seed: int = 0,

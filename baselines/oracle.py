@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.base import BaseAgent
+from baselines.base import ActionMap, BaseAgent
 
 
 class OracleAgent(BaseAgent):
@@ -16,18 +16,13 @@ class OracleAgent(BaseAgent):
     privileged = True
 
     def train(self, env_factory, budget_steps: int = 0, seed: int = 0) -> None:
-        from baselines.base import ActionMap
-
         env = env_factory()
-        self.actions = ActionMap(env)
-        icpg = env.unwrapped.task.loop_config.icpg if hasattr(env.unwrapped, "task") else env.unwrapped.icpg_params
+        self.actions = ActionMap.of(env)
+        icpg = env.unwrapped.icpg_params  # kept as state so a loaded oracle needs no env
         self.state = {"omega_ss": icpg.omega_ss, "psi_omega": icpg.psi_omega}
         env.close()
 
     def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
-        amap = self._require_bound()
+        # ICPGParams.energy_for_frequency: the constant E_eff whose steady state is ω_d
         e = (float(info["omega_desired"]) - self.state["omega_ss"]) / self.state["psi_omega"]
-        if amap.mode == "energy":
-            return amap.for_energy(e)
-        energy = float(obs[0])
-        return amap.for_gain(max(e / energy, 1e-9) if abs(energy) > 1e-6 else 1.0, energy)
+        return self._require_bound().for_effective_energy(e, float(obs[0]))

@@ -41,7 +41,4 @@ class TemplateAgent(BaseAgent):
     def act(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
         energy, energy_avg = float(obs[0]), float(obs[1])
         e_eff = energy + self.state["k"] * (energy - energy_avg)
-        amap = self._require_bound()
-        if amap.mode == "energy":
-            return amap.for_energy(e_eff)
-        return amap.for_gain(max(e_eff / energy, 1e-6) if abs(energy) > 1e-6 else 1.0, energy)
+        return self._require_bound().for_effective_energy(e_eff, energy)

@@ -86,16 +86,12 @@ class ClosedLoop:
     def __init__(self, physics, profile: UserProfile, config: LoopConfig, reward: RewardConfig) -> None:
         self.physics, self.profile, self.config = physics, profile, config
         sens = config.sensor_config()
-        dt_phys = float(physics.model.opt.timestep)
         self.dt = sens.dt
-        if round(self.dt / dt_phys) < 1 or abs(round(self.dt / dt_phys) * dt_phys - self.dt) > 1e-9:
-            raise ConfigError(f"sensor period {self.dt} s must be a whole number of physics steps ({dt_phys} s)")
         self.ticks_per_agent_step = round(AGENT_DT_S / self.dt)
         if abs(self.ticks_per_agent_step * self.dt - AGENT_DT_S) > 1e-9:
             raise ConfigError(f"sensor period {self.dt} s must divide the agent period {AGENT_DT_S} s")
-        self._sensor_config = sens
         self._sensor_model = SensorModel(sens, np.random.default_rng(0))
-        self.exo = SimulatedExo(physics, self._sensor_model)
+        self.exo = SimulatedExo(physics, self._sensor_model)  # checks the sensor period against the physics step
         floating = physics.scene_config.mode == "treadmill"
         self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
         self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
@@ -126,7 +122,7 @@ class ClosedLoop:
         d.qvel[idx.human_dof[[0, 1, 3, 4]]] = v[[0, 2, 1, 3]]
         ph.set_exo_targets(q)
         mujoco.mj_forward(self._m, d)
-        self.exo = SimulatedExo(ph, self._sensor_model)
+        self.exo.reset()
         self.estimator.reset()
         self.user.reset(self.cpg.state.omega, rng)
         self.physics_error: str | None = None
@@ -142,7 +138,6 @@ class ClosedLoop:
         self.tau_est = np.zeros(4)
         self._omega0 = self.cpg.state.omega
         self._rec = {k: np.zeros((self.n_ticks, w)) for k, w in RECORD_CHANNELS.items()}
-        self.tick = 0
 
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""

@@ -65,15 +65,24 @@ class SimulatedExo:
         jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"indego/root_{a}/") for a in ("x", "z", "pitch")]
         if min(jids) >= 0:
             self._root = (np.array([m.jnt_qposadr[j] for j in jids]), np.array([m.jnt_dofadr[j] for j in jids]))
-        self._t = 0.0
+        self.reset()
         #: Benchmarks set this to accumulate the wall time spent inside ``mj_step`` (s).
         self.physics_wall_s: float | None = None
+
+    def reset(self) -> None:
+        """Restart the device clock and forget the last samples (a new episode)."""
+        self._t = 0.0
         self._block: dict | None = None
         self._measured: np.ndarray | None = None
 
     @property
     def rate_hz(self) -> float:
         return self.sensors.config.rate_hz
+
+    @property
+    def has_sample(self) -> bool:
+        """Whether a sample has been taken since the last reset (``read`` raises before)."""
+        return self._block is not None
 
     def now(self) -> float:
         return self._t

@@ -133,9 +133,14 @@ class IndegoEnv(gym.Env):
         """The ``energy``-mode action for E_eff = ``e_eff_j`` J (clipped to the box)."""
         return self.task.action_for_energy(e_eff_j).astype(np.float32)
 
+    @property
+    def icpg_params(self):
+        """The iCPG's :class:`~exo_hri_bench.cpg.ICPGParams` (as ``PaperEnv.icpg_params``)."""
+        return self.task.loop_config.icpg
+
     def energy_for_frequency(self, omega: float) -> float:
         """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
-        return self.task.loop_config.icpg.energy_for_frequency(omega)
+        return self.icpg_params.energy_for_frequency(omega)
 
     def _flatten(self, obs) -> np.ndarray:
         flat = np.concatenate([np.asarray(obs[k], float).ravel() for k, _ in self._keys]).astype(np.float32)

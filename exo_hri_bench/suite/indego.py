@@ -151,10 +151,8 @@ class IndegoTask(base.Task):
             energy=np.array([lp.energy_used]), energy_avg=np.array([self._e_avg.value]),
             omega=np.array([s.omega]), omega_avg=np.array([self._w_avg.value]))
         if self.observation_mode == "extended":
-            if lp.exo._block is not None:  # what the device senses: the last encoder sample
-                q = lp.exo.read_block()[1][-1, :4].copy()
-            else:
-                q = physics.exo_joint_angles()
+            # what the device senses: the last encoder sample (the true angles before any sample)
+            q = lp.exo.read().q.copy() if lp.exo.has_sample else physics.exo_joint_angles()
             phase = lp.cpg.gait_phase
             obs["exo_joint_angles"] = q
             obs["exo_joint_velocities"] = lp.estimator.joint_velocities
