@@ -28,7 +28,7 @@ import numpy as np
 from exo_hri_bench import metrics
 from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.dynamics import ExoDynamics
-from exo_hri_bench.energy import StepDetector
+from exo_hri_bench.energy import StepDetector, continue_energy
 from exo_hri_bench.estimator import InverseDynamicsEstimator
 from exo_hri_bench.interface import SimulatedExo
 from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
@@ -128,7 +128,7 @@ class ClosedLoop:
         self.physics_error: str | None = None
         self.tick = 0
         self._e_est_raw = self._e_true_raw = 0.0
-        self._p_true_last = np.zeros(4)
+        self._p_true_last = 0.0
         self._rec = None
         for _ in range(round(self.config.warmup_s / AGENT_DT_S)):
             self._period(0.0, None)  # relaxed: the user wants what they get
@@ -195,10 +195,9 @@ class ClosedLoop:
         tau_est, _, energy = self.estimator.update_block(t, values)
         tau_true, v_true = self.exo.ground_truth_block()
         p_true = np.sum(tau_true * v_true, axis=1)
-        prev = np.concatenate([[self._p_true_last.sum()], p_true[:-1]])
-        e_true = self._e_true_raw + np.cumsum(0.5 * (p_true + prev) * self.dt)
+        e_true = continue_energy(p_true, self._p_true_last, self._e_true_raw, self.dt)
         e_est = energy.sum(axis=1)
-        self._p_true_last = tau_true[-1] * v_true[-1]
+        self._p_true_last = p_true[-1]
         self._e_est_raw, self._e_true_raw = float(e_est[-1]), float(e_true[-1])
         if self._rec is None:
             return
@@ -216,7 +215,7 @@ class ClosedLoop:
         exo = self.exo
         r["activation_sq"][k, 0] = np.sum(exo.probe_block("act")[:, self._muscle_act] ** 2, axis=1)
         r["human_power"][k] = exo.probe_block("qfrc_actuator")[:, hd] * exo.probe_block("qvel")[:, hd]
-        r["exo_q"][k] = self.exo.true_joint_angles_block()
+        r["exo_q"][k] = exo.true_joint_angles_block()
         r["exo_q_ref"][k] = q_ref
         r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est
         self.tick += n

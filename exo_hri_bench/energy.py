@@ -31,6 +31,19 @@ def cumulative_energy(tau: np.ndarray, qdot: np.ndarray, dt: float) -> np.ndarra
     return out
 
 
+def continue_energy(power: np.ndarray, last_power: np.ndarray, energy: np.ndarray, dt) -> np.ndarray:
+    """Streamed trapezoidal energy over a block: E after each of ``power``'s n rows (J), continuing
+    from ``energy`` whose last sample had ``last_power``; ``dt`` a scalar or the n spacings (s).
+
+    The sums run sequentially from ``energy``, the same additions in the same order as adding the
+    samples one by one, so a block and a stream agree bit for bit."""
+    power = np.asarray(power, float)
+    prev = np.concatenate([np.asarray(last_power, float)[None], power[:-1]])
+    dt = np.asarray(dt, float)
+    inc = (power + prev) * (0.5 * (dt[:, None] if dt.ndim == 1 and power.ndim == 2 else dt))
+    return np.cumsum(np.concatenate([np.asarray(energy, float)[None], inc]), axis=0)[1:]
+
+
 class EnergyIntegrator:
     """Streaming trapezoidal integral of τ·q̇ per joint."""
 

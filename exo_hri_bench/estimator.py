@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exo_hri_bench.dynamics import ExoDynamics
+from exo_hri_bench.energy import continue_energy
 from exo_hri_bench.filters import ConstantAccelerationFilter
 from exo_hri_bench.sensors import SensorConfig, SensorSample
 from exo_hri_bench.validation import require_positive
@@ -240,14 +241,12 @@ class InverseDynamicsEstimator:
         tau = inv[:, self._jd] + out[:, ns + 3 * nv: ns + 3 * nv + 4]
         vel = out[:, ns + 3 * nv + 4: ns + 3 * nv + 8]
         power = tau * vel
-        prev = np.vstack([self._last_power[None], power[:-1]])
-        inc = (power + prev) * (0.5 * (gaps if not first else np.concatenate([[0.0], gaps])))[:, None]
-        if first:
-            inc[0] = 0.0
-        # sequential sums from the running energy: the same additions, in the same order, as update()
-        energy = np.cumsum(np.vstack([self._energy[None], inc]), axis=0)[1:]
-        if first:  # update() leaves the energy untouched (not += 0) on the first sample
+        if first:  # update() integrates nothing on the first sample: the block starts after it
+            energy = np.empty_like(power)
             energy[0] = self._energy
+            energy[1:] = continue_energy(power[1:], power[0], self._energy, gaps)
+        else:
+            energy = continue_energy(power, self._last_power, self._energy, gaps)
         self._t, self._last_power, self.last_state = float(t[-1]), power[-1], qva[-1]
         self._energy = energy[-1].copy()
         return tau, vel, energy
