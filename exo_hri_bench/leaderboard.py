@@ -41,6 +41,7 @@ import numpy as np
 
 from exo_hri_bench import __version__
 from exo_hri_bench.io import atomic_write, jsonable
+from exo_hri_bench.plots import plot_leaderboard
 from exo_hri_bench.stats import mean_ci
 
 log = logging.getLogger(__name__)
@@ -339,47 +340,6 @@ def _csv(board: dict) -> str:
     return buf.getvalue()
 
 
-def _plots(board: dict, results: list[dict], out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = []
-    for task in dict.fromkeys(r["task"] for r in board["rows"]):
-        rows = [r for r in board["rows"] if r["task"] == task]
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        shown = False
-        for res in results:
-            c = res["cell"]
-            if c["task"] == task and c["seed"] == 0 and res["trajectory"]:
-                tr = res["trajectory"]
-                t = 0.1 * (np.arange(len(tr["omega"])) + 1)
-                if not shown:
-                    ax.plot(t, tr["omega_desired"], "k--", lw=1, label="ω_d (hidden)")
-                    shown = True
-                ax.plot(t, tr["omega"], lw=1.2, label=c["agent"])
-        ax.set(xlabel="t (s)", ylabel="ω (rad/s)", title=f"{task}: first evaluation episode, seed 0")
-        ax.legend(loc="best", fontsize=8)
-        names.append(f"omega_{task}.png")
-        fig.savefig(out / names[-1], dpi=110, bbox_inches="tight")
-        plt.close(fig)
-
-        fig, ax = plt.subplots(figsize=(6, 3.2))
-        ok = [r for r in rows if r["score"] is not None]
-        x = np.arange(len(ok))
-        means = np.array([r["score"] for r in ok])
-        err = np.array([[m - r["score_ci_low"], r["score_ci_high"] - m] for m, r in zip(means, ok, strict=True)]).T
-        ax.bar(x, means, yerr=err if len(ok) else None, capsize=4,
-               color=["0.6" if r["privileged"] else "C0" for r in ok])
-        ax.set_xticks(x, [r["agent"] + (" †" if r["privileged"] else "") for r in ok], rotation=30, ha="right")
-        ax.set(ylabel="score (95 % CI)", title=task, ylim=(0, 100))
-        names.append(f"score_{task}.png")
-        fig.savefig(out / names[-1], dpi=110, bbox_inches="tight")
-        plt.close(fig)
-    return names
-
-
 def _html(board: dict, images: list[str]) -> str:
     import html
 
@@ -421,5 +381,5 @@ def write_outputs(board: dict, out: Path, plots: bool = True, results: list[dict
     atomic_write(out / "leaderboard.json", json.dumps(jsonable(board), indent=1))
     atomic_write(out / "leaderboard.csv", _csv(board))
     atomic_write(out / "leaderboard.md", _markdown(board))
-    images = _plots(board, results or [], out) if plots else []
+    images = plot_leaderboard(board, results or [], out) if plots else []
     atomic_write(out / "index.html", _html(board, images))

@@ -1,4 +1,5 @@
-"""Figures in the style of the iCPG paper (Figs. 2–4), written as PNG files (Agg backend)."""
+"""Figures, written as PNG files (Agg backend): the iCPG paper's (Figs. 2–4), a physics rollout's, and
+a leaderboard's."""
 
 from __future__ import annotations
 
@@ -51,7 +52,76 @@ def _finish(plt, fig, ax, ylabel: str, title: str, path: Path) -> Path:
     ax.set_title(title)
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
+    return _save(plt, fig, path)
+
+
+def _save(plt, fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_rollout(record: dict[str, np.ndarray], band: float, out: Path, title: str) -> list[Path]:
+    """``omega.png`` (ω vs ω_d with the band), ``energy.png`` (estimated and true E, E_eff) and
+    ``joints.png`` (exo joint angles vs their references) of a physics episode's record."""
+    plt = _pyplot()
+    t, wd = record["t"], record["omega_desired"]
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.fill_between(t, wd - band, wd + band, color="0.85", label="band")
+    ax.plot(t, wd, "k--", lw=1, label="ω_d (hidden)")
+    ax.plot(t, record["omega"], "C0", label="ω")
+    paths = [_finish(plt, fig, ax, "gait frequency (rad/s)", title, out / "omega.png")]
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, record["energy"], "C0", label="E (estimated)")
+    ax.plot(t, record["energy_true"], "C0:", label="E (ground truth)")
+    ax.plot(t, record["e_eff"], "C3", label="E_eff (agent)")
+    paths.append(_finish(plt, fig, ax, "energy (J)", title, out / "energy.png"))
+
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5), sharex=True)
+    for j, (ax, name) in enumerate(zip(axes.T.ravel(), ("left hip", "right hip", "left knee", "right knee"),
+                                       strict=True)):
+        ax.plot(t, np.degrees(record["exo_q_ref"][:, j]), "k--", lw=1, label="reference")
+        ax.plot(t, np.degrees(record["exo_q"][:, j]), "C0", lw=1, label="exo")
+        ax.set(title=name, ylabel="deg")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    paths.append(_save(plt, fig, out / "joints.png"))
+    return paths
+
+
+def plot_leaderboard(board: dict, results: list[dict], out: Path) -> list[str]:
+    """Per task: ``omega_<task>.png`` (every agent's first evaluation episode of seed 0 against ω_d)
+    and ``score_<task>.png`` (mean score with its 95 % interval; privileged rows grey). Returns the
+    file names."""
+    plt = _pyplot()
+    names = []
+    for task in dict.fromkeys(r["task"] for r in board["rows"]):
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        shown = False
+        for res in results:
+            c = res["cell"]
+            if c["task"] == task and c["seed"] == 0 and res["trajectory"]:
+                tr = res["trajectory"]
+                t = 0.1 * (np.arange(len(tr["omega"])) + 1)  # one value per 10 Hz agent step
+                if not shown:
+                    ax.plot(t, tr["omega_desired"], "k--", lw=1, label="ω_d (hidden)")
+                    shown = True
+                ax.plot(t, tr["omega"], lw=1.2, label=c["agent"])
+        names.append(f"omega_{task}.png")
+        _finish(plt, fig, ax, "ω (rad/s)", f"{task}: first evaluation episode, seed 0", out / names[-1])
+
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        ok = [r for r in board["rows"] if r["task"] == task and r["score"] is not None]
+        x = np.arange(len(ok))
+        means = np.array([r["score"] for r in ok])
+        err = np.array([[m - r["score_ci_low"], r["score_ci_high"] - m] for m, r in zip(means, ok, strict=True)]).T
+        ax.bar(x, means, yerr=err if len(ok) else None, capsize=4,
+               color=["0.6" if r["privileged"] else "C0" for r in ok])
+        ax.set_xticks(x, [r["agent"] + (" †" if r["privileged"] else "") for r in ok], rotation=30, ha="right")
+        ax.set(ylabel="score (95 % CI)", title=task, ylim=(0, 100))
+        names.append(f"score_{task}.png")
+        _save(plt, fig, out / names[-1])
+    return names

@@ -13,6 +13,7 @@ import numpy as np
 from exo_hri_bench import __version__
 from exo_hri_bench.closed_loop import RECORD_CHANNELS
 from exo_hri_bench.io import atomic_write, jsonable
+from exo_hri_bench.plots import plot_rollout
 
 log = logging.getLogger(__name__)
 
@@ -28,50 +29,6 @@ def write_timeseries(path: Path, record: dict[str, np.ndarray]) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
     os.replace(tmp, path)
-
-
-def plot_rollout(record: dict[str, np.ndarray], band: float, out: Path, title: str) -> list[Path]:
-    """ω vs ω_d (with the band), E vs E_eff (and the ground-truth E), joint angles vs references."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = record["t"]
-    paths = []
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.fill_between(t, record["omega_desired"] - band, record["omega_desired"] + band, color="0.85", label="band")
-    ax.plot(t, record["omega_desired"], "k--", lw=1, label="ω_d (hidden)")
-    ax.plot(t, record["omega"], "C0", label="ω")
-    ax.set(xlabel="t (s)", ylabel="gait frequency (rad/s)", title=title)
-    ax.legend(loc="best")
-    paths.append(out / "omega.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(t, record["energy"], "C0", label="E (estimated)")
-    ax.plot(t, record["energy_true"], "C0:", label="E (ground truth)")
-    ax.plot(t, record["e_eff"], "C3", label="E_eff (agent)")
-    ax.set(xlabel="t (s)", ylabel="energy (J)", title=title)
-    ax.legend(loc="best")
-    paths.append(out / "energy.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
-
-    fig, axes = plt.subplots(2, 2, figsize=(9, 5), sharex=True)
-    names = ("left hip", "right hip", "left knee", "right knee")
-    for j, ax in enumerate(axes.T.ravel()):
-        ax.plot(t, np.degrees(record["exo_q_ref"][:, j]), "k--", lw=1, label="reference")
-        ax.plot(t, np.degrees(record["exo_q"][:, j]), "C0", lw=1, label="exo")
-        ax.set(title=names[j], ylabel="deg")
-    axes[0, 0].legend(loc="best")
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
-    paths.append(out / "joints.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return paths
 
 
 def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: str = "test",
