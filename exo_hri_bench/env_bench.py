@@ -84,17 +84,14 @@ def behaviour_without_learning(task: str, episodes: int = 10, seed: int = 0) -> 
     """The ACPG (E_eff = E, no learning) on the test split of ``task``: per episode, time to band,
     overshoot and band exits per segment, and the estimated vs true energy at the end."""
     from baselines.acpg import ACPGAgent
+    from baselines.base import run_episode
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split="test")
     agent = ACPGAgent(env)
     rows = []
     for ep in range(episodes):
-        obs, info = env.reset(seed=seed + ep)
-        done = False
-        while not done:
-            obs, r, term, trunc, info = env.step(agent.act(obs, info))
-            done = term or trunc
+        _, _, info = run_episode(env, agent.act, seed + ep)
         m = info["episode_metrics"]
         rows.append({"seed": seed + ep, "schedule_rad_s": list(env.task.loop.schedule),
                      "time_to_band_s": m["time_to_band_s"], "overshoot_rad_s": m["overshoot_rad_s"],
