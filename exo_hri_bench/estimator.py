@@ -163,6 +163,13 @@ class InverseDynamicsEstimator:
         """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
         return self.last_state[self._nv + np.asarray(self._jd)].copy()
 
+    def _time_fault(self, before: float, t: float) -> SensorFault:
+        """The complaint about a sample at ``t`` after one at ``before`` that failed the time checks."""
+        if not t - before > 0.0:
+            return SensorFault(f"sensor time went backwards or repeated ({before} -> {t})")
+        return SensorFault(f"sensor gap of {(t - before) * 1e3:.1f} ms exceeds the "
+                           f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
+
     def update(self, s: SensorSample) -> Estimate:
         vals, t = s.values, s.t
         if vals.shape != (self.n_values,):
@@ -174,11 +181,8 @@ class InverseDynamicsEstimator:
         first = self._t is None
         if not first:
             dt = t - self._t
-            if not dt > 0.0:
-                raise SensorFault(f"sensor time went backwards or repeated ({self._t} -> {t})")
-            if dt > self.sensors.timeout_s:
-                raise SensorFault(f"sensor gap of {dt * 1e3:.1f} ms exceeds the "
-                                  f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
+            if not 0.0 < dt <= self.sensors.timeout_s:
+                raise self._time_fault(self._t, t)
         buf, ns, nv = self._buf, self._ns, self._nv
         buf[ns:] = vals  # the sample is accepted: from here on the state changes
         y = (self._fused_init if first else self._fused_step) @ buf
@@ -196,8 +200,9 @@ class InverseDynamicsEstimator:
     def update_block(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,): the same numbers to
         rounding (≈1e−12 relative; the sums run in another order), at a fraction of the per-sample
-        Python cost. The same blocks always give the same numbers bit for bit. Returns τ̂_HRI, q̇ and the energy per joint
-        after each sample, (n, 4) each. A faulty sample rejects the whole block, state untouched."""
+        Python cost; the same blocks always give the same numbers bit for bit. Returns τ̂_HRI, q̇ and
+        the energy per joint after each sample, (n, 4) each. A faulty sample rejects the whole block,
+        state untouched."""
         t, values = np.asarray(t, float), np.asarray(values, float)
         n = len(t)
         if values.shape != (n, self.n_values):
@@ -210,13 +215,10 @@ class InverseDynamicsEstimator:
         first = self._t is None
         times = t if first else np.concatenate([[self._t], t])
         gaps = np.diff(times)
-        if np.any(gaps <= 0.0):
-            k = int(np.argmax(gaps <= 0.0))
-            raise SensorFault(f"sensor time went backwards or repeated ({times[k]} -> {times[k + 1]})")
-        if np.any(gaps > self.sensors.timeout_s):
-            g = float(gaps[np.argmax(gaps > self.sensors.timeout_s)])
-            raise SensorFault(f"sensor gap of {g * 1e3:.1f} ms exceeds the "
-                              f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
+        bad_gap = (gaps <= 0.0) | (gaps > self.sensors.timeout_s)
+        if bad_gap.any():
+            k = int(np.argmax(bad_gap))
+            raise self._time_fault(times[k], times[k + 1])
         buf, ns, nv = self._buf, self._ns, self._nv
         out = np.empty((n, self._fused_step.shape[0]))
         start = 0

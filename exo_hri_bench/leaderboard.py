@@ -78,8 +78,9 @@ class Cell:
     def config(self) -> dict[str, Any]:
         from exo_hri_bench.taskspec import load_task, task_file_digest
 
-        return {**asdict(self), "task_version": load_task(self.task).version,
-                "task_digest": task_file_digest(self.task), "package_version": __version__}
+        spec = load_task(self.task)
+        return {**asdict(self), "task_version": spec.version, "task_digest": task_file_digest(self.task, spec),
+                "package_version": __version__}
 
     def config_hash(self) -> str:
         return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()[:16]

@@ -191,11 +191,12 @@ TASK_FILES = {
 }
 
 
-def task_file_digest(name: str) -> str:
-    """SHA-256 (16 hex) of a task's file and its held-out users file: any edit changes it."""
+def task_file_digest(name: str, spec: TaskSpec | None = None) -> str:
+    """SHA-256 (16 hex) of a task's file and its held-out users file: any edit changes it. ``spec`` is
+    the loaded task, when the caller has it."""
     import hashlib
 
-    spec = load_task(name)
+    spec = spec or load_task(name)
     text = _read(TASK_FILES[name]) + (_read(spec.heldout_file) if spec.heldout_file else "")
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
