@@ -106,6 +106,9 @@ class ClosedLoop:
     # ------------------------------------------------------------------------------- episode
     def reset(self, schedule: tuple[float, ...], segment_s: float, rng: np.random.Generator) -> None:
         """Start an episode: pose on the gait, seed sensor noise and user from ``rng``, warm up."""
+        periods = segment_s / AGENT_DT_S
+        if not (periods >= 1 and abs(periods - round(periods)) < 1e-9):  # so no period straddles a change
+            raise ConfigError(f"segment_s ({segment_s}) must be a whole number of agent periods ({AGENT_DT_S} s)")
         self.schedule, self.segment_s = tuple(schedule), float(segment_s)
         self.n_ticks = round(segment_s * len(schedule) / self.dt)
         self._sensor_model.rng = np.random.default_rng(rng.integers(2**63))
@@ -170,8 +173,6 @@ class ClosedLoop:
         n = self.ticks_per_agent_step
         if self._rec is not None:
             n = min(n, self.n_ticks - self.tick)
-            if self.desired_frequency(self.tick + n - 1) != omega_d:  # periods never straddle a change
-                raise ConfigError("segment_s must be a whole number of agent periods")
         cpg, user, d = self.cpg, self.user, self._d
         s = cpg.state
         self.physics.set_belt_speed(walking_speed(self._leg_length, s.omega, s.rho))

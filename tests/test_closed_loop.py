@@ -17,6 +17,7 @@ from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import RewardConfig
 from exo_hri_bench.sensors import SensorConfig, SensorModel
+from exo_hri_bench.validation import ConfigError
 
 
 def test_cpg_rollout_is_semi_implicit_euler_of_eq2_with_the_coupling_formula():
@@ -92,6 +93,8 @@ def test_ground_truth_energy_source_and_the_estimate_track_the_same_energy():
     # the estimator's energy follows the truth (its benchmark, #4, bounds the torque error)
     corr = np.corrcoef(rec["energy"], rec["energy_true"])[0, 1]
     assert corr > 0.95
+    with pytest.raises(ConfigError, match="segment_s"):
+        loop.reset((2.0,), 5.05, np.random.default_rng(0))
 
 
 def test_a_weak_user_delivers_far_less_interaction_energy_than_a_strong_one():
