@@ -93,8 +93,8 @@ class InteractionConfig:
     ``reaction_delay_s``) with their hidden desired frequency: below the band they *assist* for
     ``pulse_duration_s`` (a torque along each hip and knee's motion, positive interaction power),
     above it they *resist* (against the motion), inside it (``band_rad_s`` either side) they relax. The
-    torque they ask for is
-    ``effort_nm`` per joint, shaped by tanh(q̇ / ``velocity_scale``) so it follows the motion;
+    torque they ask for is ``effort_nm`` per joint, shaped by tanh(q̇ / ``velocity_scale``) so it follows
+    the motion;
     what their muscles deliver is limited by their strength through the redundancy solve.
     """
 
