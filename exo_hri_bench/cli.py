@@ -128,6 +128,27 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
                    f"dm_control walker {res['walker_mj_step_us']:.1f} µs on this machine")
 
 
+@bench.command("integrator")
+@click.option("--duration", type=click.FloatRange(min=0.5), default=6.0, show_default=True)
+@click.option("--refine", type=click.IntRange(min=2), default=10, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
+    """Accuracy of each MuJoCo integrator at the benchmark step against a finer-step reference."""
+    from exo_hri_bench.model.accuracy import integrator_accuracy
+
+    res = integrator_accuracy(duration_s=duration, refine=refine, seed=seed)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    click.echo(f"step {res['timestep_s'] * 1e3:g} ms vs reference {res['reference_timestep_s'] * 1e3:g} ms "
+               f"(implicitfast), {duration:g} s nominal gait:")
+    for name, row in res["integrators"].items():
+        click.echo(f"  {name:13s} angles RMSE {row['angle_rmse_deg']:.3f} deg (max {row['angle_max_err_deg']:.2f}), "
+                   f"torque RMSE {row['torque_rmse_nm']:.3f} N m ({100 * row['torque_rmse_over_rms']:.1f} % of RMS), "
+                   f"{row['warnings']} warnings")
+
+
 @bench.command("estimator")
 @click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True, help="Trial length (s).")
 @click.option("--seed", type=int, default=0, show_default=True)
@@ -146,9 +167,10 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
             r = res[label]
             click.echo(f"{label:<11} nrmse {r['nrmse']:.4f}  rmse {r['rmse_nm']:.2f} N·m  corr {r['correlation']:.4f}  "
                        f"lag {r['lag_ms']:.0f} ms  energy error {r['energy_error_pct']:.1f} %")
-    click.echo(f"us_per_update {res['us_per_update']:.1f} (in the simulation loop), "
-               f"{res['us_per_update_isolated']:.1f} (replayed stream), "
-               f"{res['us_per_update_block']:.1f} (replayed, blocks of 20)")
+    click.echo(f"us_per_update {res['us_per_update']:.1f} (replayed in 20-sample blocks, as the tasks call it); "
+               f"one sample per call {res['us_per_update_streamed']:.1f}; inside the simulation loop "
+               f"{res['us_per_update_in_loop']:.1f} (blocks) and "
+               f"{res['us_per_update_streamed_in_loop']:.1f} (one by one)")
 
 
 def _task_names() -> list[str]:

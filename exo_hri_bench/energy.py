@@ -38,10 +38,15 @@ def continue_energy(power: np.ndarray, last_power: np.ndarray, energy: np.ndarra
     The sums run sequentially from ``energy``, the same additions in the same order as adding the
     samples one by one, so a block and a stream agree bit for bit."""
     power = np.asarray(power, float)
-    prev = np.concatenate([np.asarray(last_power, float)[None], power[:-1]])
+    n = len(power)
+    both = np.empty((n + 1,) + power.shape[1:])  # [last_power, power...]: p_{k-1} and p_k side by side
+    both[0], both[1:] = last_power, power
     dt = np.asarray(dt, float)
-    inc = (power + prev) * (0.5 * (dt[:, None] if dt.ndim == 1 and power.ndim == 2 else dt))
-    return np.cumsum(np.concatenate([np.asarray(energy, float)[None], inc]), axis=0)[1:]
+    half = 0.5 * (dt[:, None] if dt.ndim == 1 and power.ndim == 2 else dt)
+    out = np.empty_like(both)  # [energy, increments...] summed in place from the start
+    out[0] = energy
+    np.multiply(both[1:] + both[:-1], half, out=out[1:])
+    return np.cumsum(out, axis=0, out=out)[1:]
 
 
 class EnergyIntegrator:

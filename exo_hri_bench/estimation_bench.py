@@ -29,6 +29,8 @@ from exo_hri_bench.user import GaitIntentUser, IntentConfig
 #: Users of the benchmark trials: strength factor and desired frequency (rad/s).
 TRIAL_USERS = {"weak": UserConfig(strength=0.3), "strong": UserConfig(strength=1.0)}
 WARMUP_S = 1.0  # filter settling and gait start-up are excluded from the metrics
+#: Samples per estimator call in the physics tasks: one 100 ms agent period at 200 Hz.
+AGENT_PERIOD_SAMPLES = 20
 
 
 @dataclass
@@ -47,8 +49,12 @@ class Trial:
 
 def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0, seed: int = 0,
               mismatch: ModelMismatch | None = None, mode: str = "treadmill", estimator=None,
-              intent: IntentConfig | None = None, keep_samples: bool = False) -> Trial:
-    """Simulate one trial and stream its samples through ``estimator`` (default: inverse dynamics)."""
+              intent: IntentConfig | None = None, keep_samples: bool = False, block: int | None = None) -> Trial:
+    """Simulate one trial and stream its samples through ``estimator`` (default: inverse dynamics).
+
+    With ``block``, the samples reach the estimator ``block`` at a time through ``update_block`` (as
+    the physics tasks feed it, one agent period per call); ``Trial.update_s`` then holds each call's
+    cost divided by its samples."""
     cfg = SceneConfig(user=user, mode=mode)
     physics = make_physics(cfg)
     exo = SimulatedExo(physics, SensorModel(sensors, np.random.default_rng(seed)))
@@ -62,19 +68,29 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
     n = round(duration_s / sensors.dt)
     out = {k: np.zeros((n, 4)) for k in ("tau_true", "tau_est", "qdot_true", "energy_est")}
     times, samples, costs = np.arange(n) * sensors.dt, [], []
+    pending: list = []
     for i in range(n):
         cpg.step(0.0)
         exo.write(fourier_to_exo_targets(cpg.joint_references()))
         exo.advance(lambda _: human.control())
         sample = exo.read()
-        t0 = time.perf_counter()
-        est = estimator.update(sample)
-        costs.append(time.perf_counter() - t0)
         out["tau_true"][i], out["qdot_true"][i] = exo.ground_truth()
-        out["tau_est"][i] = est.torque
-        out["energy_est"][i] = est.energy
         if keep_samples:
             samples.append(sample)
+        if block is None:
+            t0 = time.perf_counter()
+            est = estimator.update(sample)
+            costs.append(time.perf_counter() - t0)
+            out["tau_est"][i], out["energy_est"][i] = est.torque, est.energy
+            continue
+        pending.append(sample)
+        if len(pending) == block or i == n - 1:
+            t_block, values = np.array([s.t for s in pending]), np.array([s.values for s in pending])
+            t0 = time.perf_counter()
+            tau, _, energy = estimator.update_block(t_block, values)
+            costs.append((time.perf_counter() - t0) / len(pending))
+            out["tau_est"][i + 1 - len(pending): i + 1], out["energy_est"][i + 1 - len(pending): i + 1] = tau, energy
+            pending = []
     return Trial(times, out["tau_true"], out["tau_est"], out["qdot_true"], out["energy_est"], costs[1:], samples)
 
 
@@ -133,19 +149,27 @@ def bench_estimator(duration_s: float = 10.0, seed: int = 0, learned: bool = Fal
         from exo_hri_bench.learned_estimator import bench_learned
 
         results["learned"] = bench_learned(duration_s=duration_s, seed=seed)
-    results["us_per_update"] = statistics.median(costs) * 1e6
-    results["us_per_update_isolated"] = replay_cost(TRIAL_USERS["weak"], SensorConfig.realistic(), seed=seed)
-    results["us_per_update_block"] = replay_cost(TRIAL_USERS["weak"], SensorConfig.realistic(), seed=seed,
-                                                 block=20)
+    # Cost per sample. The headline follows `bench physics`' convention (the component alone, in a
+    # tight loop) and the tasks' call pattern: a recorded stream replayed through update_block one
+    # 100 ms agent period (20 samples) at a time. The same inside the simulation loop, where the
+    # physics between calls leaves the caches cold, and one sample per call, are reported beside it.
+    weak, realistic = TRIAL_USERS["weak"], SensorConfig.realistic()
+    results["us_per_update"] = replay_cost(weak, realistic, seed=seed, block=AGENT_PERIOD_SAMPLES)
+    results["us_per_update_streamed"] = replay_cost(weak, realistic, seed=seed)
+    in_loop = [c for user in TRIAL_USERS.values()
+               for c in run_trial(user, realistic, duration_s=duration_s, seed=seed,
+                                  block=AGENT_PERIOD_SAMPLES).update_s]
+    results["us_per_update_in_loop"] = statistics.median(in_loop) * 1e6
+    results["us_per_update_streamed_in_loop"] = statistics.median(costs) * 1e6
     return results
 
 
-def replay_cost(user: UserConfig, sensors: SensorConfig, seed: int = 0, repeats: int = 5,
+def replay_cost(user: UserConfig, sensors: SensorConfig, seed: int = 0, repeats: int = 21,
                 block: int | None = None) -> float:
     """Median µs per update when a recorded 2 s stream is replayed in a tight loop (no physics in
     between, so caches stay warm): the estimator's own cost, apart from the simulator's. With
     ``block``, samples go through ``update_block`` that many at a time (as the physics tasks do,
-    one agent period per block; the numbers are bit-identical to one by one)."""
+    one agent period per block; the numbers equal one by one to rounding)."""
     tr = run_trial(user, sensors, duration_s=2.0, seed=seed, keep_samples=True)
     est = InverseDynamicsEstimator(ExoDynamics(user), sensors)
     times = np.array([s.t for s in tr.samples])

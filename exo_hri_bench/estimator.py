@@ -122,7 +122,17 @@ class InverseDynamicsEstimator:
 
         self._fused_step, self._fused_init = fused(step), fused(init)
         self._jd = jd
+        # Which measurement drives each filter state (its channel's), for the block filter.
+        self._state_meas = np.repeat([meas for _, meas, _ in channels], 3)
         self._pin, self._model, self._data = dynamics._pin, dynamics.model, dynamics.data
+        self._timeout = float(sensors.timeout_s)
+        # The fused product writes into one preallocated output whose pieces are fixed views, so a
+        # streamed update slices nothing: y = [x⁺ | q | q̇ | q̈ | damping·q̇ − τ_motor | q̇ joints].
+        self._y = np.empty(self._fused_step.shape[0])
+        y, o = self._y, ns + 3 * nv
+        self._y_state, self._y_qva = y[:ns], y[ns:o]
+        self._y_q, self._y_v, self._y_a = y[ns:ns + nv], y[ns + nv:ns + 2 * nv], y[ns + 2 * nv:o]
+        self._y_torque, self._y_vel = y[o:o + 4], y[o + 4:o + 8]
         self.reset()
 
     def reset(self) -> None:
@@ -130,7 +140,12 @@ class InverseDynamicsEstimator:
         self._t: float | None = None
         self._energy = np.zeros(4)
         self._last_power = np.zeros(4)
-        self.last_state = np.zeros(3 * self._nv)
+        self._y[:] = 0.0
+
+    @property
+    def last_state(self) -> np.ndarray:
+        """(q, q̇, q̈) of the dynamics' DOFs at the last sample, as fed to ``rnea`` (a copy)."""
+        return self._y_qva.copy()
 
     def _fault(self, s: SensorSample) -> SensorFault:
         """The precise complaint about a sample that failed the fast checks."""
@@ -141,27 +156,36 @@ class InverseDynamicsEstimator:
                 return SensorFault(f"sensor sample has non-finite {name}: {part!r}")
         return SensorFault(f"sensor sample time is not finite ({s.t!r})")
 
-    def _block_matrices(self, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """(P, G) with states x_k = A^k x_0 + Σ_{j<k} A^(k−1−j) B z_j for k = 0..m−1, stacked."""
+    def _block_filter(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """(P, W) for the filter states x_k = A^k x_0 + Σ_{j<k} A^(k−1−j) B z_j, k = 0..m−1.
+
+        P (m·ns, ns) stacks A^k. The channels are independent and each state is driven by its own
+        channel's one measurement, so the sum is, per state s, a lower-triangular Toeplitz product
+        W[s] (m × m) with the impulse response (A^p B)[s, meas(s)]: ns·m² numbers, not the
+        (m·ns) × (m·nz) of the dense block-Toeplitz matrix."""
         cache = self.__dict__.setdefault("_blocks", {})
         if m not in cache:
-            ns, nz = self._ns, self.n_values
+            ns = self._ns
             A, B = self._fused_step[:ns, :ns], self._fused_step[:ns, ns:]
+            sel = np.zeros_like(B)
+            sel[np.arange(ns), self._state_meas] = 1.0
+            if np.any(B * (1.0 - sel)):
+                raise RuntimeError("estimator filter: a state is driven by another channel's measurement")
             powers = [np.eye(ns)]
             for _ in range(m):
                 powers.append(A @ powers[-1])
             P = np.vstack(powers[:m])
-            G = np.zeros((m * ns, m * nz))
-            for k in range(m):
-                for j in range(k):
-                    G[k * ns:(k + 1) * ns, j * nz:(j + 1) * nz] = powers[k - 1 - j] @ B
-            cache[m] = (P, G)
+            impulse = np.array([(powers[p] @ B)[np.arange(ns), self._state_meas] for p in range(m)])  # (m, ns)
+            W = np.zeros((ns, m, m))
+            for k in range(1, m):
+                W[:, k, :k] = impulse[k - 1::-1].T
+            cache[m] = (P, W)
         return cache[m]
 
     @property
     def joint_velocities(self) -> np.ndarray:
         """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
-        return self.last_state[self._nv + np.asarray(self._jd)].copy()
+        return self._y_v[self._jd]
 
     def _time_fault(self, before: float, t: float) -> SensorFault:
         """The complaint about a sample at ``t`` after one at ``before`` that failed the time checks."""
@@ -178,23 +202,22 @@ class InverseDynamicsEstimator:
         # z·z is non-finite iff some value is NaN or ±inf (squares cannot cancel), and warns of nothing
         if not (math.isfinite(t) and math.isfinite(vals.dot(vals))):
             raise self._fault(s)
-        first = self._t is None
-        if not first:
-            dt = t - self._t
-            if not 0.0 < dt <= self.sensors.timeout_s:
-                raise self._time_fault(self._t, t)
-        buf, ns, nv = self._buf, self._ns, self._nv
-        buf[ns:] = vals  # the sample is accepted: from here on the state changes
-        y = (self._fused_init if first else self._fused_step) @ buf
-        buf[:ns] = y[:ns]
-        qva = y[ns: ns + 3 * nv]
-        rnea = self._pin.rnea(self._model, self._data, qva[:nv], qva[nv:2 * nv], qva[2 * nv:])
-        tau = rnea[self._jd] + y[ns + 3 * nv: ns + 3 * nv + 4]
-        vel = y[ns + 3 * nv + 4: ns + 3 * nv + 8]
+        last = self._t
+        if last is not None:
+            dt = t - last
+            if not 0.0 < dt <= self._timeout:
+                raise self._time_fault(last, t)
+        buf = self._buf
+        buf[self._ns:] = vals  # the sample is accepted: from here on the state changes
+        np.matmul(self._fused_init if last is None else self._fused_step, buf, out=self._y)
+        buf[:self._ns] = self._y_state
+        tau = self._pin.rnea(self._model, self._data, self._y_q, self._y_v, self._y_a)[self._jd]
+        tau += self._y_torque
+        vel = self._y_vel.copy()
         power = tau * vel
-        if not first:
+        if last is not None:
             self._energy = self._energy + (power + self._last_power) * (0.5 * dt)
-        self._t, self._last_power, self.last_state = t, power, qva
+        self._t, self._last_power = t, power
         return Estimate(t, tau, vel, self._energy)
 
     def update_block(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -207,41 +230,53 @@ class InverseDynamicsEstimator:
         n = len(t)
         if values.shape != (n, self.n_values):
             raise SensorFault(f"sensor block needs shape ({n}, {self.n_values}), got {values.shape}")
-        bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
-                                           values[i, 8:] if self.n_values == 12 else None))
+        # fast path: a sum is finite when every term is (a finite overflow only takes the slow path)
+        if not math.isfinite(float(values.sum()) + float(t.sum())):
+            bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
+                                               values[i, 8:] if self.n_values == 12 else None))
         first = self._t is None
-        times = t if first else np.concatenate([[self._t], t])
-        gaps = np.diff(times)
-        bad_gap = (gaps <= 0.0) | (gaps > self.sensors.timeout_s)
-        if bad_gap.any():
-            k = int(np.argmax(bad_gap))
+        if first:
+            gaps = t[1:] - t[:-1]
+        else:
+            gaps = np.empty(n)
+            gaps[0] = t[0] - self._t
+            np.subtract(t[1:], t[:-1], out=gaps[1:])
+        if len(gaps) and not (gaps.min() > 0.0 and gaps.max() <= self._timeout):
+            times = t if first else np.concatenate([[self._t], t])
+            k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout) | np.isnan(gaps)))
             raise self._time_fault(times[k], times[k + 1])
         buf, ns, nv = self._buf, self._ns, self._nv
-        out = np.empty((n, self._fused_step.shape[0]))
-        start = 0
+        F = self._fused_step
+        states = np.zeros((n, ns))  # the filter state before each sample (a first one reads none)
         if first:  # the first sample initializes the filter (positions = measurements)
             buf[ns:] = values[0]
-            out[0] = self._fused_init @ buf
-            buf[:ns] = out[0, :ns]
-            start = 1
-        if n > start:
-            # The filter is linear and time-invariant: every state of the block follows from the
-            # state before it and the block's samples in one product (block Toeplitz matrices,
-            # cached per block length), instead of one small product per sample.
-            m = n - start
-            P, G = self._block_matrices(m)
-            states = (P @ buf[:ns] + G @ values[start:].ravel()).reshape(m, ns)
-            out[start:] = np.hstack([states, values[start:]]) @ self._fused_step.T
-            buf[:ns] = out[-1, :ns]
+            buf[:ns] = (self._fused_init @ buf)[:ns]
+        start = 1 if first else 0
+        m = n - start
+        if m:
+            # The filter is linear and time-invariant: the states before each sample follow from
+            # the state before the block and the block's samples in two products (cached per block
+            # length), instead of one small product per sample.
+            P, W = self._block_filter(m)
+            rest = states[start:]
+            rest[:] = (P @ buf[:ns]).reshape(m, ns)
+            rest += np.matmul(W, values[start:, self._state_meas].T[:, :, None])[:, :, 0].T
+            buf[:ns] = F[:ns, :ns] @ states[-1] + F[:ns, ns:] @ values[-1]
+        # every output is linear in [state before, sample]: y = F_x x + F_z z (F_init for a first one)
+        out = states @ F[ns:, :ns].T
+        out += values @ F[ns:, ns:].T
+        if first:
+            out[0] = self._fused_init[ns:, ns:] @ values[0]
         buf[ns:] = values[-1]
-        qva = out[:, ns: ns + 3 * nv]
+        qva = out[:, :3 * nv]
         rnea, model, data = self._pin.rnea, self._model, self._data
-        inv = np.array([rnea(model, data, x[:nv], x[nv:2 * nv], x[2 * nv:]) for x in qva])
-        tau = inv[:, self._jd] + out[:, ns + 3 * nv: ns + 3 * nv + 4]
-        vel = out[:, ns + 3 * nv + 4: ns + 3 * nv + 8]
+        inv = np.array([rnea(model, data, q, v, a)
+                        for q, v, a in zip(out[:, :nv], out[:, nv:2 * nv], out[:, 2 * nv:3 * nv], strict=True)])
+        tau = inv[:, self._jd] + out[:, 3 * nv:3 * nv + 4]
+        vel = out[:, 3 * nv + 4:3 * nv + 8]
         power = tau * vel
         if first:  # update() integrates nothing on the first sample: the block starts after it
             energy = np.empty_like(power)
@@ -249,6 +284,9 @@ class InverseDynamicsEstimator:
             energy[1:] = continue_energy(power[1:], power[0], self._energy, gaps)
         else:
             energy = continue_energy(power, self._last_power, self._energy, gaps)
-        self._t, self._last_power, self.last_state = float(t[-1]), power[-1], qva[-1]
+        self._t, self._last_power = float(t[-1]), power[-1]
+        self._y_qva[:] = qva[-1]
+        self._y_torque[:] = out[-1, 3 * nv:3 * nv + 4]
+        self._y_vel[:] = vel[-1]
         self._energy = energy[-1].copy()
         return tau, vel, energy

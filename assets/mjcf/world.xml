@@ -5,7 +5,7 @@
 -->
 <mujoco model="exo_hri_world">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="implicitfast" cone="elliptic"/>
+  <option timestep="0.005" integrator="Euler" cone="elliptic"/>
   <size memory="4M"/>
   <visual>
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>

@@ -27,6 +27,7 @@ from exo_hri_bench.model.human import SIDES, build_human
 from exo_hri_bench.validation import ConfigError, require_in_range, require_nonnegative, require_positive
 
 MODES = ("treadmill", "suspended")
+INTEGRATORS = ("Euler", "implicitfast", "implicit", "RK4")
 #: Cuff names: (exo site, human site).
 CUFF_SITES = {
     "left_thigh": ("left_thigh_cuff", "left_thigh_cuff"),
@@ -73,10 +74,17 @@ class SceneConfig:
     #: MuJoCo warning; contacts keep solref 0.02 s ≥ 2 steps; activation τ 10 ms ≥ 2 steps) and
     #: keeps raw physics fast; see the README's speed table.
     timestep: float = 0.005
+    #: MuJoCo integrator. Semi-implicit Euler (joint damping implicit) is the default: against a 10×
+    #: finer reference it tracks the nominal gait more closely than implicitfast at 5 ms (whose
+    #: implicit actuator and tendon damping add numerical dissipation) and is ~15 % cheaper; measure
+    #: with ``exo-hri-bench bench integrator``.
+    integrator: str = "Euler"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ConfigError(f"SceneConfig.mode must be one of {MODES} (got {self.mode!r})")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"SceneConfig.integrator must be one of {INTEGRATORS} (got {self.integrator!r})")
         if not isinstance(self.user, UserConfig):
             raise ConfigError("SceneConfig.user must be a UserConfig")
         require_positive(self, "cuff_stiffness", "belt_stiffness", "harness_stiffness_x", "harness_stiffness_z",
@@ -111,6 +119,7 @@ def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
     user = cfg.user
     world = _world()
     world.option.timestep = cfg.timestep
+    world.option.integrator = cfg.integrator
     human = build_human(user)
     exo = load_indego(user, afo=cfg.afo)
     if cfg.mode == "treadmill":
@@ -154,4 +163,4 @@ def make_physics(cfg: SceneConfig | None = None, physics_class=None):
     return physics
 
 
-__all__ = ["SIDES", "SceneConfig", "build_scene", "make_physics", "MODES"]
+__all__ = ["SIDES", "SceneConfig", "build_scene", "make_physics", "MODES", "INTEGRATORS"]
