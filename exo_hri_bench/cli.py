@@ -124,8 +124,12 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
     if as_json:
         click.echo(json.dumps(res, indent=2))
     else:
-        click.echo(f"{mode}: mj_step {res['mj_step_us']:.1f} µs (median), {res['realtime_factor']:.0f}x real time; "
-                   f"dm_control walker {res['walker_mj_step_us']:.1f} µs on this machine")
+        click.echo(f"{mode}: mj_step {res['mj_step_us']:.1f} µs (median, random commands), "
+                   f"{res['realtime_factor']:.0f}x real time; dm_control walker {res['walker_mj_step_us']:.1f} µs "
+                   f"on this machine")
+        if res["walking_mj_step_us"]:
+            click.echo(f"walking (nominal gait, {res['walking_contacts_mean']:.1f} contacts): mj_step "
+                       f"{res['walking_mj_step_us']:.1f} µs, {res['walking_realtime_factor']:.0f}x real time")
 
 
 @bench.command("integrator")

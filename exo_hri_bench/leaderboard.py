@@ -23,6 +23,7 @@ score; privileged agents (the oracle) are shown as upper bounds and not ranked.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -80,10 +81,24 @@ class Cell:
 
         spec = load_task(self.task)
         return {**asdict(self), "task_version": spec.version, "task_digest": task_file_digest(self.task, spec),
-                "package_version": __version__}
+                "package_version": __version__, "model_digest": model_digest()}
 
     def config_hash(self) -> str:
         return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+@functools.cache
+def model_digest() -> str:
+    """Digest of the default scene's compiled MJCF and the MuJoCo version: a change to the model
+    files, the scene builder's output or the engine (an integrator, a stiffness) invalidates stored
+    cells. Changes to the library's Python (the user, the loop) are not seen: each cell records its
+    git commit, and the board lists the commits its cells came from."""
+    import mujoco
+
+    from exo_hri_bench.model.scene import build_scene
+
+    text = build_scene().to_xml_string() + mujoco.__version__
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _eval_seeds(task: str, seed: int, n: int) -> list[int]:

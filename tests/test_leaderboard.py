@@ -98,3 +98,19 @@ def test_local_pool_and_ray_give_identical_numbers(tmp_path):
     ray_board = lb.run_leaderboard(agents, out_dir=tmp_path / "ray", backend="ray", **{**kw, "budget_steps": 100})
     assert ray_board["rows"] == local["rows"]
     assert all(r["failed_cells"] == 0 for r in local["rows"])
+
+
+def test_a_physics_change_invalidates_stored_cells(monkeypatch):
+    from exo_hri_bench.model import scene
+
+    cell = lb.Cell(agent="acpg", task="weak_muscle", seed=0)
+    before = cell.config_hash()
+    original = scene.build_scene
+    monkeypatch.setattr(scene, "build_scene", lambda cfg=None: original(scene.SceneConfig(integrator="implicitfast")))
+    lb.model_digest.cache_clear()
+    try:
+        assert cell.config_hash() != before
+    finally:
+        monkeypatch.undo()
+        lb.model_digest.cache_clear()
+    assert cell.config_hash() == before

@@ -56,6 +56,7 @@ def bench_physics(cfg: SceneConfig | None = None, steps: int = 2000, repeats: in
         times.append((time.perf_counter() - t0) / steps)
     us = statistics.median(times) * 1e6
     walker = walker_step_us(steps, repeats)
+    walking = walking_step_us(cfg) if cfg.mode == "treadmill" else None
     return {
         "mode": cfg.mode,
         "timestep_s": float(m.opt.timestep),
@@ -64,10 +65,39 @@ def bench_physics(cfg: SceneConfig | None = None, steps: int = 2000, repeats: in
         "realtime_factor": float(m.opt.timestep) / (us * 1e-6),
         "steps_per_repeat": steps,
         "finite": bool(np.all(np.isfinite(d.qpos))),
+        # walking: the exo's PD on the nominal gait, feet on the belt (contacts), a target per step
+        "walking_mj_step_us": walking and walking["us"],
+        "walking_realtime_factor": walking and float(m.opt.timestep) / (walking["us"] * 1e-6),
+        "walking_contacts_mean": walking and walking["contacts"],
         # dm_control's walker on the same machine, for scale against published figures
         "walker_mj_step_us": walker,
         "ratio_to_walker": us / walker,
     }
+
+
+def walking_step_us(cfg: SceneConfig, duration_s: float = 12.0, settle_s: float = 2.0) -> dict:
+    """Median µs per ``mj_step`` while the exo's PD servos walk the relaxed user through the nominal
+    iCPG gait on the treadmill, one step per call with the targets written between calls (as a
+    controller does); the first ``settle_s`` are not timed. Also the mean number of contacts."""
+    from exo_hri_bench.cpg import ICPG, ICPGParams
+    from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
+
+    physics = make_physics(cfg)
+    m, d = physics.model.ptr, physics.data.ptr
+    cpg = ICPG(ICPGParams(dt=float(m.opt.timestep)))
+    physics.set_belt_speed(walking_speed(cfg.user.hip_height_m, cpg.params.omega_ss))
+    clock, step = time.perf_counter, mujoco.mj_step
+    times, contacts = [], []
+    settle = round(settle_s / m.opt.timestep)
+    for k in range(round(duration_s / m.opt.timestep)):
+        cpg.step(0.0)
+        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+        t0 = clock()
+        step(m, d)
+        if k >= settle:
+            times.append(clock() - t0)
+            contacts.append(d.ncon)
+    return {"us": statistics.median(times) * 1e6, "contacts": float(np.mean(contacts))}
 
 
 def walker_step_us(steps: int = 2000, repeats: int = 7) -> float:
