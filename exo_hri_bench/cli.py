@@ -84,8 +84,7 @@ def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None
         info = model_info(_scene(height_m, mass_kg, sex, strength, mode, afo))
     except ConfigError as exc:
         _fail(str(exc))
-    if as_json:
-        click.echo(json.dumps(info, indent=2))
+    if _printed_json(info, as_json):
         return
     for key, value in info.items():
         click.echo(f"{key}: {value}")
@@ -142,8 +141,7 @@ def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
     from exo_hri_bench.model.accuracy import integrator_accuracy
 
     res = integrator_accuracy(duration_s=duration, refine=refine, seed=seed)
-    if as_json:
-        click.echo(json.dumps(res, indent=2))
+    if _printed_json(res, as_json):
         return
     click.echo(f"step {res['timestep_s'] * 1e3:g} ms vs reference {res['reference_timestep_s'] * 1e3:g} ms "
                f"(implicitfast), {duration:g} s nominal gait:")
@@ -163,8 +161,7 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
     from exo_hri_bench.estimation_bench import bench_estimator
 
     res = bench_estimator(duration_s=duration, seed=seed, learned=learned)
-    if as_json:
-        click.echo(json.dumps(res, indent=2))
+    if _printed_json(res, as_json):
         return
     for label in ("noise_free", "realistic", "learned"):
         if label in res:
@@ -194,12 +191,29 @@ def bench_env_cmd(task, episodes, steps, seed, as_json) -> None:
     from exo_hri_bench.env_bench import bench_env
 
     res = bench_env(task, episodes=episodes, seed=seed, steps=steps)
-    if as_json:
-        click.echo(json.dumps(res, indent=2))
+    if _printed_json(res, as_json):
         return
     click.echo(f"{task}: {res['realtime_factor']:.1f}x real time (env), {res['raw_physics_realtime_factor']:.1f}x "
                f"(raw mj_step); ratio to raw physics {res['ratio_to_raw_physics']:.2f}; "
                f"env step {res['env_step_ms']:.2f} ms; reset {res['reset_s']:.2f} s")
+
+
+@bench.command("push")
+@click.option("--task", type=click.Choice(_task_names()), default="strong_muscle", show_default=True)
+@click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_push_cmd(task, duration, seed, as_json) -> None:
+    """Energy one push of a task's user delivers to the exo, at a gait held at Ω (ground truth vs estimate)."""
+    from exo_hri_bench.env_bench import push_energy
+
+    res = push_energy(task, duration_s=duration, seed=seed)
+    if _printed_json(res, as_json):
+        return
+    for name, r in res["runs"].items():
+        click.echo(f"{name:20s} {r['pulses']} pulses: E true {r['energy_true_j']:+.1f} J "
+                   f"({r['energy_true_per_pulse_j']:+.2f} J/pulse), estimated {r['energy_estimated_j']:+.1f} J; "
+                   f"muscle |work| {r['muscle_abs_work_j']:.0f} J")
 
 
 @bench.command("behaviour")
@@ -212,8 +226,7 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
     from exo_hri_bench.env_bench import behaviour_without_learning
 
     res = behaviour_without_learning(task, episodes=episodes, seed=seed)
-    if as_json:
-        click.echo(json.dumps(res, indent=2))
+    if _printed_json(res, as_json):
         return
     for r in res["episodes"]:
         ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in r["time_to_band_s"])
@@ -286,6 +299,13 @@ def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, 
                    + (" (privileged: upper bound)" if r["privileged"] else "")
                    + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
     click.echo(f"wrote {out_dir}/leaderboard.md, leaderboard.csv, leaderboard.json, index.html")
+
+
+def _printed_json(result: dict, as_json: bool) -> bool:
+    """Print ``result`` as JSON when ``--json`` was given; say whether it was."""
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+    return as_json
 
 
 def _fail(msg: str) -> None:

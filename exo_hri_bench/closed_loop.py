@@ -124,6 +124,7 @@ class ClosedLoop:
         d.qpos[idx.human_qpos[[0, 1, 3, 4]]] = q[[0, 2, 1, 3]]
         d.qvel[idx.human_dof[[0, 1, 3, 4]]] = v[[0, 2, 1, 3]]
         ph.set_exo_targets(q)
+        self._q_ref_last = q.copy()
         mujoco.mj_forward(self._m, d)
         self.exo.reset()
         self.estimator.reset()
@@ -179,12 +180,19 @@ class ClosedLoop:
         roll = cpg.rollout(e_eff, n)
         q_ref = fourier_to_exo_targets(cpg.joint_references(roll["phase"], roll["rho"]))
         omega = roll["omega"]
+        # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
+        # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
+        # through the 20 ms neural delay and activation, chatters against the cuffs)
+        refs = np.vstack([self._q_ref_last[None], q_ref])
+        motion = np.zeros((n, 6))
+        motion[:, [0, 1, 3, 4]] = (np.diff(refs, axis=0) / self.dt)[:, [0, 2, 1, 3]]
+        self._q_ref_last = q_ref[-1].copy()
         pushing = np.empty(n)
         warnings_before = int(d.warning.number.sum())
 
         def plant_step(i: int) -> None:
             w = float(omega[i])
-            user.control(w, w if omega_d is None else omega_d)
+            user.control(w, w if omega_d is None else omega_d, motion[i])
             pushing[i] = user.pushing
 
         probes = ("act", "qfrc_actuator") if self._rec is not None else ()

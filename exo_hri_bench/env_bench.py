@@ -107,3 +107,35 @@ def behaviour_without_learning(task: str, episodes: int = 10, seed: int = 0) -> 
         "max_overshoot_rad_s": float(max(max(r["overshoot_rad_s"]) for r in rows)),
         "median_band_exits_per_segment": [float(np.median([r["band_exits"][k] for r in rows])) for k in range(n_seg)],
     }
+
+
+def push_energy(task: str = "strong_muscle", duration_s: float = 10.0, seed: int = 0) -> dict:
+    """What one of a task's user's pushes delivers to the exo: the gait is held at Ω (E_eff = 0) while
+    the user wants a much faster gait (assists every pulse) or a much slower one (resists every
+    pulse). Per direction and sensor model: pulses, true and estimated interaction energy at the end,
+    and the muscles' absolute work."""
+    from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.model.scene import SceneConfig, make_physics
+    from exo_hri_bench.taskspec import load_task
+
+    spec = load_task(task)
+    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    physics = make_physics(SceneConfig(user=profile.body))
+    rows = {}
+    for sensors in ("realistic", "noise_free"):
+        loop = ClosedLoop(physics, profile, LoopConfig(sensors=sensors), spec.reward_config())
+        omega = loop.config.icpg.omega_ss
+        for label, wanted in (("assist", omega + 1.5), ("resist", omega - 1.0)):
+            loop.reset((wanted,), duration_s, np.random.default_rng(seed))
+            while not loop.done:
+                loop.run_agent_period(0.0)
+            r = loop.record()
+            active = (r["user_pushing"] != 0).astype(int)
+            pulses = int(active[0] + np.sum(np.diff(active) == 1))
+            rows[f"{sensors}/{label}"] = {
+                "pulses": pulses, "energy_true_j": float(r["energy_true"][-1]),
+                "energy_true_per_pulse_j": float(r["energy_true"][-1]) / max(pulses, 1),
+                "energy_estimated_j": float(r["energy"][-1]),
+                "muscle_abs_work_j": float(np.sum(np.abs(r["human_power"])) * loop.dt),
+            }
+    return {"task": task, "duration_s": duration_s, "seed": seed, "omega_rad_s": omega, "runs": rows}

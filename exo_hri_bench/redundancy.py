@@ -4,9 +4,12 @@ Per leg, bounded regularized least squares
 
     min_u ‖R F u − τ‖² + λ s² ‖u‖²     subject to 0 ≤ u ≤ 1
 
-with ``R`` the current moment arms (m), ``F`` each muscle's active force capacity (F_max × strength,
-N), ``s`` the largest entry of ``R F`` (so λ is scale-free) and ``u`` the excitations. The bounds are
-what make a weak user weak: a torque beyond ``R F`` at full excitation is simply not produced.
+with ``R`` the current moment arms (m), ``F`` each muscle's active force capacity *now* (N): F_max ×
+strength × the force–length–velocity factor at the muscle's present length and velocity, from
+MuJoCo's own muscle curve (``mju_muscleGain``), ``s`` the largest entry of ``R F`` (so λ is
+scale-free) and ``u`` the excitations. The bounds are what make a weak user weak: a torque beyond
+``R F`` at full excitation is simply not produced. Passive muscle forces are not compensated: the
+solve sets the active torque the user adds to their body's passive dynamics.
 
 The solver is a small active set on the bounds that only ever solves 3 × 3 systems (one per joint
 of the leg); scipy's ``lsq_linear(method="bvls")`` solves the same problem (the tests compare them)
@@ -16,6 +19,7 @@ no muscle changes set is the unique optimum.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 from scipy.optimize import lsq_linear
 
@@ -112,7 +116,12 @@ class MuscleRedundancySolver:
 
     def __init__(self, physics, effort_weight: float) -> None:
         self._phys = physics
-        self.capacity = np.array(physics.model.actuator_gainprm[physics.indices.muscles, 2])
+        m, muscles = physics.model, physics.indices.muscles
+        self.capacity = np.array(m.actuator_gainprm[muscles, 2])
+        # per muscle, what mju_muscleGain needs besides length and velocity (read once, not per solve)
+        self._curves = [(m.actuator_lengthrange[a].copy(), float(m.actuator_acc0[a]), m.actuator_gainprm[a, :9].copy(),
+                         float(m.actuator_gainprm[a, 2])) for a in muscles]
+        self._muscles = muscles
         left = np.array([n.startswith("left_") for n in physics.muscle_names])
         self._legs = (np.flatnonzero(left), np.flatnonzero(~left))
         self.effort_weight = float(effort_weight)
@@ -126,18 +135,32 @@ class MuscleRedundancySolver:
         """Force capacity per muscle (N), e.g. after fatigue or a strength change."""
         self.capacity = np.asarray(capacity, float).copy()
 
-    def solve(self, tau: np.ndarray, arms: np.ndarray | None = None) -> np.ndarray:
+    def force_length_velocity(self) -> np.ndarray:
+        """Each muscle's active force at full activation over F_max, at its present length and
+        velocity (MuJoCo's muscle curve; 0 outside [lmin, lmax] of the optimal length)."""
+        d = self._phys.data
+        lengths = d.actuator_length[self._muscles].tolist()
+        speeds = d.actuator_velocity[self._muscles].tolist()
+        gain = mujoco.mju_muscleGain
+        return np.array([-gain(ln, v, lr, acc0, prm) / f0
+                         for ln, v, (lr, acc0, prm, f0) in zip(lengths, speeds, self._curves, strict=True)])
+
+    def solve(self, tau: np.ndarray, arms: np.ndarray | None = None, flv: np.ndarray | None = None) -> np.ndarray:
         """Excitations (order ``physics.muscle_names``) for torques ``tau`` (order HUMAN_JOINT_ORDER).
 
-        ``arms`` are the moment arms (n_muscles × human joints, m); by default the current ones. Each
-        leg's solve is warm-started from its previous active set."""
+        ``arms`` are the moment arms (n_muscles × human joints, m) and ``flv`` the force–length–velocity
+        factors; by default the current ones. Each leg's solve is warm-started from its previous
+        active set."""
         arms = self._phys.muscle_moment_arms() if arms is None else arms
+        capacity = self.capacity * (self.force_length_velocity() if flv is None else flv)
         out = np.zeros(len(self.capacity))
         for side, legs in enumerate(self._legs):
             t = tau[3 * side: 3 * side + 3]
             if not t.any():
                 continue
-            A = arms[legs, 3 * side: 3 * side + 3].T * self.capacity[legs]
+            A = arms[legs, 3 * side: 3 * side + 3].T * capacity[legs]
             scale = float(np.abs(A).max())
+            if scale == 0.0:  # no muscle of this leg can pull right now
+                continue
             out[legs] = bounded_least_squares(A, t, self.effort_weight * scale**2, warm=self._warm[side])
         return out

@@ -4,8 +4,9 @@ The user has a desired gait (the nominal gait at their own desired frequency, ph
 they start) and asks for joint torques that pull their legs toward it (a PD law with an effort gain).
 Muscle excitations come from a muscle-redundancy solve at a physiological rate: bounded least
 squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]`` (:mod:`exo_hri_bench.redundancy`), with
-``R`` the current moment arms and ``F`` the muscles' active force capacity (F_max × strength), so a
-weak user truly cannot produce what a strong one can. Excitations reach the muscles after a neural delay.
+``R`` the current moment arms and ``F`` the muscles' active force capacity at their present length and
+velocity (F_max × strength × force–length–velocity), so a weak user truly cannot produce what a strong
+one can. Excitations reach the muscles after a neural delay.
 """
 
 from __future__ import annotations
@@ -159,8 +160,11 @@ class InteractingUser:
         self._queue = deque([self._zeros] * (self._neural + 1), maxlen=self._neural + 1)
         self._last_drive = None
 
-    def control(self, omega: float, omega_desired: float) -> None:
-        """One physics step: see the exo's cadence ``omega``, decide, and drive the muscles."""
+    def control(self, omega: float, omega_desired: float, motion: np.ndarray | None = None) -> None:
+        """One physics step: see the exo's cadence ``omega``, decide, and drive the muscles.
+
+        ``motion`` is the gait's joint velocity as the user feels it (rad/s, HUMAN_JOINT_ORDER) — the
+        direction their push follows; by default their own joint velocities."""
         self._seen.append(omega)
         if self._k == self._next_pulse:
             self._next_pulse += self._period
@@ -171,7 +175,7 @@ class InteractingUser:
         pushing = self._pulse_left > 0
         if self._k % self._every == 0:
             if pushing:
-                v = self._phys.human_joint_velocities()
+                v = self._phys.human_joint_velocities() if motion is None else motion
                 c = self.config
                 self.desired_torque = (self.direction * c.effort_nm * self._acting
                                        * np.tanh(v / c.velocity_scale_rad_s))

@@ -53,3 +53,16 @@ def test_bench_behaviour_reports_per_episode_segments():
     ep = d["episodes"][0]
     assert len(ep["time_to_band_s"]) == len(ep["overshoot_rad_s"]) == len(ep["band_exits"]) == 3
     assert ep["schedule_rad_s"] == [1.7, 2.0, 1.8] and all(v >= 0 for v in ep["overshoot_rad_s"])
+
+
+def test_push_energy_has_the_sign_of_the_push():
+    from exo_hri_bench.env_bench import push_energy
+
+    res = push_energy("strong_muscle", duration_s=2.0)
+    for sensors in ("realistic", "noise_free"):
+        assist, resist = res["runs"][f"{sensors}/assist"], res["runs"][f"{sensors}/resist"]
+        assert assist["pulses"] >= 3 and resist["pulses"] >= 3
+        assert assist["energy_true_j"] > 0 > resist["energy_true_j"]
+        assert assist["muscle_abs_work_j"] > 0 and resist["muscle_abs_work_j"] > 0
+    # the ground truth does not depend on the sensors; the estimate does
+    assert res["runs"]["realistic/assist"]["energy_true_j"] == res["runs"]["noise_free/assist"]["energy_true_j"]

@@ -241,3 +241,30 @@ def test_optional_ankle_foot_orthosis():
     d.qpos[ankle] = 0.2
     physics.forward()
     assert physics.cuff_tension("left_foot") < -1.0 and abs(physics.cuff_tension("right_foot")) < 1e-9
+
+
+def test_integrator_is_configurable_and_validated():
+    assert make_physics(SceneConfig(mode="suspended")).model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    rk4 = make_physics(SceneConfig(mode="suspended", integrator="RK4"))
+    assert rk4.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    with pytest.raises(ConfigError, match="integrator"):
+        SceneConfig(integrator="verlet")
+
+
+def test_default_integrator_converges_at_first_order_to_a_fine_reference():
+    """Halving the step halves the error against a 0.5 ms reference: the 5 ms default sits on the
+    asymptotic branch (its error is discretization, not instability) — bench integrator's premise."""
+    import dataclasses
+
+    from exo_hri_bench.model.accuracy import nominal_trial
+
+    base = SceneConfig()
+    ref = nominal_trial(dataclasses.replace(base, timestep=0.0005, integrator="implicitfast"), 1.0, 0.005, 0)
+    errs = []
+    for dt in (0.005, 0.0025):
+        run = nominal_trial(dataclasses.replace(base, timestep=dt), 1.0, 0.005, 0)
+        assert run["warnings"] == 0
+        errs.append(float(np.sqrt(np.mean((run["torques"] - ref["torques"]) ** 2))))
+    assert 0.3 < errs[1] / errs[0] < 0.7
+    with pytest.raises(ValueError, match="multiple"):
+        nominal_trial(base, 1.0, 0.007, 0)

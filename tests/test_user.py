@@ -47,7 +47,8 @@ def test_a_weak_user_cannot_push_as_hard_as_a_strong_one():
 
 def test_a_fatiguing_user_delivers_less_and_less():
     """Continuous maximal pushing for 60 s: with 3CC-r fatigue the activation reaching the muscles falls
-    from the first 10 s to the last and their capacity drops; without fatigue it does not fall."""
+    from the first 10 s to the last, ends well below a fresh user's in the same trial, and their
+    capacity drops; without fatigue it does not fall."""
     from exo_hri_bench.fatigue import FatigueConfig
 
     def windows(fatigue):
@@ -68,10 +69,33 @@ def test_a_fatiguing_user_delivers_less_and_less():
         return activation, user
 
     (tired, user), (fresh, _) = windows(FatigueConfig()), windows(None)
-    assert tired[-1] < 0.93 * tired[0] and user.fatigue.capacity.min() < 0.8
+    assert tired[-1] < tired[0] and tired[-1] < 0.93 * fresh[-1] and user.fatigue.capacity.min() < 0.8
     assert fresh[-1] >= fresh[0]
 
 
 def test_interaction_config_validation():
     with pytest.raises(ValueError, match="pulse_duration_s"):
         InteractionConfig(pulse_duration_s=1.0, pulse_period_s=0.5)
+
+
+def test_redundancy_capacities_are_the_muscles_present_force_length_velocity():
+    """The solve's force capacity is what MuJoCo's muscles can pull right now: F_max × strength × FLV,
+    so capacity × activation plus the passive force is the actuator force MuJoCo computes."""
+    from exo_hri_bench.redundancy import MuscleRedundancySolver
+
+    physics = make_physics(SceneConfig(mode="suspended", user=UserConfig(strength=0.7)))
+    m, d = physics.model.ptr, physics.data.ptr
+    rng = np.random.default_rng(3)
+    physics.set_muscle_excitations(rng.uniform(0.2, 1.0, len(physics.muscle_names)))
+    d.qvel[physics.indices.human_dof] = rng.normal(0.0, 1.0, 6)
+    for _ in range(30):
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    solver = MuscleRedundancySolver(physics, 1e-2)
+    flv = solver.force_length_velocity()
+    assert np.all(flv >= 0.0) and np.ptp(flv) > 0.05  # the state matters
+    mus = physics.indices.muscles
+    passive = np.array([-mujoco.mju_muscleBias(d.actuator_length[a], m.actuator_lengthrange[a], m.actuator_acc0[a],
+                                               m.actuator_biasprm[a, :9]) for a in mus])
+    active = solver.capacity * flv * d.act[physics.indices.muscle_act]
+    np.testing.assert_allclose(active + passive, -d.actuator_force[mus], rtol=1e-9, atol=1e-9)
