@@ -230,6 +230,8 @@ class InverseDynamicsEstimator:
         n = len(t)
         if values.shape != (n, self.n_values):
             raise SensorFault(f"sensor block needs shape ({n}, {self.n_values}), got {values.shape}")
+        if n == 0:
+            return np.empty((0, 4)), np.empty((0, 4)), np.empty((0, 4))
         # fast path: a sum is finite when every term is (a finite overflow only takes the slow path)
         if not math.isfinite(float(values.sum()) + float(t.sum())):
             bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))

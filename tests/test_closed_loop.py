@@ -53,6 +53,14 @@ def test_block_estimator_and_block_sensors_equal_their_streaming_forms():
     # to rounding: the block product sums in another order than 17 small products
     np.testing.assert_allclose(np.vstack([o[0] for o in outs]), np.array([e.torque for e in ref]), rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.vstack([o[2] for o in outs]), np.array([e.energy for e in ref]), rtol=0, atol=1e-9)
+    # blocks of any length, a lone first sample included, leave the same state as the stream
+    ragged = InverseDynamicsEstimator(ExoDynamics(user, floating=True), sens)
+    cuts = [0, 1, 2, 9, 30, len(t)]
+    torques = [ragged.update_block(t[a:b], v[a:b])[0] for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+    np.testing.assert_allclose(np.vstack(torques), np.array([e.torque for e in ref]), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ragged.joint_velocities, stream.joint_velocities, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ragged.last_state, stream.last_state, rtol=0, atol=1e-9)
+    assert all(x.shape == (0, 4) for x in ragged.update_block(t[:0], v[:0]))  # an empty block is no sample
     # and the same blocks again give the same numbers bit for bit
     again = InverseDynamicsEstimator(ExoDynamics(user, floating=True), sens)
     outs2 = [again.update_block(t[a:a + 17], v[a:a + 17]) for a in range(0, len(t), 17)]
