@@ -35,7 +35,7 @@ from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
 from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import RewardConfig
 from exo_hri_bench.sensors import SensorConfig, SensorModel
-from exo_hri_bench.user import InteractingUser
+from exo_hri_bench.user import InteractingUser, gait_motion
 from exo_hri_bench.validation import ConfigError, require_nonnegative
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
@@ -183,9 +183,7 @@ class ClosedLoop:
         # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
         # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
         # through the 20 ms neural delay and activation, chatters against the cuffs)
-        refs = np.vstack([self._q_ref_last[None], q_ref])
-        motion = np.zeros((n, 6))
-        motion[:, [0, 1, 3, 4]] = (np.diff(refs, axis=0) / self.dt)[:, [0, 2, 1, 3]]
+        motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], q_ref]), axis=0) / self.dt)
         self._q_ref_last = q_ref[-1].copy()
         pushing = np.empty(n)
         warnings_before = int(d.warning.number.sum())

@@ -86,6 +86,16 @@ class GaitIntentUser:
 
 
 
+def gait_motion(exo_velocity: np.ndarray) -> np.ndarray:
+    """The gait's joint velocities as an interacting user feels them, HUMAN_JOINT_ORDER (…, 6), from
+    the exo's reference joint velocities in cpg.JOINTS order (…, 4): hips and knees as the exo moves
+    them (the cuffs keep the limbs on the exo), ankles 0."""
+    v = np.asarray(exo_velocity, float)
+    out = np.zeros(v.shape[:-1] + (len(HUMAN_JOINT_ORDER),))
+    out[..., [0, 1, 3, 4]] = v[..., [0, 2, 1, 3]]  # (left hip, left knee, right hip, right knee)
+    return out
+
+
 @dataclass(frozen=True)
 class InteractionConfig:
     """How an interacting user pushes (paper Sec. IV-A, on physics). Torques and timing are assumptions.
@@ -160,11 +170,13 @@ class InteractingUser:
         self._queue = deque([self._zeros] * (self._neural + 1), maxlen=self._neural + 1)
         self._last_drive = None
 
-    def control(self, omega: float, omega_desired: float, motion: np.ndarray | None = None) -> None:
+    def control(self, omega: float, omega_desired: float, motion: np.ndarray) -> None:
         """One physics step: see the exo's cadence ``omega``, decide, and drive the muscles.
 
-        ``motion`` is the gait's joint velocity as the user feels it (rad/s, HUMAN_JOINT_ORDER) — the
-        direction their push follows; by default their own joint velocities."""
+        ``motion`` is the gait's joint velocity as the user feels it (rad/s, HUMAN_JOINT_ORDER; see
+        :func:`gait_motion`), the direction a push follows. Not the limb's own velocity: a push that
+        reflexively follows it, through the neural delay and the muscles' activation, chatters
+        against the cuffs (measured: a resisting user's muscles then did positive work)."""
         self._seen.append(omega)
         if self._k == self._next_pulse:
             self._next_pulse += self._period
@@ -175,7 +187,7 @@ class InteractingUser:
         pushing = self._pulse_left > 0
         if self._k % self._every == 0:
             if pushing:
-                v = self._phys.human_joint_velocities() if motion is None else motion
+                v = motion
                 c = self.config
                 self.desired_torque = (self.direction * c.effort_nm * self._acting
                                        * np.tanh(v / c.velocity_scale_rad_s))

@@ -8,7 +8,7 @@ from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.render import fourier_to_exo_targets
 from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.user import InteractingUser, InteractionConfig
+from exo_hri_bench.user import InteractingUser, InteractionConfig, gait_motion
 
 
 def _interaction_energy(strength: float, desired: float, torque: float = 25.0, seconds: float = 6.0):
@@ -19,10 +19,12 @@ def _interaction_energy(strength: float, desired: float, torque: float = 25.0, s
     user = InteractingUser(physics, InteractionConfig(effort_nm=torque, band_rad_s=0.1))
     user.reset(cpg.state.omega, np.random.default_rng(0))
     energy, pushes = 0.0, set()
+    ref = fourier_to_exo_targets(cpg.joint_references())
     for _ in range(round(seconds / m.opt.timestep)):
         cpg.step(0.0)
-        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
-        user.control(cpg.state.omega, desired)
+        ref, before = fourier_to_exo_targets(cpg.joint_references()), ref
+        physics.set_exo_targets(ref)
+        user.control(cpg.state.omega, desired, gait_motion((ref - before) / m.opt.timestep))
         v = physics.exo_joint_velocities()
         mujoco.mj_step(m, d)
         energy += float(physics.interaction_torques() @ v) * m.opt.timestep
@@ -60,10 +62,12 @@ def test_a_fatiguing_user_delivers_less_and_less():
         user = InteractingUser(physics, cfg)
         user.reset(cpg.state.omega, np.random.default_rng(0))
         activation = np.zeros(6)
+        ref = fourier_to_exo_targets(cpg.joint_references())
         for k in range(round(60.0 / m.opt.timestep)):
             cpg.step(0.0)
-            physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
-            user.control(cpg.state.omega, 2.5)
+            ref, before = fourier_to_exo_targets(cpg.joint_references()), ref
+            physics.set_exo_targets(ref)
+            user.control(cpg.state.omega, 2.5, gait_motion((ref - before) / m.opt.timestep))
             mujoco.mj_step(m, d)
             activation[int(k * m.opt.timestep // 10.0)] += physics.muscle_activations().mean()
         return activation, user
@@ -99,3 +103,32 @@ def test_redundancy_capacities_are_the_muscles_present_force_length_velocity():
                                                m.actuator_biasprm[a, :9]) for a in mus])
     active = solver.capacity * flv * d.act[physics.indices.muscle_act]
     np.testing.assert_allclose(active + passive, -d.actuator_force[mus], rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("wanted", [0.5, 3.0])  # resisting, assisting
+def test_a_push_produces_the_torque_the_user_asks_for(wanted):
+    """On the treadmill, inside the device loop: the muscle torque the simulator produces follows the
+    torque the user asked for. (A push that followed the limb's own velocity chattered through the
+    neural delay; its produced and asked torque correlated at −0.4 while resisting.)"""
+    from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.taskspec import load_task
+
+    spec = load_task("strong_muscle")
+    physics = make_physics(SceneConfig(user=spec.user.body))
+    loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free"), spec.reward_config())
+    solver, asked, produced = loop.user._solver, [], []
+    solve = solver.solve
+
+    def spy(tau, arms=None, flv=None):
+        asked.append(tau.copy())
+        produced.append(physics.data.qfrc_actuator[physics.indices.human_dof].copy())
+        return solve(tau, arms, flv)
+
+    solver.solve = spy
+    loop.reset((wanted,), 4.0, np.random.default_rng(0))
+    while not loop.done:
+        loop.run_agent_period(0.0)
+    # what the muscles deliver now was asked for one neural delay plus activation (≈ 30 ms) ago
+    asked, produced = np.array(asked)[:-3], np.array(produced)[3:]
+    for j in (0, 1, 3, 4):  # hips and knees
+        assert np.corrcoef(asked[:, j], produced[:, j])[0, 1] > 0.6
