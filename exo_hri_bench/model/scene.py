@@ -76,7 +76,7 @@ class SceneConfig:
     timestep: float = 0.005
     #: MuJoCo integrator. Semi-implicit Euler (joint damping implicit) is the default: against a 10×
     #: finer reference it tracks the nominal gait more closely than implicitfast at 5 ms (whose
-    #: implicit actuator and tendon damping add numerical dissipation) and is ~15 % cheaper; measure
+    #: implicit actuator and tendon damping add numerical dissipation) and is ~25 % cheaper; measure
     #: with ``exo-hri-bench bench integrator``.
     integrator: str = "Euler"
 
