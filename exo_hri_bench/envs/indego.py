@@ -62,8 +62,9 @@ class IndegoEnv(gym.Env):
     **Reward.** Eq. (11)–(13) (:mod:`exo_hri_bench.rewards`) on the controller's E, at every agent step;
     every term is in ``info`` as ``reward_<term>`` and they sum to the reward. The physics tasks raise
     ε_E to 1.5 J (task files): without any push the estimated energy of a relaxed user walking moves
-    by 0.48 J in 50 ms at the median and 1.31 J at the 99th percentile (measured), far above the
-    paper's 0.01 J; 1.5 J is the smallest round value a relaxed user does not trigger.
+    by 0.49 J in 50 ms at the median, 1.31 J at the 99th percentile and 1.34 J at most (measured,
+    v0.2.0: 3 relaxed 30 s episodes each of the weak and strong user), far above the paper's 0.01 J;
+    1.5 J is the smallest round value a relaxed user does not trigger.
 
     **Starting state.** After a 2 s warm-up walk with the relaxed user at Ω (ω = 1.5 rad/s, ρ = A_ρ),
     E = 0 and the averages at those values; sensor noise, pulse timing, random schedules and cohort
