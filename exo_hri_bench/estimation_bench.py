@@ -15,13 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.dynamics import ExoDynamics, ModelMismatch
 from exo_hri_bench.energy import cumulative_energy
 from exo_hri_bench.estimator import InverseDynamicsEstimator
 from exo_hri_bench.interface import SimulatedExo
 from exo_hri_bench.model.anthropometry import UserConfig
-from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
+from exo_hri_bench.model.render import NominalGait
 from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.sensors import SensorConfig, SensorModel
 from exo_hri_bench.user import GaitIntentUser, IntentConfig
@@ -62,16 +61,14 @@ def run_trial(user: UserConfig, sensors: SensorConfig, duration_s: float = 10.0,
         estimator = InverseDynamicsEstimator(ExoDynamics(user, floating=mode == "treadmill", mismatch=mismatch),
                                              sensors)
     estimator.reset()
-    cpg = ICPG(ICPGParams(dt=sensors.dt))  # the device's controller runs at the sensor rate
+    gait = NominalGait(physics, dt=sensors.dt)  # the device's controller runs at the sensor rate
     human = GaitIntentUser(physics, intent or IntentConfig())
-    physics.set_belt_speed(walking_speed(user.hip_height_m, cpg.params.omega_ss))
     n = round(duration_s / sensors.dt)
     out = {k: np.zeros((n, 4)) for k in ("tau_true", "tau_est", "qdot_true", "energy_est")}
     times, samples, costs = np.arange(n) * sensors.dt, [], []
     pending: list = []
     for i in range(n):
-        cpg.step(0.0)
-        exo.write(fourier_to_exo_targets(cpg.joint_references()))
+        exo.write(gait.next_targets())
         exo.advance(lambda _: human.control())
         sample = exo.read()
         out["tau_true"][i], out["qdot_true"][i] = exo.ground_truth()

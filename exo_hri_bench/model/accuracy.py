@@ -13,8 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from exo_hri_bench.cpg import ICPG, ICPGParams
-from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
+from exo_hri_bench.model.render import NominalGait
 from exo_hri_bench.model.scene import INTEGRATORS, SceneConfig, make_physics
 
 #: Muscle excitations are drawn uniformly in [0, MAX_EXCITATION] and held for HOLD_S.
@@ -29,16 +28,14 @@ def nominal_trial(cfg: SceneConfig, duration_s: float, control_dt: float, seed: 
     if substeps < 1 or abs(substeps * cfg.timestep - control_dt) > 1e-12:
         raise ValueError(f"control_dt {control_dt} must be a whole multiple of the timestep {cfg.timestep}")
     physics = make_physics(cfg)
-    cpg = ICPG(ICPGParams(dt=control_dt))
-    physics.set_belt_speed(walking_speed(cfg.user.hip_height_m, cpg.params.omega_ss))
+    gait = NominalGait(physics, dt=control_dt)
     rng = np.random.default_rng(seed)
     n_muscles = len(physics.muscle_names)
     hold = round(HOLD_S / control_dt)
     n = round(duration_s / control_dt)
     angles, torques = np.empty((n, 10)), np.empty((n, 4))
     for k in range(n):
-        cpg.step(0.0)
-        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+        physics.set_exo_targets(gait.next_targets())
         if k % hold == 0:
             excitation = rng.uniform(0.0, MAX_EXCITATION, n_muscles)
         physics.set_muscle_excitations(excitation)

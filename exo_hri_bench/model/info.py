@@ -79,19 +79,16 @@ def walking_step_us(cfg: SceneConfig, duration_s: float = 12.0, settle_s: float 
     """Median µs per ``mj_step`` while the exo's PD servos walk the relaxed user through the nominal
     iCPG gait on the treadmill, one step per call with the targets written between calls (as a
     controller does); the first ``settle_s`` are not timed. Also the mean number of contacts."""
-    from exo_hri_bench.cpg import ICPG, ICPGParams
-    from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
+    from exo_hri_bench.model.render import NominalGait
 
     physics = make_physics(cfg)
     m, d = physics.model.ptr, physics.data.ptr
-    cpg = ICPG(ICPGParams(dt=float(m.opt.timestep)))
-    physics.set_belt_speed(walking_speed(cfg.user.hip_height_m, cpg.params.omega_ss))
+    gait = NominalGait(physics)
     clock, step = time.perf_counter, mujoco.mj_step
     times, contacts = [], []
     settle = round(settle_s / m.opt.timestep)
     for k in range(round(duration_s / m.opt.timestep)):
-        cpg.step(0.0)
-        physics.set_exo_targets(fourier_to_exo_targets(cpg.joint_references()))
+        physics.set_exo_targets(gait.next_targets())
         t0 = clock()
         step(m, d)
         if k >= settle:
