@@ -94,3 +94,16 @@ def require_action_scales(owner: str, e_eff_max_j: float, gain_max: float) -> No
         raise ConfigError(f"{owner}.e_eff_max_j must be > 0 (got {e_eff_max_j!r})")
     if not (isinstance(gain_max, int | float) and math.isfinite(gain_max) and gain_max > 1):
         raise ConfigError(f"{owner}.gain_max must be > 1 (got {gain_max!r})")
+
+
+def checked_action(action: Any, owner: str):
+    """``action`` as a float64 array of shape (1,); raises ``ValueError`` naming ``owner`` (e.g.
+    ``"IndegoEnv.step"``) for another shape or a NaN/inf, before anything in the env changes."""
+    import numpy as np
+
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (1,):
+        raise ValueError(f"{owner}: action must have shape (1,) (got {np.shape(action)})")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{owner}: action contains NaN or inf ({action!r})")
+    return a

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from exo_hri_bench.closed_loop import LoopConfig
 from exo_hri_bench.rewards import RewardConfig
 from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS
-from exo_hri_bench.validation import ConfigError
+from exo_hri_bench.validation import ConfigError, checked_action
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
 #: could leave them, and it ends the episode).
@@ -169,11 +169,7 @@ class IndegoEnv(gym.Env):
         return self._flatten(ts.observation), info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,):
-            raise ValueError(f"IndegoEnv.step: action must have shape (1,) (got {np.shape(action)})")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"IndegoEnv.step: action contains NaN or inf ({action!r})")
+        a = checked_action(action, "IndegoEnv.step")
         ts = self._env.step(a)
         info = self.task.info()
         truncated = ts.last()

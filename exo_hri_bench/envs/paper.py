@@ -14,7 +14,7 @@ from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.energy import DelayLine, MovingAverage, StepDetector
 from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.scenarios import PaperScenario, load_paper_scenario
-from exo_hri_bench.validation import ConfigError, require_action_scales
+from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales
 
 #: Agent (control) period (s): the paper's 10 Hz.
 AGENT_DT_S = 0.1
@@ -176,11 +176,7 @@ class PaperEnv(gym.Env):
             self._pulse_left -= 1
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,):
-            raise ValueError(f"PaperEnv.step: action must have shape (1,) (got {np.shape(action)})")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"PaperEnv.step: action contains NaN or inf ({action!r})")
+        a = checked_action(action, "PaperEnv.step")
         a_val = float(np.clip(a[0], -1.0, 1.0))
         dt = self.icpg_params.dt
         pushing = 0.0
