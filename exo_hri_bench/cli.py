@@ -8,6 +8,10 @@ import sys
 
 import click
 
+#: Options every benchmark shares.
+_json_flag = click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+_seed_option = click.option("--seed", type=int, default=0, show_default=True)
+
 
 @click.group()
 @click.option("-v", "--verbose", is_flag=True, help="Log progress messages.")
@@ -74,7 +78,7 @@ def model() -> None:
 
 @model.command("info")
 @_user_options
-@click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+@_json_flag
 def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None:
     """Model dimensions, masses and the simulator-measured peak isometric joint torques."""
     from exo_hri_bench.model.info import model_info
@@ -113,7 +117,7 @@ def bench() -> None:
 @click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True)
 @click.option("--steps", type=click.IntRange(min=10), default=2000, show_default=True)
 @click.option("--repeats", type=click.IntRange(min=1), default=7, show_default=True)
-@click.option("--json", "as_json", is_flag=True)
+@_json_flag
 def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
     """Raw mj_step cost of the default model (median over repeats, one core)."""
     from exo_hri_bench.model.info import bench_physics
@@ -134,8 +138,8 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
 @bench.command("integrator")
 @click.option("--duration", type=click.FloatRange(min=0.5), default=6.0, show_default=True)
 @click.option("--refine", type=click.IntRange(min=2), default=10, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--json", "as_json", is_flag=True)
+@_seed_option
+@_json_flag
 def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
     """Accuracy of each MuJoCo integrator at the benchmark step against a finer-step reference."""
     from exo_hri_bench.model.accuracy import integrator_accuracy
@@ -153,9 +157,9 @@ def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
 
 @bench.command("estimator")
 @click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True, help="Trial length (s).")
-@click.option("--seed", type=int, default=0, show_default=True)
+@_seed_option
 @click.option("--learned/--no-learned", default=True, show_default=True, help="Also train and score the learned one.")
-@click.option("--json", "as_json", is_flag=True)
+@_json_flag
 def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
     """Interaction-torque estimation against ground truth on nominal gait trials (weak and strong users)."""
     from exo_hri_bench.estimation_bench import bench_estimator
@@ -180,12 +184,16 @@ def _task_names() -> list[str]:
     return sorted(TASK_FILES)
 
 
+def _task_option(default: str):
+    return click.option("--task", type=click.Choice(_task_names()), default=default, show_default=True)
+
+
 @bench.command("env")
-@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@_task_option("weak_muscle")
 @click.option("--episodes", type=click.IntRange(min=1), default=3, show_default=True)
 @click.option("--steps", type=click.IntRange(min=1), default=None, help="Agent steps per episode (default: all).")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--json", "as_json", is_flag=True)
+@_seed_option
+@_json_flag
 def bench_env_cmd(task, episodes, steps, seed, as_json) -> None:
     """Cost of a physics task, everything included, against raw mj_step of the same model (one core)."""
     from exo_hri_bench.env_bench import bench_env
@@ -199,10 +207,10 @@ def bench_env_cmd(task, episodes, steps, seed, as_json) -> None:
 
 
 @bench.command("push")
-@click.option("--task", type=click.Choice(_task_names()), default="strong_muscle", show_default=True)
+@_task_option("strong_muscle")
 @click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--json", "as_json", is_flag=True)
+@_seed_option
+@_json_flag
 def bench_push_cmd(task, duration, seed, as_json) -> None:
     """Energy one push of a task's user delivers to the exo, at a gait held at Ω (ground truth vs estimate)."""
     from exo_hri_bench.env_bench import push_energy
@@ -217,10 +225,10 @@ def bench_push_cmd(task, duration, seed, as_json) -> None:
 
 
 @bench.command("behaviour")
-@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@_task_option("weak_muscle")
 @click.option("--episodes", type=click.IntRange(min=1), default=10, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--json", "as_json", is_flag=True)
+@_seed_option
+@_json_flag
 def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
     """What the ACPG (E_eff = E, no learning) does on a task's test split: time to band, overshoot."""
     from exo_hri_bench.env_bench import behaviour_without_learning
@@ -241,7 +249,7 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
 @click.option("--task", type=click.Choice(_task_names()), required=True)
 @click.option("--agent", default="acpg", show_default=True, help="A registered agent or module:Class.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True)
-@click.option("--seed", type=int, default=0, show_default=True)
+@_seed_option
 @click.option("--split", type=click.Choice(["train", "test"]), default="test", show_default=True)
 @click.option("--user", "user_index", type=click.IntRange(min=0), default=None, help="Held-out cohort user index.")
 @click.option("--budget", "budget_steps", type=click.IntRange(min=0), default=0, show_default=True,
