@@ -31,6 +31,7 @@ from exo_hri_bench.dynamics import ExoDynamics
 from exo_hri_bench.energy import StepDetector, continue_energy
 from exo_hri_bench.estimator import InverseDynamicsEstimator
 from exo_hri_bench.interface import SimulatedExo
+from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
 from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
 from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import RewardConfig
@@ -121,8 +122,8 @@ class ClosedLoop:
         d = self._d
         d.qpos[idx.exo_qpos], d.qvel[idx.exo_dof] = q, v
         # human hips and knees on the exo's (cuffs at rest), ankles neutral; order HUMAN_JOINT_ORDER
-        d.qpos[idx.human_qpos[[0, 1, 3, 4]]] = q[[0, 2, 1, 3]]
-        d.qvel[idx.human_dof[[0, 1, 3, 4]]] = v[[0, 2, 1, 3]]
+        d.qpos[idx.human_qpos[HUMAN_SPANNED]] = q[EXO_OF_SPANNED]
+        d.qvel[idx.human_dof[HUMAN_SPANNED]] = v[EXO_OF_SPANNED]
         ph.set_exo_targets(q)
         self._q_ref_last = q.copy()
         mujoco.mj_forward(self._m, d)

@@ -287,8 +287,6 @@ class InverseDynamicsEstimator:
         else:
             energy = continue_energy(power, self._last_power, self._energy, gaps)
         self._t, self._last_power = float(t[-1]), power[-1]
-        self._y_qva[:] = qva[-1]
-        self._y_torque[:] = out[-1, 3 * nv:3 * nv + 4]
-        self._y_vel[:] = vel[-1]
+        self._y_qva[:] = qva[-1]  # what last_state and joint_velocities read
         self._energy = energy[-1].copy()
         return tau, vel, energy

@@ -18,7 +18,7 @@ import numpy as np
 
 from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
 from exo_hri_bench.gait import HIP, KNEE
-from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
+from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_JOINT_ORDER, HUMAN_SPANNED
 from exo_hri_bench.redundancy import MuscleRedundancySolver
 from exo_hri_bench.validation import ConfigError, require_nonnegative, require_positive
 
@@ -92,7 +92,7 @@ def gait_motion(exo_velocity: np.ndarray) -> np.ndarray:
     them (the cuffs keep the limbs on the exo), ankles 0."""
     v = np.asarray(exo_velocity, float)
     out = np.zeros(v.shape[:-1] + (len(HUMAN_JOINT_ORDER),))
-    out[..., [0, 1, 3, 4]] = v[..., [0, 2, 1, 3]]  # (left hip, left knee, right hip, right knee)
+    out[..., HUMAN_SPANNED] = v[..., EXO_OF_SPANNED]
     return out
 
 

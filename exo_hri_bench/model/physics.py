@@ -22,6 +22,10 @@ from exo_hri_bench.model.scene import BELT_CUFFS, FOOT_CUFFS, LIMB_CUFFS
 
 HUMAN_JOINT_ORDER: tuple[str, ...] = tuple(f"{s}_{j}" for s in SIDES for j in HUMAN_JOINTS)
 HUMAN_PREFIX, EXO_PREFIX = "human/", "indego/"
+#: The human joints the exo spans and, for each, its exo joint: HUMAN_JOINT_ORDER[HUMAN_SPANNED[k]] is
+#: driven by cpg.JOINTS[EXO_OF_SPANNED[k]] (left hip, left knee, right hip, right knee).
+HUMAN_SPANNED = np.array([0, 1, 3, 4])
+EXO_OF_SPANNED = np.array([0, 2, 1, 3])
 
 
 class _Indices:
