@@ -272,7 +272,6 @@ class InverseDynamicsEstimator:
         out += values @ F[ns:, ns:].T
         if first:
             out[0] = self._fused_init[ns:, ns:] @ values[0]
-        buf[ns:] = values[-1]
         qva = out[:, :3 * nv]
         rnea, model, data = self._pin.rnea, self._model, self._data
         inv = np.array([rnea(model, data, q, v, a)
