@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from exo_hri_bench import metrics
+from exo_hri_bench import compiled_plant, metrics
 from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.dynamics import ExoDynamics
 from exo_hri_bench.energy import StepDetector, continue_energy
@@ -41,8 +41,13 @@ from exo_hri_bench.validation import ConfigError, require_nonnegative
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
 SENSOR_MODELS = ("realistic", "noise_free")
+#: Where the plant's inner loop (the user's steps and MuJoCo's) runs: ``compiled`` (C, _plant.c),
+#: ``python`` (the reference), or ``auto`` (compiled when built). Both give the same numbers bit for bit.
+PLANTS = ("auto", "compiled", "python")
 #: Agent period (s): the paper's 10 Hz.
 AGENT_DT_S = 0.1
+#: MjData arrays copied at every sample for scoring: muscle activations, actuator generalized forces.
+_PROBES = ("act", "qfrc_actuator")
 
 #: Per-sample channels of the episode record (:meth:`ClosedLoop.record`); arrays are (n, width).
 RECORD_CHANNELS: dict[str, int] = {
@@ -61,6 +66,7 @@ class LoopConfig:
     energy_source: str = "estimator"
     warmup_s: float = 2.0
     icpg: ICPGParams = field(default_factory=ICPGParams)
+    plant: str = "auto"
 
     def __post_init__(self) -> None:
         if self.sensors not in SENSOR_MODELS:
@@ -69,6 +75,10 @@ class LoopConfig:
             raise ConfigError(f"LoopConfig.energy_source must be one of {ENERGY_SOURCES} "
                               f"(got {self.energy_source!r})")
         require_nonnegative(self, "warmup_s")
+        if self.plant not in PLANTS:
+            raise ConfigError(f"LoopConfig.plant must be one of {PLANTS} (got {self.plant!r})")
+        if self.plant == "compiled" and not compiled_plant.available():
+            raise ConfigError(f"LoopConfig.plant='compiled' but {compiled_plant.why_not_available()}")
         if not isinstance(self.icpg, ICPGParams):
             raise ConfigError("LoopConfig.icpg must be an ICPGParams")
 
@@ -97,6 +107,10 @@ class ClosedLoop:
         self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
         self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
         self.user = InteractingUser(physics, profile)
+        self.plant = None  # the compiled inner loop, when built and not declined
+        if config.plant != "python" and compiled_plant.available() and physics.indices.cuff_jac is not None:
+            self.plant = compiled_plant.CompiledPlant(physics, self.user, self.exo.steps_per_sample,
+                                                      self.ticks_per_agent_step, _PROBES)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
         idx = physics.indices
@@ -130,6 +144,9 @@ class ClosedLoop:
         self.exo.reset()
         self.estimator.reset()
         self.user.reset(self.cpg.state.omega, rng)
+        if self.plant is not None:
+            self.plant.reset()
+        self.user_pushing = 0.0
         self.physics_error: str | None = None
         self.tick = 0
         self._e_est_raw = self._e_true_raw = 0.0
@@ -186,16 +203,21 @@ class ClosedLoop:
         # through the 20 ms neural delay and activation, chatters against the cuffs)
         motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], q_ref]), axis=0) / self.dt)
         self._q_ref_last = q_ref[-1].copy()
-        pushing = np.empty(n)
         warnings_before = int(d.warning.number.sum())
+        if self.plant is not None:
+            raw = self.plant.run(q_ref, omega, omega_d, motion)
+            pushing = raw["pushing"]
+            self.exo.finish_block(raw)
+        else:
+            pushing = np.empty(n)
 
-        def plant_step(i: int) -> None:
-            w = float(omega[i])
-            user.control(w, w if omega_d is None else omega_d, motion[i])
-            pushing[i] = user.pushing
+            def plant_step(i: int) -> None:
+                w = float(omega[i])
+                user.control(w, w if omega_d is None else omega_d, motion[i])
+                pushing[i] = user.pushing
 
-        probes = ("act", "qfrc_actuator") if self._rec is not None else ()
-        self.exo.advance_block(n, plant_step, q_ref, probes=probes)
+            self.exo.advance_block(n, plant_step, q_ref, probes=_PROBES if self._rec is not None else ())
+        self.user_pushing = float(pushing[-1])
         if int(d.warning.number.sum()) > warnings_before or not np.isfinite(d.qacc).all():
             bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
@@ -227,6 +249,17 @@ class ClosedLoop:
         r["exo_q_ref"][k] = q_ref
         r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est
         self.tick += n
+
+    def time_physics(self, on: bool) -> None:
+        """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""
+        if self.plant is not None:
+            self.plant.timed, self.plant.physics_wall_s = on, 0.0
+        self.exo.physics_wall_s = 0.0 if on else None
+
+    @property
+    def physics_wall_s(self) -> float:
+        """Wall time inside ``mj_step`` since :meth:`time_physics` started it (s)."""
+        return self.plant.physics_wall_s if self.plant is not None else self.exo.physics_wall_s
 
     @property
     def energy_used(self) -> float:

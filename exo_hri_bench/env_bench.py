@@ -43,16 +43,16 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
         t0 = time.perf_counter()
         obs, info = env.reset(seed=seed + ep)
         reset_s.append(time.perf_counter() - t0)
-        exo = env.task.loop.exo
-        exo.physics_wall_s = 0.0  # time spent inside mj_step during the episode
+        loop = env.task.loop
+        loop.time_physics(True)  # time spent inside mj_step during the episode
         t0 = time.perf_counter()
         for _ in range(n_steps):
             obs, r, term, trunc, info = env.step(agent.act(obs, info))
             if trunc:
                 break
         env_s.append(time.perf_counter() - t0)
-        phys_s.append(exo.physics_wall_s)
-        exo.physics_wall_s = None
+        phys_s.append(loop.physics_wall_s)
+        loop.time_physics(False)
         sim_s = env.task.loop.time_s
         # and plain mj_step on a copy of the final state, controls held (no Python between steps)
         m, d = env.physics.model.ptr, env.physics.data.ptr

@@ -80,6 +80,11 @@ class SimulatedExo:
         return self.sensors.config.rate_hz
 
     @property
+    def steps_per_sample(self) -> int:
+        """Physics steps per sensor period."""
+        return self._steps
+
+    @property
     def has_sample(self) -> bool:
         """Whether a sample has been taken since the last reset (``read`` raises before)."""
         return self._block is not None
@@ -133,23 +138,25 @@ class SimulatedExo:
         write_at = slice(motors[0], motors[-1] + 1) if np.array_equal(motors, np.arange(motors[0], motors[-1] + 1)) \
             else motors
         sparse = idx.cuff_jac is not None
-        qpos, qvel, ctrl = np.empty((n, m.nq)), np.empty((n, m.nv)), np.empty((n, m.nu))
-        qacc, ten_l, ten_v = np.empty((n, m.nv)), np.empty((n, m.ntendon)), np.empty((n, m.ntendon))
-        ten_j = np.empty((n, d.ten_J.size)) if sparse else None
+        raw = {"qpos": np.empty((n, m.nq)), "qvel": np.empty((n, m.nv)), "ctrl": np.empty((n, m.nu)),
+               "qacc": np.empty((n, m.nv)), "ten_length": np.empty((n, m.ntendon)),
+               "ten_velocity": np.empty((n, m.ntendon)), "ten_J": np.empty((n, d.ten_J.size)) if sparse else None,
+               "probes": {name: np.empty((n, getattr(d, name).size)) for name in probes}}
+        qpos, qvel, ctrl, qacc = raw["qpos"], raw["qvel"], raw["ctrl"], raw["qacc"]
+        ten_l, ten_v, ten_j = raw["ten_length"], raw["ten_velocity"], raw["ten_J"]
         dense_truth = None if sparse else np.empty((n, 4))
         mj_step, extra = mujoco.mj_step, self._steps - 1
         if self.physics_wall_s is not None:  # timed stepping, for `bench env` only
-            clock, raw = time.perf_counter, mujoco.mj_step
+            clock, raw_step = time.perf_counter, mujoco.mj_step
 
             def mj_step(m, d):
                 t0 = clock()
-                raw(m, d)
+                raw_step(m, d)
                 self.physics_wall_s += clock() - t0
-        probed = {name: np.empty((n, getattr(d, name).size)) for name in probes}
         # MjData's arrays are views of buffers that never move: look them up once, not 200 times a second
         d_qpos, d_qvel, d_ctrl, d_qacc = d.qpos, d.qvel, d.ctrl, d.qacc
         d_ten_l, d_ten_v, d_ten_j = d.ten_length, d.ten_velocity, d.ten_J
-        probe_pairs = [(probed[name], getattr(d, name)) for name in probes]
+        probe_pairs = [(raw["probes"][name], getattr(d, name)) for name in probes]
         for i in range(n):
             if targets is not None:
                 d_ctrl[write_at] = targets[i]
@@ -169,6 +176,15 @@ class SimulatedExo:
                 if each_physics_step is not None:
                     each_physics_step(i)
                 mj_step(m, d)
+        self.finish_block(raw, dense_truth)
+
+    def finish_block(self, raw: dict, dense_truth: np.ndarray | None = None) -> None:
+        """Turn a block's raw MuJoCo copies (``qpos``, ``qvel``, ``ctrl``, ``qacc``, ``ten_length``,
+        ``ten_velocity``, ``ten_J`` and ``probes``, one row per sample, as :meth:`advance_block` or the
+        compiled plant loop take them) into the block's samples and ground truth."""
+        idx, motors = self.physics.indices, self._motors
+        qpos, qvel, qacc = raw["qpos"], raw["qvel"], raw["qacc"]
+        n = len(qpos)
         q, v = qpos[:, idx.exo_qpos], qvel[:, idx.exo_dof]
         root = None
         if self._root is not None:
@@ -176,14 +192,15 @@ class SimulatedExo:
             root = np.stack([qpos[:, qadr[2]], qvel[:, vadr[2]], qacc[:, vadr[0]], qacc[:, vadr[1]]], axis=1)
         t = self._t + self.sensors.config.dt * np.arange(n)
         self._t = float(t[-1]) + self.sensors.config.dt
-        tau = self._servo(q, v, ctrl[:, motors])
+        tau = self._servo(q, v, raw["ctrl"][:, motors])
         true = np.hstack([q, tau] if root is None else [q, tau, root])
-        if sparse:
-            tension = -idx.cuff_stiffness * ten_l[:, idx.cuffs] - idx.cuff_damping * ten_v[:, idx.cuffs]
-            truth = np.einsum("nc,ncj->nj", tension, self.physics.cuff_jacobian(ten_j))
+        if dense_truth is None:
+            tension = (-idx.cuff_stiffness * raw["ten_length"][:, idx.cuffs]
+                       - idx.cuff_damping * raw["ten_velocity"][:, idx.cuffs])
+            truth = np.einsum("nc,ncj->nj", tension, self.physics.cuff_jacobian(raw["ten_J"]))
         else:
             truth = dense_truth
-        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probed}
+        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": raw["probes"]}
         self._measured = None
 
     def _servo(self, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> np.ndarray:

@@ -125,6 +125,8 @@ class MuscleRedundancySolver:
         left = np.array([n.startswith("left_") for n in physics.muscle_names])
         self._legs = (np.flatnonzero(left), np.flatnonzero(~left))
         self.effort_weight = float(effort_weight)
+        #: Active-set rounds before scipy's bvls takes over (never reached in the tests' episodes).
+        self.max_rounds = 40
         self.reset()
 
     def reset(self) -> None:
@@ -162,5 +164,6 @@ class MuscleRedundancySolver:
             scale = float(np.abs(A).max())
             if scale == 0.0:  # no muscle of this leg can pull right now
                 continue
-            out[legs] = bounded_least_squares(A, t, self.effort_weight * scale**2, warm=self._warm[side])
+            out[legs] = bounded_least_squares(A, t, self.effort_weight * (scale * scale), self.max_rounds,
+                                              warm=self._warm[side])
         return out

@@ -11,6 +11,7 @@ one can. Excitations reach the muscles after a neural delay.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -189,8 +190,10 @@ class InteractingUser:
             if pushing:
                 v = motion
                 c = self.config
+                # math.tanh (the C library's), not np.tanh (SIMD, differs in the last bit): the
+                # compiled plant loop calls the same function and stays bit-identical
                 self.desired_torque = (self.direction * c.effort_nm * self._acting
-                                       * np.tanh(v / c.velocity_scale_rad_s))
+                                       * np.array([math.tanh(x) for x in (v / c.velocity_scale_rad_s).tolist()]))
                 self._excitation = self._solver.solve(self.desired_torque)
             elif self._excitation is not self._zeros:  # relaxing: shared zero arrays, nothing to solve
                 self.desired_torque = self._zero_torque

@@ -115,7 +115,8 @@ def test_a_push_produces_the_torque_the_user_asks_for(wanted):
 
     spec = load_task("strong_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
-    loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free"), spec.reward_config())
+    # the Python plant: its solver is the one spied on (the compiled loop gives the same numbers)
+    loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free", plant="python"), spec.reward_config())
     solver, asked, produced = loop.user._solver, [], []
     solve = solver.solve
 

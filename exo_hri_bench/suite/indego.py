@@ -179,7 +179,7 @@ class IndegoTask(base.Task):
         return {
             "time_s": lp.time_s, "omega": s.omega, "omega_desired": lp.desired_frequency(max(lp.tick - 1, 0)),
             "rho": s.rho, "energy": lp.energy_used, "energy_estimated": lp.energy, "energy_true": lp.energy_true,
-            "e_eff": self.e_eff, "user_pushing": lp.user.pushing, "energy_jump": lp.jump,
+            "e_eff": self.e_eff, "user_pushing": lp.user_pushing, "energy_jump": lp.jump,
             "physics_error": lp.physics_error,
             **{f"reward_{k}": v for k, v in self.reward_terms.items()},
         }

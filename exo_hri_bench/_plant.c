@@ -1,0 +1,313 @@
+/* The plant's inner loop in C: the simulated user and MuJoCo, one agent period per call.
+ *
+ * Why: per 5 ms physics step the Python loop (the user's pulse logic, the 100 Hz muscle-redundancy
+ * solve, the sample copies) cost about twice MuJoCo's own mj_step (`bench env`, issue #5). This file
+ * is the same loop, operation for operation, so both give the same numbers bit for bit (a test
+ * compares whole episodes): exo_hri_bench.user.InteractingUser.control and
+ * exo_hri_bench.redundancy.bounded_least_squares are the reference, in Python.
+ *
+ * No MuJoCo header and no link against libmujoco: Python hands over the mjModel/mjData addresses,
+ * the mjData arrays this loop touches (MuJoCo never moves them) and the two MuJoCo functions it
+ * calls (mj_step, mju_muscleGain), so the library works with whatever MuJoCo the bindings loaded.
+ * Built by setup.py (-ffp-contract=off: no fused multiply-add, so the arithmetic rounds as Python's).
+ * Loaded with ctypes by exo_hri_bench/compiled_plant.py, which mirrors the struct below.
+ */
+#include <math.h>
+#include <string.h>
+#include <time.h>
+
+#define EXO_MAX_MUSCLES 64
+#define EXO_JOINTS 6  /* HUMAN_JOINT_ORDER: left hip, knee, ankle, right hip, knee, ankle */
+#define EXO_MOTORS 4
+#define EXO_MAX_PROBES 4
+
+typedef void (*mj_step_fn)(const void* m, void* d);
+typedef double (*muscle_gain_fn)(double len, double vel, const double* lengthrange, double acc0,
+                                 const double* prm);
+/* scipy's bvls for a problem the active set did not finish in max_rounds (A is 3 x n, row-major) */
+typedef int (*fallback_fn)(const double* A, const double* b, double reg, int n, double* out);
+
+typedef struct {
+  /* ---- MuJoCo: functions, model, data and the mjData arrays used */
+  mj_step_fn mj_step;
+  muscle_gain_fn muscle_gain;
+  fallback_fn fallback;
+  const void* m;
+  void* d;
+  double *qpos, *qvel, *ctrl, *qacc, *ten_length, *ten_velocity, *ten_J;
+  double *actuator_length, *actuator_velocity, *actuator_moment;
+  int *moment_rownnz, *moment_rowadr, *moment_colind;
+  int nq, nv, nu, ntendon, n_ten_J;
+  int steps_per_sample;
+  int motors[EXO_MOTORS];
+  int human_dof[EXO_JOINTS];
+  /* ---- muscles (order physics.muscle_names) and their curves */
+  int n_muscles;
+  int muscles[EXO_MAX_MUSCLES];  /* actuator ids */
+  int leg[EXO_MAX_MUSCLES];      /* 0 left, 1 right */
+  double lengthrange[EXO_MAX_MUSCLES][2];
+  double acc0[EXO_MAX_MUSCLES];
+  double prm[EXO_MAX_MUSCLES][9];
+  double f0[EXO_MAX_MUSCLES];
+  double capacity[EXO_MAX_MUSCLES];  /* F_max x strength (N) */
+  double acting[EXO_JOINTS];         /* 1 for hips and knees */
+  /* ---- the user's configuration, in physics steps where a duration */
+  double effort_nm, velocity_scale, effort_weight, band, dt;
+  int every, period, pulse, perception, neural;
+  int max_rounds;  /* of the active set before scipy takes over */
+  /* ---- 3CC-r fatigue (arrays of n_muscles, owned by Python's MuscleFatigue) */
+  int fatigue_on;
+  double fatigue_rate, recovery_rate, rest_recovery, develop_gain, relax_gain;
+  double *fat_active, *fat_resting, *fat_fatigued;
+  /* ---- the user's state */
+  long k, next_pulse;
+  int pulse_left;
+  double direction;
+  double* seen;       /* ring of perception + 1 cadences */
+  int seen_head;
+  double* queue;      /* ring of (neural + 1) x n_muscles excitations */
+  int queue_head;
+  double excitation[EXO_MAX_MUSCLES];
+  double desired_torque[EXO_JOINTS];
+  int warm[EXO_MAX_MUSCLES];  /* active-set state per muscle: 0 free, -1 lower, +1 upper bound */
+  /* ---- per-call inputs (n_max rows, filled by Python) */
+  double *targets, *omega, *omega_desired, *motion;  /* n x 4, n, n, n x 6 */
+  /* ---- per-call outputs, one row per sample */
+  double *out_qpos, *out_qvel, *out_ctrl, *out_qacc, *out_ten_length, *out_ten_velocity, *out_ten_J;
+  double* out_pushing;
+  int n_probes;
+  double* probe_src[EXO_MAX_PROBES];
+  int probe_size[EXO_MAX_PROBES];
+  double* probe_out[EXO_MAX_PROBES];
+  /* ---- mj_step timing for `bench env` */
+  int timed;
+  double physics_wall_s;
+  long fallbacks;
+} exo_plant;
+
+int exo_plant_sizeof(void) { return (int)sizeof(exo_plant); }
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* redundancy._solve3: a symmetric 3 x 3 system by Cramer's rule, same operation order */
+static void solve3(const double M[3][3], const double r[3], double y[3]) {
+  double a = M[0][0], b = M[0][1], c = M[0][2], e = M[1][1], f = M[1][2], i = M[2][2];
+  double co0 = e * i - f * f, co1 = c * f - b * i, co2 = b * f - c * e;
+  double det = a * co0 + b * co1 + c * co2;
+  y[0] = (co0 * r[0] + co1 * r[1] + co2 * r[2]) / det;
+  y[1] = (co1 * r[0] + (a * i - c * c) * r[1] + (b * c - a * f) * r[2]) / det;
+  y[2] = (co2 * r[0] + (b * c - a * f) * r[1] + (a * e - b * b) * r[2]) / det;
+}
+
+/* redundancy.bounded_least_squares for one leg: cols[k] = column k of the 3 x n matrix A */
+static void bounded_least_squares(exo_plant* p, double cols[][3], const double bb[3], double reg, int n,
+                                  int* state, double* u) {
+  for (int round = 0; round < p->max_rounds; round++) {
+    double M[3][3] = {{reg, 0.0, 0.0}, {0.0, reg, 0.0}, {0.0, 0.0, reg}};
+    double r[3] = {bb[0], bb[1], bb[2]}, y[3];
+    for (int k = 0; k < n; k++) {
+      double c0 = cols[k][0], c1 = cols[k][1], c2 = cols[k][2];
+      if (state[k] == 0) {
+        M[0][0] += c0 * c0;
+        M[0][1] += c0 * c1;
+        M[0][2] += c0 * c2;
+        M[1][1] += c1 * c1;
+        M[1][2] += c1 * c2;
+        M[2][2] += c2 * c2;
+      } else if (state[k] > 0) {
+        r[0] -= c0;
+        r[1] -= c1;
+        r[2] -= c2;
+      }
+    }
+    M[1][0] = M[0][1];
+    M[2][0] = M[0][2];
+    M[2][1] = M[1][2];
+    solve3(M, r, y);
+    int moved = 0;
+    for (int k = 0; k < n; k++) {
+      u[k] = 0.0;
+      if (state[k] == 0) {
+        double uk = cols[k][0] * y[0] + cols[k][1] * y[1] + cols[k][2] * y[2];
+        if (uk < 0.0) {
+          state[k] = -1, uk = 0.0, moved = 1;
+        } else if (uk > 1.0) {
+          state[k] = 1, uk = 1.0, moved = 1;
+        }
+        u[k] = uk;
+      } else if (state[k] > 0) {
+        u[k] = 1.0;
+      }
+    }
+    if (moved) continue;
+    double res[3] = {-bb[0], -bb[1], -bb[2]};  /* A u - b */
+    for (int k = 0; k < n; k++) {
+      if (u[k] != 0.0) {
+        res[0] += cols[k][0] * u[k];
+        res[1] += cols[k][1] * u[k];
+        res[2] += cols[k][2] * u[k];
+      }
+    }
+    double worst = 0.0;
+    int worst_k = -1;
+    for (int k = 0; k < n; k++) {
+      if (state[k]) {
+        double g = cols[k][0] * res[0] + cols[k][1] * res[1] + cols[k][2] * res[2] + reg * u[k];
+        if (((state[k] < 0 && 0.0 < -g) || (state[k] > 0 && 0.0 < g)) && fabs(g) > worst) {
+          worst = fabs(g), worst_k = k;
+        }
+      }
+    }
+    if (worst_k < 0) return;
+    state[worst_k] = 0;
+  }
+  /* rounds ran out (never seen): scipy solves it exactly, as in the Python reference */
+  double A[3 * EXO_MAX_MUSCLES];
+  for (int k = 0; k < n; k++)
+    for (int j = 0; j < 3; j++) A[j * n + k] = cols[k][j];
+  p->fallbacks++;
+  p->fallback(A, bb, reg, n, u);
+}
+
+/* MuscleRedundancySolver.solve for the present desired torque, into p->excitation */
+static void solve(exo_plant* p) {
+  double cols[EXO_MAX_MUSCLES][3], u[EXO_MAX_MUSCLES];
+  int members[EXO_MAX_MUSCLES], state[EXO_MAX_MUSCLES];
+  for (int i = 0; i < p->n_muscles; i++) p->excitation[i] = 0.0;
+  for (int side = 0; side < 2; side++) {
+    const double* t = p->desired_torque + 3 * side;
+    if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0) continue;  /* not t.any() */
+    int n = 0;
+    double scale = 0.0;
+    for (int i = 0; i < p->n_muscles; i++) {
+      if (p->leg[i] != side) continue;
+      int a = p->muscles[i];
+      /* capacity x force-length-velocity (MuJoCo's curve), then the moment arm -dL/dq */
+      double flv = -p->muscle_gain(p->actuator_length[a], p->actuator_velocity[a], p->lengthrange[i],
+                                   p->acc0[i], p->prm[i]) / p->f0[i];
+      double cap = p->capacity[i] * flv;
+      for (int j = 0; j < 3; j++) {
+        int dof = p->human_dof[3 * side + j];
+        double dense = 0.0;
+        int adr = p->moment_rowadr[a], nnz = p->moment_rownnz[a];
+        for (int q = adr; q < adr + nnz; q++)
+          if (p->moment_colind[q] == dof) dense = p->actuator_moment[q];
+        double arm = -dense;
+        cols[n][j] = arm * cap;
+        if (fabs(cols[n][j]) > scale) scale = fabs(cols[n][j]);
+      }
+      members[n] = i;
+      state[n] = p->warm[i];
+      n++;
+    }
+    if (scale == 0.0) continue;  /* no muscle of this leg can pull right now */
+    bounded_least_squares(p, cols, t, p->effort_weight * (scale * scale), n, state, u);
+    for (int q = 0; q < n; q++) {
+      p->excitation[members[q]] = u[q];
+      p->warm[members[q]] = state[q];
+    }
+  }
+}
+
+/* MuscleFatigue.step in place: target loads in, delivered activations (M_A) out */
+static void fatigue_step(exo_plant* p, const double* target, double* drive) {
+  double dt = p->dt;
+  for (int i = 0; i < p->n_muscles; i++) {
+    double tl = fmin(fmax(target[i], 0.0), 1.0);
+    double ma0 = p->fat_active[i], mr = p->fat_resting[i], mf = p->fat_fatigued[i];
+    double need = tl - ma0;
+    double ctrl = need > 0 ? p->develop_gain * fmin(need, mr) : p->relax_gain * need;
+    double rr = tl <= 0.0 ? p->rest_recovery * p->recovery_rate : p->recovery_rate;
+    double ma = ma0 + dt * (ctrl - p->fatigue_rate * ma0);
+    double mr1 = mr + dt * (-ctrl + rr * mf);
+    double mf1 = mf + dt * (p->fatigue_rate * ma0 - rr * mf);
+    ma = fmin(fmax(ma, 0.0), 1.0);
+    mr1 = fmin(fmax(mr1, 0.0), 1.0);
+    mf1 = fmin(fmax(mf1, 0.0), 1.0);
+    double total = ma + mr1 + mf1;
+    p->fat_active[i] = ma / total;
+    p->fat_resting[i] = mr1 / total;
+    p->fat_fatigued[i] = mf1 / total;
+    drive[i] = p->fat_active[i];
+  }
+}
+
+/* InteractingUser.control: one physics step of the user */
+static void user_control(exo_plant* p, double omega, double omega_desired, const double* motion) {
+  int L = p->perception + 1;
+  p->seen[p->seen_head] = omega;
+  p->seen_head = (p->seen_head + 1) % L;
+  if (p->k == p->next_pulse) {
+    p->next_pulse += p->period;
+    double seen = p->seen[p->seen_head];  /* the oldest: `perception` steps ago */
+    p->direction = seen < omega_desired - p->band ? 1.0 : seen > omega_desired + p->band ? -1.0 : 0.0;
+    p->pulse_left = p->direction != 0.0 ? p->pulse : 0;
+  }
+  int pushing = p->pulse_left > 0;
+  if (p->k % p->every == 0) {
+    if (pushing) {
+      double gain = p->direction * p->effort_nm;
+      for (int j = 0; j < EXO_JOINTS; j++)
+        p->desired_torque[j] = gain * p->acting[j] * tanh(motion[j] / p->velocity_scale);
+      solve(p);
+    } else {
+      for (int j = 0; j < EXO_JOINTS; j++) p->desired_torque[j] = 0.0;
+      for (int i = 0; i < p->n_muscles; i++) p->excitation[i] = 0.0;
+    }
+  }
+  int nm = p->n_muscles, Q = p->neural + 1;
+  memcpy(p->queue + (size_t)p->queue_head * nm, p->excitation, sizeof(double) * nm);
+  p->queue_head = (p->queue_head + 1) % Q;
+  const double* delayed = p->queue + (size_t)p->queue_head * nm;
+  double drive[EXO_MAX_MUSCLES];
+  if (p->fatigue_on) {
+    fatigue_step(p, delayed, drive);
+    delayed = drive;
+  }
+  for (int i = 0; i < nm; i++) p->ctrl[p->muscles[i]] = delayed[i];
+  if (pushing) p->pulse_left -= 1;
+  p->k += 1;
+}
+
+static void step(exo_plant* p) {
+  if (p->timed) {
+    double t0 = now_s();
+    p->mj_step(p->m, p->d);
+    p->physics_wall_s += now_s() - t0;
+  } else {
+    p->mj_step(p->m, p->d);
+  }
+}
+
+#define COPY(dst, row, src, size) memcpy((dst) + (size_t)(row) * (size), (src), sizeof(double) * (size))
+
+/* SimulatedExo.advance_block with the user in the plant: n sensor periods. relaxed: the warm-up user,
+ * who wants the cadence they get (omega_desired is not read). */
+int exo_plant_run(exo_plant* p, int n, int relaxed) {
+  for (int i = 0; i < n; i++) {
+    for (int j = 0; j < EXO_MOTORS; j++) p->ctrl[p->motors[j]] = p->targets[4 * i + j];
+    double w = p->omega[i], wd = relaxed ? w : p->omega_desired[i];
+    const double* motion = p->motion + 6 * i;
+    user_control(p, w, wd, motion);
+    p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;
+    COPY(p->out_qpos, i, p->qpos, p->nq);
+    COPY(p->out_qvel, i, p->qvel, p->nv);
+    COPY(p->out_ctrl, i, p->ctrl, p->nu);
+    for (int q = 0; q < p->n_probes; q++) COPY(p->probe_out[q], i, p->probe_src[q], p->probe_size[q]);
+    step(p);
+    /* qacc and tendon states now describe the instant sampled above */
+    COPY(p->out_qacc, i, p->qacc, p->nv);
+    COPY(p->out_ten_length, i, p->ten_length, p->ntendon);
+    COPY(p->out_ten_velocity, i, p->ten_velocity, p->ntendon);
+    COPY(p->out_ten_J, i, p->ten_J, p->n_ten_J);
+    for (int s = 1; s < p->steps_per_sample; s++) {
+      user_control(p, w, wd, motion);
+      step(p);
+    }
+  }
+  return 0;
+}

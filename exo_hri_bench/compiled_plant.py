@@ -1,0 +1,239 @@
+"""The plant's inner loop compiled (``_plant.c``): the simulated user and MuJoCo for one agent period
+per call, the same arithmetic as the Python reference (:class:`~exo_hri_bench.user.InteractingUser`
+driven by :meth:`~exo_hri_bench.interface.SimulatedExo.advance_block`), bit for bit.
+
+The library is built by ``setup.py`` at install and loaded with ctypes; it calls MuJoCo through the
+function addresses of the ``libmujoco`` the bindings loaded, so it needs no MuJoCo headers and
+cannot pick up another MuJoCo version. :func:`available` says whether it was built; without it the
+loop runs in Python.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import importlib.util
+import os
+
+import mujoco
+import numpy as np
+
+from exo_hri_bench.redundancy import bounded_least_squares
+
+MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES = 64, 6, 4, 4
+_D, _I = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+_FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
+
+
+class _Plant(ctypes.Structure):
+    """Mirror of ``exo_plant`` in _plant.c (field for field; the size is checked at load)."""
+
+    _fields_ = [
+        ("mj_step", ctypes.c_void_p), ("muscle_gain", ctypes.c_void_p), ("fallback", _FALLBACK),
+        ("m", ctypes.c_void_p), ("d", ctypes.c_void_p),
+        *[(name, _D) for name in ("qpos", "qvel", "ctrl", "qacc", "ten_length", "ten_velocity", "ten_J",
+                                  "actuator_length", "actuator_velocity", "actuator_moment")],
+        ("moment_rownnz", _I), ("moment_rowadr", _I), ("moment_colind", _I),
+        *[(name, ctypes.c_int) for name in ("nq", "nv", "nu", "ntendon", "n_ten_J", "steps_per_sample")],
+        ("motors", ctypes.c_int * MOTORS), ("human_dof", ctypes.c_int * JOINTS),
+        ("n_muscles", ctypes.c_int), ("muscles", ctypes.c_int * MAX_MUSCLES), ("leg", ctypes.c_int * MAX_MUSCLES),
+        ("lengthrange", (ctypes.c_double * 2) * MAX_MUSCLES), ("acc0", ctypes.c_double * MAX_MUSCLES),
+        ("prm", (ctypes.c_double * 9) * MAX_MUSCLES), ("f0", ctypes.c_double * MAX_MUSCLES),
+        ("capacity", ctypes.c_double * MAX_MUSCLES), ("acting", ctypes.c_double * JOINTS),
+        *[(name, ctypes.c_double) for name in ("effort_nm", "velocity_scale", "effort_weight", "band", "dt")],
+        *[(name, ctypes.c_int) for name in ("every", "period", "pulse", "perception", "neural", "max_rounds")],
+        ("fatigue_on", ctypes.c_int),
+        *[(name, ctypes.c_double) for name in ("fatigue_rate", "recovery_rate", "rest_recovery", "develop_gain",
+                                               "relax_gain")],
+        ("fat_active", _D), ("fat_resting", _D), ("fat_fatigued", _D),
+        ("k", ctypes.c_long), ("next_pulse", ctypes.c_long), ("pulse_left", ctypes.c_int),
+        ("direction", ctypes.c_double),
+        ("seen", _D), ("seen_head", ctypes.c_int), ("queue", _D), ("queue_head", ctypes.c_int),
+        ("excitation", ctypes.c_double * MAX_MUSCLES), ("desired_torque", ctypes.c_double * JOINTS),
+        ("warm", ctypes.c_int * MAX_MUSCLES),
+        *[(name, _D) for name in ("targets", "omega", "omega_desired", "motion", "out_qpos", "out_qvel", "out_ctrl",
+                                  "out_qacc", "out_ten_length", "out_ten_velocity", "out_ten_J", "out_pushing")],
+        ("n_probes", ctypes.c_int), ("probe_src", _D * MAX_PROBES), ("probe_size", ctypes.c_int * MAX_PROBES),
+        ("probe_out", _D * MAX_PROBES),
+        ("timed", ctypes.c_int), ("physics_wall_s", ctypes.c_double), ("fallbacks", ctypes.c_long),
+    ]
+
+
+def _load():
+    spec = importlib.util.find_spec("exo_hri_bench._plant")
+    if spec is None or spec.origin is None:
+        return None, "the C extension exo_hri_bench._plant was not built (no C compiler at install?)"
+    lib = ctypes.CDLL(spec.origin)
+    if lib.exo_plant_sizeof() != ctypes.sizeof(_Plant):
+        return None, (f"exo_hri_bench._plant is stale: struct of {lib.exo_plant_sizeof()} bytes, Python expects "
+                      f"{ctypes.sizeof(_Plant)}; reinstall (pip install -e .)")
+    lib.exo_plant_run.argtypes = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int]
+    lib.exo_plant_run.restype = ctypes.c_int
+    found = glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")) + \
+        glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco*.dylib"))
+    if not found:
+        return None, "libmujoco not found next to the mujoco bindings"
+    return (lib, ctypes.CDLL(found[0])), None
+
+
+_LIBS, _WHY_NOT = _load()
+
+
+def available() -> bool:
+    """Whether the compiled plant loop was built and loads."""
+    return _LIBS is not None
+
+
+def why_not_available() -> str | None:
+    return _WHY_NOT
+
+
+def _ptr(a: np.ndarray, kind=_D):
+    if not (a.flags.c_contiguous and a.dtype == (np.float64 if kind is _D else np.int32)):
+        raise TypeError(f"compiled plant needs contiguous {kind} arrays, got {a.dtype} {a.flags}")
+    return a.ctypes.data_as(kind)
+
+
+@_FALLBACK
+def _scipy_fallback(a_ptr, b_ptr, reg, n, out_ptr):
+    """The active set ran out of rounds: the same exact solve as the Python reference."""
+    A = np.ctypeslib.as_array(a_ptr, shape=(3 * n,)).reshape(3, n).copy()
+    b = np.ctypeslib.as_array(b_ptr, shape=(3,)).copy()
+    out = np.ctypeslib.as_array(out_ptr, shape=(n,))
+    out[:] = bounded_least_squares(A, b, reg, max_rounds=0)
+    return 0
+
+
+class CompiledPlant:
+    """The user of a :class:`~exo_hri_bench.closed_loop.ClosedLoop` and MuJoCo's stepping, in C.
+
+    Holds preallocated buffers for blocks of up to ``n_max`` samples; :meth:`run` returns views of
+    them, valid until the next call."""
+
+    def __init__(self, physics, user, steps_per_sample: int, n_max: int, probes: tuple[str, ...]) -> None:
+        if _LIBS is None:
+            raise RuntimeError(_WHY_NOT)
+        lib, libmujoco = _LIBS
+        self._run = lib.exo_plant_run
+        m, d = physics.model.ptr, physics.data.ptr
+        idx = physics.indices
+        if idx.cuff_jac is None:
+            raise RuntimeError("the compiled plant needs MuJoCo's sparse tendon Jacobian (MuJoCo >= 3.3)")
+        n_mus = len(idx.muscles)
+        if n_mus > MAX_MUSCLES or len(probes) > MAX_PROBES:
+            raise ValueError(f"compiled plant: at most {MAX_MUSCLES} muscles and {MAX_PROBES} probes")
+        self.physics, self.user, self.n_max, self.probes = physics, user, n_max, tuple(probes)
+        p = self._p = _Plant()
+        p.mj_step = ctypes.cast(libmujoco.mj_step, ctypes.c_void_p).value
+        p.muscle_gain = ctypes.cast(libmujoco.mju_muscleGain, ctypes.c_void_p).value
+        p.fallback = _scipy_fallback
+        p.m, p.d = m._address, d._address
+        self._keep = []  # numpy arrays whose memory the struct points at
+        for name in ("qpos", "qvel", "ctrl", "qacc", "ten_length", "ten_velocity", "ten_J", "actuator_length",
+                     "actuator_velocity", "actuator_moment"):
+            setattr(p, name, _ptr(getattr(d, name)))
+        for name in ("moment_rownnz", "moment_rowadr", "moment_colind"):
+            setattr(p, name, _ptr(getattr(d, name), _I))
+        p.nq, p.nv, p.nu, p.ntendon, p.n_ten_J = m.nq, m.nv, m.nu, m.ntendon, d.ten_J.size
+        p.steps_per_sample = steps_per_sample
+        p.motors[:] = [int(a) for a in idx.motors]
+        p.human_dof[:] = [int(j) for j in idx.human_dof]
+        solver = user._solver
+        p.n_muscles = n_mus
+        left = set(solver._legs[0].tolist())
+        for i, a in enumerate(idx.muscles):
+            lr, acc0, prm, f0 = solver._curves[i]
+            p.muscles[i], p.leg[i] = int(a), 0 if i in left else 1
+            p.lengthrange[i][:] = lr.tolist()
+            p.acc0[i], p.f0[i] = acc0, f0
+            p.prm[i][:] = prm.tolist()
+        p.acting[:] = user._acting.tolist()
+        c = user.config
+        p.effort_nm, p.velocity_scale, p.effort_weight = c.effort_nm, c.velocity_scale_rad_s, solver.effort_weight
+        p.band, p.dt = user.band, user._dt
+        p.every, p.period, p.pulse = user._every, user._period, user._pulse
+        p.perception, p.neural = user._perception, user._neural
+        p.fatigue_on = int(c.fatigue is not None)
+        if c.fatigue is not None:
+            f = c.fatigue
+            if max(f.develop_gain, f.relax_gain) * user._dt >= 1.0:  # as MuscleFatigue.step refuses
+                raise ValueError(f"fatigue gains of {f.develop_gain} /s are too high for dt = {user._dt} s")
+            p.fatigue_rate, p.recovery_rate, p.rest_recovery = f.fatigue_rate, f.recovery_rate, f.rest_recovery_factor
+            p.develop_gain, p.relax_gain = f.develop_gain, f.relax_gain
+        self._seen = np.empty(user._perception + 1)
+        self._queue = np.empty((user._neural + 1, n_mus))
+        p.seen, p.queue = _ptr(self._seen), _ptr(self._queue)
+        # per-call inputs and outputs
+        self.targets, self.omega, self.omega_desired = np.empty((n_max, MOTORS)), np.empty(n_max), np.empty(n_max)
+        self.motion = np.empty((n_max, JOINTS))
+        self.out = {"qpos": np.empty((n_max, m.nq)), "qvel": np.empty((n_max, m.nv)), "ctrl": np.empty((n_max, m.nu)),
+                    "qacc": np.empty((n_max, m.nv)), "ten_length": np.empty((n_max, m.ntendon)),
+                    "ten_velocity": np.empty((n_max, m.ntendon)), "ten_J": np.empty((n_max, d.ten_J.size)),
+                    "pushing": np.empty(n_max)}
+        for name, arr in (("targets", self.targets), ("omega", self.omega), ("omega_desired", self.omega_desired),
+                          ("motion", self.motion)):
+            setattr(p, name, _ptr(arr))
+        for name, arr in self.out.items():
+            setattr(p, "out_" + name, _ptr(arr))
+        self.probe_out = {}
+        p.n_probes = len(self.probes)
+        for q, name in enumerate(self.probes):
+            src = getattr(d, name)
+            self.probe_out[name] = np.empty((n_max, src.size))
+            p.probe_src[q], p.probe_size[q], p.probe_out[q] = _ptr(src), src.size, _ptr(self.probe_out[name])
+
+    def reset(self) -> None:
+        """Take the user's state right after :meth:`InteractingUser.reset` (which drew its pulse clock
+        from the episode's generator) and the solver's capacity."""
+        u, p = self.user, self._p
+        p.k, p.next_pulse, p.pulse_left, p.direction = u._k, u._next_pulse, u._pulse_left, u.direction
+        self._seen[:] = u._seen[0]
+        self._queue[:] = 0.0
+        p.seen_head = p.queue_head = 0
+        p.excitation[:] = [0.0] * MAX_MUSCLES
+        p.desired_torque[:] = [0.0] * JOINTS
+        p.warm[:] = [0] * MAX_MUSCLES
+        p.capacity[: len(u._solver.capacity)] = u._solver.capacity.tolist()
+        p.max_rounds = u._solver.max_rounds
+        if u.fatigue is not None:  # C integrates MuscleFatigue's own (fresh) arrays in place
+            f = u.fatigue
+            p.fat_active, p.fat_resting, p.fat_fatigued = _ptr(f.active), _ptr(f.resting), _ptr(f.fatigued)
+
+    @property
+    def pushing(self) -> float:
+        """+1 assisting, −1 resisting, 0 relaxed, after the last step."""
+        p = self._p
+        return p.direction if p.pulse_left > 0 else 0.0
+
+    @property
+    def fallbacks(self) -> int:
+        """How many solves the active set could not finish (scipy solved them)."""
+        return int(self._p.fallbacks)
+
+    @property
+    def timed(self) -> bool:
+        return bool(self._p.timed)
+
+    @timed.setter
+    def timed(self, on: bool) -> None:
+        self._p.timed = int(on)
+
+    @property
+    def physics_wall_s(self) -> float:
+        return float(self._p.physics_wall_s)
+
+    @physics_wall_s.setter
+    def physics_wall_s(self, value: float) -> None:
+        self._p.physics_wall_s = float(value)
+
+    def run(self, targets: np.ndarray, omega: np.ndarray, omega_desired: float | None, motion: np.ndarray) -> dict:
+        """``len(omega)`` sensor periods; ``omega_desired`` ``None`` for the relaxed warm-up user."""
+        n = len(omega)
+        if n > self.n_max:
+            raise ValueError(f"block of {n} samples exceeds the compiled plant's {self.n_max}")
+        self.targets[:n], self.omega[:n], self.motion[:n] = targets, omega, motion
+        if omega_desired is not None:
+            self.omega_desired[:n] = omega_desired
+        self._run(ctypes.byref(self._p), n, int(omega_desired is None))
+        return {name: arr[:n] for name, arr in self.out.items()} | {
+            "probes": {name: arr[:n] for name, arr in self.probe_out.items()}}

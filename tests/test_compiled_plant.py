@@ -1,0 +1,57 @@
+"""The compiled plant loop (_plant.c) against its Python reference: whole episodes, bit for bit."""
+
+import numpy as np
+import pytest
+
+from exo_hri_bench import compiled_plant
+from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
+from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.taskspec import load_task
+from exo_hri_bench.validation import ConfigError
+
+
+def test_the_compiled_plant_is_built():
+    """The install builds it (setup.py); a missing compiler must not pass unnoticed here."""
+    assert compiled_plant.available(), compiled_plant.why_not_available()
+
+
+def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5):
+    spec = load_task(task)
+    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
+                      LoopConfig(plant=plant, warmup_s=0.5), spec.reward_config())
+    assert (loop.plant is not None) == (plant == "compiled")
+    if max_rounds is not None:
+        loop.user._solver.max_rounds = max_rounds
+    loop.reset(schedule, segment_s, np.random.default_rng(7))
+    k = 0
+    while not loop.done:  # an agent that amplifies, then reverses: assists, resists and relaxes all occur
+        loop.run_agent_period(loop.energy_used * (2.0 if k % 5 else -3.0))
+        k += 1
+    return loop
+
+
+@pytest.mark.parametrize("task", ["weak_muscle", "strong_muscle", "fatigue"])
+def test_compiled_and_python_plants_give_identical_episodes(task):
+    ref, fast = _episode(task, "python"), _episode(task, "compiled")
+    a, b = ref.record(), fast.record()
+    assert set(np.unique(a["user_pushing"])) == {-1.0, 0.0, 1.0}  # every branch of the user ran
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert ref.user_pushing == fast.user_pushing and fast.plant.fallbacks == 0
+    if task == "fatigue":  # C integrated MuscleFatigue's own state
+        np.testing.assert_array_equal(ref.user.fatigue.active, fast.user.fatigue.active)
+        assert fast.user.fatigue.capacity.min() < 1.0
+
+
+def test_the_scipy_fallback_runs_from_c_and_agrees():
+    """With one active-set round allowed, solves end in scipy's bvls, called back from C."""
+    ref, fast = _episode("strong_muscle", "python", max_rounds=1), _episode("strong_muscle", "compiled", max_rounds=1)
+    assert fast.plant.fallbacks > 0
+    for name, values in ref.record().items():
+        np.testing.assert_array_equal(values, fast.record()[name], err_msg=name)
+
+
+def test_plant_choice_is_validated():
+    with pytest.raises(ConfigError, match="plant"):
+        LoopConfig(plant="fortran")
