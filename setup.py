@@ -1,7 +1,7 @@
-"""Builds the compiled plant loop (exo_hri_bench/_plant.c); everything else is in pyproject.toml.
+"""Builds the compiled device loop (exo_hri_bench/csrc/); everything else is in pyproject.toml.
 
 The extension is optional: without a C compiler the install still succeeds and the plant runs in
-Python (the same numbers, about 2x slower; ``exo_hri_bench.compiled_plant.available()`` says which).
+Python (the same numbers, slower; ``exo_hri_bench.native.available()`` says which).
 """
 
 import sys
@@ -10,5 +10,6 @@ from setuptools import Extension, setup
 
 # no fused multiply-add: the C loop must round exactly as its Python reference does
 flags = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
-setup(ext_modules=[Extension("exo_hri_bench._plant", ["exo_hri_bench/_plant.c"], extra_compile_args=flags,
+setup(ext_modules=[Extension("exo_hri_bench._native", ["exo_hri_bench/csrc/plant.c", "exo_hri_bench/csrc/icpg.c"],
+                             extra_compile_args=flags,
                              libraries=[] if sys.platform == "win32" else ["m"], optional=True)])

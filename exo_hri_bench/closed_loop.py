@@ -109,8 +109,8 @@ class ClosedLoop:
         self.user = InteractingUser(physics, profile)
         self.plant = None  # the compiled inner loop, when built and not declined
         if config.plant != "python" and compiled_plant.available() and physics.indices.cuff_jac is not None:
-            self.plant = compiled_plant.CompiledPlant(physics, self.user, self.exo.steps_per_sample,
-                                                      self.ticks_per_agent_step, _PROBES)
+            self.plant = compiled_plant.CompiledPlant(physics, self.exo, self.user, self.ticks_per_agent_step,
+                                                      _PROBES)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
         idx = physics.indices
@@ -205,9 +205,9 @@ class ClosedLoop:
         self._q_ref_last = q_ref[-1].copy()
         warnings_before = int(d.warning.number.sum())
         if self.plant is not None:
-            raw = self.plant.run(q_ref, omega, omega_d, motion)
-            pushing = raw["pushing"]
-            self.exo.finish_block(raw)
+            out = self.plant.run(q_ref, omega, omega_d, motion)
+            pushing = out["pushing"]
+            self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
         else:
             pushing = np.empty(n)
 

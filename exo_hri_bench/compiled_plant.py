@@ -2,26 +2,24 @@
 per call, the same arithmetic as the Python reference (:class:`~exo_hri_bench.user.InteractingUser`
 driven by :meth:`~exo_hri_bench.interface.SimulatedExo.advance_block`), bit for bit.
 
-The library is built by ``setup.py`` at install and loaded with ctypes; it calls MuJoCo through the
-function addresses of the ``libmujoco`` the bindings loaded, so it needs no MuJoCo headers and
-cannot pick up another MuJoCo version. :func:`available` says whether it was built; without it the
-loop runs in Python.
+The library (:mod:`exo_hri_bench.native`) calls MuJoCo through the function addresses of the
+``libmujoco`` the bindings loaded, so it needs no MuJoCo headers and cannot pick up another MuJoCo
+version. :func:`available` says whether it was built; without it the loop runs in Python.
 """
 
 from __future__ import annotations
 
 import ctypes
-import glob
-import importlib.util
-import os
 
-import mujoco
 import numpy as np
 
+from exo_hri_bench import native
+from exo_hri_bench.native import DOUBLES as _D
+from exo_hri_bench.native import INTS as _I
+from exo_hri_bench.native import pointer as _ptr
 from exo_hri_bench.redundancy import bounded_least_squares
 
-MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES = 64, 6, 4, 4
-_D, _I = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = 64, 6, 4, 4, 16
 _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
 
 
@@ -34,8 +32,14 @@ class _Plant(ctypes.Structure):
         *[(name, _D) for name in ("qpos", "qvel", "ctrl", "qacc", "ten_length", "ten_velocity", "ten_J",
                                   "actuator_length", "actuator_velocity", "actuator_moment")],
         ("moment_rownnz", _I), ("moment_rowadr", _I), ("moment_colind", _I),
-        *[(name, ctypes.c_int) for name in ("nq", "nv", "nu", "ntendon", "n_ten_J", "steps_per_sample")],
+        ("nv", ctypes.c_int), ("steps_per_sample", ctypes.c_int),
         ("motors", ctypes.c_int * MOTORS), ("human_dof", ctypes.c_int * JOINTS),
+        ("exo_qpos", ctypes.c_int * MOTORS), ("exo_dof", ctypes.c_int * MOTORS),
+        ("servo_gain", ctypes.c_double * MOTORS), ("servo_bias", (ctypes.c_double * 3) * MOTORS),
+        ("servo_limit", (ctypes.c_double * 2) * MOTORS), ("ctrl_range", (ctypes.c_double * 2) * MOTORS),
+        ("has_root", ctypes.c_int), ("root_qpos", ctypes.c_int), ("root_dof", ctypes.c_int * 3),
+        ("n_cuffs", ctypes.c_int), ("cuffs", ctypes.c_int * MAX_CUFFS), ("cuff_stiffness", ctypes.c_double * MAX_CUFFS),
+        ("cuff_damping", ctypes.c_double * MAX_CUFFS), ("cuff_jac", (ctypes.c_int * MOTORS) * MAX_CUFFS),
         ("n_muscles", ctypes.c_int), ("muscles", ctypes.c_int * MAX_MUSCLES), ("leg", ctypes.c_int * MAX_MUSCLES),
         ("lengthrange", (ctypes.c_double * 2) * MAX_MUSCLES), ("acc0", ctypes.c_double * MAX_MUSCLES),
         ("prm", (ctypes.c_double * 9) * MAX_MUSCLES), ("f0", ctypes.c_double * MAX_MUSCLES),
@@ -51,47 +55,21 @@ class _Plant(ctypes.Structure):
         ("seen", _D), ("seen_head", ctypes.c_int), ("queue", _D), ("queue_head", ctypes.c_int),
         ("excitation", ctypes.c_double * MAX_MUSCLES), ("desired_torque", ctypes.c_double * JOINTS),
         ("warm", ctypes.c_int * MAX_MUSCLES),
-        *[(name, _D) for name in ("targets", "omega", "omega_desired", "motion", "out_qpos", "out_qvel", "out_ctrl",
-                                  "out_qacc", "out_ten_length", "out_ten_velocity", "out_ten_J", "out_pushing")],
+        *[(name, _D) for name in ("targets", "omega", "omega_desired", "motion", "out_true", "out_truth", "out_v",
+                                  "out_qvel", "out_pushing")],
         ("n_probes", ctypes.c_int), ("probe_src", _D * MAX_PROBES), ("probe_size", ctypes.c_int * MAX_PROBES),
         ("probe_out", _D * MAX_PROBES),
         ("timed", ctypes.c_int), ("physics_wall_s", ctypes.c_double), ("fallbacks", ctypes.c_long),
     ]
 
 
-def _load():
-    spec = importlib.util.find_spec("exo_hri_bench._plant")
-    if spec is None or spec.origin is None:
-        return None, "the C extension exo_hri_bench._plant was not built (no C compiler at install?)"
-    lib = ctypes.CDLL(spec.origin)
-    if lib.exo_plant_sizeof() != ctypes.sizeof(_Plant):
-        return None, (f"exo_hri_bench._plant is stale: struct of {lib.exo_plant_sizeof()} bytes, Python expects "
-                      f"{ctypes.sizeof(_Plant)}; reinstall (pip install -e .)")
-    lib.exo_plant_run.argtypes = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int]
-    lib.exo_plant_run.restype = ctypes.c_int
-    found = glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")) + \
-        glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco*.dylib"))
-    if not found:
-        return None, "libmujoco not found next to the mujoco bindings"
-    return (lib, ctypes.CDLL(found[0])), None
-
-
-_LIBS, _WHY_NOT = _load()
-
-
 def available() -> bool:
     """Whether the compiled plant loop was built and loads."""
-    return _LIBS is not None
+    return native.available()
 
 
 def why_not_available() -> str | None:
-    return _WHY_NOT
-
-
-def _ptr(a: np.ndarray, kind=_D):
-    if not (a.flags.c_contiguous and a.dtype == (np.float64 if kind is _D else np.int32)):
-        raise TypeError(f"compiled plant needs contiguous {kind} arrays, got {a.dtype} {a.flags}")
-    return a.ctypes.data_as(kind)
+    return native.WHY_NOT
 
 
 @_FALLBACK
@@ -110,18 +88,23 @@ class CompiledPlant:
     Holds preallocated buffers for blocks of up to ``n_max`` samples; :meth:`run` returns views of
     them, valid until the next call."""
 
-    def __init__(self, physics, user, steps_per_sample: int, n_max: int, probes: tuple[str, ...]) -> None:
-        if _LIBS is None:
-            raise RuntimeError(_WHY_NOT)
-        lib, libmujoco = _LIBS
+    def __init__(self, physics, exo, user, n_max: int, probes: tuple[str, ...]) -> None:
+        if not native.available():
+            raise RuntimeError(native.WHY_NOT)
+        lib, libmujoco = native.LIB, native.libmujoco()
+        if lib.exo_plant_sizeof() != ctypes.sizeof(_Plant):
+            raise RuntimeError(f"exo_hri_bench._native is stale: struct of {lib.exo_plant_sizeof()} bytes, Python "
+                               f"expects {ctypes.sizeof(_Plant)}; reinstall (pip install -e .)")
         self._run = lib.exo_plant_run
+        self._run.argtypes, self._run.restype = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int], ctypes.c_int
         m, d = physics.model.ptr, physics.data.ptr
         idx = physics.indices
         if idx.cuff_jac is None:
             raise RuntimeError("the compiled plant needs MuJoCo's sparse tendon Jacobian (MuJoCo >= 3.3)")
         n_mus = len(idx.muscles)
-        if n_mus > MAX_MUSCLES or len(probes) > MAX_PROBES:
-            raise ValueError(f"compiled plant: at most {MAX_MUSCLES} muscles and {MAX_PROBES} probes")
+        if n_mus > MAX_MUSCLES or len(probes) > MAX_PROBES or len(idx.cuffs) > MAX_CUFFS:
+            raise ValueError(f"compiled plant: at most {MAX_MUSCLES} muscles, {MAX_CUFFS} cuffs and {MAX_PROBES} "
+                             "probes")
         self.physics, self.user, self.n_max, self.probes = physics, user, n_max, tuple(probes)
         p = self._p = _Plant()
         p.mj_step = ctypes.cast(libmujoco.mj_step, ctypes.c_void_p).value
@@ -134,10 +117,25 @@ class CompiledPlant:
             setattr(p, name, _ptr(getattr(d, name)))
         for name in ("moment_rownnz", "moment_rowadr", "moment_colind"):
             setattr(p, name, _ptr(getattr(d, name), _I))
-        p.nq, p.nv, p.nu, p.ntendon, p.n_ten_J = m.nq, m.nv, m.nu, m.ntendon, d.ten_J.size
-        p.steps_per_sample = steps_per_sample
+        p.nv, p.steps_per_sample = m.nv, exo.steps_per_sample
         p.motors[:] = [int(a) for a in idx.motors]
         p.human_dof[:] = [int(j) for j in idx.human_dof]
+        # what each sample reads: the same quantities as SimulatedExo.finish_block
+        p.exo_qpos[:], p.exo_dof[:] = idx.exo_qpos.tolist(), idx.exo_dof.tolist()
+        servo = exo.servo_law
+        for j in range(MOTORS):
+            p.servo_gain[j] = servo["gain"][j]
+            p.servo_bias[j][:] = servo["bias"][j].tolist()
+            p.servo_limit[j][:] = servo["limit"][j].tolist()
+            p.ctrl_range[j][:] = servo["ctrl_range"][j].tolist()
+        p.has_root = int(exo.root_joints is not None)
+        if exo.root_joints is not None:
+            qadr, vadr = exo.root_joints
+            p.root_qpos, p.root_dof[:] = int(qadr[2]), [int(vadr[2]), int(vadr[0]), int(vadr[1])]
+        p.n_cuffs = len(idx.cuffs)
+        for c, t in enumerate(idx.cuffs):
+            p.cuffs[c], p.cuff_stiffness[c], p.cuff_damping[c] = int(t), idx.cuff_stiffness[c], idx.cuff_damping[c]
+            p.cuff_jac[c][:] = [int(a) for a in idx.cuff_jac[c]]
         solver = user._solver
         p.n_muscles = n_mus
         left = set(solver._legs[0].tolist())
@@ -166,10 +164,8 @@ class CompiledPlant:
         # per-call inputs and outputs
         self.targets, self.omega, self.omega_desired = np.empty((n_max, MOTORS)), np.empty(n_max), np.empty(n_max)
         self.motion = np.empty((n_max, JOINTS))
-        self.out = {"qpos": np.empty((n_max, m.nq)), "qvel": np.empty((n_max, m.nv)), "ctrl": np.empty((n_max, m.nu)),
-                    "qacc": np.empty((n_max, m.nv)), "ten_length": np.empty((n_max, m.ntendon)),
-                    "ten_velocity": np.empty((n_max, m.ntendon)), "ten_J": np.empty((n_max, d.ten_J.size)),
-                    "pushing": np.empty(n_max)}
+        self.out = {"true": np.empty((n_max, 12 if p.has_root else 8)), "truth": np.empty((n_max, MOTORS)),
+                    "v": np.empty((n_max, MOTORS)), "qvel": np.empty((n_max, m.nv)), "pushing": np.empty(n_max)}
         for name, arr in (("targets", self.targets), ("omega", self.omega), ("omega_desired", self.omega_desired),
                           ("motion", self.motion)):
             setattr(p, name, _ptr(arr))

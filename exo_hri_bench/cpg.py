@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from exo_hri_bench import native
 from exo_hri_bench.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG, FourierGait
 from exo_hri_bench.validation import (
     ConfigError,
@@ -215,7 +216,14 @@ class ICPG:
         self._k = np.arange(1, n + 1, dtype=float)
         off = self.params.phase_offsets
         self._pairs = tuple((i, j, off[i] - off[j]) for i, j in COUPLED_PAIRS)
+        #: Roll out in C (csrc/icpg.c, the same numbers bit for bit) when it was built.
+        self.use_native = native.available()
+        self._native_for: ICPGParams | None = None
         self.state = self.initial_state()
+
+    def __getstate__(self) -> dict:
+        # the C rollout's buffers hold ctypes pointers: rebuilt on the next rollout
+        return {k: v for k, v in self.__dict__.items() if k != "_native_out"} | {"_native_for": None}
 
     def initial_state(self, phase: float = 0.0) -> ICPGState:
         """Rest at Ω and A_ρ with every joint at its desired offset from gait phase ``phase``."""
@@ -231,12 +239,44 @@ class ICPG:
 
     def rollout(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
         """Hold ``e_eff`` (J) for ``n`` steps; returns the state after each step as arrays:
-        ``omega``, ``omega_ddot``, ``rho`` (n,) and ``phase`` (n, 4).
-
-        Scalar float arithmetic: on 4 phases, Python floats beat numpy's per-call overhead several
-        times over, and the agent holds E_eff for a whole period anyway."""
+        ``omega``, ``omega_ddot``, ``rho`` (n,) and ``phase`` (n, 4)."""
         if not math.isfinite(e_eff):
             raise ValueError(f"ICPG.step: E_eff must be finite (got {e_eff!r})")
+        return self._rollout_native(e_eff, n) if self.use_native else self._rollout_python(e_eff, n)
+
+    def _rollout_native(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
+        """:meth:`_rollout_python` in C (csrc/icpg.c)."""
+        p = self.params
+        if self._native_for is not p:  # the parameter vector, in the order of icpg.c's enum
+            self._native_p = np.array([p.dt, p.omega_ss, p.amplitude_ss, p.gamma_omega, p.gamma_rho, p.psi_omega,
+                                       p.psi_rho, p.k_omega, p.k_rho, p.omega_threshold, p.omega_max,
+                                       p.rho_threshold, p.rho_max, p.coupling, p.guard_margin, LOG_ARG_FLOOR])
+            if len(self._native_p) != native.LIB.exo_icpg_param_count():
+                raise RuntimeError("exo_hri_bench._native is stale (iCPG parameters); reinstall (pip install -e .)")
+            self._native_pairs = (np.array([i for i, _, _ in self._pairs], np.int32),
+                                  np.array([j for _, j, _ in self._pairs], np.int32),
+                                  np.array([o for _, _, o in self._pairs], float))
+            self._native_out = None
+            self._native_for = p
+        if self._native_out is None or len(self._native_out[0]) < n:  # buffers (and their pointers) kept
+            cap = max(n, 32)
+            out = (np.empty(5 + len(JOINTS)), np.empty(cap), np.empty(cap), np.empty(cap), np.empty((cap, len(JOINTS))))
+            pi, pj, po = self._native_pairs
+            ptr = native.pointer
+            args = (ptr(self._native_p), len(po), ptr(pi, native.INTS), ptr(pj, native.INTS), ptr(po), ptr(out[0]))
+            self._native_out = (out[1], out, args, tuple(ptr(a) for a in out[1:]))
+        _, (buf, w, wdd, r, phase), args, outs = self._native_out
+        s = self.state
+        buf[:5] = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
+        buf[5:] = s.phase
+        native.LIB.exo_icpg_rollout(*args, e_eff, n, *outs)
+        s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot = buf[:5].tolist()
+        s.phase = buf[5:].copy()
+        return {"omega": w[:n].copy(), "omega_ddot": wdd[:n].copy(), "rho": r[:n].copy(), "phase": phase[:n].copy()}
+
+    def _rollout_python(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
+        """The reference rollout. Scalar float arithmetic: on 4 phases, Python floats beat numpy's
+        per-call overhead several times over, and the agent holds E_eff for a whole period anyway."""
         p, s, dt = self.params, self.state, self.params.dt
         w_up, r_up = p.omega_max - p.guard_margin, p.rho_max - p.guard_margin
         eta, pairs, sin, log = p.coupling, self._pairs, math.sin, math.log

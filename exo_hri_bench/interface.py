@@ -184,24 +184,44 @@ class SimulatedExo:
         compiled plant loop take them) into the block's samples and ground truth."""
         idx, motors = self.physics.indices, self._motors
         qpos, qvel, qacc = raw["qpos"], raw["qvel"], raw["qacc"]
-        n = len(qpos)
         q, v = qpos[:, idx.exo_qpos], qvel[:, idx.exo_dof]
         root = None
         if self._root is not None:
             qadr, vadr = self._root
             root = np.stack([qpos[:, qadr[2]], qvel[:, vadr[2]], qacc[:, vadr[0]], qacc[:, vadr[1]]], axis=1)
-        t = self._t + self.sensors.config.dt * np.arange(n)
-        self._t = float(t[-1]) + self.sensors.config.dt
         tau = self._servo(q, v, raw["ctrl"][:, motors])
         true = np.hstack([q, tau] if root is None else [q, tau, root])
         if dense_truth is None:
             tension = (-idx.cuff_stiffness * raw["ten_length"][:, idx.cuffs]
                        - idx.cuff_damping * raw["ten_velocity"][:, idx.cuffs])
-            truth = np.einsum("nc,ncj->nj", tension, self.physics.cuff_jacobian(raw["ten_J"]))
+            jac = self.physics.cuff_jacobian(raw["ten_J"])
+            truth = tension[:, 0, None] * jac[:, 0]
+            for c in range(1, tension.shape[1]):  # cuff by cuff, the order the compiled loop sums in
+                truth = truth + tension[:, c, None] * jac[:, c]
         else:
             truth = dense_truth
-        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": raw["probes"]}
+        self.take_samples(true, truth, v, qvel, raw["probes"])
+
+    def take_samples(self, true: np.ndarray, truth: np.ndarray, v: np.ndarray, qvel: np.ndarray,
+                     probes: dict[str, np.ndarray]) -> None:
+        """Deliver a block of samples: true sensor values (n, 8 or 12), the cuffs' torque on the exo
+        joints (n, 4), exo joint velocities (n, 4), the whole ``qvel`` and the probed arrays."""
+        n = len(true)
+        t = self._t + self.sensors.config.dt * np.arange(n)
+        self._t = float(t[-1]) + self.sensors.config.dt
+        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probes}
         self._measured = None
+
+    @property
+    def servo_law(self) -> dict[str, np.ndarray]:
+        """The drives' position-servo law, per motor: ``gain``, ``bias`` (3), ``limit`` and
+        ``ctrl_range`` (2 each) — what :meth:`motor_torque` evaluates."""
+        return {"gain": self._gain, "bias": self._bias, "limit": self._limit, "ctrl_range": self._ctrl_range}
+
+    @property
+    def root_joints(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(qpos addresses, dof addresses) of the hip module's x, z, pitch joints; ``None`` if fixed."""
+        return self._root
 
     def _servo(self, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
         cmd = np.clip(ctrl, self._ctrl_range[:, 0], self._ctrl_range[:, 1])

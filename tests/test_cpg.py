@@ -146,3 +146,28 @@ def test_gait_derivative_matches_finite_difference():
     for gait in (HIP, KNEE):
         fd = (gait(phi + h) - gait(phi - h)) / (2 * h)
         assert np.allclose(gait.derivative(phi), fd, atol=1e-7)
+
+
+def test_c_rollout_equals_the_python_reference_bit_for_bit():
+    """csrc/icpg.c against ICPG._rollout_python over energies that drive ω and ρ into the barriers,
+    the guards and back, in blocks of 0 to 49 steps; and a C-rolled ICPG still pickles."""
+    import pickle
+
+    from exo_hri_bench import native
+
+    assert native.available(), native.WHY_NOT
+    fast, ref = ICPG(ICPGParams(dt=0.005)), ICPG(ICPGParams(dt=0.005))
+    ref.use_native = False
+    rng = np.random.default_rng(0)
+    seen_omega = []
+    for _ in range(300):
+        e, n = float(rng.choice([-400.0, 0.0, 400.0]) + rng.normal(0, 50)), int(rng.integers(0, 50))
+        a, b = fast.rollout(e, n), ref.rollout(e, n)
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        seen_omega.append(fast.state.omega)
+    assert fast.state.omega == ref.state.omega and np.array_equal(fast.state.phase, ref.state.phase)
+    p = fast.params
+    assert max(seen_omega) > p.omega_threshold and min(seen_omega) < 0.5  # the barrier and the floor were hit
+    clone = pickle.loads(pickle.dumps(fast))
+    np.testing.assert_array_equal(clone.rollout(10.0, 20)["phase"], fast.rollout(10.0, 20)["phase"])

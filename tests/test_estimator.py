@@ -205,3 +205,14 @@ def test_simulated_exo_interface():
     assert tau.shape == (4,) and v.shape == (4,)
     with pytest.raises(ValueError, match="whole number"):
         SimulatedExo(physics, SensorModel(SensorConfig(rate_hz=150.0), np.random.default_rng(0)))
+
+
+def test_batched_rnea_equals_a_loop_of_rnea():
+    """The block path's one call to Pinocchio's rneaInParallel gives what a loop of rnea gives."""
+    est = InverseDynamicsEstimator(ExoDynamics(UserConfig(), floating=True), SensorConfig.realistic())
+    nv = est._model.nv
+    wide = np.random.default_rng(1).normal(size=(21, 3 * nv + 8))  # strided views, as the block path passes
+    q, v, a = wide[:, :nv], wide[:, nv:2 * nv], wide[:, 2 * nv:3 * nv]
+    loop = np.array([est._pin.rnea(est._model, est._data, *row) for row in zip(q, v, a, strict=True)])
+    np.testing.assert_array_equal(est._rnea_block(q, v, a), loop)
+    np.testing.assert_array_equal(est._rnea_block(q[:3], v[:3], a[:3]), loop[:3])  # another block length

@@ -10,7 +10,7 @@
  * the mjData arrays this loop touches (MuJoCo never moves them) and the two MuJoCo functions it
  * calls (mj_step, mju_muscleGain), so the library works with whatever MuJoCo the bindings loaded.
  * Built by setup.py (-ffp-contract=off: no fused multiply-add, so the arithmetic rounds as Python's).
- * Loaded with ctypes by exo_hri_bench/compiled_plant.py, which mirrors the struct below.
+ * Loaded with ctypes (exo_hri_bench/native.py); exo_hri_bench/compiled_plant.py mirrors the struct below.
  */
 #include <math.h>
 #include <string.h>
@@ -20,6 +20,7 @@
 #define EXO_JOINTS 6  /* HUMAN_JOINT_ORDER: left hip, knee, ankle, right hip, knee, ankle */
 #define EXO_MOTORS 4
 #define EXO_MAX_PROBES 4
+#define EXO_MAX_CUFFS 16
 
 typedef void (*mj_step_fn)(const void* m, void* d);
 typedef double (*muscle_gain_fn)(double len, double vel, const double* lengthrange, double acc0,
@@ -37,10 +38,19 @@ typedef struct {
   double *qpos, *qvel, *ctrl, *qacc, *ten_length, *ten_velocity, *ten_J;
   double *actuator_length, *actuator_velocity, *actuator_moment;
   int *moment_rownnz, *moment_rowadr, *moment_colind;
-  int nq, nv, nu, ntendon, n_ten_J;
+  int nv;
   int steps_per_sample;
   int motors[EXO_MOTORS];
   int human_dof[EXO_JOINTS];
+  /* ---- what a sample reads (SimulatedExo.finish_block): exo joints, the servo law, the IMU's
+   * root joints (pitch qpos, pitch dof, x dof, z dof; has_root 0 for a fixed hip module), cuffs */
+  int exo_qpos[EXO_MOTORS], exo_dof[EXO_MOTORS];
+  double servo_gain[EXO_MOTORS], servo_bias[EXO_MOTORS][3], servo_limit[EXO_MOTORS][2], ctrl_range[EXO_MOTORS][2];
+  int has_root, root_qpos, root_dof[3];
+  int n_cuffs;
+  int cuffs[EXO_MAX_CUFFS];
+  double cuff_stiffness[EXO_MAX_CUFFS], cuff_damping[EXO_MAX_CUFFS];
+  int cuff_jac[EXO_MAX_CUFFS][EXO_MOTORS];  /* address in ten_J of each (cuff, exo dof) entry, -1: zero */
   /* ---- muscles (order physics.muscle_names) and their curves */
   int n_muscles;
   int muscles[EXO_MAX_MUSCLES];  /* actuator ids */
@@ -72,9 +82,9 @@ typedef struct {
   int warm[EXO_MAX_MUSCLES];  /* active-set state per muscle: 0 free, -1 lower, +1 upper bound */
   /* ---- per-call inputs (n_max rows, filled by Python) */
   double *targets, *omega, *omega_desired, *motion;  /* n x 4, n, n, n x 6 */
-  /* ---- per-call outputs, one row per sample */
-  double *out_qpos, *out_qvel, *out_ctrl, *out_qacc, *out_ten_length, *out_ten_velocity, *out_ten_J;
-  double* out_pushing;
+  /* ---- per-call outputs, one row per sample: the true sensor values (q, motor torque, IMU?), the
+   * cuffs' torque on the exo joints, the exo joint velocities, the whole qvel, the user's push */
+  double *out_true, *out_truth, *out_v, *out_qvel, *out_pushing;
   int n_probes;
   double* probe_src[EXO_MAX_PROBES];
   int probe_size[EXO_MAX_PROBES];
@@ -285,25 +295,47 @@ static void step(exo_plant* p) {
 
 #define COPY(dst, row, src, size) memcpy((dst) + (size_t)(row) * (size), (src), sizeof(double) * (size))
 
-/* SimulatedExo.advance_block with the user in the plant: n sensor periods. relaxed: the warm-up user,
- * who wants the cadence they get (omega_desired is not read). */
+/* SimulatedExo._servo: clip(kp (clip(q*) - q) - kv q') at the motor limit, the drive's own law */
+static double servo(const exo_plant* p, int j, double q, double v, double ctrl) {
+  double cmd = fmin(fmax(ctrl, p->ctrl_range[j][0]), p->ctrl_range[j][1]);
+  double tau = p->servo_gain[j] * cmd + p->servo_bias[j][0] + p->servo_bias[j][1] * q + p->servo_bias[j][2] * v;
+  return fmin(fmax(tau, p->servo_limit[j][0]), p->servo_limit[j][1]);
+}
+
+/* SimulatedExo.advance_block + finish_block with the user in the plant: n sensor periods. relaxed:
+ * the warm-up user, who wants the cadence they get (omega_desired is not read). */
 int exo_plant_run(exo_plant* p, int n, int relaxed) {
+  int width = p->has_root ? 12 : 8;
   for (int i = 0; i < n; i++) {
     for (int j = 0; j < EXO_MOTORS; j++) p->ctrl[p->motors[j]] = p->targets[4 * i + j];
     double w = p->omega[i], wd = relaxed ? w : p->omega_desired[i];
     const double* motion = p->motion + 6 * i;
     user_control(p, w, wd, motion);
     p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;
-    COPY(p->out_qpos, i, p->qpos, p->nq);
+    /* the sample's instant: encoders, the drive's torque for the command in force, IMU tilt and rate */
+    double* row = p->out_true + (size_t)i * width;
+    for (int j = 0; j < EXO_MOTORS; j++) {
+      double q = p->qpos[p->exo_qpos[j]], v = p->qvel[p->exo_dof[j]];
+      row[j] = q;
+      row[4 + j] = servo(p, j, q, v, p->ctrl[p->motors[j]]);
+      p->out_v[4 * i + j] = v;
+    }
+    if (p->has_root) row[8] = p->qpos[p->root_qpos], row[9] = p->qvel[p->root_dof[0]];
     COPY(p->out_qvel, i, p->qvel, p->nv);
-    COPY(p->out_ctrl, i, p->ctrl, p->nu);
     for (int q = 0; q < p->n_probes; q++) COPY(p->probe_out[q], i, p->probe_src[q], p->probe_size[q]);
     step(p);
     /* qacc and tendon states now describe the instant sampled above */
-    COPY(p->out_qacc, i, p->qacc, p->nv);
-    COPY(p->out_ten_length, i, p->ten_length, p->ntendon);
-    COPY(p->out_ten_velocity, i, p->ten_velocity, p->ntendon);
-    COPY(p->out_ten_J, i, p->ten_J, p->n_ten_J);
+    if (p->has_root) row[10] = p->qacc[p->root_dof[1]], row[11] = p->qacc[p->root_dof[2]];
+    double* truth = p->out_truth + 4 * i;
+    for (int c = 0; c < p->n_cuffs; c++) {  /* tension x dL/dq, summed over the cuffs in order */
+      int t = p->cuffs[c];
+      double tension = -p->cuff_stiffness[c] * p->ten_length[t] - p->cuff_damping[c] * p->ten_velocity[t];
+      for (int j = 0; j < EXO_MOTORS; j++) {
+        int adr = p->cuff_jac[c][j];
+        double term = tension * (adr >= 0 ? p->ten_J[adr] : 0.0);
+        truth[j] = c == 0 ? term : truth[j] + term;
+      }
+    }
     for (int s = 1; s < p->steps_per_sample; s++) {
       user_control(p, w, wd, motion);
       step(p);

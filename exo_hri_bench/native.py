@@ -1,0 +1,64 @@
+"""The compiled parts of the device loop (``csrc/``: the plant loop and the iCPG rollout), loaded
+with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
+
+Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
+C versions only make them cheaper. :func:`available` says whether the library was built and loads.
+Setting the environment variable ``EXO_HRI_BENCH_PURE_PYTHON=1`` ignores it (the references run).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import importlib.util
+import os
+
+import mujoco
+
+DOUBLES, INTS = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+
+
+def _load() -> tuple[ctypes.CDLL | None, str | None]:
+    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
+        return None, "EXO_HRI_BENCH_PURE_PYTHON is set"
+    spec = importlib.util.find_spec("exo_hri_bench._native")
+    if spec is None or spec.origin is None:
+        return None, "the C extension exo_hri_bench._native was not built (no C compiler at install?)"
+    try:
+        lib = ctypes.CDLL(spec.origin)
+    except OSError as exc:
+        return None, f"exo_hri_bench._native does not load: {exc}"
+    lib.exo_plant_sizeof.restype = ctypes.c_int
+    lib.exo_icpg_param_count.restype = ctypes.c_int
+    lib.exo_icpg_rollout.restype = None
+    lib.exo_icpg_rollout.argtypes = [DOUBLES, ctypes.c_int, INTS, INTS, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_int,
+                                     DOUBLES, DOUBLES, DOUBLES, DOUBLES]
+    return lib, None
+
+
+LIB, WHY_NOT = _load()
+
+
+def available() -> bool:
+    """Whether the compiled library was built and loads."""
+    return LIB is not None
+
+
+def libmujoco() -> ctypes.CDLL:
+    """The MuJoCo library the bindings loaded (the same file, so the same process-wide copy)."""
+    here = os.path.dirname(mujoco.__file__)
+    found = sorted(glob.glob(os.path.join(here, "libmujoco.so*")) + glob.glob(os.path.join(here, "libmujoco*.dylib")))
+    if not found:
+        raise RuntimeError(f"libmujoco not found next to the mujoco bindings in {here}")
+    return ctypes.CDLL(found[0])
+
+
+def pointer(a, kind=DOUBLES):
+    """A ctypes pointer to a contiguous float64 (``D``) or int32 (``I``) numpy array."""
+    import numpy as np
+
+    want = np.float64 if kind is DOUBLES else np.int32
+    if not (a.flags.c_contiguous and a.dtype == want):
+        raise TypeError(f"native code needs a contiguous {want.__name__} array, got {a.dtype} "
+                        f"(contiguous: {a.flags.c_contiguous})")
+    return a.ctypes.data_as(kind)
