@@ -117,6 +117,7 @@ class ClosedLoop:
         self._human_dof, self._muscle_act, self._exo_qpos = idx.human_dof, idx.muscle_act, idx.exo_qpos
         self._leg_length = profile.body.hip_height_m
         self._m, self._d = physics.model.ptr, physics.data.ptr
+        self._warnings = self._d.warning.number  # a live view of MuJoCo's warning counters
 
     # ------------------------------------------------------------------------------- episode
     def reset(self, schedule: tuple[float, ...], segment_s: float, rng: np.random.Generator) -> None:
@@ -145,7 +146,7 @@ class ClosedLoop:
         self.estimator.reset()
         self.user.reset(self.cpg.state.omega, rng)
         if self.plant is not None:
-            self.plant.reset()
+            self.plant.reset(self._q_ref_last)
         self.user_pushing = 0.0
         self.physics_error: str | None = None
         self.tick = 0
@@ -198,17 +199,16 @@ class ClosedLoop:
         roll = cpg.rollout(e_eff, n)
         q_ref = fourier_to_exo_targets(cpg.joint_references(roll["phase"], roll["rho"]))
         omega = roll["omega"]
-        # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
-        # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
-        # through the 20 ms neural delay and activation, chatters against the cuffs)
-        motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], q_ref]), axis=0) / self.dt)
-        self._q_ref_last = q_ref[-1].copy()
-        warnings_before = int(d.warning.number.sum())
-        if self.plant is not None:
-            out = self.plant.run(q_ref, omega, omega_d, motion)
+        warnings_before = int(self._warnings.sum())
+        if self.plant is not None:  # the same steps in C, the gait's motion included
+            out = self.plant.run(q_ref, omega, omega_d)
             pushing = out["pushing"]
             self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
         else:
+            # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
+            # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
+            # through the 20 ms neural delay and activation, chatters against the cuffs)
+            motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], q_ref]), axis=0) / self.dt)
             pushing = np.empty(n)
 
             def plant_step(i: int) -> None:
@@ -217,8 +217,11 @@ class ClosedLoop:
                 pushing[i] = user.pushing
 
             self.exo.advance_block(n, plant_step, q_ref, probes=_PROBES if self._rec is not None else ())
+        self._q_ref_last = q_ref[-1].copy()
         self.user_pushing = float(pushing[-1])
-        if int(d.warning.number.sum()) > warnings_before or not np.isfinite(d.qacc).all():
+        # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
+        if int(self._warnings.sum()) > warnings_before or (not math.isfinite(float(d.qacc.sum()))
+                                                            and not np.isfinite(d.qacc).all()):
             bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
         t, values = self.exo.read_block()
@@ -233,8 +236,7 @@ class ClosedLoop:
             return
         e_est, e_true = e_est - self._e_base, e_true - self._e_true_base
         used = e_est if self.config.energy_source == "estimator" else e_true
-        for e in used:
-            self._jump.update(float(e))
+        self._jump.update_block(used)
         self.energy, self.energy_true, self.tau_est = float(e_est[-1]), float(e_true[-1]), tau_est[-1]
         k, r, hd = slice(self.tick, self.tick + n), self._rec, self._human_dof
         r["t"][k, 0] = (np.arange(self.tick, self.tick + n) + 1) * self.dt

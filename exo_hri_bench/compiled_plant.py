@@ -14,6 +14,7 @@ import ctypes
 import numpy as np
 
 from exo_hri_bench import native
+from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
 from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import INTS as _I
 from exo_hri_bench.native import pointer as _ptr
@@ -55,7 +56,9 @@ class _Plant(ctypes.Structure):
         ("seen", _D), ("seen_head", ctypes.c_int), ("queue", _D), ("queue_head", ctypes.c_int),
         ("excitation", ctypes.c_double * MAX_MUSCLES), ("desired_torque", ctypes.c_double * JOINTS),
         ("warm", ctypes.c_int * MAX_MUSCLES),
-        *[(name, _D) for name in ("targets", "omega", "omega_desired", "motion", "out_true", "out_truth", "out_v",
+        ("prev_target", ctypes.c_double * MOTORS), ("sample_dt", ctypes.c_double),
+        ("spanned_human", ctypes.c_int * MOTORS), ("spanned_exo", ctypes.c_int * MOTORS),
+        *[(name, _D) for name in ("targets", "omega", "omega_desired", "out_true", "out_truth", "out_v",
                                   "out_qvel", "out_pushing")],
         ("n_probes", ctypes.c_int), ("probe_src", _D * MAX_PROBES), ("probe_size", ctypes.c_int * MAX_PROBES),
         ("probe_out", _D * MAX_PROBES),
@@ -163,11 +166,12 @@ class CompiledPlant:
         p.seen, p.queue = _ptr(self._seen), _ptr(self._queue)
         # per-call inputs and outputs
         self.targets, self.omega, self.omega_desired = np.empty((n_max, MOTORS)), np.empty(n_max), np.empty(n_max)
-        self.motion = np.empty((n_max, JOINTS))
+        # the gait's motion (user.gait_motion): each target's change over the sensor period
+        p.sample_dt = exo.sensors.config.dt
+        p.spanned_human[:], p.spanned_exo[:] = HUMAN_SPANNED.tolist(), EXO_OF_SPANNED.tolist()
         self.out = {"true": np.empty((n_max, 12 if p.has_root else 8)), "truth": np.empty((n_max, MOTORS)),
                     "v": np.empty((n_max, MOTORS)), "qvel": np.empty((n_max, m.nv)), "pushing": np.empty(n_max)}
-        for name, arr in (("targets", self.targets), ("omega", self.omega), ("omega_desired", self.omega_desired),
-                          ("motion", self.motion)):
+        for name, arr in (("targets", self.targets), ("omega", self.omega), ("omega_desired", self.omega_desired)):
             setattr(p, name, _ptr(arr))
         for name, arr in self.out.items():
             setattr(p, "out_" + name, _ptr(arr))
@@ -178,10 +182,11 @@ class CompiledPlant:
             self.probe_out[name] = np.empty((n_max, src.size))
             p.probe_src[q], p.probe_size[q], p.probe_out[q] = _ptr(src), src.size, _ptr(self.probe_out[name])
 
-    def reset(self) -> None:
+    def reset(self, last_targets: np.ndarray) -> None:
         """Take the user's state right after :meth:`InteractingUser.reset` (which drew its pulse clock
-        from the episode's generator) and the solver's capacity."""
+        from the episode's generator), the solver's capacity and the joint targets in force."""
         u, p = self.user, self._p
+        p.prev_target[:] = [float(x) for x in last_targets]
         p.k, p.next_pulse, p.pulse_left, p.direction = u._k, u._next_pulse, u._pulse_left, u.direction
         self._seen[:] = u._seen[0]
         self._queue[:] = 0.0
@@ -222,12 +227,13 @@ class CompiledPlant:
     def physics_wall_s(self, value: float) -> None:
         self._p.physics_wall_s = float(value)
 
-    def run(self, targets: np.ndarray, omega: np.ndarray, omega_desired: float | None, motion: np.ndarray) -> dict:
-        """``len(omega)`` sensor periods; ``omega_desired`` ``None`` for the relaxed warm-up user."""
+    def run(self, targets: np.ndarray, omega: np.ndarray, omega_desired: float | None) -> dict:
+        """``len(omega)`` sensor periods with joint ``targets`` (n, 4) and the cadence ``omega`` the
+        user perceives; ``omega_desired`` ``None`` for the relaxed warm-up user."""
         n = len(omega)
         if n > self.n_max:
             raise ValueError(f"block of {n} samples exceeds the compiled plant's {self.n_max}")
-        self.targets[:n], self.omega[:n], self.motion[:n] = targets, omega, motion
+        self.targets[:n], self.omega[:n] = targets, omega
         if omega_desired is not None:
             self.omega_desired[:n] = omega_desired
         self._run(ctypes.byref(self._p), n, int(omega_desired is None))

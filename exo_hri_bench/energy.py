@@ -122,6 +122,10 @@ class DelayLine:
         self._buf.append(float(value))
         return self._buf[0]
 
+    def extend(self, values) -> None:
+        """Insert several samples, oldest first (as many :meth:`push` calls)."""
+        self._buf.extend(np.asarray(values, float).tolist())
+
     @property
     def delayed(self) -> float:
         return self._buf[0]
@@ -146,6 +150,11 @@ class StepDetector:
     def update(self, energy: float) -> float:
         """Push E(t); returns the jump E(t) − E(t − τ_E) (J)."""
         return float(energy) - self._line.push(energy)
+
+    def update_block(self, energies) -> float:
+        """Push E at several samples, oldest first; returns the jump after the last (J)."""
+        self._line.extend(energies)
+        return self.jump
 
     @property
     def jump(self) -> float:

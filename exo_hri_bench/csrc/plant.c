@@ -80,8 +80,12 @@ typedef struct {
   double excitation[EXO_MAX_MUSCLES];
   double desired_torque[EXO_JOINTS];
   int warm[EXO_MAX_MUSCLES];  /* active-set state per muscle: 0 free, -1 lower, +1 upper bound */
+  /* ---- the gait's motion as the user feels it (user.gait_motion): the targets' change over a
+   * sensor period, human joint spanned_human[k] moved by exo joint spanned_exo[k], ankles 0 */
+  double prev_target[EXO_MOTORS], sample_dt;
+  int spanned_human[EXO_MOTORS], spanned_exo[EXO_MOTORS];
   /* ---- per-call inputs (n_max rows, filled by Python) */
-  double *targets, *omega, *omega_desired, *motion;  /* n x 4, n, n, n x 6 */
+  double *targets, *omega, *omega_desired;  /* n x 4, n, n */
   /* ---- per-call outputs, one row per sample: the true sensor values (q, motor torque, IMU?), the
    * cuffs' torque on the exo joints, the exo joint velocities, the whole qvel, the user's push */
   double *out_true, *out_truth, *out_v, *out_qvel, *out_pushing;
@@ -309,7 +313,13 @@ int exo_plant_run(exo_plant* p, int n, int relaxed) {
   for (int i = 0; i < n; i++) {
     for (int j = 0; j < EXO_MOTORS; j++) p->ctrl[p->motors[j]] = p->targets[4 * i + j];
     double w = p->omega[i], wd = relaxed ? w : p->omega_desired[i];
-    const double* motion = p->motion + 6 * i;
+    const double* target = p->targets + 4 * i;
+    double motion[EXO_JOINTS] = {0.0};
+    for (int k = 0; k < EXO_MOTORS; k++) {
+      int e = p->spanned_exo[k];
+      motion[p->spanned_human[k]] = (target[e] - p->prev_target[e]) / p->sample_dt;
+    }
+    memcpy(p->prev_target, target, sizeof(p->prev_target));
     user_control(p, w, wd, motion);
     p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;
     /* the sample's instant: encoders, the drive's torque for the command in force, IMU tilt and rate */
