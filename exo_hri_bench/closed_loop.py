@@ -41,7 +41,7 @@ from exo_hri_bench.validation import ConfigError, require_nonnegative
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
 SENSOR_MODELS = ("realistic", "noise_free")
-#: Where the plant's inner loop (the user's steps and MuJoCo's) runs: ``compiled`` (C, _plant.c),
+#: Where the plant's inner loop (the user's steps and MuJoCo's) runs: ``compiled`` (C, csrc/plant.c),
 #: ``python`` (the reference), or ``auto`` (compiled when built). Both give the same numbers bit for bit.
 PLANTS = ("auto", "compiled", "python")
 #: Agent period (s): the paper's 10 Hz.

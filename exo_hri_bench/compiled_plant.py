@@ -1,4 +1,4 @@
-"""The plant's inner loop compiled (``_plant.c``): the simulated user and MuJoCo for one agent period
+"""The plant's inner loop compiled (``csrc/plant.c``): the simulated user and MuJoCo for one agent period
 per call, the same arithmetic as the Python reference (:class:`~exo_hri_bench.user.InteractingUser`
 driven by :meth:`~exo_hri_bench.interface.SimulatedExo.advance_block`), bit for bit.
 
@@ -25,7 +25,7 @@ _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int
 
 
 class _Plant(ctypes.Structure):
-    """Mirror of ``exo_plant`` in _plant.c (field for field; the size is checked at load)."""
+    """Mirror of ``exo_plant`` in csrc/plant.c (field for field; the size is checked at load)."""
 
     _fields_ = [
         ("mj_step", ctypes.c_void_p), ("muscle_gain", ctypes.c_void_p), ("fallback", _FALLBACK),

@@ -1,4 +1,6 @@
-"""The compiled plant loop (_plant.c) against its Python reference: whole episodes, bit for bit."""
+"""The compiled plant loop (csrc/plant.c) against its Python reference: whole episodes, bit for bit."""
+
+import os
 
 import numpy as np
 import pytest
@@ -9,9 +11,14 @@ from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.taskspec import load_task
 from exo_hri_bench.validation import ConfigError
 
+# Asked for on purpose (EXO_HRI_BENCH_PURE_PYTHON=1), the Python references run alone: skip. Otherwise a
+# missing build fails here rather than passing unnoticed.
+pytestmark = pytest.mark.skipif(os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"),
+                                reason="EXO_HRI_BENCH_PURE_PYTHON is set")
+
 
 def test_the_compiled_plant_is_built():
-    """The install builds it (setup.py); a missing compiler must not pass unnoticed here."""
+    """The install builds it (setup.py)."""
     assert compiled_plant.available(), compiled_plant.why_not_available()
 
 

@@ -1,6 +1,7 @@
 """iCPG dynamics (paper eq. 2 and 4)."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -155,6 +156,8 @@ def test_c_rollout_equals_the_python_reference_bit_for_bit():
 
     from exo_hri_bench import native
 
+    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
+        pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")
     assert native.available(), native.WHY_NOT
     fast, ref = ICPG(ICPGParams(dt=0.005)), ICPG(ICPGParams(dt=0.005))
     ref.use_native = False
