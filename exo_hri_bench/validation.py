@@ -104,6 +104,6 @@ def checked_action(action: Any, owner: str):
     a = np.asarray(action, dtype=np.float64).reshape(-1)
     if a.shape != (1,):
         raise ValueError(f"{owner}: action must have shape (1,) (got {np.shape(action)})")
-    if not np.all(np.isfinite(a)):
+    if not math.isfinite(a[0]):  # one number: math beats a numpy reduction 10 times a second
         raise ValueError(f"{owner}: action contains NaN or inf ({action!r})")
     return a
