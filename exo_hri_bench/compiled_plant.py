@@ -114,7 +114,6 @@ class CompiledPlant:
         p.muscle_gain = ctypes.cast(libmujoco.mju_muscleGain, ctypes.c_void_p).value
         p.fallback = _scipy_fallback
         p.m, p.d = m._address, d._address
-        self._keep = []  # numpy arrays whose memory the struct points at
         for name in ("qpos", "qvel", "ctrl", "qacc", "ten_length", "ten_velocity", "ten_J", "actuator_length",
                      "actuator_velocity", "actuator_moment"):
             setattr(p, name, _ptr(getattr(d, name)))
@@ -233,6 +232,8 @@ class CompiledPlant:
         n = len(omega)
         if n > self.n_max:
             raise ValueError(f"block of {n} samples exceeds the compiled plant's {self.n_max}")
+        if self.physics.data.ptr._address != self._p.d:  # C would write into freed memory
+            raise RuntimeError("the physics was rebuilt after this plant was made: make a new ClosedLoop")
         self.targets[:n], self.omega[:n] = targets, omega
         if omega_desired is not None:
             self.omega_desired[:n] = omega_desired

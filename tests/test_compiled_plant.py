@@ -62,3 +62,14 @@ def test_the_scipy_fallback_runs_from_c_and_agrees():
 def test_plant_choice_is_validated():
     with pytest.raises(ConfigError, match="plant"):
         LoopConfig(plant="fortran")
+
+
+def test_a_rebuilt_physics_is_refused_not_written_into():
+    """The C loop holds MjData's addresses; after a rebuild they are freed, so running must raise."""
+    spec = load_task("weak_muscle")
+    physics = make_physics(SceneConfig(user=spec.user.body))
+    loop = ClosedLoop(physics, spec.user, LoopConfig(plant="compiled", warmup_s=0.1), spec.reward_config())
+    loop.reset((1.6,), 0.5, np.random.default_rng(0))
+    physics.rebuild(SceneConfig(user=spec.user.body))
+    with pytest.raises(RuntimeError, match="rebuilt"):
+        loop.run_agent_period(0.0)
