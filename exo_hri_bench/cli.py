@@ -192,13 +192,15 @@ def _task_option(default: str):
 @_task_option("weak_muscle")
 @click.option("--episodes", type=click.IntRange(min=1), default=3, show_default=True)
 @click.option("--steps", type=click.IntRange(min=1), default=None, help="Agent steps per episode (default: all).")
+@click.option("--plant", type=click.Choice(["auto", "compiled", "python"]), default="auto", show_default=True,
+              help="Where the plant's inner loop runs (python: the reference, for comparison).")
 @_seed_option
 @_json_flag
-def bench_env_cmd(task, episodes, steps, seed, as_json) -> None:
+def bench_env_cmd(task, episodes, steps, plant, seed, as_json) -> None:
     """Cost of a physics task, everything included, against raw mj_step of the same model (one core)."""
     from exo_hri_bench.env_bench import bench_env
 
-    res = bench_env(task, episodes=episodes, seed=seed, steps=steps)
+    res = bench_env(task, episodes=episodes, seed=seed, steps=steps, plant=plant)
     if _printed_json(res, as_json):
         return
     click.echo(f"{task}: {res['realtime_factor']:.1f}x real time (env), {res['raw_physics_realtime_factor']:.1f}x "

@@ -28,14 +28,16 @@ def _pin_one_core() -> int | None:
         return None
 
 
-def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps: int | None = None) -> dict:
+def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps: int | None = None,
+              plant: str = "auto") -> dict:
     """Time ``episodes`` ACPG episodes of ``task`` (``steps`` agent steps each, default the whole
-    episode) and the raw physics of the same model."""
+    episode) and the raw physics of the same model; ``plant`` as :attr:`LoopConfig.plant`."""
     from baselines.acpg import ACPGAgent
+    from exo_hri_bench.closed_loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
 
     cpu = _pin_one_core()
-    env = IndegoEnv(task, split="test")
+    env = IndegoEnv(task, split="test", loop=LoopConfig(plant=plant))
     agent = ACPGAgent(env)
     n_steps = steps or env.max_episode_steps
     env_s, phys_s, replay_s, reset_s, sim_s = [], [], [], [], 0.0
@@ -66,6 +68,7 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     n_phys = max(1, round(sim_s / env.physics.model.opt.timestep))
     return {
         "task": task,
+        "plant": "compiled" if env.task.loop.plant is not None else "python",
         "episodes": episodes,
         "simulated_s_per_episode": sim_s,
         "realtime_factor": sim_s / env_med,

@@ -33,7 +33,13 @@ def test_bench_env_prints_the_contract_keys():
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     assert d["realtime_factor"] > 0 and d["ratio_to_raw_physics"] > 1.0  # the env does more than mj_step
-    assert d["simulated_s_per_episode"] == 2.0
+    from exo_hri_bench import native
+
+    assert d["simulated_s_per_episode"] == 2.0 and d["plant"] == ("compiled" if native.available() else "python")
+    ref = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "1", "--steps", "5",
+                                    "--plant", "python", "--json"])
+    assert ref.exit_code == 0, ref.output
+    assert json.loads(ref.output)["plant"] == "python" and json.loads(ref.output)["ratio_to_raw_physics"] > 1.0
 
 
 def test_leaderboard_cli_and_its_errors(tmp_path):
