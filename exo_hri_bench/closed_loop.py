@@ -13,6 +13,11 @@ Per sensor sample (200 Hz by default, one physics step of 5 ms):
 The controller touches the plant only through :class:`~exo_hri_bench.interface.ExoDevice`, so the
 same loop runs on a device. Ground truth (cuff torques, muscle states) is read only to score.
 
+Step 2 for a whole agent period — the user's steps, MuJoCo's steps, the samples — runs in one call to
+C (:mod:`exo_hri_bench.compiled_plant`) when the extension is built; ``LoopConfig(plant="python")``
+runs the Python reference (:meth:`SimulatedExo.advance_block` calling the user each step), which
+gives the same numbers bit for bit.
+
 A *warm-up* walk (the relaxed user at Ω, ``warmup_s``) precedes every episode, so t = 0 finds a
 steady gait; E and the energy baseline restart at 0 there.
 """
