@@ -112,7 +112,9 @@ class ClosedLoop:
         self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
         self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
         self.user = InteractingUser(physics, profile)
-        self.plant = None  # the compiled inner loop, when built and not declined
+        # the compiled inner loop, when built and not declined; it then holds the user's per-step
+        # state (pulse clock, delay queues, active sets), and ``self.user`` only its configuration
+        self.plant = None
         if config.plant != "python" and compiled_plant.available() and physics.indices.cuff_jac is not None:
             self.plant = compiled_plant.CompiledPlant(physics, self.exo, self.user, self.ticks_per_agent_step,
                                                       _PROBES)
