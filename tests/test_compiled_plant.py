@@ -22,11 +22,11 @@ def test_the_compiled_plant_is_built():
     assert compiled_plant.available(), compiled_plant.why_not_available()
 
 
-def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5):
+def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, sensor_rate_hz=200.0):
     spec = load_task(task)
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
-                      LoopConfig(plant=plant, warmup_s=0.5), spec.reward_config())
+                      LoopConfig(plant=plant, warmup_s=0.5, sensor_rate_hz=sensor_rate_hz), spec.reward_config())
     assert (loop.plant is not None) == (plant == "compiled")
     if max_rounds is not None:
         loop.user._solver.max_rounds = max_rounds
@@ -49,6 +49,14 @@ def test_compiled_and_python_plants_give_identical_episodes(task):
     if task == "fatigue":  # C integrated MuscleFatigue's own state
         np.testing.assert_array_equal(ref.user.fatigue.active, fast.user.fatigue.active)
         assert fast.user.fatigue.capacity.min() < 1.0
+
+
+def test_two_physics_steps_per_sensor_sample_agree_too():
+    """At 100 Hz sensors the loop takes two 5 ms physics steps per sample (the user acts at each)."""
+    ref, fast = (_episode("strong_muscle", plant, sensor_rate_hz=100.0) for plant in ("python", "compiled"))
+    assert fast.exo.steps_per_sample == 2
+    for name, values in ref.record().items():
+        np.testing.assert_array_equal(values, fast.record()[name], err_msg=name)
 
 
 def test_the_scipy_fallback_runs_from_c_and_agrees():

@@ -321,7 +321,6 @@ int exo_plant_run(exo_plant* p, int n, int relaxed) {
     }
     memcpy(p->prev_target, target, sizeof(p->prev_target));
     user_control(p, w, wd, motion);
-    p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;
     /* the sample's instant: encoders, the drive's torque for the command in force, IMU tilt and rate */
     double* row = p->out_true + (size_t)i * width;
     for (int j = 0; j < EXO_MOTORS; j++) {
@@ -350,6 +349,7 @@ int exo_plant_run(exo_plant* p, int n, int relaxed) {
       user_control(p, w, wd, motion);
       step(p);
     }
+    p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;  /* after the sample's last user step */
   }
   return 0;
 }
