@@ -78,14 +78,19 @@ class IndegoEnv(gym.Env):
 
     **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``
     (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.closed_loop.LoopConfig`: sensors,
-    energy source ``"estimator"``/``"ground_truth"``), ``reward`` (:class:`RewardConfig`),
+    energy source ``"estimator"``/``"ground_truth"``, ``plant`` ``"auto"``/``"compiled"``/``"python"``
+    — where the inner loop runs, the same numbers either way), ``reward`` (:class:`RewardConfig`),
     ``e_eff_max_j``, ``gain_max``, ``user_index`` (a held-out cohort user), ``render_mode``
     (``"rgb_array"``), ``camera`` (``"side"``/``"front"``).
 
     **Pickling.** A pickled env carries its arguments and generator state, not the simulator state:
     the copy must be reset before stepping.
 
-    **Version history.** v0: initial release.
+    **Cost.** One step is 100 ms of simulation: ≈ 1.6–1.9 ms wall on this project's machine
+    (``exo-hri-bench bench env``; ≈ 1.9× the episode's own ``mj_step`` time), with the compiled loop.
+
+    **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
+    in the last bits (≤ 4e−14 relative in the leaderboard's metrics).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
