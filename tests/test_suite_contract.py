@@ -168,3 +168,16 @@ def test_held_out_users_by_index_and_bad_indices():
         env.reset(seed=0, options={"user_index": 8})
     with pytest.raises(ConfigError, match="split='test'"):
         gym.make("ExoHRI/Indego-Cohort-v0").unwrapped.reset(seed=0, options={"user_index": 0})
+
+
+def test_dm_control_env_refuses_bad_actions_before_anything_changes():
+    env = suite.load("indego", "weak_muscle", task_kwargs={"random": 0})
+    env.reset()
+    t0 = env.task.loop.time_s
+    with pytest.raises(ValueError, match="NaN"):
+        env.step([np.nan])
+    with pytest.raises(ValueError, match="shape"):
+        env.step([0.1, 0.2])
+    assert env.task.loop.time_s == t0  # no period ran
+    env.step([5.0])  # clipped to the box, not refused
+    assert env.task.e_eff == pytest.approx(env.task.effective_energy(1.0))

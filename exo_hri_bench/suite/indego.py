@@ -29,7 +29,7 @@ from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.taskspec import SPLITS, TaskSpec, load_task
-from exo_hri_bench.validation import ConfigError, require_action_scales
+from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales
 
 ACTION_MODES = ("energy", "gain")
 OBSERVATION_MODES = ("paper", "extended")
@@ -125,12 +125,8 @@ class IndegoTask(base.Task):
         return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)])
 
     def before_step(self, action, physics: Physics) -> None:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,):
-            raise ValueError(f"action must have shape (1,) (got {np.shape(action)})")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or inf ({action!r}): E_eff would be undefined")
-        self.e_eff = self.effective_energy(float(np.clip(a[0], -1.0, 1.0)))
+        a = float(checked_action(action, "indego task")[0])  # E_eff would be undefined otherwise
+        self.e_eff = self.effective_energy(min(max(a, -1.0), 1.0))
 
     def advance(self, physics: Physics) -> None:
         """One agent period of the device loop with the E_eff of :meth:`before_step`."""
