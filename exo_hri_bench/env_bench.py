@@ -85,6 +85,63 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     }
 
 
+def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "auto") -> dict:
+    """Where an agent period goes: one ACPG episode of ``task`` with a wall clock around each main call
+    of the env step (µs per agent period, averaged over the episode's 300 or more periods).
+    ``mj_step`` is timed where it is made; ``plant_besides_mj_step`` is the rest of the plant loop (the
+    user, the samples); ``other_in_loop`` the device loop's own bookkeeping (energies, jump detector,
+    scoring record, checks); ``env_wrapper`` what the Gymnasium/dm_control step adds around the loop
+    and the task's hooks."""
+    from baselines.acpg import ACPGAgent
+    from exo_hri_bench.closed_loop import LoopConfig
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    cpu = _pin_one_core()
+    env = IndegoEnv(task, split="test", loop=LoopConfig(plant=plant))
+    agent = ACPGAgent(env)
+    obs, info = env.reset(seed=seed)
+    loop, spent = env.task.loop, {}
+
+    def clocked(obj, name, label):
+        inner = getattr(obj, name)
+
+        def call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.perf_counter() - t0
+        setattr(obj, name, call)
+
+    targets = [(loop, "_period", "device_loop"), (loop.estimator, "update_block", "estimator"),
+               (loop.exo, "read_block", "sensor_noise"), (loop.cpg, "rollout", "icpg_rollout"),
+               (loop.cpg, "joint_references", "fourier_references"),
+               *[(env.task, hook, "task_hooks") for hook in ("before_step", "after_step", "get_observation",
+                                                              "get_reward")]]
+    targets.append((loop.plant, "run", "plant") if loop.plant is not None else (loop.exo, "advance_block", "plant"))
+    for obj, name, label in targets:
+        clocked(obj, name, label)
+    loop.time_physics(True)
+    n = 0
+    t0 = time.perf_counter()
+    while True:
+        obs, _, _, truncated, info = env.step(agent.act(obs, info))
+        n += 1
+        if truncated:
+            break
+    total = time.perf_counter() - t0
+    us = {k: 1e6 * v / n for k, v in spent.items()}
+    mj = 1e6 * loop.physics_wall_s / n
+    parts = {"mj_step": mj, "plant_besides_mj_step": us["plant"] - mj}
+    inner = ("estimator", "fourier_references", "sensor_noise", "icpg_rollout")
+    parts.update({k: us[k] for k in inner})
+    parts["other_in_loop"] = us["device_loop"] - us["plant"] - sum(us[k] for k in inner)
+    parts["task_hooks"] = us["task_hooks"]
+    parts["env_wrapper"] = 1e6 * total / n - us["device_loop"] - us["task_hooks"]
+    return {"task": task, "plant": "compiled" if loop.plant is not None else "python", "agent_periods": n,
+            "us_per_period": 1e6 * total / n, "parts_us": parts, "pinned_cpu": cpu}
+
+
 def behaviour_without_learning(task: str, episodes: int = 10, seed: int = 0) -> dict:
     """The ACPG (E_eff = E, no learning) on the test split of ``task``: per episode, time to band,
     overshoot and band exits per segment, and the estimated vs true energy at the end."""

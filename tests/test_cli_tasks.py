@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import pytest
 from click.testing import CliRunner
 
 from exo_hri_bench.cli import main
@@ -40,6 +41,18 @@ def test_bench_env_prints_the_contract_keys():
                                     "--plant", "python", "--json"])
     assert ref.exit_code == 0, ref.output
     assert json.loads(ref.output)["plant"] == "python" and json.loads(ref.output)["ratio_to_raw_physics"] > 1.0
+
+
+def test_bench_env_breakdown_accounts_for_the_period():
+    """Every clocked part is non-negative (no call is counted twice or outside the period) and they
+    add up to the period."""
+    res = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--breakdown", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    parts = d["parts_us"]
+    assert d["agent_periods"] == 300 and parts["mj_step"] > 0
+    assert all(v >= 0 for v in parts.values()), parts
+    assert sum(parts.values()) == pytest.approx(d["us_per_period"], rel=1e-9)
 
 
 def test_leaderboard_cli_and_its_errors(tmp_path):
