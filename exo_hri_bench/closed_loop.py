@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from exo_hri_bench import compiled_plant, metrics
+from exo_hri_bench import metrics, native
+from exo_hri_bench.compiled_plant import CompiledPlant
 from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.dynamics import ExoDynamics
 from exo_hri_bench.energy import StepDetector, continue_energy
@@ -82,8 +83,8 @@ class LoopConfig:
         require_nonnegative(self, "warmup_s")
         if self.plant not in PLANTS:
             raise ConfigError(f"LoopConfig.plant must be one of {PLANTS} (got {self.plant!r})")
-        if self.plant == "compiled" and not compiled_plant.available():
-            raise ConfigError(f"LoopConfig.plant='compiled' but {compiled_plant.why_not_available()}")
+        if self.plant == "compiled" and not native.available():
+            raise ConfigError(f"LoopConfig.plant='compiled' but {native.WHY_NOT}")
         if not isinstance(self.icpg, ICPGParams):
             raise ConfigError("LoopConfig.icpg must be an ICPGParams")
 
@@ -114,10 +115,12 @@ class ClosedLoop:
         self.user = InteractingUser(physics, profile)
         # the compiled inner loop, when built and not declined; it then holds the user's per-step
         # state (pulse clock, delay queues, active sets), and ``self.user`` only its configuration
+        # ("auto" falls back to Python where the C loop cannot run: no build, or a dense-Jacobian MuJoCo;
+        # "compiled" asked for explicitly raises there instead)
         self.plant = None
-        if config.plant != "python" and compiled_plant.available() and physics.indices.cuff_jac is not None:
-            self.plant = compiled_plant.CompiledPlant(physics, self.exo, self.user, self.ticks_per_agent_step,
-                                                      _PROBES)
+        if config.plant == "compiled" or (config.plant == "auto" and native.available()
+                                          and physics.indices.cuff_jac is not None):
+            self.plant = CompiledPlant(physics, self.exo, self.user, self.ticks_per_agent_step, _PROBES)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
         idx = physics.indices
@@ -262,7 +265,7 @@ class ClosedLoop:
     def time_physics(self, on: bool) -> None:
         """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""
         if self.plant is not None:
-            self.plant.timed, self.plant.physics_wall_s = on, 0.0
+            self.plant.time_physics(on)
         self.exo.physics_wall_s = 0.0 if on else None
 
     @property

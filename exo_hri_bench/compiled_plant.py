@@ -58,21 +58,11 @@ class _Plant(ctypes.Structure):
         ("warm", ctypes.c_int * MAX_MUSCLES),
         ("prev_target", ctypes.c_double * MOTORS), ("sample_dt", ctypes.c_double),
         ("spanned_human", ctypes.c_int * MOTORS), ("spanned_exo", ctypes.c_int * MOTORS),
-        *[(name, _D) for name in ("targets", "omega", "omega_desired", "out_true", "out_truth", "out_v",
-                                  "out_qvel", "out_pushing")],
+        *[(name, _D) for name in ("targets", "omega", "out_true", "out_truth", "out_v", "out_qvel", "out_pushing")],
         ("n_probes", ctypes.c_int), ("probe_src", _D * MAX_PROBES), ("probe_size", ctypes.c_int * MAX_PROBES),
         ("probe_out", _D * MAX_PROBES),
         ("timed", ctypes.c_int), ("physics_wall_s", ctypes.c_double), ("fallbacks", ctypes.c_long),
     ]
-
-
-def available() -> bool:
-    """Whether the compiled plant loop was built and loads."""
-    return native.available()
-
-
-def why_not_available() -> str | None:
-    return native.WHY_NOT
 
 
 @_FALLBACK
@@ -99,7 +89,8 @@ class CompiledPlant:
             raise RuntimeError(f"exo_hri_bench._native is stale: struct of {lib.exo_plant_sizeof()} bytes, Python "
                                f"expects {ctypes.sizeof(_Plant)}; reinstall (pip install -e .)")
         self._run = lib.exo_plant_run
-        self._run.argtypes, self._run.restype = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int], ctypes.c_int
+        self._run.argtypes = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int, ctypes.c_double]
+        self._run.restype = ctypes.c_int
         m, d = physics.model.ptr, physics.data.ptr
         idx = physics.indices
         if idx.cuff_jac is None:
@@ -164,14 +155,13 @@ class CompiledPlant:
         self._queue = np.empty((user._neural + 1, n_mus))
         p.seen, p.queue = _ptr(self._seen), _ptr(self._queue)
         # per-call inputs and outputs
-        self.targets, self.omega, self.omega_desired = np.empty((n_max, MOTORS)), np.empty(n_max), np.empty(n_max)
+        self.targets, self.omega = np.empty((n_max, MOTORS)), np.empty(n_max)
         # the gait's motion (user.gait_motion): each target's change over the sensor period
         p.sample_dt = exo.sensors.config.dt
         p.spanned_human[:], p.spanned_exo[:] = HUMAN_SPANNED.tolist(), EXO_OF_SPANNED.tolist()
         self.out = {"true": np.empty((n_max, 12 if p.has_root else 8)), "truth": np.empty((n_max, MOTORS)),
                     "v": np.empty((n_max, MOTORS)), "qvel": np.empty((n_max, m.nv)), "pushing": np.empty(n_max)}
-        for name, arr in (("targets", self.targets), ("omega", self.omega), ("omega_desired", self.omega_desired)):
-            setattr(p, name, _ptr(arr))
+        p.targets, p.omega = _ptr(self.targets), _ptr(self.omega)
         for name, arr in self.out.items():
             setattr(p, "out_" + name, _ptr(arr))
         self.probe_out = {}
@@ -210,21 +200,14 @@ class CompiledPlant:
         """How many solves the active set could not finish (scipy solved them)."""
         return int(self._p.fallbacks)
 
-    @property
-    def timed(self) -> bool:
-        return bool(self._p.timed)
-
-    @timed.setter
-    def timed(self, on: bool) -> None:
-        self._p.timed = int(on)
+    def time_physics(self, on: bool) -> None:
+        """Start (from 0) or stop accumulating the wall time inside ``mj_step`` (``bench env``)."""
+        self._p.timed, self._p.physics_wall_s = int(on), 0.0
 
     @property
     def physics_wall_s(self) -> float:
+        """Wall time inside ``mj_step`` since :meth:`time_physics` started it (s)."""
         return float(self._p.physics_wall_s)
-
-    @physics_wall_s.setter
-    def physics_wall_s(self, value: float) -> None:
-        self._p.physics_wall_s = float(value)
 
     def run(self, targets: np.ndarray, omega: np.ndarray, omega_desired: float | None) -> dict:
         """``len(omega)`` sensor periods with joint ``targets`` (n, 4) and the cadence ``omega`` the
@@ -235,8 +218,7 @@ class CompiledPlant:
         if self.physics.data.ptr._address != self._p.d:  # C would write into freed memory
             raise RuntimeError("the physics was rebuilt after this plant was made: make a new ClosedLoop")
         self.targets[:n], self.omega[:n] = targets, omega
-        if omega_desired is not None:
-            self.omega_desired[:n] = omega_desired
-        self._run(ctypes.byref(self._p), n, int(omega_desired is None))
+        relaxed = omega_desired is None
+        self._run(ctypes.byref(self._p), n, int(relaxed), 0.0 if relaxed else float(omega_desired))
         return {name: arr[:n] for name, arr in self.out.items()} | {
             "probes": {name: arr[:n] for name, arr in self.probe_out.items()}}

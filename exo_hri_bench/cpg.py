@@ -258,14 +258,14 @@ class ICPG:
                                   np.array([o for _, _, o in self._pairs], float))
             self._native_out = None
             self._native_for = p
-        if self._native_out is None or len(self._native_out[0]) < n:  # buffers (and their pointers) kept
+        if self._native_out is None or len(self._native_out[0][1]) < n:  # buffers (and their pointers) kept
             cap = max(n, 32)
             out = (np.empty(5 + len(JOINTS)), np.empty(cap), np.empty(cap), np.empty(cap), np.empty((cap, len(JOINTS))))
             pi, pj, po = self._native_pairs
             ptr = native.pointer
             args = (ptr(self._native_p), len(po), ptr(pi, native.INTS), ptr(pj, native.INTS), ptr(po), ptr(out[0]))
-            self._native_out = (out[1], out, args, tuple(ptr(a) for a in out[1:]))
-        _, (buf, w, wdd, r, phase), args, outs = self._native_out
+            self._native_out = (out, args, tuple(ptr(a) for a in out[1:]))
+        (buf, w, wdd, r, phase), args, outs = self._native_out
         s = self.state
         buf[:5] = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
         buf[5:] = s.phase

@@ -188,13 +188,13 @@ class InverseDynamicsEstimator:
         pin = self._pin
         if not hasattr(pin, "rneaInParallel"):
             return np.array([pin.rnea(self._model, self._data, *row) for row in zip(q, v, a, strict=True)])
-        pools = self.__dict__.setdefault("_rnea_out", {})
+        if "_pool" not in self.__dict__:  # one model copy for the one thread, and an output per block length
+            self._pool, self._rnea_out = pin.ModelPool(self._model, 1), {}
         n = len(q)
-        if n not in pools:
-            pools[n] = (self.__dict__.setdefault("_pool", pin.ModelPool(self._model, 1)),
-                        np.zeros((self._model.nv, n), order="F"))
-        pool, out = pools[n]
-        pin.rneaInParallel(1, pool, q.T, v.T, a.T, out)
+        if n not in self._rnea_out:
+            self._rnea_out[n] = np.zeros((self._model.nv, n), order="F")
+        out = self._rnea_out[n]
+        pin.rneaInParallel(1, self._pool, q.T, v.T, a.T, out)
         return out.T
 
     @property

@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from exo_hri_bench import compiled_plant
+from exo_hri_bench import native
 from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
 from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.taskspec import load_task
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.skipif(os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") 
 
 def test_the_compiled_plant_is_built():
     """The install builds it (setup.py)."""
-    assert compiled_plant.available(), compiled_plant.why_not_available()
+    assert native.available(), native.WHY_NOT
 
 
 def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, sensor_rate_hz=200.0):

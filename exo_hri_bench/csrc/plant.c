@@ -85,7 +85,7 @@ typedef struct {
   double prev_target[EXO_MOTORS], sample_dt;
   int spanned_human[EXO_MOTORS], spanned_exo[EXO_MOTORS];
   /* ---- per-call inputs (n_max rows, filled by Python) */
-  double *targets, *omega, *omega_desired;  /* n x 4, n, n */
+  double *targets, *omega;  /* n x 4, n */
   /* ---- per-call outputs, one row per sample: the true sensor values (q, motor torque, IMU?), the
    * cuffs' torque on the exo joints, the exo joint velocities, the whole qvel, the user's push */
   double *out_true, *out_truth, *out_v, *out_qvel, *out_pushing;
@@ -93,7 +93,7 @@ typedef struct {
   double* probe_src[EXO_MAX_PROBES];
   int probe_size[EXO_MAX_PROBES];
   double* probe_out[EXO_MAX_PROBES];
-  /* ---- mj_step timing for `bench env` */
+  /* ---- mj_step timing for `bench env` (timed: accumulate physics_wall_s) */
   int timed;
   double physics_wall_s;
   long fallbacks;
@@ -306,13 +306,13 @@ static double servo(const exo_plant* p, int j, double q, double v, double ctrl) 
   return fmin(fmax(tau, p->servo_limit[j][0]), p->servo_limit[j][1]);
 }
 
-/* SimulatedExo.advance_block + finish_block with the user in the plant: n sensor periods. relaxed:
- * the warm-up user, who wants the cadence they get (omega_desired is not read). */
-int exo_plant_run(exo_plant* p, int n, int relaxed) {
+/* SimulatedExo.advance_block + finish_block with the user in the plant: n sensor periods toward the
+ * desired cadence omega_desired; relaxed: the warm-up user, who wants the cadence they get. */
+int exo_plant_run(exo_plant* p, int n, int relaxed, double omega_desired) {
   int width = p->has_root ? 12 : 8;
   for (int i = 0; i < n; i++) {
     for (int j = 0; j < EXO_MOTORS; j++) p->ctrl[p->motors[j]] = p->targets[4 * i + j];
-    double w = p->omega[i], wd = relaxed ? w : p->omega_desired[i];
+    double w = p->omega[i], wd = relaxed ? w : omega_desired;
     const double* target = p->targets + 4 * i;
     double motion[EXO_JOINTS] = {0.0};
     for (int k = 0; k < EXO_MOTORS; k++) {
