@@ -14,6 +14,7 @@ import importlib.util
 import os
 
 import mujoco
+import numpy as np
 
 DOUBLES, INTS = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
@@ -55,8 +56,6 @@ def libmujoco() -> ctypes.CDLL:
 
 def pointer(a, kind=DOUBLES):
     """A ctypes pointer to a contiguous float64 (``D``) or int32 (``I``) numpy array."""
-    import numpy as np
-
     want = np.float64 if kind is DOUBLES else np.int32
     if not (a.flags.c_contiguous and a.dtype == want):
         raise TypeError(f"native code needs a contiguous {want.__name__} array, got {a.dtype} "
