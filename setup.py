@@ -10,6 +10,6 @@ from setuptools import Extension, setup
 
 # no fused multiply-add: the C loop must round exactly as its Python reference does
 flags = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
-setup(ext_modules=[Extension("exo_hri_bench._native", ["exo_hri_bench/csrc/plant.c", "exo_hri_bench/csrc/icpg.c"],
-                             extra_compile_args=flags,
+setup(ext_modules=[Extension("exo_hri_bench._native", [f"exo_hri_bench/csrc/{name}.c" for name in ("plant", "icpg")],
+                             depends=["exo_hri_bench/csrc/numpy_sum.h"], extra_compile_args=flags,
                              libraries=[] if sys.platform == "win32" else ["m"], optional=True)])

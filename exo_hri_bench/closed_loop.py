@@ -93,6 +93,13 @@ class LoopConfig:
         return make(rate_hz=self.sensor_rate_hz)
 
 
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A contiguous ascending index as a slice (a view, and a cheaper copy); any other as it is."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
 class PhysicsDiverged(RuntimeError):
     """The simulation produced a MuJoCo warning or a non-finite state."""
 
@@ -124,9 +131,10 @@ class ClosedLoop:
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
         idx = physics.indices
-        self._human_dof, self._muscle_act, self._exo_qpos = idx.human_dof, idx.muscle_act, idx.exo_qpos
+        self._human_dof, self._muscle_act = _as_slice(idx.human_dof), idx.muscle_act
         self._leg_length = profile.body.hip_height_m
         self._m, self._d = physics.model.ptr, physics.data.ptr
+        self._belt_ctrl = (self._d.ctrl, idx.belt) if idx.belt >= 0 else None  # a live view, as set_belt_speed
         self._warnings = self._d.warning.number  # a live view of MuJoCo's warning counters
 
     # ------------------------------------------------------------------------------- episode
@@ -171,6 +179,7 @@ class ClosedLoop:
         self.tau_est = np.zeros(4)
         self._omega0 = self.cpg.state.omega
         self._rec = {k: np.zeros((self.n_ticks, w)) for k, w in RECORD_CHANNELS.items()}
+        self._rec["t"][:, 0] = (np.arange(self.n_ticks) + 1) * self.dt  # the time after each tick
 
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""
@@ -205,9 +214,11 @@ class ClosedLoop:
             n = min(n, self.n_ticks - self.tick)
         cpg, user, d = self.cpg, self.user, self._d
         s = cpg.state
-        self.physics.set_belt_speed(walking_speed(self._leg_length, s.omega, s.rho))
-        roll = cpg.rollout(e_eff, n)
-        q_ref = fourier_to_exo_targets(cpg.joint_references(roll["phase"], roll["rho"]))
+        if self._belt_ctrl is not None:  # physics.set_belt_speed, without the accessor's lookups
+            ctrl, belt = self._belt_ctrl
+            ctrl[belt] = -walking_speed(self._leg_length, s.omega, s.rho)
+        roll = cpg.rollout(e_eff, n, references=True)
+        q_ref = fourier_to_exo_targets(roll["references"])
         omega = roll["omega"]
         warnings_before = int(self._warnings.sum())
         if self.plant is not None:  # the same steps in C, the gait's motion included
@@ -237,9 +248,9 @@ class ClosedLoop:
         t, values = self.exo.read_block()
         tau_est, _, energy = self.estimator.update_block(t, values)
         tau_true, v_true = self.exo.ground_truth_block()
-        p_true = np.sum(tau_true * v_true, axis=1)
+        p_true = np.add.reduce(tau_true * v_true, axis=1)  # np.sum's reduction, without its wrappers
         e_true = continue_energy(p_true, self._p_true_last, self._e_true_raw, self.dt)
-        e_est = energy.sum(axis=1)
+        e_est = np.add.reduce(energy, axis=1)
         self._p_true_last = p_true[-1]
         self._e_est_raw, self._e_true_raw = float(e_est[-1]), float(e_true[-1])
         if self._rec is None:
@@ -249,12 +260,13 @@ class ClosedLoop:
         self._jump.update_block(used)
         self.energy, self.energy_true, self.tau_est = float(e_est[-1]), float(e_true[-1]), tau_est[-1]
         k, r, hd = slice(self.tick, self.tick + n), self._rec, self._human_dof
-        r["t"][k, 0] = (np.arange(self.tick, self.tick + n) + 1) * self.dt
         r["omega"][k, 0], r["omega_desired"][k, 0] = omega, omega_d
         r["rho"][k, 0], r["omega_ddot"][k, 0] = roll["rho"], roll["omega_ddot"]
         r["energy"][k, 0], r["energy_true"][k, 0], r["e_eff"][k, 0] = e_est, e_true, e_eff
         r["user_pushing"][k, 0] = pushing
         exo = self.exo
+        # (the fancy index lays the copy out column by column, so this sum runs sequentially per row:
+        # keep the expression, or the record changes in the last bits)
         r["activation_sq"][k, 0] = np.sum(exo.probe_block("act")[:, self._muscle_act] ** 2, axis=1)
         r["human_power"][k] = exo.probe_block("qfrc_actuator")[:, hd] * exo.probe_block("qvel")[:, hd]
         r["exo_q"][k] = exo.true_joint_angles_block()

@@ -237,15 +237,21 @@ class ICPG:
         """Advance one integration step ``dt`` with effective energy ``e_eff`` (J)."""
         self.rollout(e_eff, 1)
 
-    def rollout(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
+    def rollout(self, e_eff: float, n: int, references: bool = False) -> dict[str, np.ndarray]:
         """Hold ``e_eff`` (J) for ``n`` steps; returns the state after each step as arrays:
-        ``omega``, ``omega_ddot``, ``rho`` (n,) and ``phase`` (n, 4)."""
+        ``omega``, ``omega_ddot``, ``rho`` (n,) and ``phase`` (n, 4), and with ``references`` also
+        ``references`` (n, 4), :meth:`joint_references` of each step's phase and amplitude."""
         if not math.isfinite(e_eff):
             raise ValueError(f"ICPG.step: E_eff must be finite (got {e_eff!r})")
-        return self._rollout_native(e_eff, n) if self.use_native else self._rollout_python(e_eff, n)
+        if self.use_native:
+            return self._rollout_native(e_eff, n, references)
+        out = self._rollout_python(e_eff, n)
+        if references:
+            out["references"] = self.joint_references(out["phase"], out["rho"])
+        return out
 
-    def _rollout_native(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
-        """:meth:`_rollout_python` in C (csrc/icpg.c)."""
+    def _rollout_native(self, e_eff: float, n: int, references: bool = False) -> dict[str, np.ndarray]:
+        """:meth:`_rollout_python` (and :meth:`joint_references`) in C (csrc/icpg.c)."""
         p = self.params
         if self._native_for is not p:  # the parameter vector, in the order of icpg.c's enum
             self._native_p = np.array([p.dt, p.omega_ss, p.amplitude_ss, p.gamma_omega, p.gamma_rho, p.psi_omega,
@@ -264,15 +270,22 @@ class ICPG:
             pi, pj, po = self._native_pairs
             ptr = native.pointer
             args = (ptr(self._native_p), len(po), ptr(pi, native.INTS), ptr(pj, native.INTS), ptr(po), ptr(out[0]))
-            self._native_out = (out, args, tuple(ptr(a) for a in out[1:]))
-        (buf, w, wdd, r, phase), args, outs = self._native_out
+            refs = np.empty((cap, len(JOINTS)))  # eq. (4) of the rolled-out phases, and its inputs
+            fourier = (len(JOINTS), self._a.shape[1], ptr(out[4]), ptr(out[3]), ptr(self._a), ptr(self._b),
+                       ptr(self._xi), ptr(refs))
+            self._native_out = (out, args, tuple(ptr(a) for a in out[1:]), refs, fourier)
+        (buf, w, wdd, r, phase), args, outs, refs, fourier = self._native_out
         s = self.state
         buf[:5] = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
         buf[5:] = s.phase
         native.LIB.exo_icpg_rollout(*args, e_eff, n, *outs)
         s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot = buf[:5].tolist()
         s.phase = buf[5:].copy()
-        return {"omega": w[:n].copy(), "omega_ddot": wdd[:n].copy(), "rho": r[:n].copy(), "phase": phase[:n].copy()}
+        out = {"omega": w[:n].copy(), "omega_ddot": wdd[:n].copy(), "rho": r[:n].copy(), "phase": phase[:n].copy()}
+        if references:
+            native.LIB.exo_fourier_references(n, *fourier)
+            out["references"] = refs[:n].copy()
+        return out
 
     def _rollout_python(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
         """The reference rollout. Scalar float arithmetic: on 4 phases, Python floats beat numpy's

@@ -39,13 +39,12 @@ def continue_energy(power: np.ndarray, last_power: np.ndarray, energy: np.ndarra
     samples one by one, so a block and a stream agree bit for bit."""
     power = np.asarray(power, float)
     n = len(power)
-    both = np.empty((n + 1,) + power.shape[1:])  # [last_power, power...]: p_{k-1} and p_k side by side
-    both[0], both[1:] = last_power, power
-    dt = np.asarray(dt, float)
-    half = 0.5 * (dt[:, None] if dt.ndim == 1 and power.ndim == 2 else dt)
-    out = np.empty_like(both)  # [energy, increments...] summed in place from the start
+    out = np.empty((n + 1,) + power.shape[1:])  # [energy, increments...] summed in place from the start
     out[0] = energy
-    np.multiply(both[1:] + both[:-1], half, out=out[1:])
+    np.add(power[:1], last_power, out=out[1:2])  # p_k + p_{k-1}
+    np.add(power[1:], power[:-1], out=out[2:])
+    half = 0.5 * np.asarray(dt, float) if not isinstance(dt, float) else 0.5 * dt
+    out[1:] *= half[:, None] if isinstance(half, np.ndarray) and half.ndim == 1 and power.ndim == 2 else half
     return np.cumsum(out, axis=0, out=out)[1:]
 
 

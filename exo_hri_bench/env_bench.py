@@ -115,7 +115,7 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
 
     targets = [(loop, "_period", "device_loop"), (loop.estimator, "update_block", "estimator"),
                (loop.exo, "read_block", "sensor_noise"), (loop.cpg, "rollout", "icpg_rollout"),
-               (loop.cpg, "joint_references", "fourier_references"),
+
                *[(env.task, hook, "task_hooks") for hook in ("before_step", "after_step", "get_observation",
                                                               "get_reward")]]
     targets.append((loop.plant, "run", "plant") if loop.plant is not None else (loop.exo, "advance_block", "plant"))
@@ -133,7 +133,7 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
     us = {k: 1e6 * v / n for k, v in spent.items()}
     mj = 1e6 * loop.physics_wall_s / n
     parts = {"mj_step": mj, "plant_besides_mj_step": us["plant"] - mj}
-    inner = ("estimator", "fourier_references", "sensor_noise", "icpg_rollout")
+    inner = ("estimator", "sensor_noise", "icpg_rollout")
     parts.update({k: us[k] for k in inner})
     parts["other_in_loop"] = us["device_loop"] - us["plant"] - sum(us[k] for k in inner)
     parts["task_hooks"] = us["task_hooks"]

@@ -1,5 +1,6 @@
-"""The compiled parts of the device loop (``csrc/``: the plant loop and the iCPG rollout), loaded
-with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
+"""The compiled parts of the device loop (``csrc/``: the plant loop, the iCPG rollout and its joint
+references), loaded with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds
+at install.
 
 Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
 C versions only make them cheaper. :func:`available` says whether the library was built and loads.
@@ -34,6 +35,8 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_icpg_rollout.restype = None
     lib.exo_icpg_rollout.argtypes = [DOUBLES, ctypes.c_int, INTS, INTS, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_int,
                                      DOUBLES, DOUBLES, DOUBLES, DOUBLES]
+    lib.exo_fourier_references.restype = None
+    lib.exo_fourier_references.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, *[DOUBLES] * 6]
     return lib, None
 
 

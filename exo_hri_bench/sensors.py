@@ -103,6 +103,8 @@ class SensorModel:
         c = config
         self._sigma = np.array([c.encoder_noise_rad] * 4 + [c.torque_noise_nm] * 4
                                + [c.tilt_noise_rad, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.accel_noise_m_s2])
+        self._noisy = [bool(self._sigma[:w].any()) for w in range(len(self._sigma) + 1)]  # per row width
+        self._step = c.encoder_step_rad
 
     def sample(self, t: float, q: np.ndarray, motor_torque: np.ndarray, base: np.ndarray | None = None
                ) -> SensorSample:
@@ -116,10 +118,17 @@ class SensorModel:
         the layout of :attr:`SensorSample.values`. One draw of (n, width) normals per call, so a block
         of samples and the same samples one by one see the same noise."""
         c, n, width = self.config, true_values.shape[0], true_values.shape[1]
-        sigma = self._sigma[:width]
-        out = true_values + sigma * self.rng.standard_normal((n, width)) if sigma.any() else true_values.copy()
+        if self._noisy[width]:  # true + sigma·z, in place on the draw (the same operations, fewer copies)
+            out = self.rng.standard_normal((n, width))
+            out *= self._sigma[:width]
+            out += true_values
+        else:
+            out = true_values.copy()
         if c.torque_gain_error:
             out[:, 4:8] += c.torque_gain_error * true_values[:, 4:8]
-        if c.encoder_step_rad:
-            out[:, :4] = np.round(out[:, :4] / c.encoder_step_rad) * c.encoder_step_rad
+        if self._step:  # round(x / step) · step, half to even as np.round
+            q, step = out[:, :4], self._step
+            np.divide(q, step, out=q)
+            np.rint(q, out=q)
+            np.multiply(q, step, out=q)
         return out

@@ -151,7 +151,8 @@ def test_gait_derivative_matches_finite_difference():
 
 def test_c_rollout_equals_the_python_reference_bit_for_bit():
     """csrc/icpg.c against ICPG._rollout_python over energies that drive ω and ρ into the barriers,
-    the guards and back, in blocks of 0 to 49 steps; and a C-rolled ICPG still pickles."""
+    the guards and back, in blocks of 0 to 49 steps, with the joint references of each block (C's
+    sum of harmonics against numpy's); and a C-rolled ICPG still pickles."""
     import pickle
 
     from exo_hri_bench import native
@@ -165,7 +166,8 @@ def test_c_rollout_equals_the_python_reference_bit_for_bit():
     seen_omega = []
     for _ in range(300):
         e, n = float(rng.choice([-400.0, 0.0, 400.0]) + rng.normal(0, 50)), int(rng.integers(0, 50))
-        a, b = fast.rollout(e, n), ref.rollout(e, n)
+        a, b = fast.rollout(e, n, references=True), ref.rollout(e, n, references=True)
+        assert set(a) == set(b) == {"omega", "omega_ddot", "rho", "phase", "references"}
         for key in a:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
         seen_omega.append(fast.state.omega)

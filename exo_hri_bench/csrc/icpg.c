@@ -6,6 +6,8 @@
  */
 #include <math.h>
 
+#include "numpy_sum.h"
+
 /* parameter vector, order of ICPG._native_params */
 enum {
   P_DT, P_OMEGA_SS, P_AMPLITUDE_SS, P_GAMMA_OMEGA, P_GAMMA_RHO, P_PSI_OMEGA, P_PSI_RHO, P_K_OMEGA, P_K_RHO,
@@ -65,4 +67,22 @@ void exo_icpg_rollout(const double* p, int n_pairs, const int* pair_i, const int
   }
   s[S_OMEGA] = omega, s[S_OMEGA_DOT] = omega_dot, s[S_RHO] = rho, s[S_RHO_DOT] = rho_dot, s[S_OMEGA_DDOT] = w_dd;
   for (int j = 0; j < 4; j++) s[S_PHASE + j] = phase[j];
+}
+
+/* ICPG.joint_references for a block (eq. 4): q[k, j] = xi[j] + rho[k] * sum_h (a[j, h] cos(h phi) +
+ * b[j, h] sin(h phi)), phi = phase[k, j], h = 1..n_harm, summed in numpy's order (numpy_sum.h) so
+ * that it equals the numpy expression bit for bit (tests/test_cpg.py); n_harm <= 128. */
+void exo_fourier_references(int n, int n_joints, int n_harm, const double* phase, const double* rho,
+                            const double* a, const double* b, const double* xi, double* out) {
+  double terms[128];
+  for (int k = 0; k < n; k++) {
+    for (int j = 0; j < n_joints; j++) {
+      double phi = phase[n_joints * k + j];
+      for (int h = 0; h < n_harm; h++) {
+        double kphi = phi * (double)(h + 1);
+        terms[h] = a[n_harm * j + h] * cos(kphi) + b[n_harm * j + h] * sin(kphi);
+      }
+      out[n_joints * k + j] = xi[j] + rho[k] * numpy_row_sum(terms, n_harm);
+    }
+  }
 }
