@@ -133,6 +133,11 @@ class InverseDynamicsEstimator:
         self._y_state, self._y_qva = y[:ns], y[ns:o]
         self._y_q, self._y_v, self._y_a = y[ns:ns + nv], y[ns + nv:ns + 2 * nv], y[ns + 2 * nv:o]
         self._y_torque, self._y_vel = y[o:o + 4], y[o + 4:o + 8]
+        # the block update's views of the fused matrix, sliced once (the same views, so the same
+        # products): the state's own advance, its input, and the outputs' dependence on both
+        F = self._fused_step
+        self._F_blocks = (F[:ns, :ns], F[:ns, ns:], F[ns:, :ns].T, F[ns:, ns:].T)
+        self._blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -163,7 +168,7 @@ class InverseDynamicsEstimator:
         channel's one measurement, so the sum is, per state s, a lower-triangular Toeplitz product
         W[s] (m × m) with the impulse response (A^p B)[s, meas(s)]: ns·m² numbers, not the
         (m·ns) × (m·nz) of the dense block-Toeplitz matrix."""
-        cache = self.__dict__.setdefault("_blocks", {})
+        cache = self._blocks
         if m not in cache:
             ns = self._ns
             A, B = self._fused_step[:ns, :ns], self._fused_step[:ns, ns:]
@@ -248,7 +253,7 @@ class InverseDynamicsEstimator:
         if n == 0:
             return np.empty((0, 4)), np.empty((0, 4)), np.empty((0, 4))
         # fast path: a sum is finite when every term is (a finite overflow only takes the slow path)
-        if not math.isfinite(float(values.sum()) + float(t.sum())):
+        if not math.isfinite(float(np.add.reduce(values, axis=None)) + float(np.add.reduce(t))):
             bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
             if bad.any():
                 i = int(np.argmax(bad))
@@ -261,13 +266,14 @@ class InverseDynamicsEstimator:
             gaps = np.empty(n)
             gaps[0] = t[0] - self._t
             np.subtract(t[1:], t[:-1], out=gaps[1:])
-        if len(gaps) and not (gaps.min() > 0.0 and gaps.max() <= self._timeout):
+        if len(gaps) and not (np.minimum.reduce(gaps) > 0.0 and np.maximum.reduce(gaps) <= self._timeout):
             times = t if first else np.concatenate([[self._t], t])
             k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout) | np.isnan(gaps)))
             raise self._time_fault(times[k], times[k + 1])
         buf, ns, nv = self._buf, self._ns, self._nv
-        F = self._fused_step
-        states = np.zeros((n, ns))  # the filter state before each sample (a first one reads none)
+        F_xx, F_xz, F_yx_T, F_yz_T = self._F_blocks
+        # the filter state before each sample (every row is written below, but a first one's, which reads none)
+        states = np.zeros((n, ns)) if first else np.empty((n, ns))
         if first:  # the first sample initializes the filter (positions = measurements)
             buf[ns:] = values[0]
             buf[:ns] = (self._fused_init @ buf)[:ns]
@@ -281,10 +287,10 @@ class InverseDynamicsEstimator:
             rest = states[start:]
             rest[:] = (P @ buf[:ns]).reshape(m, ns)
             rest += np.matmul(W, values[start:, self._state_meas].T[:, :, None])[:, :, 0].T
-            buf[:ns] = F[:ns, :ns] @ states[-1] + F[:ns, ns:] @ values[-1]
+            buf[:ns] = F_xx @ states[-1] + F_xz @ values[-1]
         # every output is linear in [state before, sample]: y = F_x x + F_z z (F_init for a first one)
-        out = states @ F[ns:, :ns].T
-        out += values @ F[ns:, ns:].T
+        out = states @ F_yx_T
+        out += values @ F_yz_T
         if first:
             out[0] = self._fused_init[ns:, ns:] @ values[0]
         qva = out[:, :3 * nv]
