@@ -220,7 +220,7 @@ class ClosedLoop:
         roll = cpg.rollout(e_eff, n, references=True)
         q_ref = fourier_to_exo_targets(roll["references"])
         omega = roll["omega"]
-        warnings_before = int(self._warnings.sum())
+        warnings_before = int(np.add.reduce(self._warnings))
         if self.plant is not None:  # the same steps in C, the gait's motion included
             out = self.plant.run(q_ref, omega, omega_d)
             pushing = out["pushing"]
@@ -241,8 +241,8 @@ class ClosedLoop:
         self._q_ref_last = q_ref[-1].copy()
         self.user_pushing = float(pushing[-1])
         # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
-        if int(self._warnings.sum()) > warnings_before or (not math.isfinite(float(d.qacc.sum()))
-                                                            and not np.isfinite(d.qacc).all()):
+        warned = int(np.add.reduce(self._warnings)) > warnings_before
+        if warned or (not math.isfinite(float(np.add.reduce(d.qacc))) and not np.isfinite(d.qacc).all()):
             bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
         t, values = self.exo.read_block()
