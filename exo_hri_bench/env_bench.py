@@ -91,7 +91,8 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
     ``mj_step`` is timed where it is made; ``plant_besides_mj_step`` is the rest of the plant loop (the
     user, the samples); ``other_in_loop`` the device loop's own bookkeeping (energies, jump detector,
     scoring record, checks); ``env_wrapper`` what the Gymnasium/dm_control step adds around the loop
-    and the task's hooks."""
+    and the task's hooks (the ACPG's own act included). ``icpg_rollout`` includes the joint references
+    of the rolled-out phases."""
     from baselines.acpg import ACPGAgent
     from exo_hri_bench.closed_loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
