@@ -32,6 +32,7 @@ import numpy as np
 
 from exo_hri_bench import metrics, native
 from exo_hri_bench.compiled_plant import CompiledPlant
+from exo_hri_bench.compiled_score import CompiledScore
 from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.dynamics import ExoDynamics
 from exo_hri_bench.energy import StepDetector, continue_energy
@@ -124,10 +125,12 @@ class ClosedLoop:
         # state (pulse clock, delay queues, active sets), and ``self.user`` only its configuration
         # ("auto" falls back to Python where the C loop cannot run: no build, or a dense-Jacobian MuJoCo;
         # "compiled" asked for explicitly raises there instead)
-        self.plant = None
+        self.plant = self._score = None
         if config.plant == "compiled" or (config.plant == "auto" and native.available()
                                           and physics.indices.cuff_jac is not None):
             self.plant = CompiledPlant(physics, self.exo, self.user, self.ticks_per_agent_step, _PROBES)
+            # and the period's end (energies, scoring record) from its buffers, in C too
+            self._score = CompiledScore(self.plant, self.dt, physics.indices.muscle_act, physics.indices.human_dof)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
         idx = physics.indices
@@ -171,15 +174,22 @@ class ClosedLoop:
         self._e_est_raw = self._e_true_raw = 0.0
         self._p_true_last = 0.0
         self._rec = None
+        if self._score is not None:
+            self._score.energies[:] = 0.0
+            self._score.bind_record(None)
         for _ in range(round(self.config.warmup_s / AGENT_DT_S)):
             self._period(0.0, None)  # relaxed: the user wants what they get
         self._e_base, self._e_true_base = self._e_est_raw, self._e_true_raw
+        if self._score is not None:
+            self._score.energies[3:5] = self._e_base, self._e_true_base
         self.energy, self.energy_true = 0.0, 0.0
         self._jump.reset(0.0)
         self.tau_est = np.zeros(4)
         self._omega0 = self.cpg.state.omega
         self._rec = {k: np.zeros((self.n_ticks, w)) for k, w in RECORD_CHANNELS.items()}
         self._rec["t"][:, 0] = (np.arange(self.n_ticks) + 1) * self.dt  # the time after each tick
+        if self._score is not None:
+            self._score.bind_record(self._rec)
 
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""
@@ -247,6 +257,9 @@ class ClosedLoop:
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
         t, values = self.exo.read_block()
         tau_est, _, energy = self.estimator.update_block(t, values)
+        if self._score is not None:  # the lines below, in C (csrc/score.c)
+            self._score_in_c(n, e_eff, omega_d, roll, q_ref, tau_est, energy)
+            return
         tau_true, v_true = self.exo.ground_truth_block()
         p_true = np.add.reduce(tau_true * v_true, axis=1)  # np.sum's reduction, without its wrappers
         e_true = continue_energy(p_true, self._p_true_last, self._e_true_raw, self.dt)
@@ -272,6 +285,20 @@ class ClosedLoop:
         r["exo_q"][k] = exo.true_joint_angles_block()
         r["exo_q_ref"][k] = q_ref
         r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est
+        self.tick += n
+
+    def _score_in_c(self, n: int, e_eff: float, omega_d: float | None, roll: dict, q_ref: np.ndarray,
+                    tau_est: np.ndarray, energy: np.ndarray) -> None:
+        sc = self._score
+        sc.run(self.tick, e_eff, omega_d, roll, q_ref, tau_est, energy)
+        e_est_raw, e_true_raw, p_true_last, _, _, e_rel, e_true_rel = sc.energies.tolist()
+        self._e_est_raw, self._e_true_raw, self._p_true_last = e_est_raw, e_true_raw, p_true_last
+        if self._rec is None:
+            return
+        k = slice(self.tick, self.tick + n)
+        used = self._rec["energy" if self.config.energy_source == "estimator" else "energy_true"][k, 0]
+        self._jump.update_block(used)
+        self.energy, self.energy_true, self.tau_est = e_rel, e_true_rel, tau_est[-1]
         self.tick += n
 
     def time_physics(self, on: bool) -> None:

@@ -1,6 +1,6 @@
 """The compiled parts of the device loop (``csrc/``: the plant loop, the iCPG rollout and its joint
-references), loaded with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds
-at install.
+references, the period's scoring), loaded with ctypes from the extension ``exo_hri_bench._native``
+that ``setup.py`` builds at install.
 
 Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
 C versions only make them cheaper. :func:`available` says whether the library was built and loads.
@@ -35,6 +35,10 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_icpg_rollout.restype = None
     lib.exo_icpg_rollout.argtypes = [DOUBLES, ctypes.c_int, INTS, INTS, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_int,
                                      DOUBLES, DOUBLES, DOUBLES, DOUBLES]
+    lib.exo_score_sizeof.restype = ctypes.c_int
+    lib.exo_score_block.restype = None
+    lib.exo_score_block.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double,
+                                    ctypes.c_double]
     lib.exo_fourier_references.restype = None
     lib.exo_fourier_references.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, *[DOUBLES] * 6]
     return lib, None

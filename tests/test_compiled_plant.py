@@ -1,4 +1,5 @@
-"""The compiled plant loop (csrc/plant.c) against its Python reference: whole episodes, bit for bit."""
+"""The compiled plant loop (csrc/plant.c) and the period's compiled scoring (csrc/score.c) against
+their Python references: whole episodes, bit for bit."""
 
 import os
 
@@ -27,7 +28,7 @@ def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, s
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
                       LoopConfig(plant=plant, warmup_s=0.5, sensor_rate_hz=sensor_rate_hz), spec.reward_config())
-    assert (loop.plant is not None) == (plant == "compiled")
+    assert (loop.plant is not None) == (loop._score is not None) == (plant == "compiled")
     if max_rounds is not None:
         loop.user._solver.max_rounds = max_rounds
     loop.reset(schedule, segment_s, np.random.default_rng(7))
@@ -46,6 +47,10 @@ def test_compiled_and_python_plants_give_identical_episodes(task):
     for name in a:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     assert ref.user_pushing == fast.user_pushing and fast.plant.fallbacks == 0
+    # what the scoring carries between periods, and what the agent sees
+    for name in ("_e_est_raw", "_e_true_raw", "_p_true_last", "energy", "energy_true", "jump"):
+        assert getattr(ref, name) == getattr(fast, name), name
+    np.testing.assert_array_equal(ref.tau_est, fast.tau_est)
     if task == "fatigue":  # C integrated MuscleFatigue's own state
         np.testing.assert_array_equal(ref.user.fatigue.active, fast.user.fatigue.active)
         assert fast.user.fatigue.capacity.min() < 1.0

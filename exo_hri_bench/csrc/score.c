@@ -1,0 +1,81 @@
+/* The end of ClosedLoop._period in C (exo_hri_bench/closed_loop.py): the true interaction energy,
+ * the estimated energy's total, and the episode's scoring record for one agent period.
+ *
+ * The Python lines are the reference, and this is the same arithmetic in the same order (numpy's
+ * summation orders: a row sum of a C-ordered block is numpy_row_sum; the muscles' activation sum is
+ * sequential, the order numpy reduces a fancy-indexed copy in; no fused multiply-add), so both give
+ * the same numbers bit for bit (tests/test_compiled_plant.py compares whole episodes). */
+#include "numpy_sum.h"
+
+enum { MOTORS = 4, MAX_HUMAN = 8, MAX_MUSCLES = 32 };
+
+/* Channel order of RECORD_CHANNELS in closed_loop.py (t, written at reset, is not here). */
+enum {
+  R_OMEGA, R_OMEGA_DESIRED, R_RHO, R_OMEGA_DDOT, R_ENERGY, R_ENERGY_TRUE, R_E_EFF, R_USER_PUSHING,
+  R_ACTIVATION_SQ, R_HUMAN_POWER, R_EXO_Q, R_EXO_Q_REF, R_TAU_HRI_TRUE, R_TAU_HRI_EST, R_COUNT
+};
+
+/* Energies carried across periods: [e_est_raw, e_true_raw, p_true_last, e_base, e_true_base, energy,
+ * energy_true] (the last two: the period's final baseline-relative values). */
+enum { E_EST_RAW, E_TRUE_RAW, P_TRUE_LAST, E_BASE, E_TRUE_BASE, E_ENERGY, E_ENERGY_TRUE, E_COUNT };
+
+typedef struct {
+  double* rec[R_COUNT];  /* the record's channels, (n_ticks, width) each, C order */
+  double dt;             /* sensor period (s) */
+  double* energies;      /* E_COUNT values */
+  /* the period's inputs, n rows each (staged by Python into these buffers) */
+  const double *omega, *rho, *omega_ddot, *q_ref, *tau_est, *energy_est;
+  /* the plant's samples: true sensor values (width true_width), cuff torque, exo velocity, qvel, act,
+   * qfrc_actuator (widths nv, nv and n_act), pushing */
+  const double *true_values, *truth, *v, *qvel, *act, *qfrc;
+  const double* pushing;
+  int true_width, nv, n_act, n_muscles, n_human;
+  int muscle_act[MAX_MUSCLES], human_dof[MAX_HUMAN];
+} ScoreBlock;
+
+int exo_score_sizeof(void) { return (int)sizeof(ScoreBlock); }
+
+/* One period of n samples starting at ``tick``; ``record`` 0 in the warm-up (energies only). */
+void exo_score_block(ScoreBlock* s, int n, int tick, int record, double e_eff, double omega_desired) {
+  double* en = s->energies;
+  double half = 0.5 * s->dt;
+  double e_true = en[E_TRUE_RAW], prev = en[P_TRUE_LAST], e_est = en[E_EST_RAW], prod[MOTORS];
+  for (int k = 0; k < n; k++) {
+    /* p_true = np.add.reduce(tau_true * v_true, axis=1); e_true = continue_energy(p_true, ...) */
+    for (int j = 0; j < MOTORS; j++) prod[j] = s->truth[MOTORS * k + j] * s->v[MOTORS * k + j];
+    double p = numpy_row_sum(prod, MOTORS);
+    e_true = e_true + (p + prev) * half;
+    prev = p;
+    /* e_est = np.add.reduce(energy, axis=1) */
+    e_est = numpy_row_sum(s->energy_est + MOTORS * k, MOTORS);
+    if (!record) continue;
+    int row = tick + k;
+    double e_rel = e_est - en[E_BASE], e_true_rel = e_true - en[E_TRUE_BASE];
+    s->rec[R_OMEGA][row] = s->omega[k];
+    s->rec[R_OMEGA_DESIRED][row] = omega_desired;
+    s->rec[R_RHO][row] = s->rho[k];
+    s->rec[R_OMEGA_DDOT][row] = s->omega_ddot[k];
+    s->rec[R_ENERGY][row] = e_rel;
+    s->rec[R_ENERGY_TRUE][row] = e_true_rel;
+    s->rec[R_E_EFF][row] = e_eff;
+    s->rec[R_USER_PUSHING][row] = s->pushing[k];
+    double a2 = 0.0;  /* sequential, as numpy reduces the fancy-indexed (column-ordered) copy */
+    for (int m = 0; m < s->n_muscles; m++) {
+      double a = s->act[s->n_act * k + s->muscle_act[m]];
+      a2 += a * a;
+    }
+    s->rec[R_ACTIVATION_SQ][row] = a2;
+    for (int h = 0; h < s->n_human; h++) {
+      int dof = s->human_dof[h];
+      s->rec[R_HUMAN_POWER][s->n_human * row + h] = s->qfrc[s->nv * k + dof] * s->qvel[s->nv * k + dof];
+    }
+    for (int j = 0; j < MOTORS; j++) {
+      s->rec[R_EXO_Q][MOTORS * row + j] = s->true_values[s->true_width * k + j];
+      s->rec[R_EXO_Q_REF][MOTORS * row + j] = s->q_ref[MOTORS * k + j];
+      s->rec[R_TAU_HRI_TRUE][MOTORS * row + j] = s->truth[MOTORS * k + j];
+      s->rec[R_TAU_HRI_EST][MOTORS * row + j] = s->tau_est[MOTORS * k + j];
+    }
+    en[E_ENERGY] = e_rel, en[E_ENERGY_TRUE] = e_true_rel;
+  }
+  en[E_EST_RAW] = e_est, en[E_TRUE_RAW] = e_true, en[P_TRUE_LAST] = prev;
+}
