@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from exo_hri_bench import native
 from exo_hri_bench.dynamics import ExoDynamics
 from exo_hri_bench.energy import continue_energy
 from exo_hri_bench.filters import ConstantAccelerationFilter
@@ -138,6 +139,10 @@ class InverseDynamicsEstimator:
         F = self._fused_step
         self._F_blocks = (F[:ns, :ns], F[:ns, ns:], F[ns:, :ns].T, F[ns:, ns:].T)
         self._blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        #: A block's torque and energy in C (csrc/estimator.c, the same numbers bit for bit) when it was
+        #: built and Pinocchio has its batched RNEA.
+        self.use_native = native.available() and hasattr(self._pin, "rneaInParallel")
+        self._native_blocks: dict[int, dict] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -193,14 +198,32 @@ class InverseDynamicsEstimator:
         pin = self._pin
         if not hasattr(pin, "rneaInParallel"):
             return np.array([pin.rnea(self._model, self._data, *row) for row in zip(q, v, a, strict=True)])
-        if "_pool" not in self.__dict__:  # one model copy for the one thread, and an output per block length
-            self._pool, self._rnea_out = pin.ModelPool(self._model, 1), {}
-        n = len(q)
-        if n not in self._rnea_out:
-            self._rnea_out[n] = np.zeros((self._model.nv, n), order="F")
-        out = self._rnea_out[n]
+        out = self._rnea_buffer(len(q))
         pin.rneaInParallel(1, self._pool, q.T, v.T, a.T, out)
         return out.T
+
+    def _rnea_buffer(self, n: int) -> np.ndarray:
+        """The batched RNEA's (nv, n) output for blocks of ``n`` (one model copy for its one thread)."""
+        if "_pool" not in self.__dict__:
+            self._pool, self._rnea_out = self._pin.ModelPool(self._model, 1), {}
+        if n not in self._rnea_out:
+            self._rnea_out[n] = np.zeros((self._model.nv, n), order="F")
+        return self._rnea_out[n]
+
+    def _native_block(self, n: int) -> dict:
+        """Buffers (and their pointers, made once) of csrc/estimator.c for blocks of ``n`` samples."""
+        if n not in self._native_blocks:
+            nv, ns = self._nv, self._ns
+            b = {"gaps": np.empty(n), "y": np.empty((n, self._fused_step.shape[0] - ns)), "tau": np.empty((n, 4)),
+                 "vel": np.empty((n, 4)), "energy": np.empty((n, 4)), "last_power": np.empty(4),
+                 "energy_in": np.empty(4), "dofs": np.asarray(self._jd, np.int32).copy()}
+            ptr = native.pointer
+            # (the RNEA output is (nv, n) in column order: its transpose is a C-ordered view of it)
+            b["args"] = (n, nv, ptr(self._rnea_buffer(n).T), ptr(b["dofs"], native.INTS), ptr(b["y"]),
+                         b["y"].shape[1], 3 * nv, ptr(b["gaps"]), ptr(b["last_power"]), ptr(b["energy_in"]),
+                         ptr(b["tau"]), ptr(b["vel"]), ptr(b["energy"]))
+            self._native_blocks[n] = b
+        return self._native_blocks[n]
 
     @property
     def joint_velocities(self) -> np.ndarray:
@@ -260,10 +283,11 @@ class InverseDynamicsEstimator:
                 raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
                                                values[i, 8:] if self.n_values == 12 else None))
         first = self._t is None
+        nb = self._native_block(n) if self.use_native and not first else None
         if first:
             gaps = t[1:] - t[:-1]
         else:
-            gaps = np.empty(n)
+            gaps = np.empty(n) if nb is None else nb["gaps"]
             gaps[0] = t[0] - self._t
             np.subtract(t[1:], t[:-1], out=gaps[1:])
         if len(gaps) and not (np.minimum.reduce(gaps) > 0.0 and np.maximum.reduce(gaps) <= self._timeout):
@@ -289,11 +313,19 @@ class InverseDynamicsEstimator:
             rest += np.matmul(W, values[start:, self._state_meas].T[:, :, None])[:, :, 0].T
             buf[:ns] = F_xx @ states[-1] + F_xz @ values[-1]
         # every output is linear in [state before, sample]: y = F_x x + F_z z (F_init for a first one)
-        out = states @ F_yx_T
+        out = states @ F_yx_T if nb is None else np.matmul(states, F_yx_T, out=nb["y"])
         out += values @ F_yz_T
         if first:
             out[0] = self._fused_init[ns:, ns:] @ values[0]
         qva = out[:, :3 * nv]
+        if nb is not None:  # the lines below in C
+            self._rnea_block(out[:, :nv], out[:, nv:2 * nv], out[:, 2 * nv:3 * nv])
+            nb["last_power"][:], nb["energy_in"][:] = self._last_power, self._energy
+            native.LIB.exo_estimator_energy(*nb["args"])
+            self._t, self._last_power = float(t[-1]), nb["last_power"].copy()
+            self._y_qva[:] = qva[-1]
+            self._energy = nb["energy_in"].copy()
+            return nb["tau"].copy(), nb["vel"].copy(), nb["energy"].copy()
         tau = self._rnea_block(out[:, :nv], out[:, nv:2 * nv], out[:, 2 * nv:3 * nv])[:, self._jd] \
             + out[:, 3 * nv:3 * nv + 4]
         vel = out[:, 3 * nv + 4:3 * nv + 8]

@@ -1,6 +1,6 @@
 """The compiled parts of the device loop (``csrc/``: the plant loop, the iCPG rollout and its joint
-references, the period's scoring), loaded with ctypes from the extension ``exo_hri_bench._native``
-that ``setup.py`` builds at install.
+references, the period's scoring, the estimator's torque and energy), loaded with ctypes from the
+extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
 
 Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
 C versions only make them cheaper. :func:`available` says whether the library was built and loads.
@@ -39,6 +39,9 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_score_block.restype = None
     lib.exo_score_block.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double,
                                     ctypes.c_double]
+    lib.exo_estimator_energy.restype = None
+    lib.exo_estimator_energy.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, INTS, DOUBLES, ctypes.c_int, ctypes.c_int,
+                                         *[DOUBLES] * 6]
     lib.exo_fourier_references.restype = None
     lib.exo_fourier_references.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, *[DOUBLES] * 6]
     return lib, None

@@ -216,3 +216,35 @@ def test_batched_rnea_equals_a_loop_of_rnea():
     loop = np.array([est._pin.rnea(est._model, est._data, *row) for row in zip(q, v, a, strict=True)])
     np.testing.assert_array_equal(est._rnea_block(q, v, a), loop)
     np.testing.assert_array_equal(est._rnea_block(q[:3], v[:3], a[:3]), loop[:3])  # another block length
+
+
+def test_compiled_block_energy_equals_numpy_bit_for_bit():
+    """csrc/estimator.c (torque, velocity and energy of a block) against the numpy lines it replaces,
+    over blocks of 1 to 30 samples, mixed with one-sample updates, on noisy sensor values."""
+    import os
+
+    from exo_hri_bench import native
+
+    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
+        pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")
+    assert native.available(), native.WHY_NOT
+    fast, ref = (InverseDynamicsEstimator(ExoDynamics(UserConfig(), floating=True), SensorConfig.realistic())
+                 for _ in range(2))
+    ref.use_native = False
+    assert fast.use_native
+    rng = np.random.default_rng(3)
+    t0 = 0.0
+    for k in range(120):
+        n = int(rng.integers(1, 31))
+        t = t0 + 0.005 * (np.arange(n) + 1)
+        values = rng.normal(size=(n, 12)) * np.array([0.5] * 4 + [20.0] * 4 + [0.1, 0.5, 1.0, 1.0])
+        if k % 7 == 3:  # a single streamed sample now and then: the carried state is shared
+            s = SensorSample(t[0], values[0, :4], values[0, 4:8], values[0, 8:])
+            a, b = fast.update(s), ref.update(s)
+            np.testing.assert_array_equal(a.energy, b.energy)
+            t, values = t[1:], values[1:]
+        for x, y in zip(fast.update_block(t, values), ref.update_block(t, values), strict=True):
+            np.testing.assert_array_equal(x, y)
+        t0 += 0.005 * n
+    assert len(fast._native_blocks) > 10 and not ref._native_blocks  # many block lengths went through C
+    np.testing.assert_array_equal(fast._energy, ref._energy)
