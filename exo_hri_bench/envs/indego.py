@@ -115,6 +115,7 @@ class IndegoEnv(gym.Env):
         low = np.concatenate([[_BOUNDS[k][0]] * w for k, w in self._keys]).astype(np.float32)
         high = np.concatenate([[_BOUNDS[k][1]] * w for k, w in self._keys]).astype(np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._obs_names, self._obs_low, self._obs_high = tuple(k for k, _ in self._keys), low, high
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.max_episode_steps = round(self.task.spec.duration_s / 0.1)
         self._seeded = False
@@ -149,8 +150,11 @@ class IndegoEnv(gym.Env):
         return self.icpg_params.energy_for_frequency(omega)
 
     def _flatten(self, obs) -> np.ndarray:
-        flat = np.concatenate([np.asarray(obs[k], float).ravel() for k, _ in self._keys]).astype(np.float32)
-        return np.clip(flat, self.observation_space.low, self.observation_space.high)
+        # the task's entries are 1-D float arrays: cast to float32 while joining, then clip in place
+        # (np.clip's value, NaN passed through, without its Python layers)
+        flat = np.concatenate([obs[k] for k in self._obs_names], dtype=np.float32, casting="same_kind")
+        np.maximum(flat, self._obs_low, out=flat)
+        return np.minimum(flat, self._obs_high, out=flat)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
