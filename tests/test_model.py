@@ -11,7 +11,7 @@ from exo_hri_bench.model.anthropometry import GroupStrength, UserConfig
 from exo_hri_bench.model.human import JOINT_PROPERTIES
 from exo_hri_bench.model.muscles import MUSCLES, REFERENCE_STATURE_M
 from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
-from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.model.scene import SceneConfig, build_scene, make_physics
 from exo_hri_bench.model.strength import max_isometric_torques
 from exo_hri_bench.validation import ConfigError
 
@@ -40,9 +40,40 @@ def test_scene_compiles_over_a_grid_of_users(height, mass, sex, strength):
 def test_object_counts_are_pinned(treadmill, suspended):
     m = treadmill.model
     assert (m.nq, m.nv, m.nu, m.na, m.ntendon, m.nbody) == (17, 17, 23, 18, 24, 16)
+    assert m.npair == 4 and treadmill.model.ptr.geom_contype.sum() == 0  # the feet's explicit contact pairs
     assert len(treadmill.muscle_names) == 18 and len(treadmill.cuff_names) == 6
     s = suspended.model
     assert (s.nq, s.nv, s.nu, s.na, s.ntendon, s.nbody) == (10, 10, 22, 18, 22, 15)
+    assert s.npair == 0
+
+
+def test_explicit_foot_contacts_are_the_broad_phase_contacts_bit_for_bit():
+    """The scene's four foot–belt <pair>s against the same geoms left to MuJoCo's broad phase: the
+    same contacts, in the same order, with the same parameters, so the same trajectory exactly
+    (a walk with random muscle commands: heel strikes, double support, a foot in the air)."""
+    from exo_hri_bench.model.physics import ExoHRIPhysics
+    from exo_hri_bench.model.render import NominalGait
+
+    runs = []
+    for explicit in (True, False):
+        root = build_scene(SceneConfig(), explicit_contacts=explicit)
+        physics = ExoHRIPhysics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+        physics.scene_config = SceneConfig()
+        m, d = physics.model.ptr, physics.data.ptr
+        assert m.npair == (4 if explicit else 0)
+        gait, rng = NominalGait(physics), np.random.default_rng(0)
+        states, contacts = [], []
+        for k in range(1200):
+            physics.set_exo_targets(gait.next_targets())
+            if k % 20 == 0:
+                d.ctrl[physics.indices.muscles] = rng.uniform(0.0, 0.3, len(physics.indices.muscles))
+            mujoco.mj_step(m, d)
+            states.append(np.concatenate([d.qpos, d.qvel, d.act]))
+            contacts.append(d.ncon)
+        runs.append((np.array(states), np.array(contacts)))
+    (a, ca), (b, cb) = runs
+    assert set(ca) >= {1, 2} and np.array_equal(ca, cb)
+    np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("mode", ["treadmill", "suspended"])

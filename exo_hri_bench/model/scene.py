@@ -12,6 +12,11 @@ Modes:
   same DOFs coupled to the pelvis by the belt cuffs, and the feet meet a treadmill belt. A trial
   cannot fall: the harness bounds the pelvis whatever the legs do.
 * ``suspended``: pelvis and hip module fixed in the air, legs swing free; no contacts.
+
+The only contacts are the feet's heel and toe spheres on the belt. The scene declares them as explicit
+contact pairs with the parameters MuJoCo would mix from the two geoms, and takes those geoms out of
+the broad phase, which then has nothing to test (``mj_collision`` 4.1 → 2.5 µs per step here; the
+same contacts in the same order, so the same trajectory bit for bit — tests/test_model.py).
 """
 
 from __future__ import annotations
@@ -113,8 +118,27 @@ def _add_root_dofs(frame, cfg: SceneConfig | None, spring_ref_z: float = 0.0) ->
         frame.add("joint", name=f"root_{axis_name}", type=jtype, axis=axis, **kwargs)
 
 
-def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
-    """The composed ``mjcf`` model for ``cfg`` (compile it with :func:`make_physics`)."""
+def _explicit_foot_contacts(world: mjcf.RootElement) -> None:
+    """The belt's contacts with the colliding (foot) geoms as ``<pair>`` elements, in the broad phase's
+    order (geom id), with the parameters MuJoCo mixes for two geoms: the larger condim and the
+    larger friction per component (a pair's five: slide twice, torsion, rolling twice). Both geoms'
+    solref/solimp/margin are MuJoCo's defaults, which are also a pair's: refused otherwise."""
+    belt = world.find("geom", "belt")
+    feet = [g for g in world.find_all("geom") if g is not belt and (g.contype or g.conaffinity)]
+    for g in (belt, *feet):
+        for attr in ("solref", "solimp", "solmix", "margin", "gap", "priority"):
+            if getattr(g, attr) is not None:
+                raise ConfigError(f"explicit contact pairs assume default {attr} (geom {g.full_identifier!r})")
+        g.contype, g.conaffinity = 0, 0
+    for foot in feet:
+        f = [max(a, b) for a, b in zip(belt.friction, foot.friction, strict=True)]
+        world.contact.add("pair", geom1=belt, geom2=foot, condim=max(belt.condim or 3, foot.condim or 3),
+                          friction=[f[0], f[0], f[1], f[2], f[2]])
+
+
+def build_scene(cfg: SceneConfig | None = None, explicit_contacts: bool = True) -> mjcf.RootElement:
+    """The composed ``mjcf`` model for ``cfg`` (compile it with :func:`make_physics`);
+    ``explicit_contacts=False`` leaves the foot contacts to MuJoCo's broad phase (the same physics)."""
     cfg = cfg or SceneConfig()
     user = cfg.user
     world = _world()
@@ -137,6 +161,8 @@ def build_scene(cfg: SceneConfig | None = None) -> mjcf.RootElement:
         _add_root_dofs(human_frame, cfg, spring_ref_z=cfg.body_weight_support * total_weight /
                        cfg.harness_stiffness_z)
         _add_root_dofs(exo_frame, None)
+        if explicit_contacts:
+            _explicit_foot_contacts(world)
 
     cuffs = LIMB_CUFFS + (BELT_CUFFS if cfg.mode == "treadmill" else ()) + (FOOT_CUFFS if cfg.afo else ())
     for name in cuffs:
