@@ -10,7 +10,7 @@ from setuptools import Extension, setup
 
 # no fused multiply-add: the C loop must round exactly as its Python reference does
 flags = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
-sources = [f"exo_hri_bench/csrc/{name}.c" for name in ("plant", "icpg", "score", "estimator")]
+sources = [f"exo_hri_bench/csrc/{name}.c" for name in ("plant", "icpg", "score", "estimator", "sensors")]
 setup(ext_modules=[Extension("exo_hri_bench._native", sources,
                              depends=["exo_hri_bench/csrc/numpy_sum.h"], extra_compile_args=flags,
                              libraries=[] if sys.platform == "win32" else ["m"], optional=True)])

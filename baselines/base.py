@@ -58,7 +58,8 @@ class ActionMap:
         """Energy mode: the action giving E_eff = ``e_eff_j`` (clipped)."""
         if self.mode != "energy":
             raise ValueError("for_energy needs an env in 'energy' action mode")
-        return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)], np.float32)
+        x = e_eff_j / self.e_eff_max_j
+        return np.array([min(max(x, -1.0), 1.0)], np.float32)  # np.clip's value (NaN kept), ten times cheaper
 
     def for_gain(self, gain: float, energy: float) -> np.ndarray:
         """E_eff = gain · E in either mode."""

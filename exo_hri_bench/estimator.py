@@ -263,6 +263,28 @@ class InverseDynamicsEstimator:
         self._t, self._last_power = t, power
         return Estimate(t, tau, vel, self._energy)
 
+    def _checked_gaps(self, t: np.ndarray, values: np.ndarray, first: bool, out: np.ndarray | None) -> np.ndarray:
+        """The block's sample spacings (into ``out`` when given); raises :class:`SensorFault` naming a
+        non-finite sample or a bad spacing."""
+        # fast path: a sum is finite when every term is (a finite overflow only takes the slow path)
+        if not math.isfinite(float(np.add.reduce(values, axis=None)) + float(np.add.reduce(t))):
+            bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
+                                               values[i, 8:] if self.n_values == 12 else None))
+        if first:
+            gaps = t[1:] - t[:-1]
+        else:
+            gaps = np.empty(len(t)) if out is None else out
+            gaps[0] = t[0] - self._t
+            np.subtract(t[1:], t[:-1], out=gaps[1:])
+        if len(gaps) and not (np.minimum.reduce(gaps) > 0.0 and np.maximum.reduce(gaps) <= self._timeout):
+            times = t if first else np.concatenate([[self._t], t])
+            k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout) | np.isnan(gaps)))
+            raise self._time_fault(times[k], times[k + 1])
+        return gaps
+
     def update_block(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,): the same numbers to
         rounding (≈1e−12 relative; the sums run in another order), at a fraction of the per-sample
@@ -275,25 +297,15 @@ class InverseDynamicsEstimator:
             raise SensorFault(f"sensor block needs shape ({n}, {self.n_values}), got {values.shape}")
         if n == 0:
             return np.empty((0, 4)), np.empty((0, 4)), np.empty((0, 4))
-        # fast path: a sum is finite when every term is (a finite overflow only takes the slow path)
-        if not math.isfinite(float(np.add.reduce(values, axis=None)) + float(np.add.reduce(t))):
-            bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
-            if bad.any():
-                i = int(np.argmax(bad))
-                raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
-                                               values[i, 8:] if self.n_values == 12 else None))
         first = self._t is None
         nb = self._native_block(n) if self.use_native and not first else None
-        if first:
-            gaps = t[1:] - t[:-1]
+        if nb is not None and t.flags.c_contiguous and values.flags.c_contiguous:  # the checks in C
+            gaps, ref = nb["gaps"], native.ref
+            if native.LIB.exo_estimator_check(n, self.n_values, ref(t), ref(values), self._t, self._timeout, ref(gaps)):
+                self._checked_gaps(t, values, first, gaps)  # finds and names the fault
+                raise SensorFault("sensor block rejected")  # (not reached: the lines above name it)
         else:
-            gaps = np.empty(n) if nb is None else nb["gaps"]
-            gaps[0] = t[0] - self._t
-            np.subtract(t[1:], t[:-1], out=gaps[1:])
-        if len(gaps) and not (np.minimum.reduce(gaps) > 0.0 and np.maximum.reduce(gaps) <= self._timeout):
-            times = t if first else np.concatenate([[self._t], t])
-            k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout) | np.isnan(gaps)))
-            raise self._time_fault(times[k], times[k + 1])
+            gaps = self._checked_gaps(t, values, first, None if nb is None else nb["gaps"])
         buf, ns, nv = self._buf, self._ns, self._nv
         F_xx, F_xz, F_yx_T, F_yz_T = self._F_blocks
         # the filter state before each sample (every row is written below, but a first one's, which reads none)

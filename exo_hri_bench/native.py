@@ -1,6 +1,6 @@
 """The compiled parts of the device loop (``csrc/``: the plant loop, the iCPG rollout and its joint
-references, the period's scoring, the estimator's torque and energy), loaded with ctypes from the
-extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
+references, the period's scoring, the estimator's checks, torque and energy, the sensor readings),
+loaded with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
 
 Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
 C versions only make them cheaper. :func:`available` says whether the library was built and loads.
@@ -42,6 +42,11 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_estimator_energy.restype = None
     lib.exo_estimator_energy.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, INTS, DOUBLES, ctypes.c_int, ctypes.c_int,
                                          *[DOUBLES] * 6]
+    lib.exo_estimator_check.restype = ctypes.c_int
+    lib.exo_estimator_check.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double,
+                                        DOUBLES]
+    lib.exo_measure.restype = None
+    lib.exo_measure.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double, DOUBLES]
     lib.exo_fourier_references.restype = None
     lib.exo_fourier_references.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, *[DOUBLES] * 6]
     return lib, None
@@ -62,6 +67,19 @@ def libmujoco() -> ctypes.CDLL:
     if not found:
         raise RuntimeError(f"libmujoco not found next to the mujoco bindings in {here}")
     return ctypes.CDLL(found[0])
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def ref(a: np.ndarray):
+    """A ctypes argument for a ``DOUBLES`` parameter from a C-contiguous float64 array, made per call:
+    a ``c_double`` over the array's buffer (≈ 0.7 µs here; ``ndarray.ctypes`` costs ≈ 3–5 µs), or,
+    for a read-only array, its data pointer."""
+    if a.dtype != _FLOAT64 or not a.flags.c_contiguous:
+        raise TypeError(f"native code needs a contiguous float64 array, got {a.dtype} "
+                        f"(contiguous: {a.flags.c_contiguous})")
+    return ctypes.c_double.from_buffer(a) if a.flags.writeable else a.ctypes.data_as(DOUBLES)
 
 
 def pointer(a, kind=DOUBLES):

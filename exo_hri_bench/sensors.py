@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from exo_hri_bench import native
 from exo_hri_bench.validation import ConfigError, require_nonnegative, require_positive
 
 
@@ -105,6 +106,8 @@ class SensorModel:
                                + [c.tilt_noise_rad, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.accel_noise_m_s2])
         self._noisy = [bool(self._sigma[:w].any()) for w in range(len(self._sigma) + 1)]  # per row width
         self._step = c.encoder_step_rad
+        #: Readings from the normals in C (csrc/sensors.c, the same numbers bit for bit) when it was built.
+        self.use_native = native.available()
 
     def sample(self, t: float, q: np.ndarray, motor_torque: np.ndarray, base: np.ndarray | None = None
                ) -> SensorSample:
@@ -118,6 +121,12 @@ class SensorModel:
         the layout of :attr:`SensorSample.values`. One draw of (n, width) normals per call, so a block
         of samples and the same samples one by one see the same noise."""
         c, n, width = self.config, true_values.shape[0], true_values.shape[1]
+        if self._noisy[width] and self.use_native and width <= len(self._sigma):
+            z = self.rng.standard_normal((n, width))
+            ref = native.ref
+            native.LIB.exo_measure(n, width, ref(np.ascontiguousarray(true_values, float)), ref(self._sigma),
+                                   float(c.torque_gain_error), float(self._step), ref(z))
+            return z
         if self._noisy[width]:  # true + sigma·z, in place on the draw (the same operations, fewer copies)
             out = self.rng.standard_normal((n, width))
             out *= self._sigma[:width]

@@ -248,3 +248,37 @@ def test_compiled_block_energy_equals_numpy_bit_for_bit():
         t0 += 0.005 * n
     assert len(fast._native_blocks) > 10 and not ref._native_blocks  # many block lengths went through C
     np.testing.assert_array_equal(fast._energy, ref._energy)
+    # faults: the same complaint from the C checks and the numpy ones, and nothing lost
+    t = t0 + 0.005 * (np.arange(5) + 1)
+    good = rng.normal(size=(5, 12))
+    nan, back, late = good.copy(), t.copy(), t.copy()
+    nan[3, 9] = np.nan
+    back[2] = back[1]
+    late[4] += 0.2
+    for times, values in ((t, nan), (back, good), (late, good)):
+        messages = []
+        for est in (fast, ref):
+            with pytest.raises(SensorFault) as err:
+                est.update_block(times, values)
+            messages.append(str(err.value))
+        assert messages[0] == messages[1]
+    for x, y in zip(fast.update_block(t, good), ref.update_block(t, good), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_compiled_sensor_readings_equal_numpy_bit_for_bit():
+    """csrc/sensors.c against SensorModel.measure's numpy lines: noise, gain error, quantization."""
+    import os
+
+    from exo_hri_bench import native
+    from exo_hri_bench.sensors import SensorModel
+
+    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
+        pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")
+    assert native.available(), native.WHY_NOT
+    for cfg in (SensorConfig.realistic(), SensorConfig(torque_gain_error=0.03, encoder_bits=10)):
+        fast, ref = SensorModel(cfg, np.random.default_rng(5)), SensorModel(cfg, np.random.default_rng(5))
+        ref.use_native = False
+        true = np.random.default_rng(6).normal(size=(40, 12)) * 3.0
+        for width in (12, 8):
+            np.testing.assert_array_equal(fast.measure(true[:, :width]), ref.measure(true[:, :width]))

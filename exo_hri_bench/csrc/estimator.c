@@ -4,6 +4,8 @@
  * the same order (an elementwise sum and product, then the sequential trapezoid), so both give the
  * same numbers bit for bit (tests/test_estimator.py). */
 
+#include <math.h>
+
 enum { JOINTS = 4 };
 
 /* rnea: (nv, n) column-major (Pinocchio's output); y: (n, n_y) row-major filter outputs whose columns
@@ -24,4 +26,22 @@ void exo_estimator_energy(int n, int nv, const double* rnea, const int* dofs, co
     }
     energy[j] = e, last_power[j] = prev;
   }
+}
+
+/* The block's checks (InverseDynamicsEstimator.update_block): every time and value finite, and the
+ * spacings gaps[k] = t[k] - t[k-1] (t[-1] = ``t_last``) in (0, timeout]. Returns 0 when the block
+ * passes, 1 otherwise (Python then finds and names the fault). ``gaps`` is written either way. */
+int exo_estimator_check(int n, int width, const double* t, const double* values, double t_last, double timeout,
+                        double* gaps) {
+  int bad = 0;
+  for (int i = 0; i < n * width; i++)
+    if (!isfinite(values[i])) bad = 1;
+  double prev = t_last;
+  for (int k = 0; k < n; k++) {
+    double g = t[k] - prev;
+    gaps[k] = g;
+    if (!isfinite(t[k]) || !(g > 0.0 && g <= timeout)) bad = 1;
+    prev = t[k];
+  }
+  return bad;
 }
