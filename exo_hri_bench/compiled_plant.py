@@ -165,6 +165,7 @@ class CompiledPlant:
         for name, arr in self.out.items():
             setattr(p, "out_" + name, _ptr(arr))
         self.probe_out = {}
+        self._views: dict[int, dict] = {}
         p.n_probes = len(self.probes)
         for q, name in enumerate(self.probes):
             src = getattr(d, name)
@@ -220,5 +221,7 @@ class CompiledPlant:
         self.targets[:n], self.omega[:n] = targets, omega
         relaxed = omega_desired is None
         self._run(ctypes.byref(self._p), n, int(relaxed), 0.0 if relaxed else float(omega_desired))
-        return {name: arr[:n] for name, arr in self.out.items()} | {
-            "probes": {name: arr[:n] for name, arr in self.probe_out.items()}}
+        if n not in self._views:  # the buffers' first n rows, made once per block length
+            self._views[n] = {name: arr[:n] for name, arr in self.out.items()} | {
+                "probes": {name: arr[:n] for name, arr in self.probe_out.items()}}
+        return self._views[n]

@@ -65,6 +65,7 @@ class SimulatedExo:
         jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"indego/root_{a}/") for a in ("x", "z", "pitch")]
         if min(jids) >= 0:
             self._root = (np.array([m.jnt_qposadr[j] for j in jids]), np.array([m.jnt_dofadr[j] for j in jids]))
+        self._offsets = np.empty(0)  # sample times within a block, dt · k
         self.reset()
         #: Benchmarks set this to accumulate the wall time spent inside ``mj_step`` (s).
         self.physics_wall_s: float | None = None
@@ -206,9 +207,11 @@ class SimulatedExo:
                      probes: dict[str, np.ndarray]) -> None:
         """Deliver a block of samples: true sensor values (n, 8 or 12), the cuffs' torque on the exo
         joints (n, 4), exo joint velocities (n, 4), the whole ``qvel`` and the probed arrays."""
-        n = len(true)
-        t = self._t + self.sensors.config.dt * np.arange(n)
-        self._t = float(t[-1]) + self.sensors.config.dt
+        n, dt = len(true), self.sensors.config.dt
+        if len(self._offsets) < n:  # dt · k for k < n, kept
+            self._offsets = dt * np.arange(n)
+        t = self._t + self._offsets[:n]
+        self._t = float(t[-1]) + dt
         self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probes}
         self._measured = None
 
