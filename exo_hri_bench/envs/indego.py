@@ -90,7 +90,8 @@ class IndegoEnv(gym.Env):
     (``exo-hri-bench bench env``; ≈ 1.6–1.7× the episode's own ``mj_step`` time), with the compiled loop.
 
     **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
-    in the last bits (≤ 4e−14 relative in the leaderboard's metrics).
+    in the last bits (≤ 4e−14 relative in the leaderboard's metrics). Package 0.3.1 (more of the
+    period compiled, explicit foot contacts) changed no number: every leaderboard cell is the same.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
