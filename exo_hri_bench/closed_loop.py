@@ -175,13 +175,12 @@ class ClosedLoop:
         self._p_true_last = 0.0
         self._rec = None
         if self._score is not None:
-            self._score.energies[:] = 0.0
-            self._score.bind_record(None)
+            self._score.reset()
         for _ in range(round(self.config.warmup_s / AGENT_DT_S)):
             self._period(0.0, None)  # relaxed: the user wants what they get
         self._e_base, self._e_true_base = self._e_est_raw, self._e_true_raw
         if self._score is not None:
-            self._score.energies[3:5] = self._e_base, self._e_true_base
+            self._score.set_baselines(self._e_base, self._e_true_base)
         self.energy, self.energy_true = 0.0, 0.0
         self._jump.reset(0.0)
         self.tau_est = np.zeros(4)
@@ -291,7 +290,7 @@ class ClosedLoop:
                     tau_est: np.ndarray, energy: np.ndarray) -> None:
         sc = self._score
         sc.run(self.tick, e_eff, omega_d, roll, q_ref, tau_est, energy)
-        e_est_raw, e_true_raw, p_true_last, _, _, e_rel, e_true_rel = sc.energies.tolist()
+        e_est_raw, e_true_raw, p_true_last, _, _, e_rel, e_true_rel = sc.carried()  # compiled_score.ENERGIES
         self._e_est_raw, self._e_true_raw, self._p_true_last = e_est_raw, e_true_raw, p_true_last
         if self._rec is None:
             return

@@ -66,6 +66,19 @@ class CompiledScore:
         self._run = lib.exo_score_block
         self._ref = ctypes.byref(s)
 
+    def reset(self) -> None:
+        """A new episode: nothing carried, no record (the warm-up)."""
+        self.energies[:] = 0.0
+        self.bind_record(None)
+
+    def set_baselines(self, e_est: float, e_true: float) -> None:
+        """The raw energies the episode's record counts from (the end of the warm-up)."""
+        self.energies[ENERGIES.index("e_base")], self.energies[ENERGIES.index("e_true_base")] = e_est, e_true
+
+    def carried(self) -> tuple[float, ...]:
+        """The energies after the last period, in the order of :data:`ENERGIES`."""
+        return tuple(self.energies.tolist())
+
     def bind_record(self, record: dict[str, np.ndarray] | None) -> None:
         """Write the periods into ``record`` (ClosedLoop's channels, C-ordered (n_ticks, width))."""
         self._record = record  # kept alive while C writes into it
