@@ -43,8 +43,8 @@ def continue_energy(power: np.ndarray, last_power: np.ndarray, energy: np.ndarra
     out[0] = energy
     np.add(power[:1], last_power, out=out[1:2])  # p_k + p_{k-1}
     np.add(power[1:], power[:-1], out=out[2:])
-    half = 0.5 * np.asarray(dt, float) if not isinstance(dt, float) else 0.5 * dt
-    out[1:] *= half[:, None] if isinstance(half, np.ndarray) and half.ndim == 1 and power.ndim == 2 else half
+    half = 0.5 * np.asarray(dt, float)
+    out[1:] *= half[:, None] if half.ndim == 1 and power.ndim == 2 else half
     return np.cumsum(out, axis=0, out=out)[1:]
 
 

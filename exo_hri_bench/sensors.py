@@ -121,7 +121,7 @@ class SensorModel:
         the layout of :attr:`SensorSample.values`. One draw of (n, width) normals per call, so a block
         of samples and the same samples one by one see the same noise."""
         c, n, width = self.config, true_values.shape[0], true_values.shape[1]
-        if self._noisy[width] and self.use_native and width <= len(self._sigma):
+        if self._noisy[width] and self.use_native:
             z = self.rng.standard_normal((n, width))
             ref = native.ref
             native.LIB.exo_measure(n, width, ref(np.ascontiguousarray(true_values, float)), ref(self._sigma),
