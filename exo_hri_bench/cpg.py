@@ -342,18 +342,31 @@ class ICPG:
         with ``rho`` scalar or (n,) gives (4,) or (n, 4)."""
         phi = self.state.phase if phase is None else np.asarray(phase, float)
         r = self.state.rho if rho is None else np.asarray(rho, float)
-        kphi = phi[..., None] * self._k
-        series = np.sum(self._a * np.cos(kphi) + self._b * np.sin(kphi), axis=-1)
+        cos_h, sin_h = harmonics(phi, self._a.shape[1])
+        series = np.sum(self._a * cos_h + self._b * sin_h, axis=-1)
         return self._xi + (r[..., None] if np.ndim(r) else r) * series
 
     def joint_reference_velocities(self) -> np.ndarray:
         """Time derivative of eq. (4) along the current state (rad/s), for PD feed-forward."""
         s, p = self.state, self.params
         phi_dot = phase_velocity(s.phase, s.omega, p, _adj=self._adj, _off=self._off)
-        kphi = s.phase[:, None] * self._k
-        series = np.sum(self._a * np.cos(kphi) + self._b * np.sin(kphi), axis=1)
-        d_series = np.sum(self._k * (-self._a * np.sin(kphi) + self._b * np.cos(kphi)), axis=1)
+        cos_h, sin_h = harmonics(s.phase, self._a.shape[1])
+        series = np.sum(self._a * cos_h + self._b * sin_h, axis=1)
+        d_series = np.sum(self._k * (-self._a * sin_h + self._b * cos_h), axis=1)
         return s.rho_dot * series + s.rho * d_series * phi_dot
+
+
+def harmonics(phi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos(h·φ) and sin(h·φ) for h = 1..n, shape ``phi.shape + (n,)``, from one cosine and sine of φ
+    by the angle-addition recurrence (a rounding error of a few ulp at h = 8, against 2n calls of
+    cos and sin). csrc/icpg.c runs the same products in the same order."""
+    c1, s1 = np.cos(phi), np.sin(phi)
+    cos_h, sin_h = np.empty(np.shape(phi) + (n,)), np.empty(np.shape(phi) + (n,))
+    cos_h[..., 0], sin_h[..., 0] = c1, s1
+    for h in range(1, n):
+        cos_h[..., h] = cos_h[..., h - 1] * c1 - sin_h[..., h - 1] * s1
+        sin_h[..., h] = sin_h[..., h - 1] * c1 + cos_h[..., h - 1] * s1
+    return cos_h, sin_h
 
 
 def _project(x: float, x_dot: float, upper: float) -> tuple[float, float]:

@@ -68,13 +68,13 @@ class Estimate:
 
 
 class InverseDynamicsEstimator:
-    """Streams τ̂_HRI and E(t) from exo sensor samples, one update per sample.
+    """Streams τ̂_HRI and E(t) from exo sensor samples, one update per sample or a block at a time.
 
-    Every filter channel (four joints, and the hip module's pitch when it floats) lives in one
-    block-diagonal state-space model, and the per-sample work is a few fused matrix products over one
-    buffer ``[filter state, sensor values]``: advance the filter, gather Pinocchio's (q, q̇, q̈), and
-    read damping torque, motor torque and velocity — each numpy call costs about a microsecond, so
-    their number, not the arithmetic, sets the cost at 200 Hz.
+    Each filter channel (four joints, and the hip module's pitch when it floats) is a 3-state Kalman
+    differentiator; all channels advance together, one sample after another, with elementwise
+    products over the channels (:meth:`_advance`) — the order csrc/estimator.c repeats, so the
+    compiled block and this reference round alike, and a block and a stream of the same samples
+    give the same numbers bit for bit. Pinocchio's inverse dynamics then runs once per block.
     """
 
     name = "inverse_dynamics"
@@ -85,77 +85,52 @@ class InverseDynamicsEstimator:
         self.filters = f = filters or FilterConfig()
         var_q = max(sensors.encoder_noise_rad**2 + sensors.encoder_step_rad**2 / 12.0, f.min_measurement_var)
         var_p = max(sensors.tilt_noise_rad**2, f.min_measurement_var)
-        # Channels: (filter, index of its measurement in SensorSample.values, DOF in the dynamics).
+        # Channels: (filter, index of its measurement in SensorSample.values, DOF in the dynamics);
+        # the joint channels first, in cpg.JOINTS order (csrc/estimator.c relies on it).
         channels = [(ConstantAccelerationFilter(1, sensors.dt, f.joint_jerk_psd, var_q), j, int(dof))
                     for j, dof in enumerate(dynamics.joint_dofs)]
         self.n_values = 8
         if dynamics.floating:
             channels.append((ConstantAccelerationFilter(1, sensors.dt, f.pitch_jerk_psd, var_p), 8, 2))
-            self.n_values = 12
-        ns, nv, nz = 3 * len(channels), dynamics.nv, self.n_values
-        self._ns, self._nv = ns, nv
-        step = np.zeros((ns, ns + nz))  # x⁺ = A x + K z, over the buffer [x, z]
-        init = np.zeros((ns, ns + nz))  # first sample: positions = measurements, rates 0
-        gather = np.zeros((3 * nv, ns + nz))  # (q, q̇, q̈) of the dynamics from [x⁺, z]
-        for c, (filt, meas, dof) in enumerate(channels):
-            blk = slice(3 * c, 3 * c + 3)
-            step[blk, blk] = filt.transition
-            step[blk, ns + meas] = filt.gain
-            init[3 * c, ns + meas] = 1.0
-            for j in range(3):
-                gather[j * nv + dof, 3 * c + j] = 1.0
-        if dynamics.floating:  # IMU linear acceleration → q̈ of root_x, root_z
-            gather[2 * nv + 0, ns + 10] = 1.0
-            gather[2 * nv + 1, ns + 11] = 1.0
-        jd = dynamics.joint_dofs
-        # rows 0–3: damping·q̇ − τ_motor; rows 4–7: q̇ of the four joints — both read from [x⁺, z]
-        extra = np.zeros((8, ns + nz))
-        for j, dof in enumerate(jd):
-            c = j  # joint channels come first, in cpg.JOINTS order
-            extra[j, 3 * c + 1] = dynamics.damping[dof]
-            extra[j, ns + 4 + j] = -1.0
-            extra[4 + j, 3 * c + 1] = 1.0
-        # One product does it all: y = C [x, z] = [x⁺, (q, q̇, q̈), damping·q̇ − τ_motor, q̇], since
-        # every output is linear in the buffer *before* the update (x⁺ = S [x, z]).
-        def fused(advance: np.ndarray) -> np.ndarray:
-            lift = np.vstack([advance, np.hstack([np.zeros((nz, ns)), np.eye(nz)])])  # [x, z] -> [x⁺, z]
-            return np.vstack([advance, gather @ lift, extra @ lift])
-
-        self._fused_step, self._fused_init = fused(step), fused(init)
-        self._jd = jd
-        # Which measurement drives each filter state (its channel's), for the block filter.
-        self._state_meas = np.repeat([meas for _, meas, _ in channels], 3)
+            self.n_values = 12  # ... and the IMU's linear accelerations (columns 10, 11) are q̈ of root x, z
+        self._nc, self._nv = len(channels), dynamics.nv
+        # (12, channels): the transition's nine entries row by row, then the gain, one row per entry,
+        # so every product of a step is one elementwise product over the channels.
+        self._coef = np.ascontiguousarray(np.vstack([
+            np.array([filt.transition.ravel() for filt, _, _ in channels]).T,
+            np.array([filt.gain for filt, _, _ in channels]).T]))
+        self._rows = tuple(self._coef)  # the same numbers, as row views for _advance
+        self._meas = np.array([meas for _, meas, _ in channels], np.int32)
+        self._dof = np.array([dof for _, _, dof in channels], np.int32)
+        self._jd = dynamics.joint_dofs
+        self._damping = np.ascontiguousarray(dynamics.damping[self._jd], float)
+        self._width = 3 * self._nv + 8  # an output row: [q | q̇ | q̈ | damping·q̇ − τ_motor | q̇ joints]
         self._pin, self._model, self._data = dynamics._pin, dynamics.model, dynamics.data
         self._timeout = float(sensors.timeout_s)
-        # The fused product writes into one preallocated output whose pieces are fixed views, so a
-        # streamed update slices nothing: y = [x⁺ | q | q̇ | q̈ | damping·q̇ − τ_motor | q̇ joints].
-        self._y = np.empty(self._fused_step.shape[0])
-        y, o = self._y, ns + 3 * nv
-        self._y_state, self._y_qva = y[:ns], y[ns:o]
-        self._y_q, self._y_v, self._y_a = y[ns:ns + nv], y[ns + nv:ns + 2 * nv], y[ns + 2 * nv:o]
-        self._y_torque, self._y_vel = y[o:o + 4], y[o + 4:o + 8]
-        # the block update's views of the fused matrix, sliced once (the same views, so the same
-        # products): the state's own advance, its input, and the outputs' dependence on both
-        F = self._fused_step
-        self._F_blocks = (F[:ns, :ns], F[:ns, ns:], F[ns:, :ns].T, F[ns:, ns:].T)
-        self._blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        #: A block's torque and energy in C (csrc/estimator.c, the same numbers bit for bit) when it was
-        #: built and Pinocchio has its batched RNEA.
+        #: The block's checks and filter, and its torque and energy, in C (csrc/estimator.c, the same
+        #: numbers bit for bit) when it was built and Pinocchio has its batched RNEA.
         self.use_native = native.available() and hasattr(self._pin, "rneaInParallel")
         self._native_blocks: dict[int, dict] = {}
         self.reset()
 
     def reset(self) -> None:
-        self._buf = np.zeros(self._ns + self.n_values)
+        if "_x" not in self.__dict__:  # filter states (position, rate, acceleration) × channels; kept in
+            self._x = np.zeros((3, self._nc))  # place: the compiled filter holds a pointer to it
+        self._x[:] = 0.0
         self._t: float | None = None
         self._energy = np.zeros(4)
         self._last_power = np.zeros(4)
-        self._y[:] = 0.0
+        self._last_row = np.zeros(self._width)
 
     @property
     def last_state(self) -> np.ndarray:
         """(q, q̇, q̈) of the dynamics' DOFs at the last sample, as fed to ``rnea`` (a copy)."""
-        return self._y_qva.copy()
+        return self._last_row[:3 * self._nv].copy()
+
+    @property
+    def joint_velocities(self) -> np.ndarray:
+        """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
+        return self._x[1, :4].copy()
 
     def _fault(self, s: SensorSample) -> SensorFault:
         """The precise complaint about a sample that failed the fast checks."""
@@ -166,31 +141,55 @@ class InverseDynamicsEstimator:
                 return SensorFault(f"sensor sample has non-finite {name}: {part!r}")
         return SensorFault(f"sensor sample time is not finite ({s.t!r})")
 
-    def _block_filter(self, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """(P, W) for the filter states x_k = A^k x_0 + Σ_{j<k} A^(k−1−j) B z_j, k = 0..m−1.
+    def _time_fault(self, before: float, t: float) -> SensorFault:
+        """The complaint about a sample at ``t`` after one at ``before`` that failed the time checks."""
+        if not t - before > 0.0:
+            return SensorFault(f"sensor time went backwards or repeated ({before} -> {t})")
+        return SensorFault(f"sensor gap of {(t - before) * 1e3:.1f} ms exceeds the "
+                           f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
 
-        P (m·ns, ns) stacks A^k. The channels are independent and each state is driven by its own
-        channel's one measurement, so the sum is, per state s, a lower-triangular Toeplitz product
-        W[s] (m × m) with the impulse response (A^p B)[s, meas(s)]: ns·m² numbers, not the
-        (m·ns) × (m·nz) of the dense block-Toeplitz matrix."""
-        cache = self._blocks
-        if m not in cache:
-            ns = self._ns
-            A, B = self._fused_step[:ns, :ns], self._fused_step[:ns, ns:]
-            sel = np.zeros_like(B)
-            sel[np.arange(ns), self._state_meas] = 1.0
-            if np.any(B * (1.0 - sel)):
-                raise RuntimeError("estimator filter: a state is driven by another channel's measurement")
-            powers = [np.eye(ns)]
-            for _ in range(m):
-                powers.append(A @ powers[-1])
-            P = np.vstack(powers[:m])
-            impulse = np.array([(powers[p] @ B)[np.arange(ns), self._state_meas] for p in range(m)])  # (m, ns)
-            W = np.zeros((ns, m, m))
-            for k in range(1, m):
-                W[:, k, :k] = impulse[k - 1::-1].T
-            cache[m] = (P, W)
-        return cache[m]
+    def _advance(self, z: np.ndarray, first: bool, row: np.ndarray) -> None:
+        """One sample ``z`` through every channel's filter (the state in place) and its output ``row``."""
+        x, nv, zc = self._x, self._nv, z[self._meas]
+        if first:  # positions = measurements, rates 0
+            x[0], x[1], x[2] = zc, 0.0, 0.0
+        else:
+            t00, t01, t02, t10, t11, t12, t20, t21, t22, g0, g1, g2 = self._rows
+            x0, x1, x2 = x[0].copy(), x[1].copy(), x[2].copy()
+            x[0] = t00 * x0 + t01 * x1 + t02 * x2 + g0 * zc
+            x[1] = t10 * x0 + t11 * x1 + t12 * x2 + g1 * zc
+            x[2] = t20 * x0 + t21 * x1 + t22 * x2 + g2 * zc
+        row[:3 * nv] = 0.0
+        for i in range(3):
+            row[i * nv + self._dof] = x[i]
+        if self.n_values == 12:
+            row[2 * nv:2 * nv + 2] = z[10:12]
+        row[3 * nv:3 * nv + 4] = self._damping * x[1, :4] - z[4:8]
+        row[3 * nv + 4:] = x[1, :4]
+
+    def update(self, s: SensorSample) -> Estimate:
+        """One sample: :meth:`update_block` of a block of one (the same numbers)."""
+        vals = s.values
+        if vals.shape != (self.n_values,):
+            raise SensorFault(f"sensor sample needs {self.n_values} values (q, motor torque"
+                              f"{', IMU' if self.n_values == 12 else ''}), got {vals.shape}")
+        tau, vel, energy = self.update_block(np.array([float(s.t)]), vals[None, :])
+        return Estimate(float(s.t), tau[0], vel[0], energy[0])
+
+    def _checked_gaps(self, t: np.ndarray, values: np.ndarray, first: bool) -> np.ndarray:
+        """The block's sample spacings (0 before a first sample); raises :class:`SensorFault` naming a
+        non-finite sample or a bad spacing."""
+        bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
+                                           values[i, 8:] if self.n_values == 12 else None))
+        times = t if first else np.concatenate([[self._t], t])
+        gaps = times[1:] - times[:-1]
+        if len(gaps) and not (np.min(gaps) > 0.0 and np.max(gaps) <= self._timeout):
+            k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout)))
+            raise self._time_fault(times[k], times[k + 1])
+        return np.concatenate([[0.0], gaps]) if first else gaps
 
     def _rnea_block(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics of every sample, (n, nv) each: one call to Pinocchio's batched RNEA (one
@@ -211,86 +210,30 @@ class InverseDynamicsEstimator:
         return self._rnea_out[n]
 
     def _native_block(self, n: int) -> dict:
-        """Buffers (and their pointers, made once) of csrc/estimator.c for blocks of ``n`` samples."""
+        """Buffers (and the calls' arguments, made once) of csrc/estimator.c for blocks of ``n`` samples."""
         if n not in self._native_blocks:
-            nv, ns = self._nv, self._ns
-            b = {"gaps": np.empty(n), "y": np.empty((n, self._fused_step.shape[0] - ns)), "tau": np.empty((n, 4)),
+            nv, ptr = self._nv, native.pointer
+            b = {"gaps": np.empty(n), "y": np.empty((n, self._width)), "tau": np.empty((n, 4)),
                  "vel": np.empty((n, 4)), "energy": np.empty((n, 4)), "last_power": np.empty(4),
-                 "energy_in": np.empty(4), "dofs": np.asarray(self._jd, np.int32).copy()}
-            ptr = native.pointer
+                 "energy_in": np.empty(4)}
+            b["y_q"], b["y_v"], b["y_a"] = b["y"][:, :nv], b["y"][:, nv:2 * nv], b["y"][:, 2 * nv:3 * nv]
+            # the filter's arguments after the block's own (t, values, the last time, first)
+            b["filter"] = (self._timeout, 0, self._nc, ptr(self._coef), ptr(self._meas, native.INTS),
+                           ptr(self._dof, native.INTS), nv, int(self.n_values == 12), ptr(self._damping),
+                           ptr(self._x), ptr(b["y"]), ptr(b["gaps"]))
             # (the RNEA output is (nv, n) in column order: its transpose is a C-ordered view of it)
-            b["args"] = (n, nv, ptr(self._rnea_buffer(n).T), ptr(b["dofs"], native.INTS), ptr(b["y"]),
-                         b["y"].shape[1], 3 * nv, ptr(b["gaps"]), ptr(b["last_power"]), ptr(b["energy_in"]),
-                         ptr(b["tau"]), ptr(b["vel"]), ptr(b["energy"]))
+            dofs = np.asarray(self._jd, np.int32).copy()
+            b["energy_args"] = (n, nv, ptr(self._rnea_buffer(n).T), ptr(dofs, native.INTS), ptr(b["y"]), self._width,
+                                3 * nv, ptr(b["gaps"]), ptr(b["last_power"]), ptr(b["energy_in"]), ptr(b["tau"]),
+                                ptr(b["vel"]), ptr(b["energy"]))
+            b["keep"] = dofs
             self._native_blocks[n] = b
         return self._native_blocks[n]
 
-    @property
-    def joint_velocities(self) -> np.ndarray:
-        """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
-        return self._y_v[self._jd]
-
-    def _time_fault(self, before: float, t: float) -> SensorFault:
-        """The complaint about a sample at ``t`` after one at ``before`` that failed the time checks."""
-        if not t - before > 0.0:
-            return SensorFault(f"sensor time went backwards or repeated ({before} -> {t})")
-        return SensorFault(f"sensor gap of {(t - before) * 1e3:.1f} ms exceeds the "
-                           f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
-
-    def update(self, s: SensorSample) -> Estimate:
-        vals, t = s.values, s.t
-        if vals.shape != (self.n_values,):
-            raise SensorFault(f"sensor sample needs {self.n_values} values (q, motor torque"
-                              f"{', IMU' if self.n_values == 12 else ''}), got {vals.shape}")
-        # z·z is non-finite iff some value is NaN or ±inf (squares cannot cancel), and warns of nothing
-        if not (math.isfinite(t) and math.isfinite(vals.dot(vals))):
-            raise self._fault(s)
-        last = self._t
-        if last is not None:
-            dt = t - last
-            if not 0.0 < dt <= self._timeout:
-                raise self._time_fault(last, t)
-        buf = self._buf
-        buf[self._ns:] = vals  # the sample is accepted: from here on the state changes
-        np.matmul(self._fused_init if last is None else self._fused_step, buf, out=self._y)
-        buf[:self._ns] = self._y_state
-        tau = self._pin.rnea(self._model, self._data, self._y_q, self._y_v, self._y_a)[self._jd]
-        tau += self._y_torque
-        vel = self._y_vel.copy()
-        power = tau * vel
-        if last is not None:
-            self._energy = self._energy + (power + self._last_power) * (0.5 * dt)
-        self._t, self._last_power = t, power
-        return Estimate(t, tau, vel, self._energy)
-
-    def _checked_gaps(self, t: np.ndarray, values: np.ndarray, first: bool, out: np.ndarray | None) -> np.ndarray:
-        """The block's sample spacings (into ``out`` when given); raises :class:`SensorFault` naming a
-        non-finite sample or a bad spacing."""
-        # fast path: a sum is finite when every term is (a finite overflow only takes the slow path)
-        if not math.isfinite(float(np.add.reduce(values, axis=None)) + float(np.add.reduce(t))):
-            bad = ~(np.isfinite(values).all(axis=1) & np.isfinite(t))
-            if bad.any():
-                i = int(np.argmax(bad))
-                raise self._fault(SensorSample(t[i], values[i, :4], values[i, 4:8],
-                                               values[i, 8:] if self.n_values == 12 else None))
-        if first:
-            gaps = t[1:] - t[:-1]
-        else:
-            gaps = np.empty(len(t)) if out is None else out
-            gaps[0] = t[0] - self._t
-            np.subtract(t[1:], t[:-1], out=gaps[1:])
-        if len(gaps) and not (np.minimum.reduce(gaps) > 0.0 and np.maximum.reduce(gaps) <= self._timeout):
-            times = t if first else np.concatenate([[self._t], t])
-            k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout) | np.isnan(gaps)))
-            raise self._time_fault(times[k], times[k + 1])
-        return gaps
-
     def update_block(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,): the same numbers to
-        rounding (≈1e−12 relative; the sums run in another order), at a fraction of the per-sample
-        Python cost; the same blocks always give the same numbers bit for bit. Returns τ̂_HRI, q̇ and
-        the energy per joint after each sample, (n, 4) each. A faulty sample rejects the whole block,
-        state untouched."""
+        """:meth:`update` over samples ``values`` (n, n_values) at times ``t`` (n,), the same numbers
+        bit for bit at a fraction of the per-sample cost. Returns τ̂_HRI, q̇ and the energy per joint
+        after each sample, (n, 4) each. A faulty sample rejects the whole block, state untouched."""
         t, values = np.asarray(t, float), np.asarray(values, float)
         n = len(t)
         if values.shape != (n, self.n_values):
@@ -298,57 +241,34 @@ class InverseDynamicsEstimator:
         if n == 0:
             return np.empty((0, 4)), np.empty((0, 4)), np.empty((0, 4))
         first = self._t is None
-        nb = self._native_block(n) if self.use_native and not first else None
-        if nb is not None and t.flags.c_contiguous and values.flags.c_contiguous:  # the checks in C
-            gaps, ref = nb["gaps"], native.ref
-            if native.LIB.exo_estimator_check(n, self.n_values, ref(t), ref(values), self._t, self._timeout, ref(gaps)):
-                self._checked_gaps(t, values, first, gaps)  # finds and names the fault
-                raise SensorFault("sensor block rejected")  # (not reached: the lines above name it)
-        else:
-            gaps = self._checked_gaps(t, values, first, None if nb is None else nb["gaps"])
-        buf, ns, nv = self._buf, self._ns, self._nv
-        F_xx, F_xz, F_yx_T, F_yz_T = self._F_blocks
-        # the filter state before each sample (every row is written below, but a first one's, which reads none)
-        states = np.zeros((n, ns)) if first else np.empty((n, ns))
-        if first:  # the first sample initializes the filter (positions = measurements)
-            buf[ns:] = values[0]
-            buf[:ns] = (self._fused_init @ buf)[:ns]
-        start = 1 if first else 0
-        m = n - start
-        if m:
-            # The filter is linear and time-invariant: the states before each sample follow from
-            # the state before the block and the block's samples in two products (cached per block
-            # length), instead of one small product per sample.
-            P, W = self._block_filter(m)
-            rest = states[start:]
-            rest[:] = (P @ buf[:ns]).reshape(m, ns)
-            rest += np.matmul(W, values[start:, self._state_meas].T[:, :, None])[:, :, 0].T
-            buf[:ns] = F_xx @ states[-1] + F_xz @ values[-1]
-        # every output is linear in [state before, sample]: y = F_x x + F_z z (F_init for a first one)
-        out = states @ F_yx_T if nb is None else np.matmul(states, F_yx_T, out=nb["y"])
-        out += values @ F_yz_T
-        if first:
-            out[0] = self._fused_init[ns:, ns:] @ values[0]
-        qva = out[:, :3 * nv]
-        if nb is not None:  # the lines below in C
-            self._rnea_block(out[:, :nv], out[:, nv:2 * nv], out[:, 2 * nv:3 * nv])
+        if self.use_native and not first and t.flags.c_contiguous and values.flags.c_contiguous:
+            nb, ref = self._native_block(n), native.ref
+            if native.LIB.exo_estimator_filter(n, self.n_values, ref(t), ref(values), self._t, *nb["filter"]):
+                self._checked_gaps(t, values, first)  # finds and names the fault
+                raise SensorFault("sensor block rejected")  # (not reached: the line above names it)
+            self._rnea_block(nb["y_q"], nb["y_v"], nb["y_a"])
             nb["last_power"][:], nb["energy_in"][:] = self._last_power, self._energy
-            native.LIB.exo_estimator_energy(*nb["args"])
+            native.LIB.exo_estimator_energy(*nb["energy_args"])
             self._t, self._last_power = float(t[-1]), nb["last_power"].copy()
-            self._y_qva[:] = qva[-1]
+            self._last_row = nb["y"][-1]  # (a view: last_state copies it, the next block overwrites it)
             self._energy = nb["energy_in"].copy()
             return nb["tau"].copy(), nb["vel"].copy(), nb["energy"].copy()
+        gaps = self._checked_gaps(t, values, first)  # the sample is accepted: from here on the state changes
+        nv = self._nv
+        out = np.empty((n, self._width))
+        for k in range(n):
+            self._advance(values[k], first and k == 0, out[k])
         tau = self._rnea_block(out[:, :nv], out[:, nv:2 * nv], out[:, 2 * nv:3 * nv])[:, self._jd] \
             + out[:, 3 * nv:3 * nv + 4]
-        vel = out[:, 3 * nv + 4:3 * nv + 8]
+        vel = out[:, 3 * nv + 4:]
         power = tau * vel
-        if first:  # update() integrates nothing on the first sample: the block starts after it
+        if first:  # a first sample integrates nothing: the energy starts after it
             energy = np.empty_like(power)
             energy[0] = self._energy
-            energy[1:] = continue_energy(power[1:], power[0], self._energy, gaps)
+            energy[1:] = continue_energy(power[1:], power[0], self._energy, gaps[1:])
         else:
             energy = continue_energy(power, self._last_power, self._energy, gaps)
-        self._t, self._last_power = float(t[-1]), power[-1]
-        self._y_qva[:] = qva[-1]  # what last_state and joint_velocities read
+        self._t, self._last_power = float(t[-1]), power[-1].copy()
+        self._last_row = out[-1]
         self._energy = energy[-1].copy()
         return tau, vel, energy

@@ -1,5 +1,5 @@
 """The compiled parts of the device loop (``csrc/``: the plant loop, the iCPG rollout and its joint
-references, the period's scoring, the estimator's checks, torque and energy, the sensor readings),
+references, the period's scoring, the estimator's checks, filters, torque and energy, the sensor readings),
 loaded with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
 
 Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
@@ -42,9 +42,10 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_estimator_energy.restype = None
     lib.exo_estimator_energy.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, INTS, DOUBLES, ctypes.c_int, ctypes.c_int,
                                          *[DOUBLES] * 6]
-    lib.exo_estimator_check.restype = ctypes.c_int
-    lib.exo_estimator_check.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double,
-                                        DOUBLES]
+    lib.exo_estimator_filter.restype = ctypes.c_int
+    lib.exo_estimator_filter.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double,
+                                         ctypes.c_int, ctypes.c_int, DOUBLES, INTS, INTS, ctypes.c_int, ctypes.c_int,
+                                         DOUBLES, DOUBLES, DOUBLES, DOUBLES]
     lib.exo_measure.restype = None
     lib.exo_measure.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double, DOUBLES]
     lib.exo_fourier_references.restype = None

@@ -50,30 +50,30 @@ def test_block_estimator_and_block_sensors_equal_their_streaming_forms():
     t = np.array([s.t for s in tr.samples])
     v = np.array([s.values for s in tr.samples])
     outs = [block.update_block(t[a:a + 17], v[a:a + 17]) for a in range(0, len(t), 17)]
-    # to rounding: the block product sums in another order than 17 small products
-    np.testing.assert_allclose(np.vstack([o[0] for o in outs]), np.array([e.torque for e in ref]), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(np.vstack([o[2] for o in outs]), np.array([e.energy for e in ref]), rtol=0, atol=1e-9)
+    # bit for bit: the block runs the stream's sample-by-sample filter (compiled or not)
+    np.testing.assert_array_equal(np.vstack([o[0] for o in outs]), np.array([e.torque for e in ref]))
+    np.testing.assert_array_equal(np.vstack([o[2] for o in outs]), np.array([e.energy for e in ref]))
     # blocks of any length, a lone first sample included, leave the same state as the stream
     ragged = InverseDynamicsEstimator(ExoDynamics(user, floating=True), sens)
     cuts = [0, 1, 2, 9, 30, len(t)]
     torques = [ragged.update_block(t[a:b], v[a:b])[0] for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
-    np.testing.assert_allclose(np.vstack(torques), np.array([e.torque for e in ref]), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(ragged.joint_velocities, stream.joint_velocities, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(ragged.last_state, stream.last_state, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(np.vstack(torques), np.array([e.torque for e in ref]))
+    np.testing.assert_array_equal(ragged.joint_velocities, stream.joint_velocities)
+    np.testing.assert_array_equal(ragged.last_state, stream.last_state)
     assert all(x.shape == (0, 4) for x in ragged.update_block(t[:0], v[:0]))  # an empty block is no sample
     # and the same blocks again give the same numbers bit for bit
     again = InverseDynamicsEstimator(ExoDynamics(user, floating=True), sens)
     outs2 = [again.update_block(t[a:a + 17], v[a:a + 17]) for a in range(0, len(t), 17)]
     assert all(np.array_equal(x[0], y[0]) for x, y in zip(outs, outs2, strict=True))
     # a bad block is refused whole and changes nothing
-    before = block._buf.copy()
+    before = block._x.copy()
     bad = v[:3].copy()
     bad[1, 5] = np.nan
     with pytest.raises(SensorFault, match="motor torques"):
         block.update_block(t[:3] + 10.0, bad)
     with pytest.raises(SensorFault, match="backwards"):
         block.update_block(t[:3], v[:3])
-    assert np.array_equal(block._buf, before)
+    assert np.array_equal(block._x, before)
     # one block of noise equals the same noise drawn sample by sample
     true = v[:10].copy()
     a = SensorModel(sens, np.random.default_rng(3)).measure(true)

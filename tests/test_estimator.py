@@ -219,7 +219,7 @@ def test_batched_rnea_equals_a_loop_of_rnea():
 
 
 def test_compiled_block_energy_equals_numpy_bit_for_bit():
-    """csrc/estimator.c (torque, velocity and energy of a block) against the numpy lines it replaces,
+    """csrc/estimator.c (checks, filters, torque, velocity and energy of a block) against the Python lines,
     over blocks of 1 to 30 samples, mixed with one-sample updates, on noisy sensor values."""
     import os
 

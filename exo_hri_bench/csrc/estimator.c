@@ -1,8 +1,9 @@
-/* The end of InverseDynamicsEstimator.update_block in C (exo_hri_bench/estimator.py): from Pinocchio's
- * batched RNEA and the filter's outputs, the interaction torque, the joint velocity and the streamed
- * energy per joint for a block of samples. The numpy lines are the reference: the same operations in
- * the same order (an elementwise sum and product, then the sequential trapezoid), so both give the
- * same numbers bit for bit (tests/test_estimator.py). */
+/* InverseDynamicsEstimator.update_block in C (exo_hri_bench/estimator.py): the block's checks and
+ * Kalman differentiators (exo_estimator_filter), and, from Pinocchio's batched RNEA, the interaction
+ * torque, the joint velocity and the streamed energy per joint (exo_estimator_energy). The Python
+ * lines are the reference: the same operations in the same order (elementwise products and sums,
+ * the sequential trapezoid), compiled without fused multiply-add, so both give the same numbers bit
+ * for bit (tests/test_estimator.py). */
 
 #include <math.h>
 
@@ -28,20 +29,62 @@ void exo_estimator_energy(int n, int nv, const double* rnea, const int* dofs, co
   }
 }
 
-/* The block's checks (InverseDynamicsEstimator.update_block): every time and value finite, and the
- * spacings gaps[k] = t[k] - t[k-1] (t[-1] = ``t_last``) in (0, timeout]. Returns 0 when the block
- * passes, 1 otherwise (Python then finds and names the fault). ``gaps`` is written either way. */
-int exo_estimator_check(int n, int width, const double* t, const double* values, double t_last, double timeout,
-                        double* gaps) {
+/* One sample of the Kalman differentiators (InverseDynamicsEstimator._advance is the reference: the
+ * same products and sums in the same order, so both round alike). ``coef`` is (12, channels) row-major:
+ * rows 0..8 the transition T[i][j] (i*3 + j), rows 9..11 the gain; ``x`` the (3, channels) state;
+ * ``meas``/``dof`` each channel's measurement column and model DOF; ``y`` one output row
+ * [q | qdot | qddot | damping * qdot - tau_motor | qdot] (3 nv + 8). ``first`` starts the filter
+ * (positions = measurements, rates 0). With ``floating`` the IMU's accelerations (columns 10, 11)
+ * are the root's qddot. */
+static void advance(int channels, const double* coef, const int* meas, const int* dof, int nv, int floating,
+                    const double* damping, const double* z, int first, double* x, double* y) {
+  const int C = channels;
+  for (int i = 0; i < 3 * nv; i++) y[i] = 0.0;
+  for (int c = 0; c < C; c++) {
+    double zc = z[meas[c]], x0 = x[c], x1 = x[C + c], x2 = x[2 * C + c], n0, n1, n2;
+    if (first) {
+      n0 = zc, n1 = 0.0, n2 = 0.0;
+    } else {
+      const double* t = coef + c;
+      n0 = t[0 * C] * x0 + t[1 * C] * x1 + t[2 * C] * x2 + t[9 * C] * zc;
+      n1 = t[3 * C] * x0 + t[4 * C] * x1 + t[5 * C] * x2 + t[10 * C] * zc;
+      n2 = t[6 * C] * x0 + t[7 * C] * x1 + t[8 * C] * x2 + t[11 * C] * zc;
+    }
+    x[c] = n0, x[C + c] = n1, x[2 * C + c] = n2;
+    y[dof[c]] = n0, y[nv + dof[c]] = n1, y[2 * nv + dof[c]] = n2;
+  }
+  if (floating) y[2 * nv + 0] = z[10], y[2 * nv + 1] = z[11];
+  for (int j = 0; j < JOINTS; j++) {  /* the joint channels come first, in cpg.JOINTS order */
+    y[3 * nv + j] = damping[j] * x[C + j] - z[4 + j];
+    y[3 * nv + JOINTS + j] = x[C + j];
+  }
+}
+
+/* A block of samples: the checks first (every time and value finite; spacings gaps[k] = t[k] - t[k-1],
+ * with t[-1] = ``t_last``, in (0, timeout]; ``first``: no earlier sample, gaps[0] = 0 unchecked),
+ * then, only if they pass, the filter over every sample, one output row of ``y`` each. Returns 0 when
+ * the block was taken, 1 when refused (state untouched; Python then finds and names the fault). */
+int exo_estimator_filter(int n, int width, const double* t, const double* values, double t_last, double timeout,
+                         int first, int channels, const double* coef, const int* meas, const int* dof, int nv,
+                         int floating, const double* damping, double* x, double* y, double* gaps) {
   int bad = 0;
   for (int i = 0; i < n * width; i++)
     if (!isfinite(values[i])) bad = 1;
   double prev = t_last;
   for (int k = 0; k < n; k++) {
-    double g = t[k] - prev;
-    gaps[k] = g;
-    if (!isfinite(t[k]) || !(g > 0.0 && g <= timeout)) bad = 1;
+    if (!isfinite(t[k])) bad = 1;
+    if (first && k == 0) {
+      gaps[k] = 0.0;
+    } else {
+      double g = t[k] - prev;
+      gaps[k] = g;
+      if (!(g > 0.0 && g <= timeout)) bad = 1;
+    }
     prev = t[k];
   }
-  return bad;
+  if (bad) return 1;
+  for (int k = 0; k < n; k++)
+    advance(channels, coef, meas, dof, nv, floating, damping, values + width * k, first && k == 0, x,
+            y + (3 * nv + 2 * JOINTS) * k);
+  return 0;
 }

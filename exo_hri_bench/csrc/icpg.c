@@ -70,17 +70,22 @@ void exo_icpg_rollout(const double* p, int n_pairs, const int* pair_i, const int
 }
 
 /* ICPG.joint_references for a block (eq. 4): q[k, j] = xi[j] + rho[k] * sum_h (a[j, h] cos(h phi) +
- * b[j, h] sin(h phi)), phi = phase[k, j], h = 1..n_harm, summed in numpy's order (numpy_sum.h) so
- * that it equals the numpy expression bit for bit (tests/test_cpg.py); n_harm <= 128. */
+ * b[j, h] sin(h phi)), phi = phase[k, j], h = 1..n_harm, the harmonics by cpg.harmonics' angle-addition
+ * recurrence and summed in numpy's order (numpy_sum.h), so that it equals the numpy expression bit
+ * for bit (tests/test_cpg.py); n_harm <= 128. */
 void exo_fourier_references(int n, int n_joints, int n_harm, const double* phase, const double* rho,
                             const double* a, const double* b, const double* xi, double* out) {
   double terms[128];
   for (int k = 0; k < n; k++) {
     for (int j = 0; j < n_joints; j++) {
-      double phi = phase[n_joints * k + j];
+      double phi = phase[n_joints * k + j], c1 = cos(phi), s1 = sin(phi), c = c1, s = s1;
       for (int h = 0; h < n_harm; h++) {
-        double kphi = phi * (double)(h + 1);
-        terms[h] = a[n_harm * j + h] * cos(kphi) + b[n_harm * j + h] * sin(kphi);
+        if (h > 0) {
+          double cp = c, sp = s;
+          c = cp * c1 - sp * s1;
+          s = sp * c1 + cp * s1;
+        }
+        terms[h] = a[n_harm * j + h] * c + b[n_harm * j + h] * s;
       }
       out[n_joints * k + j] = xi[j] + rho[k] * numpy_row_sum(terms, n_harm);
     }
