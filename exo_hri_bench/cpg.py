@@ -27,6 +27,7 @@ Two guards sit *outside* equation (2) and never act for ordinary inputs:
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass, field
 
@@ -50,6 +51,18 @@ COUPLED_PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (0, 2), (1, 3))
 
 LOG_ARG_FLOOR = 1e-9
 _TWO_PI = 2.0 * math.pi
+
+
+_DP, _IP = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+
+
+class _IcpgBlock(ctypes.Structure):
+    """csrc/icpg.c's ``IcpgBlock``: the rollout's and the references' arguments (the same field order)."""
+
+    _fields_ = [("p", _DP), ("n_pairs", ctypes.c_int), ("pair_i", _IP), ("pair_j", _IP), ("pair_off", _DP),
+                *[(f, _DP) for f in ("s", "out_w", "out_wdd", "out_r", "out_phase")],
+                ("n_joints", ctypes.c_int), ("n_harm", ctypes.c_int), ("a", _DP), ("b", _DP), ("xi", _DP),
+                ("refs", _DP)]
 
 
 @dataclass(frozen=True)
@@ -267,23 +280,24 @@ class ICPG:
         if self._native_out is None or len(self._native_out[0][1]) < n:  # buffers (and their pointers) kept
             cap = max(n, 32)
             out = (np.empty(5 + len(JOINTS)), np.empty(cap), np.empty(cap), np.empty(cap), np.empty((cap, len(JOINTS))))
+            refs = np.empty((cap, len(JOINTS)))  # eq. (4) of the rolled-out phases
             pi, pj, po = self._native_pairs
             ptr = native.pointer
-            args = (ptr(self._native_p), len(po), ptr(pi, native.INTS), ptr(pj, native.INTS), ptr(po), ptr(out[0]))
-            refs = np.empty((cap, len(JOINTS)))  # eq. (4) of the rolled-out phases, and its inputs
-            fourier = (len(JOINTS), self._a.shape[1], ptr(out[4]), ptr(out[3]), ptr(self._a), ptr(self._b),
-                       ptr(self._xi), ptr(refs))
-            self._native_out = (out, args, tuple(ptr(a) for a in out[1:]), refs, fourier)
-        (buf, w, wdd, r, phase), args, outs, refs, fourier = self._native_out
+            block = _IcpgBlock(p=ptr(self._native_p), n_pairs=len(po), pair_i=ptr(pi, native.INTS),
+                               pair_j=ptr(pj, native.INTS), pair_off=ptr(po), s=ptr(out[0]), out_w=ptr(out[1]),
+                               out_wdd=ptr(out[2]), out_r=ptr(out[3]), out_phase=ptr(out[4]), n_joints=len(JOINTS),
+                               n_harm=self._a.shape[1], a=ptr(self._a), b=ptr(self._b), xi=ptr(self._xi),
+                               refs=ptr(refs))
+            self._native_out = (out, block, ctypes.byref(block), refs)
+        (buf, w, wdd, r, phase), _, block, refs = self._native_out
         s = self.state
         buf[:5] = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
         buf[5:] = s.phase
-        native.LIB.exo_icpg_rollout(*args, e_eff, n, *outs)
+        native.LIB.exo_icpg_block(block, e_eff, n, references)
         s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot = buf[:5].tolist()
         s.phase = buf[5:].copy()
         out = {"omega": w[:n].copy(), "omega_ddot": wdd[:n].copy(), "rho": r[:n].copy(), "phase": phase[:n].copy()}
         if references:
-            native.LIB.exo_fourier_references(n, *fourier)
             out["references"] = refs[:n].copy()
         return out
 

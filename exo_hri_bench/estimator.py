@@ -23,6 +23,7 @@ rejected sample, so a caller can skip it and carry on.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
@@ -65,6 +66,18 @@ class Estimate:
     @property
     def energy_total(self) -> float:
         return float(self.energy.sum())
+
+
+_I, _D, _DP, _IP = ctypes.c_int, ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+
+
+class _EstimatorBlock(ctypes.Structure):
+    """csrc/estimator.c's ``EstimatorBlock``: one block length's arguments (the same field order)."""
+
+    _fields_ = [*[(f, _I) for f in ("n", "width", "first", "channels", "nv", "floating", "n_y", "torque_col")],
+                ("t", ctypes.c_void_p), ("values", ctypes.c_void_p), ("t_last", _D), ("timeout", _D),
+                ("coef", _DP), ("damping", _DP), ("rnea", _DP), ("meas", _IP), ("dof", _IP), ("dofs", _IP),
+                *[(f, _DP) for f in ("x", "y", "gaps", "last_power", "energy", "tau", "vel", "energy_out")]]
 
 
 class InverseDynamicsEstimator:
@@ -116,10 +129,10 @@ class InverseDynamicsEstimator:
     def reset(self) -> None:
         if "_x" not in self.__dict__:  # filter states (position, rate, acceleration) × channels; kept in
             self._x = np.zeros((3, self._nc))  # place: the compiled filter holds a pointer to it
+            self._energy, self._last_power = np.zeros(4), np.zeros(4)  # carried, in place likewise
         self._x[:] = 0.0
+        self._energy[:], self._last_power[:] = 0.0, 0.0
         self._t: float | None = None
-        self._energy = np.zeros(4)
-        self._last_power = np.zeros(4)
         self._last_row = np.zeros(self._width)
 
     @property
@@ -210,23 +223,23 @@ class InverseDynamicsEstimator:
         return self._rnea_out[n]
 
     def _native_block(self, n: int) -> dict:
-        """Buffers (and the calls' arguments, made once) of csrc/estimator.c for blocks of ``n`` samples."""
+        """Buffers and the C arguments (csrc/estimator.c's ``EstimatorBlock``, made once) for blocks of
+        ``n`` samples; a call sets only the block's times, values and the last time."""
         if n not in self._native_blocks:
             nv, ptr = self._nv, native.pointer
             b = {"gaps": np.empty(n), "y": np.empty((n, self._width)), "tau": np.empty((n, 4)),
-                 "vel": np.empty((n, 4)), "energy": np.empty((n, 4)), "last_power": np.empty(4),
-                 "energy_in": np.empty(4)}
+                 "vel": np.empty((n, 4)), "energy": np.empty((n, 4)), "dofs": np.asarray(self._jd, np.int32).copy()}
             b["y_q"], b["y_v"], b["y_a"] = b["y"][:, :nv], b["y"][:, nv:2 * nv], b["y"][:, 2 * nv:3 * nv]
-            # the filter's arguments after the block's own (t, values, the last time, first)
-            b["filter"] = (self._timeout, 0, self._nc, ptr(self._coef), ptr(self._meas, native.INTS),
-                           ptr(self._dof, native.INTS), nv, int(self.n_values == 12), ptr(self._damping),
-                           ptr(self._x), ptr(b["y"]), ptr(b["gaps"]))
             # (the RNEA output is (nv, n) in column order: its transpose is a C-ordered view of it)
-            dofs = np.asarray(self._jd, np.int32).copy()
-            b["energy_args"] = (n, nv, ptr(self._rnea_buffer(n).T), ptr(dofs, native.INTS), ptr(b["y"]), self._width,
-                                3 * nv, ptr(b["gaps"]), ptr(b["last_power"]), ptr(b["energy_in"]), ptr(b["tau"]),
-                                ptr(b["vel"]), ptr(b["energy"]))
-            b["keep"] = dofs
+            b["args"] = args = _EstimatorBlock(
+                n=n, width=self.n_values, first=0, channels=self._nc, nv=nv, floating=int(self.n_values == 12),
+                n_y=self._width, torque_col=3 * nv, timeout=self._timeout, coef=ptr(self._coef),
+                damping=ptr(self._damping), rnea=ptr(self._rnea_buffer(n).T), meas=ptr(self._meas, native.INTS),
+                dof=ptr(self._dof, native.INTS), dofs=ptr(b["dofs"], native.INTS), x=ptr(self._x), y=ptr(b["y"]),
+                gaps=ptr(b["gaps"]), last_power=ptr(self._last_power), energy=ptr(self._energy), tau=ptr(b["tau"]),
+                vel=ptr(b["vel"]), energy_out=ptr(b["energy"]))
+            b["ref"], b["inputs"] = ctypes.byref(args), (None, None)
+            b["rnea"] = (1, self._pool, b["y_q"].T, b["y_v"].T, b["y_a"].T, self._rnea_buffer(n))  # _rnea_block's call
             self._native_blocks[n] = b
         return self._native_blocks[n]
 
@@ -242,16 +255,19 @@ class InverseDynamicsEstimator:
             return np.empty((0, 4)), np.empty((0, 4)), np.empty((0, 4))
         first = self._t is None
         if self.use_native and not first and t.flags.c_contiguous and values.flags.c_contiguous:
-            nb, ref = self._native_block(n), native.ref
-            if native.LIB.exo_estimator_filter(n, self.n_values, ref(t), ref(values), self._t, *nb["filter"]):
+            nb = self._native_block(n)
+            args = nb["args"]
+            if t is not nb["inputs"][0] or values is not nb["inputs"][1]:  # (the sensors reuse their buffers)
+                args.t, args.values = native.address(t), native.address(values)
+                nb["inputs"] = (t, values)  # held, so that their addresses stay theirs
+            args.t_last = self._t
+            if native.LIB.exo_estimator_filter(nb["ref"]):
                 self._checked_gaps(t, values, first)  # finds and names the fault
                 raise SensorFault("sensor block rejected")  # (not reached: the line above names it)
-            self._rnea_block(nb["y_q"], nb["y_v"], nb["y_a"])
-            nb["last_power"][:], nb["energy_in"][:] = self._last_power, self._energy
-            native.LIB.exo_estimator_energy(*nb["energy_args"])
-            self._t, self._last_power = float(t[-1]), nb["last_power"].copy()
+            self._pin.rneaInParallel(*nb["rnea"])  # _rnea_block(y_q, y_v, y_a), its arguments made once
+            native.LIB.exo_estimator_energy(nb["ref"])  # carries self._energy and self._last_power in place
+            self._t = float(t[-1])
             self._last_row = nb["y"][-1]  # (a view: last_state copies it, the next block overwrites it)
-            self._energy = nb["energy_in"].copy()
             return nb["tau"].copy(), nb["vel"].copy(), nb["energy"].copy()
         gaps = self._checked_gaps(t, values, first)  # the sample is accepted: from here on the state changes
         nv = self._nv
@@ -268,7 +284,7 @@ class InverseDynamicsEstimator:
             energy[1:] = continue_energy(power[1:], power[0], self._energy, gaps[1:])
         else:
             energy = continue_energy(power, self._last_power, self._energy, gaps)
-        self._t, self._last_power = float(t[-1]), power[-1].copy()
+        self._t = float(t[-1])
+        self._last_power[:], self._energy[:] = power[-1], energy[-1]
         self._last_row = out[-1]
-        self._energy = energy[-1].copy()
         return tau, vel, energy

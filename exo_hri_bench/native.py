@@ -40,14 +40,13 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_score_block.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double,
                                     ctypes.c_double]
     lib.exo_estimator_energy.restype = None
-    lib.exo_estimator_energy.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, INTS, DOUBLES, ctypes.c_int, ctypes.c_int,
-                                         *[DOUBLES] * 6]
+    lib.exo_estimator_energy.argtypes = [ctypes.c_void_p]  # estimator._EstimatorBlock
     lib.exo_estimator_filter.restype = ctypes.c_int
-    lib.exo_estimator_filter.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double,
-                                         ctypes.c_int, ctypes.c_int, DOUBLES, INTS, INTS, ctypes.c_int, ctypes.c_int,
-                                         DOUBLES, DOUBLES, DOUBLES, DOUBLES]
+    lib.exo_estimator_filter.argtypes = [ctypes.c_void_p]
     lib.exo_measure.restype = None
     lib.exo_measure.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double, DOUBLES]
+    lib.exo_icpg_block.restype = None
+    lib.exo_icpg_block.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_int]  # cpg._IcpgBlock
     lib.exo_fourier_references.restype = None
     lib.exo_fourier_references.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, *[DOUBLES] * 6]
     return lib, None
@@ -81,6 +80,14 @@ def ref(a: np.ndarray):
         raise TypeError(f"native code needs a contiguous float64 array, got {a.dtype} "
                         f"(contiguous: {a.flags.c_contiguous})")
     return ctypes.c_double.from_buffer(a) if a.flags.writeable else a.ctypes.data_as(DOUBLES)
+
+
+def address(a: np.ndarray) -> int:
+    """The address of a C-contiguous float64 array's first element (for a ``c_void_p`` field)."""
+    if a.dtype != _FLOAT64 or not a.flags.c_contiguous:
+        raise TypeError(f"native code needs a contiguous float64 array, got {a.dtype} "
+                        f"(contiguous: {a.flags.c_contiguous})")
+    return a.__array_interface__["data"][0]
 
 
 def pointer(a, kind=DOUBLES):

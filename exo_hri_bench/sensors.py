@@ -105,7 +105,8 @@ class SensorModel:
         self._sigma = np.array([c.encoder_noise_rad] * 4 + [c.torque_noise_nm] * 4
                                + [c.tilt_noise_rad, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.accel_noise_m_s2])
         self._noisy = [bool(self._sigma[:w].any()) for w in range(len(self._sigma) + 1)]  # per row width
-        self._step = c.encoder_step_rad
+        self._step = float(c.encoder_step_rad)
+        self._gain, self._sigma_ref = float(c.torque_gain_error), native.ref(self._sigma)  # the C call's, made once
         #: Readings from the normals in C (csrc/sensors.c, the same numbers bit for bit) when it was built.
         self.use_native = native.available()
 
@@ -124,8 +125,8 @@ class SensorModel:
         if self._noisy[width] and self.use_native:
             z = self.rng.standard_normal((n, width))
             ref = native.ref
-            native.LIB.exo_measure(n, width, ref(np.ascontiguousarray(true_values, float)), ref(self._sigma),
-                                   float(c.torque_gain_error), float(self._step), ref(z))
+            native.LIB.exo_measure(n, width, ref(np.ascontiguousarray(true_values, float)), self._sigma_ref,
+                                   self._gain, self._step, ref(z))
             return z
         if self._noisy[width]:  # true + sigma·z, in place on the draw (the same operations, fewer copies)
             out = self.rng.standard_normal((n, width))

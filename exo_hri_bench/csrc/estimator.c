@@ -9,12 +9,26 @@
 
 enum { JOINTS = 4 };
 
-/* rnea: (nv, n) column-major (Pinocchio's output); y: (n, n_y) row-major filter outputs whose columns
- * ``torque_col`` .. +3 hold damping * qdot - tau_motor and the next four qdot; gaps (n) the sample
- * spacings; power and energy (4 each) carried in and out; tau, vel, energy_out (n, 4). */
-void exo_estimator_energy(int n, int nv, const double* rnea, const int* dofs, const double* y, int n_y,
-                          int torque_col, const double* gaps, double* last_power, double* energy,
-                          double* tau, double* vel, double* energy_out) {
+/* A block's arguments, laid out by estimator.py's _EstimatorBlock (set once per block length, but
+ * ``t``, ``values`` and ``t_last``, set per call).
+ * rnea: (nv, n) column-major (Pinocchio's output); dofs: the joints' DOFs; y: (n, n_y) filter output
+ * rows whose columns ``torque_col`` .. +3 hold damping * qdot - tau_motor and the next four qdot;
+ * gaps (n) the sample spacings; last_power and energy (4 each) carried in and out; tau, vel,
+ * energy_out (n, 4). The filter's: see exo_estimator_filter. */
+typedef struct {
+  int n, width, first, channels, nv, floating, n_y, torque_col;
+  const double *t, *values;
+  double t_last, timeout;
+  const double *coef, *damping, *rnea;
+  const int *meas, *dof, *dofs;
+  double *x, *y, *gaps, *last_power, *energy, *tau, *vel, *energy_out;
+} EstimatorBlock;
+
+void exo_estimator_energy(const EstimatorBlock* b) {
+  const int n = b->n, nv = b->nv, n_y = b->n_y, torque_col = b->torque_col;
+  const double *rnea = b->rnea, *y = b->y, *gaps = b->gaps;
+  const int* dofs = b->dofs;
+  double *last_power = b->last_power, *energy = b->energy, *tau = b->tau, *vel = b->vel, *energy_out = b->energy_out;
   for (int j = 0; j < JOINTS; j++) {
     double e = energy[j], prev = last_power[j];
     for (int k = 0; k < n; k++) {
@@ -64,13 +78,14 @@ static void advance(int channels, const double* coef, const int* meas, const int
  * with t[-1] = ``t_last``, in (0, timeout]; ``first``: no earlier sample, gaps[0] = 0 unchecked),
  * then, only if they pass, the filter over every sample, one output row of ``y`` each. Returns 0 when
  * the block was taken, 1 when refused (state untouched; Python then finds and names the fault). */
-int exo_estimator_filter(int n, int width, const double* t, const double* values, double t_last, double timeout,
-                         int first, int channels, const double* coef, const int* meas, const int* dof, int nv,
-                         int floating, const double* damping, double* x, double* y, double* gaps) {
+int exo_estimator_filter(const EstimatorBlock* b) {
+  const int n = b->n, width = b->width, first = b->first;
+  const double *t = b->t, *values = b->values, timeout = b->timeout;
+  double* gaps = b->gaps;
   int bad = 0;
   for (int i = 0; i < n * width; i++)
     if (!isfinite(values[i])) bad = 1;
-  double prev = t_last;
+  double prev = b->t_last;
   for (int k = 0; k < n; k++) {
     if (!isfinite(t[k])) bad = 1;
     if (first && k == 0) {
@@ -84,7 +99,7 @@ int exo_estimator_filter(int n, int width, const double* t, const double* values
   }
   if (bad) return 1;
   for (int k = 0; k < n; k++)
-    advance(channels, coef, meas, dof, nv, floating, damping, values + width * k, first && k == 0, x,
-            y + (3 * nv + 2 * JOINTS) * k);
+    advance(b->channels, b->coef, b->meas, b->dof, b->nv, b->floating, b->damping, values + width * k,
+            first && k == 0, b->x, b->y + b->n_y * k);
   return 0;
 }

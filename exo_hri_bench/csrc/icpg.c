@@ -91,3 +91,23 @@ void exo_fourier_references(int n, int n_joints, int n_harm, const double* phase
     }
   }
 }
+
+/* ICPG._rollout_native's one call: the rollout, then (``references``) the joint references of its
+ * phases — the two functions above with their arguments in a block laid out by cpg._IcpgBlock. */
+typedef struct {
+  const double* p;
+  int n_pairs;
+  const int *pair_i, *pair_j;
+  const double* pair_off;
+  double *s, *out_w, *out_wdd, *out_r, *out_phase;
+  int n_joints, n_harm;
+  const double *a, *b, *xi;
+  double* refs;
+} IcpgBlock;
+
+void exo_icpg_block(const IcpgBlock* k, double e_eff, int n, int references) {
+  exo_icpg_rollout(k->p, k->n_pairs, k->pair_i, k->pair_j, k->pair_off, k->s, e_eff, n, k->out_w, k->out_wdd,
+                   k->out_r, k->out_phase);
+  if (references)
+    exo_fourier_references(n, k->n_joints, k->n_harm, k->out_phase, k->out_r, k->a, k->b, k->xi, k->refs);
+}

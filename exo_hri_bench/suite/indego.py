@@ -177,8 +177,15 @@ class IndegoTask(base.Task):
             "rho": s.rho, "energy": lp.energy_used, "energy_estimated": lp.energy, "energy_true": lp.energy_true,
             "e_eff": self.e_eff, "user_pushing": lp.user_pushing, "energy_jump": lp.jump,
             "physics_error": lp.physics_error,
-            **{f"reward_{k}": v for k, v in self.reward_terms.items()},
+            **dict(zip(self._reward_keys(), self.reward_terms.values(), strict=True)),
         }
+
+    def _reward_keys(self) -> tuple[str, ...]:
+        """``reward_<term>`` for each term of :attr:`reward_terms`, in its order (made once)."""
+        keys = self.__dict__.get("_reward_key_cache")
+        if keys is None or len(keys) != len(self.reward_terms):
+            keys = self._reward_key_cache = tuple(f"reward_{k}" for k in self.reward_terms)
+        return keys
 
 
 class IndegoEnvironment(control.Environment):
