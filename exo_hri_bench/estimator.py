@@ -24,7 +24,6 @@ rejected sample, so a caller can skip it and carry on.
 from __future__ import annotations
 
 import ctypes
-import math
 from dataclasses import dataclass
 
 import numpy as np
