@@ -229,12 +229,13 @@ class ClosedLoop:
         roll = cpg.rollout(e_eff, n, references=True)
         q_ref = fourier_to_exo_targets(roll["references"])
         omega = roll["omega"]
-        warnings_before = int(np.add.reduce(self._warnings))
-        if self.plant is not None:  # the same steps in C, the gait's motion included
+        if self.plant is not None:  # the same steps in C, the gait's motion and the checks below included
             out = self.plant.run(q_ref, omega, omega_d)
             pushing = out["pushing"]
             self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
+            warned = self.plant.diverged
         else:
+            warnings_before = int(np.add.reduce(self._warnings))
             # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
             # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
             # through the 20 ms neural delay and activation, chatters against the cuffs)
@@ -247,11 +248,12 @@ class ClosedLoop:
                 pushing[i] = user.pushing
 
             self.exo.advance_block(n, plant_step, q_ref, probes=_PROBES if self._rec is not None else ())
+            # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
+            warned = int(np.add.reduce(self._warnings)) > warnings_before or (
+                not math.isfinite(float(np.add.reduce(d.qacc))) and not np.isfinite(d.qacc).all())
         self._q_ref_last = q_ref[-1].copy()
         self.user_pushing = float(pushing[-1])
-        # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
-        warned = int(np.add.reduce(self._warnings)) > warnings_before
-        if warned or (not math.isfinite(float(np.add.reduce(d.qacc))) and not np.isfinite(d.qacc).all()):
+        if warned:
             bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
         t, values = self.exo.read_block()

@@ -62,6 +62,7 @@ class _Plant(ctypes.Structure):
         ("n_probes", ctypes.c_int), ("probe_src", _D * MAX_PROBES), ("probe_size", ctypes.c_int * MAX_PROBES),
         ("probe_out", _D * MAX_PROBES),
         ("timed", ctypes.c_int), ("physics_wall_s", ctypes.c_double), ("fallbacks", ctypes.c_long),
+        ("warnings", _I), ("n_warnings", ctypes.c_int), ("warnings_stride", ctypes.c_int),
     ]
 
 
@@ -101,6 +102,7 @@ class CompiledPlant:
                              "probes")
         self.physics, self.user, self.n_max, self.probes = physics, user, n_max, tuple(probes)
         p = self._p = _Plant()
+        self._ref = ctypes.byref(p)
         p.mj_step = ctypes.cast(libmujoco.mj_step, ctypes.c_void_p).value
         p.muscle_gain = ctypes.cast(libmujoco.mju_muscleGain, ctypes.c_void_p).value
         p.fallback = _scipy_fallback
@@ -111,6 +113,12 @@ class CompiledPlant:
         for name in ("moment_rownnz", "moment_rowadr", "moment_colind"):
             setattr(p, name, _ptr(getattr(d, name), _I))
         p.nv, p.steps_per_sample = m.nv, exo.steps_per_sample
+        warnings = d.warning.number  # a strided int view into mjData's warning structs
+        p.warnings = ctypes.cast(warnings.__array_interface__["data"][0], _I)
+        p.n_warnings, p.warnings_stride = len(warnings), warnings.strides[0] // warnings.itemsize
+        self._keep_warnings = warnings
+        #: Whether the last :meth:`run` raised a MuJoCo warning or left a non-finite acceleration.
+        self.diverged = False
         p.motors[:] = [int(a) for a in idx.motors]
         p.human_dof[:] = [int(j) for j in idx.human_dof]
         # what each sample reads: the same quantities as SimulatedExo.finish_block
@@ -220,7 +228,7 @@ class CompiledPlant:
             raise RuntimeError("the physics was rebuilt after this plant was made: make a new ClosedLoop")
         self.targets[:n], self.omega[:n] = targets, omega
         relaxed = omega_desired is None
-        self._run(ctypes.byref(self._p), n, int(relaxed), 0.0 if relaxed else float(omega_desired))
+        self.diverged = bool(self._run(self._ref, n, int(relaxed), 0.0 if relaxed else float(omega_desired)))
         if n not in self._views:  # the buffers' first n rows, made once per block length
             self._views[n] = {name: arr[:n] for name, arr in self.out.items()} | {
                 "probes": {name: arr[:n] for name, arr in self.probe_out.items()}}

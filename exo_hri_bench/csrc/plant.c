@@ -97,7 +97,16 @@ typedef struct {
   int timed;
   double physics_wall_s;
   long fallbacks;
+  /* ---- MuJoCo's warning counters (mjData.warning[i].number: n_warnings ints, warnings_stride apart) */
+  const int* warnings;
+  int n_warnings, warnings_stride;
 } exo_plant;
+
+static long warning_count(const exo_plant* p) {
+  long total = 0;
+  for (int i = 0; i < p->n_warnings; i++) total += p->warnings[i * p->warnings_stride];
+  return total;
+}
 
 int exo_plant_sizeof(void) { return (int)sizeof(exo_plant); }
 
@@ -310,6 +319,7 @@ static double servo(const exo_plant* p, int j, double q, double v, double ctrl) 
  * desired cadence omega_desired; relaxed: the warm-up user, who wants the cadence they get. */
 int exo_plant_run(exo_plant* p, int n, int relaxed, double omega_desired) {
   int width = p->has_root ? 12 : 8;
+  long warned_before = warning_count(p);
   for (int i = 0; i < n; i++) {
     for (int j = 0; j < EXO_MOTORS; j++) p->ctrl[p->motors[j]] = p->targets[4 * i + j];
     double w = p->omega[i], wd = relaxed ? w : omega_desired;
@@ -351,5 +361,9 @@ int exo_plant_run(exo_plant* p, int n, int relaxed, double omega_desired) {
     }
     p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;  /* after the sample's last user step */
   }
+  /* ClosedLoop._period's divergence check: a new MuJoCo warning or a non-finite acceleration */
+  if (warning_count(p) > warned_before) return 1;
+  for (int i = 0; i < p->nv; i++)
+    if (!isfinite(p->qacc[i])) return 1;
   return 0;
 }
