@@ -181,3 +181,27 @@ def test_dm_control_env_refuses_bad_actions_before_anything_changes():
     assert env.task.loop.time_s == t0  # no period ran
     env.step([5.0])  # clipped to the box, not refused
     assert env.task.e_eff == pytest.approx(env.task.effective_energy(1.0))
+
+
+@pytest.mark.parametrize("mode", ["paper", "extended"])
+def test_gymnasium_steps_equal_the_dm_control_env_bit_for_bit(mode):
+    """The Gymnasium env steps the dm_control env's hooks without its observation dict: the same
+    observations (flattened, float32, clipped), rewards and end; a step after the end is refused."""
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    gym_env = IndegoEnv("weak_muscle", split="test", observation_mode=mode)
+    twin = IndegoEnv("weak_muscle", split="test", observation_mode=mode)  # stepped the dm_control way
+    obs, _ = gym_env.reset(seed=5)
+    twin.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for k in range(twin.max_episode_steps):
+        a = rng.uniform(-1, 1, size=1).astype(np.float32)
+        obs, r, term, trunc, info = gym_env.step(a)
+        ts = twin._env.step(a)
+        np.testing.assert_array_equal(obs, twin._flatten(ts.observation))
+        assert r == ts.reward and trunc == ts.last() and not term
+        if trunc:
+            break
+    assert trunc and k == twin.max_episode_steps - 1
+    with pytest.raises(RuntimeError, match="reset"):
+        gym_env.step(np.zeros(1, np.float32))

@@ -119,6 +119,8 @@ class IndegoEnv(gym.Env):
         high = np.concatenate([[_BOUNDS[k][1]] * w for k, w in self._keys]).astype(np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._obs_names, self._obs_low, self._obs_high = tuple(k for k, _ in self._keys), low, high
+        if self.task.observation_mode == "paper" and self._obs_names != ("energy", "energy_avg", "omega", "omega_avg"):
+            raise RuntimeError(f"IndegoTask.paper_observation's order differs from the spec's {self._obs_names}")
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.max_episode_steps = round(self.task.spec.duration_s / 0.1)
         self._seeded = False
@@ -182,12 +184,20 @@ class IndegoEnv(gym.Env):
 
     def step(self, action):
         a = checked_action(action, "IndegoEnv.step")
-        ts = self._env.step(a)
+        if self._env._reset_next_step:
+            raise RuntimeError("IndegoEnv.step after the episode ended (truncated): call reset() first")
+        # the dm_control env's step without its observation dict: the same hooks, the same numbers
+        reward, truncated = self._env.advance(a)
+        if self.task.observation_mode == "paper":
+            obs = np.array(self.task.paper_observation(), dtype=np.float32)  # as _flatten casts and joins
+            np.maximum(obs, self._obs_low, out=obs)
+            np.minimum(obs, self._obs_high, out=obs)
+        else:
+            obs = self._flatten(self.task.get_observation(self.physics))
         info = self.task.info()
-        truncated = ts.last()
         if truncated:
             info["episode_metrics"] = self.task.episode_metrics()
-        return self._flatten(ts.observation), float(ts.reward), False, truncated, info
+        return obs, float(reward), False, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -157,6 +157,12 @@ class IndegoTask(base.Task):
             obs["tau_hri"] = np.array(lp.tau_est, dtype=float)
         return obs
 
+    def paper_observation(self) -> list[float]:
+        """The ``paper`` observation's four entries (E, E_avg, ω, ω_avg) as floats, in
+        :meth:`get_observation`'s order, without its arrays (the Gymnasium env's flat path)."""
+        lp = self.loop
+        return [lp.energy_used, self._e_avg.value, lp.cpg.state.omega, self._w_avg.value]
+
     def get_reward(self, physics: Physics) -> float:
         return total_reward(self.reward_terms)
 
@@ -194,19 +200,25 @@ class IndegoEnvironment(control.Environment):
     def step(self, action) -> dm_env.TimeStep:
         if self._reset_next_step:
             return self.reset()
+        reward, last = self.advance(action)
+        observation = self._task.get_observation(self._physics)
+        if self._flat_observation:
+            observation = control.flatten_observation(observation)
+        return dm_env.TimeStep(dm_env.StepType.LAST if last else dm_env.StepType.MID, reward, 1.0, observation)
+
+    def advance(self, action) -> tuple[float, bool]:
+        """:meth:`step` but the observation (which the Gymnasium env builds flat): the task's hooks in
+        dm_control's order; returns the reward and whether the episode ended. Not after a last step."""
+        if self._reset_next_step:
+            raise RuntimeError("IndegoEnvironment.advance after the episode's last step: reset first")
         self._task.before_step(action, self._physics)
         self._task.advance(self._physics)
         self._task.after_step(self._physics)
         reward = self._task.get_reward(self._physics)
-        observation = self._task.get_observation(self._physics)
-        if self._flat_observation:
-            observation = control.flatten_observation(observation)
         self._step_count += 1
         discount = 1.0 if self._step_count >= self._step_limit else self._task.get_termination(self._physics)
-        if discount is not None or self._task.loop.done:
-            self._reset_next_step = True
-            return dm_env.TimeStep(dm_env.StepType.LAST, reward, 1.0, observation)
-        return dm_env.TimeStep(dm_env.StepType.MID, reward, 1.0, observation)
+        self._reset_next_step = discount is not None or self._task.loop.done
+        return reward, self._reset_next_step
 
 
 def make(task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
