@@ -194,14 +194,16 @@ def test_gymnasium_steps_equal_the_dm_control_env_bit_for_bit(mode):
     obs, _ = gym_env.reset(seed=5)
     twin.reset(seed=5)
     rng = np.random.default_rng(0)
-    for k in range(twin.max_episode_steps):
+    steps = 0
+    while True:
         a = rng.uniform(-1, 1, size=1).astype(np.float32)
+        steps += 1
         obs, r, term, trunc, info = gym_env.step(a)
         ts = twin._env.step(a)
         np.testing.assert_array_equal(obs, twin._flatten(ts.observation))
         assert r == ts.reward and trunc == ts.last() and not term
         if trunc:
             break
-    assert trunc and k == twin.max_episode_steps - 1
+    assert trunc and steps == twin.max_episode_steps
     with pytest.raises(RuntimeError, match="reset"):
         gym_env.step(np.zeros(1, np.float32))
