@@ -195,7 +195,7 @@ def test_gymnasium_steps_equal_the_dm_control_env_bit_for_bit(mode):
     twin.reset(seed=5)
     rng = np.random.default_rng(0)
     steps = 0
-    while True:
+    for _ in range(twin.max_episode_steps + 1):  # (one more than the end, which must come first)
         a = rng.uniform(-1, 1, size=1).astype(np.float32)
         steps += 1
         obs, r, term, trunc, info = gym_env.step(a)
