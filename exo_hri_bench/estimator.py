@@ -67,6 +67,7 @@ class Estimate:
         return float(self.energy.sum())
 
 
+_address, _over = ctypes.addressof, ctypes.c_double.from_buffer  # an array's address, ≈ 0.8 µs
 _I, _D, _DP, _IP = ctypes.c_int, ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
 
@@ -123,6 +124,7 @@ class InverseDynamicsEstimator:
         #: numbers bit for bit) when it was built and Pinocchio has its batched RNEA.
         self.use_native = native.available() and hasattr(self._pin, "rneaInParallel")
         self._native_blocks: dict[int, dict] = {}
+        self._one = (np.empty(1), np.empty((1, self.n_values)))  # update()'s block of one sample
         self.reset()
 
     def reset(self) -> None:
@@ -185,8 +187,10 @@ class InverseDynamicsEstimator:
         if vals.shape != (self.n_values,):
             raise SensorFault(f"sensor sample needs {self.n_values} values (q, motor torque"
                               f"{', IMU' if self.n_values == 12 else ''}), got {vals.shape}")
-        tau, vel, energy = self.update_block(np.array([float(s.t)]), vals[None, :])
-        return Estimate(float(s.t), tau[0], vel[0], energy[0])
+        t, one = self._one
+        t[0], one[0] = s.t, vals  # (kept buffers: the compiled block's addresses stay set)
+        tau, vel, energy = self.update_block(t, one)
+        return Estimate(float(t[0]), tau[0], vel[0], energy[0])
 
     def _checked_gaps(self, t: np.ndarray, values: np.ndarray, first: bool) -> np.ndarray:
         """The block's sample spacings (0 before a first sample); raises :class:`SensorFault` naming a
@@ -257,7 +261,10 @@ class InverseDynamicsEstimator:
             nb = self._native_block(n)
             args = nb["args"]
             if t is not nb["inputs"][0] or values is not nb["inputs"][1]:  # (the sensors reuse their buffers)
-                args.t, args.values = native.address(t), native.address(values)
+                try:  # (both float64 and C-contiguous, checked above)
+                    args.t, args.values = _address(_over(t)), _address(_over(values))
+                except TypeError:  # a read-only buffer
+                    args.t, args.values = t.ctypes.data, values.ctypes.data
                 nb["inputs"] = (t, values)  # held, so that their addresses stay theirs
             args.t_last = self._t
             if native.LIB.exo_estimator_filter(nb["ref"]):

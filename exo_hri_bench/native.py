@@ -82,14 +82,6 @@ def ref(a: np.ndarray):
     return ctypes.c_double.from_buffer(a) if a.flags.writeable else a.ctypes.data_as(DOUBLES)
 
 
-def address(a: np.ndarray) -> int:
-    """The address of a C-contiguous float64 array's first element (for a ``c_void_p`` field)."""
-    if a.dtype != _FLOAT64 or not a.flags.c_contiguous:
-        raise TypeError(f"native code needs a contiguous float64 array, got {a.dtype} "
-                        f"(contiguous: {a.flags.c_contiguous})")
-    return a.__array_interface__["data"][0]
-
-
 def pointer(a, kind=DOUBLES):
     """A ctypes pointer to a contiguous float64 (``D``) or int32 (``I``) numpy array."""
     want = np.float64 if kind is DOUBLES else np.int32

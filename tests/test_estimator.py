@@ -243,6 +243,9 @@ def test_compiled_block_energy_equals_numpy_bit_for_bit():
             a, b = fast.update(s), ref.update(s)
             np.testing.assert_array_equal(a.energy, b.energy)
             t, values = t[1:], values[1:]
+        if k % 5 == 1:  # read-only inputs take another way to their address
+            t.setflags(write=False)
+            values.setflags(write=False)
         for x, y in zip(fast.update_block(t, values), ref.update_block(t, values), strict=True):
             np.testing.assert_array_equal(x, y)
         t0 += 0.005 * n
