@@ -87,7 +87,7 @@ class IndegoEnv(gym.Env):
     the copy must be reset before stepping.
 
     **Cost.** One step is 100 ms of simulation: 0.9–1.7 ms wall on this project's (noisy) machine
-    (``exo-hri-bench bench env``; ≈ 1.4–1.5× the episode's own ``mj_step`` time), with the compiled loop.
+    (``exo-hri-bench bench env``; 1.36–1.45× the episode's own ``mj_step`` time in 0.4.0), with the compiled loop.
 
     **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
     in the last bits (≤ 4e−14 relative in the leaderboard's metrics). Package 0.3.1 (more of the
