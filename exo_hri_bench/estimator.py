@@ -76,7 +76,7 @@ class _EstimatorBlock(ctypes.Structure):
 
     _fields_ = [*[(f, _I) for f in ("n", "width", "first", "channels", "nv", "floating", "n_y", "torque_col")],
                 ("t", ctypes.c_void_p), ("values", ctypes.c_void_p), ("t_last", _D), ("timeout", _D),
-                ("coef", _DP), ("damping", _DP), ("rnea", _DP), ("meas", _IP), ("dof", _IP), ("dofs", _IP),
+                ("coef", _DP), ("damping", _DP), ("rnea", _DP), ("meas", _IP), ("dof", _IP),
                 *[(f, _DP) for f in ("x", "y", "gaps", "last_power", "energy", "tau", "vel", "energy_out")]]
 
 
@@ -230,19 +230,20 @@ class InverseDynamicsEstimator:
         ``n`` samples; a call sets only the block's times, values and the last time."""
         if n not in self._native_blocks:
             nv, ptr = self._nv, native.pointer
+            rnea_out = self._rnea_buffer(n)  # (and the model pool it runs on)
             b = {"gaps": np.empty(n), "y": np.empty((n, self._width)), "tau": np.empty((n, 4)),
-                 "vel": np.empty((n, 4)), "energy": np.empty((n, 4)), "dofs": np.asarray(self._jd, np.int32).copy()}
+                 "vel": np.empty((n, 4)), "energy": np.empty((n, 4))}
             b["y_q"], b["y_v"], b["y_a"] = b["y"][:, :nv], b["y"][:, nv:2 * nv], b["y"][:, 2 * nv:3 * nv]
             # (the RNEA output is (nv, n) in column order: its transpose is a C-ordered view of it)
             b["args"] = args = _EstimatorBlock(
                 n=n, width=self.n_values, first=0, channels=self._nc, nv=nv, floating=int(self.n_values == 12),
                 n_y=self._width, torque_col=3 * nv, timeout=self._timeout, coef=ptr(self._coef),
-                damping=ptr(self._damping), rnea=ptr(self._rnea_buffer(n).T), meas=ptr(self._meas, native.INTS),
-                dof=ptr(self._dof, native.INTS), dofs=ptr(b["dofs"], native.INTS), x=ptr(self._x), y=ptr(b["y"]),
+                damping=ptr(self._damping), rnea=ptr(rnea_out.T), meas=ptr(self._meas, native.INTS),
+                dof=ptr(self._dof, native.INTS), x=ptr(self._x), y=ptr(b["y"]),
                 gaps=ptr(b["gaps"]), last_power=ptr(self._last_power), energy=ptr(self._energy), tau=ptr(b["tau"]),
                 vel=ptr(b["vel"]), energy_out=ptr(b["energy"]))
             b["ref"], b["inputs"] = ctypes.byref(args), (None, None)
-            b["rnea"] = (1, self._pool, b["y_q"].T, b["y_v"].T, b["y_a"].T, self._rnea_buffer(n))  # _rnea_block's call
+            b["rnea"] = (1, self._pool, b["y_q"].T, b["y_v"].T, b["y_a"].T, rnea_out)  # _rnea_block's call
             self._native_blocks[n] = b
         return self._native_blocks[n]
 

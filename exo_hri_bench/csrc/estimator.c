@@ -11,8 +11,8 @@ enum { JOINTS = 4 };
 
 /* A block's arguments, laid out by estimator.py's _EstimatorBlock (set once per block length, but
  * ``t``, ``values`` and ``t_last``, set per call).
- * rnea: (nv, n) column-major (Pinocchio's output); dofs: the joints' DOFs; y: (n, n_y) filter output
- * rows whose columns ``torque_col`` .. +3 hold damping * qdot - tau_motor and the next four qdot;
+ * rnea: (nv, n) column-major (Pinocchio's output); dof: each channel's DOF, the joints' first; y: (n, n_y)
+ * filter output rows whose columns ``torque_col`` .. +3 hold damping * qdot - tau_motor and the next four qdot;
  * gaps (n) the sample spacings; last_power and energy (4 each) carried in and out; tau, vel,
  * energy_out (n, 4). The filter's: see exo_estimator_filter. */
 typedef struct {
@@ -20,19 +20,19 @@ typedef struct {
   const double *t, *values;
   double t_last, timeout;
   const double *coef, *damping, *rnea;
-  const int *meas, *dof, *dofs;
+  const int *meas, *dof;
   double *x, *y, *gaps, *last_power, *energy, *tau, *vel, *energy_out;
 } EstimatorBlock;
 
 void exo_estimator_energy(const EstimatorBlock* b) {
   const int n = b->n, nv = b->nv, n_y = b->n_y, torque_col = b->torque_col;
   const double *rnea = b->rnea, *y = b->y, *gaps = b->gaps;
-  const int* dofs = b->dofs;
+  const int* dof = b->dof;  /* the joint channels come first */
   double *last_power = b->last_power, *energy = b->energy, *tau = b->tau, *vel = b->vel, *energy_out = b->energy_out;
   for (int j = 0; j < JOINTS; j++) {
     double e = energy[j], prev = last_power[j];
     for (int k = 0; k < n; k++) {
-      double t = rnea[nv * k + dofs[j]] + y[n_y * k + torque_col + j];
+      double t = rnea[nv * k + dof[j]] + y[n_y * k + torque_col + j];
       double v = y[n_y * k + torque_col + JOINTS + j];
       double p = t * v;
       e = e + (p + prev) * (0.5 * gaps[k]);

@@ -184,8 +184,6 @@ class IndegoEnv(gym.Env):
 
     def step(self, action):
         a = checked_action(action, "IndegoEnv.step")
-        if self._env._reset_next_step:
-            raise RuntimeError("IndegoEnv.step after the episode ended (truncated): call reset() first")
         # the dm_control env's step without its observation dict: the same hooks, the same numbers
         reward, truncated = self._env.advance(a)
         if self.task.observation_mode == "paper":

@@ -143,9 +143,9 @@ class IndegoTask(base.Task):
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         lp = self.loop
         s = lp.cpg.state
-        obs = collections.OrderedDict(
-            energy=np.array([lp.energy_used]), energy_avg=np.array([self._e_avg.value]),
-            omega=np.array([s.omega]), omega_avg=np.array([self._w_avg.value]))
+        e, e_avg, omega, omega_avg = self.paper_observation()
+        obs = collections.OrderedDict(energy=np.array([e]), energy_avg=np.array([e_avg]), omega=np.array([omega]),
+                                      omega_avg=np.array([omega_avg]))
         if self.observation_mode == "extended":
             # what the device senses: the last encoder sample (the true angles before any sample)
             q = lp.exo.read().q.copy() if lp.exo.has_sample else physics.exo_joint_angles()
@@ -183,15 +183,8 @@ class IndegoTask(base.Task):
             "rho": s.rho, "energy": lp.energy_used, "energy_estimated": lp.energy, "energy_true": lp.energy_true,
             "e_eff": self.e_eff, "user_pushing": lp.user_pushing, "energy_jump": lp.jump,
             "physics_error": lp.physics_error,
-            **dict(zip(self._reward_keys(), self.reward_terms.values(), strict=True)),
+            **{f"reward_{k}": v for k, v in self.reward_terms.items()},
         }
-
-    def _reward_keys(self) -> tuple[str, ...]:
-        """``reward_<term>`` for each term of :attr:`reward_terms`, in its order (made once)."""
-        keys = self.__dict__.get("_reward_key_cache")
-        if keys is None or len(keys) != len(self.reward_terms):
-            keys = self._reward_key_cache = tuple(f"reward_{k}" for k in self.reward_terms)
-        return keys
 
 
 class IndegoEnvironment(control.Environment):
@@ -210,7 +203,7 @@ class IndegoEnvironment(control.Environment):
         """:meth:`step` but the observation (which the Gymnasium env builds flat): the task's hooks in
         dm_control's order; returns the reward and whether the episode ended. Not after a last step."""
         if self._reset_next_step:
-            raise RuntimeError("IndegoEnvironment.advance after the episode's last step: reset first")
+            raise RuntimeError("a step after the episode ended (its last step was taken): call reset() first")
         self._task.before_step(action, self._physics)
         self._task.advance(self._physics)
         self._task.after_step(self._physics)
