@@ -40,6 +40,10 @@ def test_scene_compiles_over_a_grid_of_users(height, mass, sex, strength):
 def test_object_counts_are_pinned(treadmill, suspended):
     m = treadmill.model
     assert (m.nq, m.nv, m.nu, m.na, m.ntendon, m.nbody) == (17, 17, 23, 18, 24, 16)
+    # Muscle paths through sites only (12 two-point and 6 three-point paths, 6 two-point cuffs): no
+    # wrapping geoms.
+    assert (m.nsite, m.ngeom, m.ptr.nwrap) == (56, 19, 54)
+    assert set(m.ptr.wrap_type) == {int(mujoco.mjtWrap.mjWRAP_SITE)}
     assert m.npair == 4 and treadmill.model.ptr.geom_contype.sum() == 0  # the feet's explicit contact pairs
     assert len(treadmill.muscle_names) == 18 and len(treadmill.cuff_names) == 6
     s = suspended.model
@@ -135,6 +139,31 @@ def test_every_moment_arm_has_the_right_sign_over_the_joint_range(suspended):
                 assert 0.25 <= abs(a) / (crossed[joint].moment_arm * scale) <= 2.5, (spec.name, joint, q, a)
 
 
+def test_pulley_sites_give_the_published_moment_arm_mid_range_and_equal_arms_at_both_ends(suspended):
+    """MuJoCo's own moment arms (not pulleys.py's planar geometry) at each crossing: the published
+    value at the middle of the joint range, the same value at its two ends, smaller there."""
+    physics = suspended
+    scale = 1.75 / REFERENCE_STATURE_M
+    names = list(physics.muscle_names)
+    cols = {"hip": 0, "knee": 1, "ankle": 2}
+
+    def arms_at(joint, q):
+        physics.data.qpos[physics.indices.human_qpos[:3]] = 0.0
+        physics.data.qpos[physics.indices.human_qpos[cols[joint]]] = q
+        physics.forward()
+        return physics.muscle_moment_arms()[:, cols[joint]]
+
+    for spec in MUSCLES:
+        row = names.index(f"left_{spec.name}")
+        for crossing in spec.crossings:
+            lo, hi = JOINT_PROPERTIES[crossing.joint].range
+            mid = abs(arms_at(crossing.joint, 0.5 * (lo + hi))[row])
+            ends = [abs(arms_at(crossing.joint, q)[row]) for q in (lo, hi)]
+            assert mid == pytest.approx(crossing.moment_arm * scale, rel=1e-6), (spec.name, crossing.joint)
+            assert ends[0] == pytest.approx(ends[1], rel=1e-6), (spec.name, crossing.joint)
+            assert ends[0] < mid
+
+
 def test_max_isometric_knee_extension_in_published_range(suspended):
     # Absolute isometric knee torques of healthy men (n = 35), range 99.3–311.5 N·m for extensors:
     # "Absolute and Normalized Normative Torque Values of Knee Extensors and Flexors in Healthy Trained
@@ -157,10 +186,10 @@ def test_max_isometric_ankle_plantarflexion_in_published_range(suspended):
     assert 136.4 - 2 * 43.5 <= max_isometric_torques(suspended)["ankle_plantarflexion"] <= 136.4 + 2 * 43.5
 
 
-@pytest.mark.xfail(reason="The Geyer–Herr forces (HAM 3000 N, GAS 1500 N) with REFERENCE's moment arms give "
-                          "≈200 N·m of knee flexion, above the published 51.8–137.2 N·m range for men.", strict=True)
 def test_max_isometric_knee_flexion_in_published_range(suspended):
-    # Same source as above: men's flexors range 51.8–137.2 N·m.
+    # Same source as above: men's flexors range 51.8–137.2 N·m. (The knee flexors' moment arms are
+    # about half their mid-range value at full extension: pulleys.py; with constant, cylinder-held
+    # arms this was ≈ 200 N·m.)
     assert 51.8 <= max_isometric_torques(suspended)["knee_flexion"] <= 137.2
 
 

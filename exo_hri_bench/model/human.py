@@ -30,6 +30,7 @@ from exo_hri_bench.model.muscles import (
     MUSCLES,
     REFERENCE_STATURE_M,
 )
+from exo_hri_bench.model.pulleys import place_pulley
 
 SIDES: tuple[str, ...] = ("left", "right")
 HUMAN_JOINTS: tuple[str, ...] = ("hip", "knee", "ankle")
@@ -38,8 +39,8 @@ HUMAN_JOINTS: tuple[str, ...] = ("hip", "knee", "ankle")
 @dataclass(frozen=True)
 class JointProperties:
     """Range (rad) and passive properties of a human joint (assumptions). Ranges cover walking with a
-    wide margin (gait uses about −10..30° hip, 0..70° knee, −20..15° ankle; REFERENCE.md §3) and stop
-    where a muscle path of ``muscles.py`` would flip sides."""
+    wide margin (gait uses about −10..30° hip, 0..70° knee, −20..15° ankle; REFERENCE.md §3). Every
+    muscle's pulley is placed over the whole range (pulleys.py), so its moment arm keeps its sign there."""
 
     range: tuple[float, float]
     axis: tuple[float, float, float]
@@ -56,8 +57,6 @@ JOINT_PROPERTIES = {
 #: Which joint's axis lies at the distal end of each segment, and the segment's child.
 _PARENT_OF_JOINT = {"hip": "pelvis", "knee": "thigh", "ankle": "shank"}
 FOOT_SPHERE_RADIUS_M = 0.02
-#: Side sites sit outside their cylinder (at 2 radii): MuJoCo then wraps on that side.
-SIDESITE_DEPTH = 2.0
 #: Height of the HAT (head-arms-trunk) centre of mass above the hip centre (fraction of stature).
 HAT_COM_RATIO = 0.12
 
@@ -148,45 +147,59 @@ def build_human(user: UserConfig) -> mjcf.RootElement:
     return root
 
 
-def _wrap_geom(root, bodies, user, side, y, joint, radius, sign):
-    """A wrapping cylinder (and its side site) centred on ``joint`` with ``radius``; reused if present."""
-    name = f"{side}_{joint}_wrap_{round(radius * 1000)}mm"
-    side_name = f"{name}_{'ant' if sign > 0 else 'post'}"
-    parent = bodies[_PARENT_OF_JOINT[joint]]
-    centre = _joint_pos(user, joint)
-    if joint == "hip":
-        centre = [0.0, y, 0.0]
-    geom = root.find("geom", name)
-    if geom is None:
-        geom = parent.add("geom", name=name, type="cylinder", pos=centre, size=[radius, 0.04],
-                          zaxis=[0, 1, 0], group=5, rgba=[0.5, 0.5, 0.8, 0.3])
-    site = root.find("site", side_name)
-    if site is None:
-        x = centre[0] + sign * SIDESITE_DEPTH * radius
-        site = parent.add("site", name=side_name, pos=[x, centre[1], centre[2]])
-    return geom, site
+def _relative_to_joint(user: UserConfig, joint: str, y: float, body: str, pos) -> np.ndarray:
+    """A site's sagittal position (x, z) relative to ``joint``'s centre, in the site's body frame."""
+    if body == _PARENT_OF_JOINT[joint]:
+        centre = [0.0, y, 0.0] if joint == "hip" else _joint_pos(user, joint)
+        return np.array([pos[0] - centre[0], pos[2] - centre[2]])
+    return np.array([pos[0], pos[2]])  # the child segment's frame sits at the joint
 
 
 def _add_muscles(root, user, side, y, bodies, scale) -> None:
+    """Each muscle's path: origin, one pulley site per joint crossed (pulleys.py), a via site mid-way
+    along the segment between two crossings, insertion. A crossing's pulley goes on the joint's
+    segment whose neighbouring path point is nearer the joint, so the straight segment across the
+    joint reaches from the pulley to the farther point. A path end on the pulley's own segment is left
+    out: that stretch has a constant length, which only shifts the tendon slack length MuJoCo derives
+    from the length range (so the muscle's dynamics are the same), and its two sites would cost
+    kinematics and tendon work every step."""
     for spec in MUSCLES:
         tendon = root.tendon.add("spatial", name=f"{side}_{spec.name}")
         seg, x, z = spec.origin
-        p = _site_pos(user, seg, x, z)
+        origin = _site_pos(user, seg, x, z)
         if seg == "pelvis":
-            p[1] = y
-        tendon.add("site", site=bodies[seg].add("site", name=f"{side}_{spec.name}_origin", pos=p))
-        for k, crossing in enumerate(spec.crossings):
-            geom, sidesite = _wrap_geom(root, bodies, user, side, y, crossing.joint,
-                                        crossing.moment_arm * scale, crossing.side)
-            tendon.add("geom", geom=geom, sidesite=sidesite)
-            if k < len(spec.crossings) - 1:  # via point mid-way along the segment between two crossings
-                via_seg = {"hip": "thigh", "knee": "shank"}[crossing.joint]
-                via = bodies[via_seg].add("site", name=f"{side}_{spec.name}_via",
-                                          pos=_site_pos(user, via_seg, 0.01 * crossing.side, -0.5))
-                tendon.add("site", site=via)
+            origin[1] = y
+        points = [(seg, origin, "origin")]
+        for crossing in spec.crossings[:-1]:
+            via_seg = {"hip": "thigh", "knee": "shank"}[crossing.joint]
+            points.append((via_seg, _site_pos(user, via_seg, 0.01 * crossing.side, -0.5), "via"))
         seg, x, z = spec.insertion
-        tendon.add("site", site=bodies[seg].add("site", name=f"{side}_{spec.name}_insertion",
-                                                pos=_site_pos(user, seg, x, z)))
+        points.append((seg, _site_pos(user, seg, x, z), "insertion"))
+        path = [points[0]]
+        for crossing, near_end, far_end in zip(spec.crossings, points[:-1], points[1:], strict=True):
+            joint = crossing.joint
+            proximal = _relative_to_joint(user, joint, y, near_end[0], near_end[1])
+            distal = _relative_to_joint(user, joint, y, far_end[0], far_end[1])
+            axis_y = JOINT_PROPERTIES[joint].axis[1]
+            child = {"hip": "thigh", "knee": "shank", "ankle": "foot"}[joint]
+            # The far segment turns relative to the pulley's by R_y(axis_y * q) (child seen from
+            # parent) or its inverse (parent seen from child).
+            if np.linalg.norm(distal) >= np.linalg.norm(proximal):
+                body, far, turn = _PARENT_OF_JOINT[joint], distal, axis_y
+            else:
+                body, far, turn = child, proximal, -axis_y
+            flexes = crossing.side * (-1 if joint == "knee" else 1) > 0
+            pulley = place_pulley(far, turn, JOINT_PROPERTIES[joint].range, crossing.moment_arm * scale, flexes)
+            offset = np.zeros(2) if body == child else _relative_to_joint(user, joint, y, body, [0.0, 0.0, 0.0])
+            pos = [pulley.position[0] - offset[0], y if body == "pelvis" else 0.0, pulley.position[1] - offset[1]]
+            if body == near_end[0] and path[-1] is near_end:
+                path.pop()  # same segment as the pulley: a constant stretch (see the docstring)
+            path.append((body, pos, f"{joint}_pulley"))
+            path.append(far_end)
+        if path[-2][0] == path[-1][0]:
+            path.pop()
+        for body, pos, role in path:
+            tendon.add("site", site=bodies[body].add("site", name=f"{side}_{spec.name}_{role}", pos=pos))
         f_active = spec.f_max * user.muscle_strength(spec.group)
         shape = [MUSCLE_LMIN, MUSCLE_LMAX, MUSCLE_VMAX, MUSCLE_FPMAX, MUSCLE_FVMAX]
         root.actuator.add(

@@ -1,10 +1,13 @@
 """The nine muscles per leg (Geyer & Herr 2010 / Song & Geyer 2015 set) and their paths.
 
 Values: shared/REFERENCE.md §5 (F_max N, moment arms m). Each muscle is a MuJoCo muscle on a spatial
-tendon that wraps around a cylinder centred on every joint it crosses; the cylinder's radius is the
-muscle's published moment arm at that joint (mid-range where REFERENCE gives a range), so the moment
-arm stays near that value over the joint range, with the sign set by the side (anterior/posterior)
-the tendon passes. Moment arms scale with stature (H / 1.8 m; the Geyer–Herr model's size).
+tendon through sites: at every joint it crosses, a pulley site (pulleys.py) on one side of the joint
+and a far site on the other, placed so the moment arm equals the published value (mid-range where
+REFERENCE gives a range) at the middle of the joint range, with the sign set by the side
+(anterior/posterior) the path passes, and falls to the same fraction of it at both ends of the range
+(≈ 0.5 at the hip and knee, ≈ 0.8 at the ankle for this geometry). Geyer & Herr hold the arms
+constant; real ones vary with the angle much like this, and the paths need no wrapping cylinders.
+Moment arms scale with stature (H / 1.8 m; the Geyer–Herr model's size).
 
 Group used for per-group strength (a biarticular muscle belongs to one group, its main action in
 gait): HAM and BFSH are knee flexors, RF and VAS knee extensors, GAS and SOL plantarflexors.
@@ -42,12 +45,9 @@ _ANT, _POST = 1, -1
 # Paths: (segment, x, z). Thigh and shank: x in m (forward), z as a fraction of the segment length
 # (negative is distal). Pelvis: x, z in m from the hip centre. Foot: x as a fraction of foot length
 # from the ankle (negative is behind it), z as a fraction of the ankle height (negative is below it).
-# A biarticular path passes a via site mid-segment. Origins and insertions lie outside the wrapping
-# cylinders (MuJoCo does not wrap a path whose end lies inside one), and each straight path passes
-# inside its cylinder so the tendon wraps and the moment arm is the cylinder's radius. The quadriceps
-# insert at the tibial tuberosity, 6 cm anterior, so their path stays in front of the knee (the
-# patella's role) up to deep flexion; past the human joint ranges of human.py a path can flip to the
-# other side of its joint, which is why those ranges stop at 90° hip and 120° knee flexion.
+# A biarticular path passes a via site mid-segment, the far site of both its crossings. At each
+# crossing, the pulley goes on the segment whose neighbouring path point (origin, via or insertion)
+# is nearer the joint; the farther point is the far site (human.py).
 MUSCLES: tuple[MuscleSpec, ...] = (
     MuscleSpec("HFL", "hip_flexors", 2000.0, ("pelvis", 0.03, 0.10), ("thigh", 0.01, -0.25),
                (Crossing("hip", 0.08, _ANT),), "hip flexors (iliopsoas)"),
