@@ -94,6 +94,10 @@ class IndegoEnv(gym.Env):
     period compiled, explicit foot contacts) changed no number: every leaderboard cell is the same.
     Package 0.4.0 (the estimator's filters sample by sample, the references' harmonics by recurrence)
     changes results in the last bits again; the physics and the task definitions are unchanged.
+    Package 0.5.0 changes the physics: the muscles' paths run through pulley sites instead of
+    wrapping cylinders (moment arms now vary with the joint angle), so results before 0.5.0 are not
+    comparable; a leaderboard records the package version and the model's digest with every cell.
+    The ids keep ``-v0`` (the project has not had a release; the task files are unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
