@@ -4,7 +4,7 @@
 (user model and redundancy solve, iCPG, PD servos, sensors, estimator, reward, observations), the
 ACPG acting (E_eff = E). ``ratio_to_raw_physics`` divides that cost by the wall time of the
 episode's own ``mj_step`` calls (each timed where it is made — in C, by the compiled plant loop —
-so the same model, states and simulated time). ``plant`` says which loop ran (``--plant python``
+so the same model, states and simulated time), per episode, the median over the episodes printed. ``plant`` says which loop ran (``--plant python``
 times the Python reference for comparison). ``mj_step_us_held_controls`` is plain ``mj_step``
 from the final state with the controls held, for comparison (legs settling under held commands step
 faster than walking). Both are medians over repeats, on one core (the process is pinned where the
@@ -74,8 +74,10 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
         "episodes": episodes,
         "simulated_s_per_episode": sim_s,
         "realtime_factor": sim_s / env_med,
-        # the same mj_step calls the episode made, timed inside it: same model, states and time
-        "ratio_to_raw_physics": env_med / phys_med,
+        # the same mj_step calls the episode made, timed inside it: same model, states and time; the
+        # median of the episodes' own ratios (paired: the machine's phase moves both alike)
+        "ratio_to_raw_physics": float(np.median(np.divide(env_s, phys_s))),
+        "ratio_per_episode": [float(e / p) for e, p in zip(env_s, phys_s, strict=True)],
         "raw_physics_realtime_factor": sim_s / phys_med,
         "mj_step_us": 1e6 * phys_med / n_phys,
         "mj_step_us_held_controls": 1e6 * float(np.median(replay_s)) / n_phys,
