@@ -4,8 +4,9 @@
 (user model and redundancy solve, iCPG, PD servos, sensors, estimator, reward, observations), the
 ACPG acting (E_eff = E). ``ratio_to_raw_physics`` divides that cost by the wall time of the
 episode's own ``mj_step`` calls (each timed where it is made — in C, by the compiled plant loop —
-so the same model, states and simulated time), per episode, the median over the episodes printed. ``plant`` says which loop ran (``--plant python``
-times the Python reference for comparison). ``mj_step_us_held_controls`` is plain ``mj_step``
+so the same model, states and simulated time), per episode, the median over the episodes printed.
+``plant`` says which loop ran (``--plant python`` times the Python reference for comparison).
+``mj_step_us_held_controls`` is plain ``mj_step``
 from the final state with the controls held, for comparison (legs settling under held commands step
 faster than walking). Both are medians over repeats, on one core (the process is pinned where the
 OS allows). Resets (a 2 s warm-up walk, and for cohorts a recompile) are reported on their own, not in

@@ -86,8 +86,9 @@ class IndegoEnv(gym.Env):
     **Pickling.** A pickled env carries its arguments and generator state, not the simulator state:
     the copy must be reset before stepping.
 
-    **Cost.** One step is 100 ms of simulation: 0.9–1.7 ms wall on this project's (noisy) machine
-    (``exo-hri-bench bench env``; 1.36–1.45× the episode's own ``mj_step`` time in 0.4.0), with the compiled loop.
+    **Cost.** One step is 100 ms of simulation: 0.76–1.02 ms wall on this project's (noisy) machine in
+    0.5.0 (``exo-hri-bench bench env``: 98–131× real time, 1.43–1.48× the episode's own ``mj_step``
+    time), with the compiled loop.
 
     **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
     in the last bits (≤ 4e−14 relative in the leaderboard's metrics). Package 0.3.1 (more of the
