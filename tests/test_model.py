@@ -164,6 +164,19 @@ def test_pulley_sites_give_the_published_moment_arm_mid_range_and_equal_arms_at_
             assert ends[0] < mid
 
 
+def test_pulley_placement_is_refused_where_no_site_gives_the_arm():
+    """A moment arm longer than the geometry allows (0.5 m from a far site 5 cm away) is refused with
+    a message naming the arm and the range, not placed wrongly."""
+    from exo_hri_bench.model.pulleys import place_pulley
+
+    hip = (math.radians(-30.0), math.radians(90.0))
+    with pytest.raises(ValueError, match=r"0\.5000 m .* -30\.\.90 deg"):
+        place_pulley(np.array([0.0, -0.05]), -1.0, hip, 0.5, flexes=True)
+    ok = place_pulley(np.array([0.0, -0.2]), -1.0, hip, 0.05, flexes=True)
+    assert ok.arms[1] == pytest.approx(0.05, rel=1e-9) and ok.arms[0] == pytest.approx(ok.arms[2], rel=1e-9)
+    assert 0.0 < ok.arms[0] < 0.05
+
+
 def test_max_isometric_knee_extension_in_published_range(suspended):
     # Absolute isometric knee torques of healthy men (n = 35), range 99.3–311.5 N·m for extensors:
     # "Absolute and Normalized Normative Torque Values of Knee Extensors and Flexors in Healthy Trained

@@ -56,6 +56,7 @@ JOINT_PROPERTIES = {
 }
 #: Which joint's axis lies at the distal end of each segment, and the segment's child.
 _PARENT_OF_JOINT = {"hip": "pelvis", "knee": "thigh", "ankle": "shank"}
+_CHILD_OF_JOINT = {"hip": "thigh", "knee": "shank", "ankle": "foot"}
 FOOT_SPHERE_RADIUS_M = 0.02
 #: Height of the HAT (head-arms-trunk) centre of mass above the hip centre (fraction of stature).
 HAT_COM_RATIO = 0.12
@@ -147,12 +148,13 @@ def build_human(user: UserConfig) -> mjcf.RootElement:
     return root
 
 
-def _relative_to_joint(user: UserConfig, joint: str, y: float, body: str, pos) -> np.ndarray:
-    """A site's sagittal position (x, z) relative to ``joint``'s centre, in the site's body frame."""
+def _joint_centre(user: UserConfig, joint: str, body: str) -> np.ndarray:
+    """``joint``'s centre (x, z) in the frame of ``body``, one of the two segments it joins (the
+    child's frame sits at the joint; y plays no part in the sagittal geometry)."""
     if body == _PARENT_OF_JOINT[joint]:
-        centre = [0.0, y, 0.0] if joint == "hip" else _joint_pos(user, joint)
-        return np.array([pos[0] - centre[0], pos[2] - centre[2]])
-    return np.array([pos[0], pos[2]])  # the child segment's frame sits at the joint
+        x, _, z = _joint_pos(user, joint)
+        return np.array([x, z])
+    return np.zeros(2)
 
 
 def _add_muscles(root, user, side, y, bodies, scale) -> None:
@@ -166,39 +168,38 @@ def _add_muscles(root, user, side, y, bodies, scale) -> None:
     for spec in MUSCLES:
         tendon = root.tendon.add("spatial", name=f"{side}_{spec.name}")
         seg, x, z = spec.origin
-        origin = _site_pos(user, seg, x, z)
-        if seg == "pelvis":
-            origin[1] = y
-        points = [(seg, origin, "origin")]
+        points = [(seg, _site_pos(user, seg, x, z), "origin")]
         for crossing in spec.crossings[:-1]:
-            via_seg = {"hip": "thigh", "knee": "shank"}[crossing.joint]
+            via_seg = _CHILD_OF_JOINT[crossing.joint]
             points.append((via_seg, _site_pos(user, via_seg, 0.01 * crossing.side, -0.5), "via"))
         seg, x, z = spec.insertion
         points.append((seg, _site_pos(user, seg, x, z), "insertion"))
         path = [points[0]]
-        for crossing, near_end, far_end in zip(spec.crossings, points[:-1], points[1:], strict=True):
+        # points[i] lies on the parent segment of crossing i's joint, points[i + 1] on its child
+        for crossing, before, after in zip(spec.crossings, points[:-1], points[1:], strict=True):
             joint = crossing.joint
-            proximal = _relative_to_joint(user, joint, y, near_end[0], near_end[1])
-            distal = _relative_to_joint(user, joint, y, far_end[0], far_end[1])
+            parent, child = _PARENT_OF_JOINT[joint], _CHILD_OF_JOINT[joint]
+            proximal = np.take(before[1], [0, 2]) - _joint_centre(user, joint, parent)
+            distal = np.take(after[1], [0, 2])
             axis_y = JOINT_PROPERTIES[joint].axis[1]
-            child = {"hip": "thigh", "knee": "shank", "ankle": "foot"}[joint]
-            # The far segment turns relative to the pulley's by R_y(axis_y * q) (child seen from
-            # parent) or its inverse (parent seen from child).
+            # The child turns relative to the parent by R_y(axis_y · q), the parent relative to the
+            # child by its inverse.
             if np.linalg.norm(distal) >= np.linalg.norm(proximal):
-                body, far, turn = _PARENT_OF_JOINT[joint], distal, axis_y
+                body, far, turn = parent, distal, axis_y
             else:
                 body, far, turn = child, proximal, -axis_y
+            # flexion (dorsiflexion) is positive: anterior paths flex the hip and ankle, posterior the knee
             flexes = crossing.side * (-1 if joint == "knee" else 1) > 0
             pulley = place_pulley(far, turn, JOINT_PROPERTIES[joint].range, crossing.moment_arm * scale, flexes)
-            offset = np.zeros(2) if body == child else _relative_to_joint(user, joint, y, body, [0.0, 0.0, 0.0])
-            pos = [pulley.position[0] - offset[0], y if body == "pelvis" else 0.0, pulley.position[1] - offset[1]]
-            if body == near_end[0] and path[-1] is near_end:
-                path.pop()  # same segment as the pulley: a constant stretch (see the docstring)
-            path.append((body, pos, f"{joint}_pulley"))
-            path.append(far_end)
+            x, z = np.asarray(pulley.position) + _joint_centre(user, joint, body)
+            if body == before[0] and path[-1] is before:
+                path.pop()  # the pulley's own segment: a constant stretch (see the docstring)
+            path.append((body, [float(x), 0.0, float(z)], f"{joint}_pulley"))
+            path.append(after)
         if path[-2][0] == path[-1][0]:
-            path.pop()
+            path.pop()  # the insertion on the last pulley's segment, likewise
         for body, pos, role in path:
+            pos = [pos[0], y, pos[2]] if body == "pelvis" else pos  # the pelvis frame is at the mid-hip
             tendon.add("site", site=bodies[body].add("site", name=f"{side}_{spec.name}_{role}", pos=pos))
         f_active = spec.f_max * user.muscle_strength(spec.group)
         shape = [MUSCLE_LMIN, MUSCLE_LMAX, MUSCLE_VMAX, MUSCLE_FPMAX, MUSCLE_FVMAX]
