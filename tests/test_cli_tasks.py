@@ -37,10 +37,13 @@ def test_bench_env_prints_the_contract_keys():
     from exo_hri_bench import native
 
     assert d["simulated_s_per_episode"] == 2.0 and d["plant"] == ("compiled" if native.available() else "python")
-    ref = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "1", "--steps", "5",
+    ref = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "3", "--steps", "5",
                                     "--plant", "python", "--json"])
     assert ref.exit_code == 0, ref.output
-    assert json.loads(ref.output)["plant"] == "python" and json.loads(ref.output)["ratio_to_raw_physics"] > 1.0
+    r = json.loads(ref.output)
+    assert r["plant"] == "python" and r["ratio_to_raw_physics"] > 1.0
+    # the ratio is paired per episode: the median of the three episodes' own ratios
+    assert len(r["ratio_per_episode"]) == 3 and r["ratio_to_raw_physics"] == sorted(r["ratio_per_episode"])[1]
 
 
 def test_bench_env_breakdown_accounts_for_the_period():
