@@ -122,12 +122,14 @@ def _explicit_foot_contacts(world: mjcf.RootElement) -> None:
     """The belt's contacts with the colliding (foot) geoms as ``<pair>`` elements, in the broad phase's
     order (geom id), with the parameters MuJoCo mixes for two geoms: the larger condim and the
     larger friction per component (a pair's five: slide twice, torsion, rolling twice). Both geoms'
-    solref/solimp/margin are MuJoCo's defaults, which are also a pair's: refused otherwise."""
+    solref/solimp/margin (and adhesion, solmix where the MuJoCo release has them) are MuJoCo's defaults,
+    which are also a pair's: refused otherwise."""
     belt = world.find("geom", "belt")
     feet = [g for g in world.find_all("geom") if g is not belt and (g.contype or g.conaffinity)]
     for g in (belt, *feet):
-        for attr in ("solref", "solimp", "solmix", "margin", "gap", "priority"):
-            if getattr(g, attr) is not None:
+        # Releases differ in which of these a geom has (4.1 dropped solmix): check those the schema knows.
+        for attr in ("solref", "solimp", "solmix", "adhesion", "margin", "gap", "priority"):
+            if attr in g.spec.attributes and getattr(g, attr) is not None:
                 raise ConfigError(f"explicit contact pairs assume default {attr} (geom {g.full_identifier!r})")
         g.contype, g.conaffinity = 0, 0
     for foot in feet:
