@@ -80,6 +80,19 @@ def test_explicit_foot_contacts_are_the_broad_phase_contacts_bit_for_bit():
     np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("attr, value", [("solref", [0.01, 1.0]), ("margin", 0.001), ("priority", 1)])
+def test_explicit_foot_contacts_refuse_a_geom_whose_contact_parameters_a_pair_would_not_mix(attr, value):
+    """A <pair> takes MuJoCo's default contact parameters, not the geoms' own: a foot geom with its own
+    ``attr`` would silently change the contact, so the scene builder refuses it, naming both."""
+    from exo_hri_bench.model.scene import _explicit_foot_contacts
+
+    root = build_scene(SceneConfig(), explicit_contacts=False)
+    foot = next(g for g in root.find_all("geom") if g.name != "belt" and (g.contype or g.conaffinity))
+    setattr(foot, attr, value)
+    with pytest.raises(ConfigError, match=f"default {attr} .*{foot.name}"):
+        _explicit_foot_contacts(root)
+
+
 @pytest.mark.parametrize("mode", ["treadmill", "suspended"])
 def test_random_commands_for_10s_give_no_warning_and_no_fall(mode):
     physics = make_physics(SceneConfig(mode=mode))
