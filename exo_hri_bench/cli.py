@@ -213,7 +213,9 @@ def bench_env_cmd(task, episodes, steps, plant, breakdown, seed, as_json) -> Non
         return
     click.echo(f"{task}: {res['realtime_factor']:.1f}x real time (env), {res['raw_physics_realtime_factor']:.1f}x "
                f"(raw mj_step); ratio to raw physics {res['ratio_to_raw_physics']:.2f}; "
-               f"env step {res['env_step_ms']:.2f} ms; reset {res['reset_s']:.2f} s")
+               f"env step {res['env_step_ms']:.2f} ms; reset {res['reset_s']:.2f} s; dm_control walker "
+               f"{res['walker_mj_step_us']:.1f} µs per step (env: {res['cost_in_walker_steps']:.2f} walker steps "
+               f"per physics step)")
 
 
 @bench.command("push")

@@ -11,6 +11,12 @@ from the final state with the controls held, for comparison (legs settling under
 faster than walking). Both are medians over repeats, on one core (the process is pinned where the
 OS allows). Resets (a 2 s warm-up walk, and for cohorts a recompile) are reported on their own, not in
 the ratio.
+
+The machine's speed changes from hour to hour on a shared host (dm_control's walker has taken 7 to
+39 µs per step on machines like this one), so every run also times that yardstick, before and after
+the episodes: ``walker_mj_step_us`` is the mean of the two medians and ``cost_in_walker_steps`` the
+env's wall time per physics step in walker steps, a figure that moves far less with the machine than
+``realtime_factor`` does (README, "Speed").
 """
 
 from __future__ import annotations
@@ -38,10 +44,12 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     from baselines.acpg import ACPGAgent
     from exo_hri_bench.closed_loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.model.info import walker_step_us
 
     cpu = _pin_one_core()
     env = IndegoEnv(task, split="test", loop=LoopConfig(plant=plant))
     agent = ACPGAgent(env)
+    walker_before = walker_step_us()
     n_steps = steps or env.max_episode_steps
     env_s, phys_s, replay_s, reset_s, sim_s = [], [], [], [], 0.0
     for ep in range(episodes):
@@ -67,6 +75,7 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
         for _ in range(round(sim_s / m.opt.timestep)):
             mujoco.mj_step(m, scratch)
         replay_s.append(time.perf_counter() - t0)
+    walker = 0.5 * (walker_before + walker_step_us())
     env_med, phys_med = float(np.median(env_s)), float(np.median(phys_s))
     n_phys = max(1, round(sim_s / env.physics.model.opt.timestep))
     return {
@@ -84,6 +93,8 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
         "mj_step_us_held_controls": 1e6 * float(np.median(replay_s)) / n_phys,
         "env_step_ms": 1e3 * env_med / max(1, round(sim_s / 0.1)),
         "reset_s": float(np.median(reset_s)),
+        "walker_mj_step_us": walker,
+        "cost_in_walker_steps": 1e6 * env_med / n_phys / walker,
         "pinned_cpu": cpu,
     }
 

@@ -37,6 +37,9 @@ def test_bench_env_prints_the_contract_keys():
     from exo_hri_bench import native
 
     assert d["simulated_s_per_episode"] == 2.0 and d["plant"] == ("compiled" if native.available() else "python")
+    # the machine yardstick: the env's wall time per 5 ms physics step (20 per agent step) in walker steps
+    assert d["walker_mj_step_us"] > 0
+    assert d["cost_in_walker_steps"] * d["walker_mj_step_us"] == pytest.approx(1e3 * d["env_step_ms"] / 20, rel=1e-9)
     ref = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "3", "--steps", "5",
                                     "--plant", "python", "--json"])
     assert ref.exit_code == 0, ref.output
