@@ -206,9 +206,8 @@ def test_max_isometric_ankle_dorsiflexion_in_published_range(suspended):
     assert 47.9 - 2 * 14.3 <= max_isometric_torques(suspended)["ankle_dorsiflexion"] <= 47.9 + 2 * 14.3
 
 
-@pytest.mark.xfail(reason="SOL 4000 N and GAS 1500 N (Geyer–Herr) at ≈5 cm give ≈260 N·m of plantarflexion, above "
-                          "the published mean + 2 SD (223 N·m).", strict=True)
 def test_max_isometric_ankle_plantarflexion_in_published_range(suspended):
+    # (SOL 4000 N and GAS 1500 N at their REFERENCE mid-range ankle arm, 4 cm: ≈205 N·m; at 5 cm, ≈256.)
     assert 136.4 - 2 * 43.5 <= max_isometric_torques(suspended)["ankle_plantarflexion"] <= 136.4 + 2 * 43.5
 
 

@@ -98,7 +98,9 @@ class IndegoEnv(gym.Env):
     Package 0.5.0 changes the physics: the muscles' paths run through pulley sites instead of
     wrapping cylinders (moment arms now vary with the joint angle), so results before 0.5.0 are not
     comparable; a leaderboard records the package version and the model's digest with every cell.
-    The ids keep ``-v0`` (the project has not had a release; the task files are unchanged).
+    Package 0.6.0 changes the physics again: the soleus' and gastrocnemius' ankle moment arm is
+    REFERENCE's mid-range 4 cm (was 5 cm), which brings the plantarflexors' peak torque into the
+    published healthy range (205 N·m, was 256); results before 0.6.0 are not comparable. The ids keep ``-v0`` (the project has not had a release; the task files are unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -7,7 +7,10 @@ REFERENCE gives a range) at the middle of the joint range, with the sign set by 
 (anterior/posterior) the path passes, and falls to the same fraction of it at both ends of the range
 (≈ 0.5 at the hip and knee, ≈ 0.8 at the ankle for this geometry). Geyer & Herr hold the arms
 constant; real ones vary with the angle much like this, and the paths need no wrapping cylinders.
-Moment arms scale with stature (H / 1.8 m; the Geyer–Herr model's size).
+Moment arms scale with stature (H / 1.8 m; the Geyer–Herr model's size). One exception to the
+mid-range rule: TA takes the top of its range (0.04 m of 0.01–0.04), since at mid-range (0.025 m) its
+800 N give 16 N·m of dorsiflexion, below the published healthy range (tests/test_model.py); GAS and SOL
+take their mid-range 0.04 m (0.05 m gave 256 N·m of plantarflexion, above that range).
 
 Group used for per-group strength (a biarticular muscle belongs to one group, its main action in
 gait): HAM and BFSH are knee flexors, RF and VAS knee extensors, GAS and SOL plantarflexors.
@@ -62,9 +65,9 @@ MUSCLES: tuple[MuscleSpec, ...] = (
     MuscleSpec("BFSH", "knee_flexors", 350.0, ("thigh", -0.01, -0.5), ("shank", -0.01, -0.18),
                (Crossing("knee", 0.04, _POST),), "biceps femoris short head"),
     MuscleSpec("GAS", "ankle_plantarflexors", 1500.0, ("thigh", -0.01, -0.85), ("foot", -0.2, -0.5),
-               (Crossing("knee", 0.035, _POST), Crossing("ankle", 0.05, _POST)), "gastrocnemius (biarticular)"),
+               (Crossing("knee", 0.035, _POST), Crossing("ankle", 0.04, _POST)), "gastrocnemius (biarticular)"),
     MuscleSpec("SOL", "ankle_plantarflexors", 4000.0, ("shank", -0.01, -0.4), ("foot", -0.2, -0.5),
-               (Crossing("ankle", 0.05, _POST),), "soleus"),
+               (Crossing("ankle", 0.04, _POST),), "soleus"),
     MuscleSpec("TA", "ankle_dorsiflexors", 800.0, ("shank", 0.0, -0.4), ("foot", 0.15, -0.8),
                (Crossing("ankle", 0.04, _ANT),), "tibialis anterior"),
 )
