@@ -86,9 +86,11 @@ class IndegoEnv(gym.Env):
     **Pickling.** A pickled env carries its arguments and generator state, not the simulator state:
     the copy must be reset before stepping.
 
-    **Cost.** One step is 100 ms of simulation: 0.76–1.02 ms wall on this project's (noisy) machine in
-    0.5.0 (``exo-hri-bench bench env``: 98–131× real time, 1.43–1.48× the episode's own ``mj_step``
-    time), with the compiled loop.
+    **Cost.** One step is 100 ms of simulation, with the compiled loop: 2.4–3.5 steps of dm_control's
+    walker per 5 ms physics step, which on this project's noisy machine was 1.05–2.13 ms wall per env
+    step in 0.6.0 (``exo-hri-bench bench env``: 47–96× real time, 1.49–1.60× the episode's own
+    ``mj_step`` time, walker 14.7–30.7 µs) and 0.76–1.02 ms in a faster phase in 0.5.0 (98–131×,
+    1.43–1.48×).
 
     **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
     in the last bits (≤ 4e−14 relative in the leaderboard's metrics). Package 0.3.1 (more of the
@@ -100,7 +102,8 @@ class IndegoEnv(gym.Env):
     comparable; a leaderboard records the package version and the model's digest with every cell.
     Package 0.6.0 changes the physics again: the soleus' and gastrocnemius' ankle moment arm is
     REFERENCE's mid-range 4 cm (was 5 cm), which brings the plantarflexors' peak torque into the
-    published healthy range (205 N·m, was 256); results before 0.6.0 are not comparable. The ids keep ``-v0`` (the project has not had a release; the task files are unchanged).
+    published healthy range (205 N·m, was 256); results before 0.6.0 are not comparable. The ids keep
+    ``-v0`` (the project has not had a release; the task files are unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
