@@ -44,7 +44,7 @@ from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import RewardConfig
 from exo_hri_bench.sensors import SensorConfig, SensorModel
 from exo_hri_bench.user import InteractingUser, gait_motion
-from exo_hri_bench.validation import ConfigError, require_nonnegative
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
 SENSOR_MODELS = ("realistic", "noise_free")
@@ -69,21 +69,18 @@ class LoopConfig:
     """How the device loop runs. ``sensors`` picks the noise model of :class:`SensorConfig`."""
 
     sensors: str = "realistic"
-    sensor_rate_hz: float = 200.0
+    sensor_rate_hz: float = bounded(200.0, 10.0, 10_000.0, "Hz")
     energy_source: str = "estimator"
-    warmup_s: float = 2.0
+    #: Settling before an episode; the loop records it, so the bound caps its memory.
+    warmup_s: float = bounded(2.0, 0.0, 60.0, "s")
     icpg: ICPGParams = field(default_factory=ICPGParams)
     plant: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.sensors not in SENSOR_MODELS:
-            raise ConfigError(f"LoopConfig.sensors must be one of {SENSOR_MODELS} (got {self.sensors!r})")
-        if self.energy_source not in ENERGY_SOURCES:
-            raise ConfigError(f"LoopConfig.energy_source must be one of {ENERGY_SOURCES} "
-                              f"(got {self.energy_source!r})")
-        require_nonnegative(self, "warmup_s")
-        if self.plant not in PLANTS:
-            raise ConfigError(f"LoopConfig.plant must be one of {PLANTS} (got {self.plant!r})")
+        require_choice(self, "sensors", SENSOR_MODELS)
+        require_choice(self, "energy_source", ENERGY_SOURCES)
+        check_bounds(self)
+        require_choice(self, "plant", PLANTS)
         if self.plant == "compiled" and not native.available():
             raise ConfigError(f"LoopConfig.plant='compiled' but {native.WHY_NOT}")
         if not isinstance(self.icpg, ICPGParams):

@@ -19,6 +19,7 @@ from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import INTS as _I
 from exo_hri_bench.native import pointer as _ptr
 from exo_hri_bench.redundancy import bounded_least_squares
+from exo_hri_bench.user import check_step_counts
 
 MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = 64, 6, 4, 4, 16
 _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
@@ -150,8 +151,9 @@ class CompiledPlant:
         c = user.config
         p.effort_nm, p.velocity_scale, p.effort_weight = c.effort_nm, c.velocity_scale_rad_s, solver.effort_weight
         p.band, p.dt = user.band, user._dt
-        p.every, p.period, p.pulse = user._every, user._period, user._pulse
-        p.perception, p.neural = user._perception, user._neural
+        # C divides by some of these and sizes buffers by others: the same check as the Python user's
+        for name, value in check_step_counts(user.step_counts(), "compiled plant").items():
+            setattr(p, name, value)
         p.fatigue_on = int(c.fatigue is not None)
         if c.fatigue is not None:
             f = c.fatigue

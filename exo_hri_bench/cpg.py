@@ -35,14 +35,7 @@ import numpy as np
 
 from exo_hri_bench import native
 from exo_hri_bench.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG, FourierGait
-from exo_hri_bench.validation import (
-    ConfigError,
-    replace_checked,
-    require_finite,
-    require_less,
-    require_nonnegative,
-    require_positive,
-)
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, is_real, replace_checked, require_less
 
 #: Exo joints driven by the iCPG, in the order used by every array in this module.
 JOINTS: tuple[str, ...] = ("left_hip", "right_hip", "left_knee", "right_knee")
@@ -79,58 +72,54 @@ class ICPGParams:
     """
 
     #: Ω, steady-state gait frequency with no interaction energy (rad/s). Assumption.
-    omega_ss: float = 1.5
+    omega_ss: float = bounded(1.5, 0.0, 10.0, "rad/s", low_open=True)
     #: A_ρ, steady-state amplitude (deg of hip peak-to-peak). Assumption: the nominal gait's.
-    amplitude_ss: float = NOMINAL_HIP_AMPLITUDE_DEG
+    amplitude_ss: float = bounded(NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
     #: γ_ω (1/s). With the paper's γ/4 form the ω dynamics are critically damped with time constant
     #: 2/γ = 0.25 s: a step in E_eff is 90 % done in about 1 s, well inside one gait cycle
     #: (2.7–4.2 s at 1.5–2.3 rad/s). Assumption.
-    gamma_omega: float = 8.0
+    gamma_omega: float = bounded(8.0, 0.0, 1000.0, "1/s", low_open=True)
     #: γ_ρ (1/s). Assumption: the same as γ_ω.
-    gamma_rho: float = 8.0
+    gamma_rho: float = bounded(8.0, 0.0, 1000.0, "1/s", low_open=True)
     #: ψ_ω (rad/s per J), paper Sec. IV (simulation).
-    psi_omega: float = 0.0072
+    psi_omega: float = bounded(0.0072, -1.0, 1.0, "rad/s per J")
     #: ψ_ρ (deg per J), paper Sec. IV (simulation); the paper gives no unit for ρ.
-    psi_rho: float = 0.0096
+    psi_rho: float = bounded(0.0096, -10.0, 10.0, "deg per J")
     #: k_ω, barrier gain (rad/s² per unit log). Assumption.
-    k_omega: float = 50.0
+    k_omega: float = bounded(50.0, 0.0, 1e4, "rad/s²")
     #: k_ρ, barrier gain (deg/s² per unit log). Assumption.
-    k_rho: float = 200.0
+    k_rho: float = bounded(200.0, 0.0, 1e5, "deg/s²")
     #: ω_th+, barrier threshold (rad/s). Assumption.
-    omega_threshold: float = 2.6
+    omega_threshold: float = bounded(2.6, 0.0, 10.0, "rad/s", low_open=True)
     #: ω_max (rad/s). Assumption.
-    omega_max: float = 3.0
+    omega_max: float = bounded(3.0, 0.0, 10.0, "rad/s", low_open=True)
     #: ρ_th+ (deg): +10 % over nominal. Assumption; ACPG on Indego changed amplitude by up to +14 %.
-    rho_threshold: float = 1.10 * NOMINAL_HIP_AMPLITUDE_DEG
+    rho_threshold: float = bounded(1.10 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
     #: ρ_max (deg): +20 % over nominal. Assumption.
-    rho_max: float = 1.20 * NOMINAL_HIP_AMPLITUDE_DEG
+    rho_max: float = bounded(1.20 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
     #: η_ij, coupling constant of every adjacent pair (1/s). The paper writes the coupling as
     #: +η sin(φ_i − φ_j − φ_ij); for that sign the locked state φ_i − φ_j = φ_ij is stable only when
     #: η < 0, hence the negative default.
-    coupling: float = -2.0
+    coupling: float = bounded(-2.0, -100.0, 100.0, "1/s")
     #: Desired phase of each joint relative to the gait (rad), order ``JOINTS``; φ_ij = off_i − off_j.
     phase_offsets: tuple[float, float, float, float] = (0.0, math.pi, 0.0, math.pi)
-    #: Integration step (s).
-    dt: float = 0.002
+    #: Integration step (s): at most 50 ms for stable integration, at least 0.1 ms (a finer step
+    #: multiplies the work of every agent period).
+    dt: float = bounded(0.002, 1e-4, 0.05, "s")
     #: Distance below ω_max / ρ_max at which the projection guard holds the state.
-    guard_margin: float = 1e-6
+    guard_margin: float = bounded(1e-6, 0.0, 1.0, low_open=True)
 
     def __post_init__(self) -> None:
-        require_positive(self, "omega_ss", "amplitude_ss", "gamma_omega", "gamma_rho", "dt", "guard_margin")
-        require_nonnegative(self, "k_omega", "k_rho")
-        for name in ("psi_omega", "psi_rho", "coupling"):
-            require_finite(self, name)
-        require_positive(self, "omega_threshold", "rho_threshold")
+        check_bounds(self)
         require_less(self, "omega_threshold", "omega_max")
         require_less(self, "rho_threshold", "rho_max")
         require_less(self, "omega_ss", "omega_threshold")
         require_less(self, "amplitude_ss", "rho_threshold")
-        if len(self.phase_offsets) != len(JOINTS):
-            raise ConfigError(f"ICPGParams.phase_offsets needs {len(JOINTS)} values (got {self.phase_offsets!r})")
-        if not all(math.isfinite(float(x)) for x in self.phase_offsets):
-            raise ConfigError("ICPGParams.phase_offsets must be finite")
-        if self.dt > 0.05:
-            raise ConfigError(f"ICPGParams.dt must be <= 0.05 s for stable integration (got {self.dt})")
+        offsets = self.phase_offsets
+        if not (isinstance(offsets, tuple) and len(offsets) == len(JOINTS)
+                and all(is_real(x) and abs(x) <= 2 * math.pi for x in offsets)):
+            raise ConfigError(f"ICPGParams.phase_offsets must be {len(JOINTS)} real numbers in [-2π, 2π] "
+                              f"(got {offsets!r})")
 
     def replace(self, **changes: float) -> ICPGParams:
         """A copy with ``changes`` applied (validated)."""

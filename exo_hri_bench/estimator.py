@@ -33,7 +33,7 @@ from exo_hri_bench.dynamics import ExoDynamics
 from exo_hri_bench.energy import continue_energy
 from exo_hri_bench.filters import ConstantAccelerationFilter
 from exo_hri_bench.sensors import SensorConfig, SensorSample
-from exo_hri_bench.validation import require_positive
+from exo_hri_bench.validation import bounded, check_bounds
 
 
 class SensorFault(ValueError):
@@ -45,12 +45,12 @@ class FilterConfig:
     """Kalman differentiator tuning: white-jerk spectral densities ((rad/s³)²·s) and the floor on
     the measurement variance used when a sensor is noise-free (so the filter stays defined)."""
 
-    joint_jerk_psd: float = 2e4
-    pitch_jerk_psd: float = 2e3
-    min_measurement_var: float = 1e-10
+    joint_jerk_psd: float = bounded(2e4, 0.0, 1e12, low_open=True)
+    pitch_jerk_psd: float = bounded(2e3, 0.0, 1e12, low_open=True)
+    min_measurement_var: float = bounded(1e-10, 0.0, 1.0, low_open=True)
 
     def __post_init__(self) -> None:
-        require_positive(self, "joint_jerk_psd", "pitch_jerk_psd", "min_measurement_var")
+        check_bounds(self)
 
 
 class Estimate:

@@ -20,19 +20,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exo_hri_bench.validation import require_positive
+from exo_hri_bench.validation import bounded, check_bounds
 
 
 @dataclass(frozen=True)
 class FatigueConfig:
-    fatigue_rate: float = 0.00912  # F (1/s)
-    recovery_rate: float = 9.4e-5  # R (1/s)
-    rest_recovery_factor: float = 150.0  # r
-    develop_gain: float = 10.0  # L_D (1/s)
-    relax_gain: float = 10.0  # L_R (1/s)
+    # Rates in 1/s. The gains' bound keeps L·dt < 1 at the 5 ms step (step() refuses more); the rates'
+    # bound is far above any fitted value (F ≈ 0.01, R ≈ 1e-4 /s).
+    fatigue_rate: float = bounded(0.00912, 0.0, 1.0, "1/s", low_open=True)  # F
+    recovery_rate: float = bounded(9.4e-5, 0.0, 1.0, "1/s", low_open=True)  # R
+    rest_recovery_factor: float = bounded(150.0, 0.0, 1000.0, low_open=True)  # r
+    develop_gain: float = bounded(10.0, 0.0, 100.0, "1/s", low_open=True)  # L_D
+    relax_gain: float = bounded(10.0, 0.0, 100.0, "1/s", low_open=True)  # L_R
 
     def __post_init__(self) -> None:
-        require_positive(self, "fatigue_rate", "recovery_rate", "rest_recovery_factor", "develop_gain", "relax_gain")
+        check_bounds(self)
 
 
 class MuscleFatigue:

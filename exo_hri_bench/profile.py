@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench.fatigue import FatigueConfig
-from exo_hri_bench.model.anthropometry import MUSCLE_GROUPS, GroupStrength, UserConfig
+from exo_hri_bench.model.anthropometry import MASS_RANGE_KG, MUSCLE_GROUPS, SEXES, GroupStrength, UserConfig
 from exo_hri_bench.user import InteractionConfig
-from exo_hri_bench.validation import ConfigError, from_dict, replace_checked
+from exo_hri_bench.validation import ConfigError, field_bounds, from_dict, is_real, replace_checked
 
 
 @dataclass(frozen=True)
@@ -66,13 +66,41 @@ _BODY_FIELDS = ("height_m", "bmi", "sex", "strength")
 _PROFILE_FIELDS = ("effort_nm", "reaction_delay_s", "band_rad_s")
 
 
+def _field_range(name: str) -> tuple[float, float]:
+    """The range a drawn value must land in: the field's declared bounds (BMI: any the mass clip
+    keeps, see UserDistribution)."""
+    if name == "bmi":
+        return (5.0, 80.0)
+    if name in MUSCLE_GROUPS:
+        b = field_bounds(GroupStrength, name)
+    elif name in _BODY_FIELDS:
+        b = field_bounds(UserConfig, name)
+    else:
+        b = field_bounds(InteractionConfig, name)
+    # draws are rounded to 4 decimals: an open lower bound needs a margin the rounding cannot cross
+    return (b.low + 1e-3 if b.low_open else b.low), b.high
+
+
+def _numbers(x: Any, n: int) -> bool:
+    return isinstance(x, list) and len(x) == n and all(is_real(a) and math.isfinite(a) for a in x)
+
+
 def _check_spec(name: str, spec: Any, source: str) -> None:
+    """A field's distribution is well formed and every value it can draw is valid for the field, so a
+    cohort that loads can always be sampled."""
     where = f"{source}: field {name!r}"
-    if isinstance(spec, bool) or not isinstance(spec, int | float | str | Mapping):
-        raise ConfigError(f"{where} must be a number, a string or a distribution mapping (got {spec!r})")
-    if isinstance(spec, int | float) and not math.isfinite(spec):
-        raise ConfigError(f"{where} must be finite (got {spec!r})")
+    if name == "sex":
+        choices = spec.get("choice") if isinstance(spec, Mapping) else [spec]
+        if isinstance(spec, Mapping) and (set(spec) - {"choice", "p"}):
+            raise ConfigError(f"{where} must be a sex or {{'choice': [...], 'p': [...]}} (got keys {sorted(spec)})")
+        if not (isinstance(choices, list) and choices and all(isinstance(c, str) and c in SEXES for c in choices)):
+            raise ConfigError(f"{where} must draw from {SEXES} (got {spec!r})")
+        _check_p(spec, len(choices), where)
+        return
+    lo, hi = _field_range(name)
     if not isinstance(spec, Mapping):
+        if not (is_real(spec) and lo <= spec <= hi):
+            raise ConfigError(f"{where} must be a real number in [{lo:g}, {hi:g}] or a distribution (got {spec!r})")
         return
     kinds = [k for k in ("uniform", "normal", "lognormal", "choice") if k in spec]
     extra = sorted(set(spec) - {"uniform", "normal", "lognormal", "choice", "clip", "p"})
@@ -81,23 +109,34 @@ def _check_spec(name: str, spec: Any, source: str) -> None:
     kind = kinds[0]
     args = spec[kind]
     if kind == "choice":
-        if not isinstance(args, list) or not args:
-            raise ConfigError(f"{where}: choice needs a non-empty list")
-        p = spec.get("p")
-        if p is not None and (len(p) != len(args) or abs(sum(p) - 1.0) > 1e-9 or min(p) < 0):
-            raise ConfigError(f"{where}: p must be {len(args)} non-negative numbers summing to 1")
-        return
-    if not (isinstance(args, list) and len(args) == 2 and all(isinstance(a, int | float) for a in args)):
-        raise ConfigError(f"{where}: {kind} needs two numbers")
-    if kind == "uniform" and not args[0] <= args[1]:
-        raise ConfigError(f"{where}: uniform needs low <= high (got {args})")
-    if kind in ("normal", "lognormal") and args[1] < 0:
-        raise ConfigError(f"{where}: {kind} needs a non-negative spread (got {args[1]})")
-    if kind == "lognormal" and args[0] <= 0:
-        raise ConfigError(f"{where}: lognormal needs a positive median (got {args[0]})")
+        if not (isinstance(args, list) and 1 <= len(args) <= 1000 and all(is_real(a) for a in args)):
+            raise ConfigError(f"{where}: choice needs a list of 1 to 1000 real numbers (got {args!r})")
+        _check_p(spec, len(args), where)
+        support = (min(args), max(args))
+    else:
+        if not _numbers(args, 2):
+            raise ConfigError(f"{where}: {kind} needs two finite real numbers (got {args!r})")
+        if kind == "uniform" and not args[0] <= args[1]:
+            raise ConfigError(f"{where}: uniform needs low <= high (got {args})")
+        if kind in ("normal", "lognormal") and args[1] < 0:
+            raise ConfigError(f"{where}: {kind} needs a non-negative spread (got {args[1]})")
+        if kind == "lognormal" and args[0] <= 0:
+            raise ConfigError(f"{where}: lognormal needs a positive median (got {args[0]})")
+        support = tuple(args) if kind == "uniform" else (-math.inf, math.inf)
     clip = spec.get("clip")
-    if clip is not None and not (isinstance(clip, list) and len(clip) == 2 and clip[0] <= clip[1]):
-        raise ConfigError(f"{where}: clip must be [low, high] with low <= high (got {clip!r})")
+    if clip is not None:
+        if not (_numbers(clip, 2) and clip[0] <= clip[1]):
+            raise ConfigError(f"{where}: clip must be [low, high] with low <= high (got {clip!r})")
+        support = (max(support[0], clip[0]), min(support[1], clip[1]))
+    if not lo <= support[0] <= support[1] <= hi:
+        raise ConfigError(f"{where}: can draw values in [{support[0]:g}, {support[1]:g}], outside the field's "
+                          f"[{lo:g}, {hi:g}] (clip it)")
+
+
+def _check_p(spec: Any, n: int, where: str) -> None:
+    p = spec.get("p") if isinstance(spec, Mapping) else None
+    if p is not None and not (_numbers(p, n) and abs(sum(p) - 1.0) <= 1e-9 and min(p) >= 0):
+        raise ConfigError(f"{where}: p must be {n} non-negative numbers summing to 1 (got {p!r})")
 
 
 def _draw(spec: Any, rng: np.random.Generator) -> Any:
@@ -146,7 +185,7 @@ class UserDistribution:
         sex = _draw(f.get("sex", b.sex), rng)
         strength = float(_draw(f.get("strength", b.strength), rng))
         groups = GroupStrength(**{g: float(_draw(self.groups[g], rng)) for g in MUSCLE_GROUPS if g in self.groups})
-        mass = min(max(float(bmi) * height**2, 35.0), 150.0)
+        mass = min(max(float(bmi) * height**2, MASS_RANGE_KG[0]), MASS_RANGE_KG[1])
         body = UserConfig(height_m=round(height, 4), mass_kg=round(mass, 2), sex=sex,
                           strength=round(strength, 4), groups=groups)
         extra = {k: round(float(_draw(f[k], rng)), 4) for k in _PROFILE_FIELDS if k in f}

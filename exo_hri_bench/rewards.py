@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from exo_hri_bench.gait import NOMINAL_HIP_AMPLITUDE_DEG
-from exo_hri_bench.validation import ConfigError, require_less, require_nonnegative, require_positive
+from exo_hri_bench.validation import bounded, check_bounds, require_choice, require_less
 
 #: Stable names of the reward terms (keys of :func:`reward_terms`).
 TERM_NAMES: tuple[str, ...] = (
@@ -42,37 +42,34 @@ class RewardConfig:
     #: schedules so no term swamps the others: at 1e-4 the strong user's swings of hundreds of J made
     #: this term ~10× all others, and the reward then preferred a gain (0.5) that tracks worse than
     #: the 0.2–0.3 the other terms prefer (README, "Reproducing the paper").
-    k_energy: float = 1e-5
+    k_energy: float = bounded(1e-5, 0.0, 1.0, "1/J²")
     #: K_ω ((s/rad)²): a 0.3 rad/s change of ω from its average costs 0.09 per step.
-    k_omega: float = 1.0
+    k_omega: float = bounded(1.0, 0.0, 100.0, "(s/rad)²")
     #: K_ω̈ ((s²/rad)²).
-    k_omega_ddot: float = 0.01
+    k_omega_ddot: float = bounded(0.01, 0.0, 100.0, "(s²/rad)²")
     #: P_P, safety penalty.
-    safety_penalty: float = 5.0
+    safety_penalty: float = bounded(5.0, 0.0, 100.0)
     #: P_E, interaction-jump penalty; the largest per-step term, since the paper makes it "the most
     #: critical" one for weak users (Sec. IV-A.1): every sample in which the user has to push costs 2.
-    jump_penalty: float = 2.0
+    jump_penalty: float = bounded(2.0, 0.0, 100.0)
     #: ε_E, jump threshold on E(t) − E(t − τ_E) (J).
-    jump_threshold_j: float = 0.01
-    #: τ_E, delay of the step detector (s); paper Sec. IV.
-    jump_delay_s: float = 0.05
+    jump_threshold_j: float = bounded(0.01, 0.0, 1000.0, "J")
+    #: τ_E, delay of the step detector (s); paper Sec. IV. The bound sizes the detector's delay line.
+    jump_delay_s: float = bounded(0.05, 0.0, 1.0, "s")
     #: ``"absolute"`` counts pushes and resistance; ``"signed"`` is eq. (13) as printed (pushes only).
     jump_detector: str = "absolute"
     #: Safe gait-frequency range [ω_min, ω_max] (rad/s).
-    omega_min: float = 1.0
-    omega_max: float = 2.6
+    omega_min: float = bounded(1.0, 0.0, 10.0, "rad/s", low_open=True)
+    omega_max: float = bounded(2.6, 0.0, 10.0, "rad/s", low_open=True)
     #: Safe amplitude range [ρ_min, ρ_max] (deg of hip peak-to-peak).
-    rho_min: float = 0.8 * NOMINAL_HIP_AMPLITUDE_DEG
-    rho_max: float = 1.1 * NOMINAL_HIP_AMPLITUDE_DEG
+    rho_min: float = bounded(0.8 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
+    rho_max: float = bounded(1.1 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
 
     def __post_init__(self) -> None:
-        require_nonnegative(self, "k_energy", "k_omega", "k_omega_ddot", "safety_penalty", "jump_penalty")
-        require_nonnegative(self, "jump_threshold_j", "jump_delay_s")
-        require_positive(self, "omega_min", "rho_min")
+        check_bounds(self)
         require_less(self, "omega_min", "omega_max")
         require_less(self, "rho_min", "rho_max")
-        if self.jump_detector not in ("absolute", "signed"):
-            raise ConfigError(f"RewardConfig.jump_detector must be 'absolute' or 'signed' (got {self.jump_detector!r})")
+        require_choice(self, "jump_detector", ("absolute", "signed"))
 
 
 def reward_terms(

@@ -14,18 +14,17 @@ agent's result:
 
 from __future__ import annotations
 
-import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any
 
-from exo_hri_bench.validation import (
-    ConfigError,
-    from_dict,
-    require_in_range,
-    require_nonnegative,
-    require_positive,
-)
+from exo_hri_bench.io import load_json
+from exo_hri_bench.taskspec import MAX_EPISODE_S, check_schedule
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, require_text
+
+#: Frequencies a reduced scenario may ask for (rad/s): inside the iCPG's reach (ω_max = 3 rad/s).
+PAPER_FREQUENCY_RANGE = (0.1, 3.0)
 
 
 @dataclass(frozen=True)
@@ -40,16 +39,18 @@ class PaperUser:
     period. Both draws come from the env's seeded generator.
     """
 
-    pulse_energy_j: float
-    pulse_period_s: float = 0.5
-    pulse_duration_s: float = 0.2
-    reaction_delay_s: float = 0.3
-    energy_jitter: float = 0.1
+    #: Energy of one pulse; 1 kJ moves ψ_ω·E by 7 rad/s, far past ω_max.
+    pulse_energy_j: float = bounded(low=0.0, high=1000.0, unit="J", low_open=True)
+    #: The paper's pulses come every half second; the bounds keep several per segment and at least
+    #: one per 10 agent periods of the env (a pulse shorter than the 2 ms iCPG step is lost).
+    pulse_period_s: float = bounded(0.5, 0.01, 10.0, "s")
+    pulse_duration_s: float = bounded(0.2, 0.002, 10.0, "s")
+    #: Human reaction times are 0.1–0.5 s; the bound sizes the env's delay line (200 Hz samples).
+    reaction_delay_s: float = bounded(0.3, 0.0, 2.0, "s")
+    energy_jitter: float = bounded(0.1, 0.0, 0.99)
 
     def __post_init__(self) -> None:
-        require_positive(self, "pulse_energy_j", "pulse_period_s", "pulse_duration_s")
-        require_nonnegative(self, "reaction_delay_s")
-        require_in_range(self, "energy_jitter", 0.0, 0.99)
+        check_bounds(self)
         if self.pulse_duration_s > self.pulse_period_s:
             raise ConfigError(
                 f"PaperUser.pulse_duration_s ({self.pulse_duration_s}) must be <= pulse_period_s "
@@ -63,21 +64,27 @@ class PaperScenario:
 
     name: str
     user: PaperUser
-    band_rad_s: float
+    #: Half width of the acceptance band about ω_d.
+    band_rad_s: float = bounded(low=0.0, high=1.0, unit="rad/s", low_open=True)
     train_schedule_rad_s: tuple[float, ...]
     test_schedule_rad_s: tuple[float, ...]
-    segment_s: float = 10.0
-    version: int = 0
+    segment_s: float = bounded(10.0, 1.0, 300.0, "s")
+    version: int = bounded(0, 0, 10**6, integer=True)
     description: str = ""
 
     def __post_init__(self) -> None:
-        require_positive(self, "band_rad_s", "segment_s")
+        require_text(self, "name", 64, nonempty=True)
+        require_text(self, "description")
+        if not isinstance(self.user, PaperUser):
+            raise ConfigError(f"PaperScenario.user must be a PaperUser (got {type(self.user).__name__})")
+        check_bounds(self)
         for field in ("train_schedule_rad_s", "test_schedule_rad_s"):
-            sched = getattr(self, field)
-            if len(sched) == 0:
-                raise ConfigError(f"PaperScenario.{field} must not be empty")
-            if not all(isinstance(w, int | float) and 0.0 < float(w) < 10.0 for w in sched):
-                raise ConfigError(f"PaperScenario.{field} must hold frequencies in (0, 10) rad/s (got {sched!r})")
+            check_schedule(getattr(self, field), f"PaperScenario.{field}", PAPER_FREQUENCY_RANGE)
+        if len(self.train_schedule_rad_s) != len(self.test_schedule_rad_s):
+            raise ConfigError("PaperScenario.train_schedule_rad_s and test_schedule_rad_s must have the same length")
+        if self.segment_s * len(self.train_schedule_rad_s) > MAX_EPISODE_S:
+            raise ConfigError(f"PaperScenario: an episode longer than {MAX_EPISODE_S:g} s "
+                              "(segment_s × number of segments)")
 
     def schedule(self, which: str) -> tuple[float, ...]:
         if which == "train":
@@ -88,6 +95,8 @@ class PaperScenario:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "") -> PaperScenario:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{source}: expected a JSON object (got {type(data).__name__})")
         d = dict(data)
         if "user" not in d:
             raise ConfigError(f"{source}: missing field 'user'")
@@ -112,10 +121,7 @@ def load_paper_scenario(name: str) -> PaperScenario:
 
 
 def parse_paper_scenario(text: str, source: str = "<string>") -> PaperScenario:
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{source}: not valid JSON ({exc})") from exc
+    data = load_json(text, source)
     try:
         return PaperScenario.from_dict(data, source=source)
     except ConfigError as exc:

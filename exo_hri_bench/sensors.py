@@ -15,32 +15,30 @@ from dataclasses import dataclass
 import numpy as np
 
 from exo_hri_bench import native
-from exo_hri_bench.validation import ConfigError, require_nonnegative, require_positive
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds
 
 
 @dataclass(frozen=True)
 class SensorConfig:
     """Sampling, noise (1 σ) and quantization of the exo's sensors."""
 
-    rate_hz: float = 200.0
+    #: Sample rate; Indego's controller samples at 200 Hz.
+    rate_hz: float = bounded(200.0, 10.0, 10_000.0, "Hz")
     #: Encoder resolution in bits per revolution; 0 means no quantization.
-    encoder_bits: int = 14
-    encoder_noise_rad: float = 2e-4
+    encoder_bits: int = bounded(14, 0, 32, integer=True)
+    #: Noise bounds (1 σ) reach far beyond any real sensor: a test of robustness, not of realism.
+    encoder_noise_rad: float = bounded(2e-4, 0.0, 0.1, "rad")
     #: Motor torque from current: noise (N·m) and a gain error (fraction, e.g. 0.02 = 2 %).
-    torque_noise_nm: float = 0.3
-    torque_gain_error: float = 0.0
-    tilt_noise_rad: float = 2e-3
-    gyro_noise_rad_s: float = 5e-3
-    accel_noise_m_s2: float = 0.05
+    torque_noise_nm: float = bounded(0.3, 0.0, 10.0, "N·m")
+    torque_gain_error: float = bounded(0.0, -0.5, 0.5)
+    tilt_noise_rad: float = bounded(2e-3, 0.0, 0.1, "rad")
+    gyro_noise_rad_s: float = bounded(5e-3, 0.0, 1.0, "rad/s")
+    accel_noise_m_s2: float = bounded(0.05, 0.0, 10.0, "m/s²")
     #: A gap between samples longer than this is a fault (s).
-    timeout_s: float = 0.05
+    timeout_s: float = bounded(0.05, 0.0, 1.0, "s", low_open=True)
 
     def __post_init__(self) -> None:
-        require_positive(self, "rate_hz", "timeout_s")
-        require_nonnegative(self, "encoder_noise_rad", "torque_noise_nm", "tilt_noise_rad", "gyro_noise_rad_s",
-                            "accel_noise_m_s2")
-        if not isinstance(self.encoder_bits, int) or not 0 <= self.encoder_bits <= 32:
-            raise ConfigError(f"SensorConfig.encoder_bits must be an int in [0, 32] (got {self.encoder_bits!r})")
+        check_bounds(self)
         if self.timeout_s <= 1.0 / self.rate_hz:
             raise ConfigError("SensorConfig.timeout_s must exceed one sample period")
 

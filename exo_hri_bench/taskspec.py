@@ -8,7 +8,7 @@ the paper, or random segments), and how long an episode lasts. Errors name the f
 
 from __future__ import annotations
 
-import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -16,13 +16,31 @@ from typing import Any
 
 import numpy as np
 
+from exo_hri_bench.io import load_json
 from exo_hri_bench.profile import UserDistribution, UserProfile
 from exo_hri_bench.rewards import RewardConfig
-from exo_hri_bench.validation import ConfigError, from_dict, replace_checked, require_positive
+from exo_hri_bench.validation import (
+    ConfigError,
+    bounded,
+    check_bounds,
+    from_dict,
+    is_real,
+    replace_checked,
+    require_text,
+)
 
 SPLITS = ("train", "test")
 #: Gait frequencies a schedule may ask for (rad/s): inside the reward's safe range (rewards.py).
 FREQUENCY_RANGE = (1.0, 2.6)
+#: Most segments an episode may have, and the longest episode (s): the loop records every 200 Hz
+#: sample of an episode, so these cap its memory (600 s ≈ 120 000 samples, tens of MB).
+MAX_SEGMENTS = 20
+MAX_EPISODE_S = 600.0
+#: The largest min_change of a random schedule as a fraction of (high − low): at most 0.4 leaves every
+#: draw an acceptance probability of at least 0.2, whatever the previous frequency.
+MAX_CHANGE_FRACTION = 0.4
+#: Rejection-sampling tries per draw; at acceptance ≥ 0.2 all of them fail with probability < 1e-96.
+_MAX_TRIES = 1000
 
 
 @dataclass(frozen=True)
@@ -30,27 +48,30 @@ class RandomSchedule:
     """Piecewise-constant ω_d: ``n_segments`` draws, uniform in [low, high], each at least
     ``min_change`` away from the previous one (and from Ω for the first: the user must act)."""
 
-    n_segments: int = 3
-    low: float = 1.6
-    high: float = 2.3
-    min_change: float = 0.15
+    n_segments: int = bounded(3, 1, MAX_SEGMENTS, integer=True)
+    low: float = bounded(1.6, *FREQUENCY_RANGE, "rad/s")
+    high: float = bounded(2.3, *FREQUENCY_RANGE, "rad/s")
+    min_change: float = bounded(0.15, 0.0, FREQUENCY_RANGE[1] - FREQUENCY_RANGE[0], "rad/s")
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_segments, int) or self.n_segments < 1:
-            raise ConfigError(f"RandomSchedule.n_segments must be an int >= 1 (got {self.n_segments!r})")
-        require_positive(self, "low", "high", "min_change")
-        if not FREQUENCY_RANGE[0] <= self.low < self.high <= FREQUENCY_RANGE[1]:
-            raise ConfigError(f"RandomSchedule needs {FREQUENCY_RANGE[0]} <= low < high <= {FREQUENCY_RANGE[1]}")
-        if self.min_change >= self.high - self.low:
-            raise ConfigError("RandomSchedule.min_change must be < high - low")
+        check_bounds(self)
+        if not self.low < self.high:
+            raise ConfigError(f"RandomSchedule.low ({self.low}) must be < high ({self.high})")
+        if self.min_change > MAX_CHANGE_FRACTION * (self.high - self.low):
+            # a larger change can leave no frequency far enough from the previous one: draw() would hang
+            raise ConfigError(f"RandomSchedule.min_change ({self.min_change}) must be <= {MAX_CHANGE_FRACTION} × "
+                              f"(high − low) = {MAX_CHANGE_FRACTION * (self.high - self.low):.4g} rad/s")
 
     def draw(self, rng: np.random.Generator, start: float) -> tuple[float, ...]:
         out, prev = [], start
         for _ in range(self.n_segments):
-            while True:  # rejection sampling: accepted with probability > 0 by the check above
+            for _ in range(_MAX_TRIES):  # rejection sampling, accepted with probability >= 0.2 (above)
                 w = float(rng.uniform(self.low, self.high))
                 if abs(w - prev) >= self.min_change:
                     break
+            else:
+                raise RuntimeError(f"RandomSchedule.draw: no frequency {self.min_change} rad/s from {prev} in "
+                                   f"{_MAX_TRIES} tries (the validation above rules this out)")
             out.append(round(w, 4))
             prev = w
         return tuple(out)
@@ -62,9 +83,9 @@ class TaskSpec:
     ``random_schedule`` is set."""
 
     name: str
-    version: int
+    version: int = bounded(low=0, high=10**6, integer=True)
     description: str
-    segment_s: float
+    segment_s: float = bounded(low=1.0, high=300.0, unit="s")
     user: UserProfile | None = None
     users: UserDistribution | None = None
     heldout_users: tuple[UserProfile, ...] = ()
@@ -76,7 +97,13 @@ class TaskSpec:
     reward: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        require_positive(self, "segment_s")
+        require_text(self, "name", 64, nonempty=True)
+        require_text(self, "description")
+        check_bounds(self)
+        for key, cls in (("user", UserProfile), ("users", UserDistribution), ("random_schedule", RandomSchedule)):
+            if getattr(self, key) is not None and not isinstance(getattr(self, key), cls):
+                raise ConfigError(f"TaskSpec.{key} must be a {cls.__name__} (got {type(getattr(self, key)).__name__})")
+        require_text(self, "heldout_file", 255)
         if not isinstance(self.reward, Mapping):
             raise ConfigError("TaskSpec.reward must be a mapping of RewardConfig fields")
         self.reward_config()  # validates the overrides, naming the field
@@ -89,13 +116,12 @@ class TaskSpec:
             raise ConfigError("TaskSpec needs either train_schedule and test_schedule, or random_schedule")
         if fixed:
             for key in ("train_schedule", "test_schedule"):
-                sched = getattr(self, key)
-                if not sched or not all(isinstance(w, int | float) and FREQUENCY_RANGE[0] <= w <= FREQUENCY_RANGE[1]
-                                        for w in sched):
-                    raise ConfigError(f"TaskSpec.{key} must be a non-empty list of frequencies in "
-                                      f"{list(FREQUENCY_RANGE)} rad/s (got {sched!r})")
+                check_schedule(getattr(self, key), f"TaskSpec.{key}", FREQUENCY_RANGE)
             if len(self.train_schedule) != len(self.test_schedule):
                 raise ConfigError("TaskSpec.train_schedule and test_schedule must have the same length")
+        if self.duration_s > MAX_EPISODE_S:
+            raise ConfigError(f"TaskSpec: an episode of {self.n_segments} segments × {self.segment_s} s exceeds "
+                              f"{MAX_EPISODE_S:g} s (segment_s × number of segments)")
 
     def reward_config(self) -> RewardConfig:
         """The reward constants of this task: the defaults with the file's overrides."""
@@ -131,6 +157,15 @@ class TaskSpec:
         return self.heldout_users[i]
 
 
+def check_schedule(sched: Any, owner: str, frequency_range: tuple[float, float]) -> None:
+    """A desired-frequency schedule: 1 to ``MAX_SEGMENTS`` real numbers inside ``frequency_range`` (rad/s)."""
+    lo, hi = frequency_range
+    if not (isinstance(sched, tuple) and 1 <= len(sched) <= MAX_SEGMENTS
+            and all(is_real(w) and lo <= w <= hi for w in sched)):
+        raise ConfigError(f"{owner} must be a list of 1 to {MAX_SEGMENTS} frequencies in [{lo}, {hi}] rad/s "
+                          f"(got {sched!r})")
+
+
 def _read(name: str) -> str:
     return resources.files("exo_hri_bench.tasks").joinpath("indego", name).read_text()
 
@@ -140,12 +175,9 @@ def parse_task(text: str, source: str = "<string>", read=_read) -> TaskSpec:
     def fail(msg: str) -> ConfigError:
         return ConfigError(msg if msg.startswith(source) else f"{source}: {msg}")
 
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise fail(f"not valid JSON ({exc})") from exc
+    data = load_json(text, source)
     if not isinstance(data, Mapping):
-        raise fail("expected a JSON object")
+        raise fail(f"expected a JSON object (got {type(data).__name__})")
     d = dict(data)
     try:
         if "user" in d:
@@ -162,6 +194,8 @@ def parse_task(text: str, source: str = "<string>", read=_read) -> TaskSpec:
         if "heldout_users" in d:
             raise fail("held-out users belong in 'heldout_file', not inline")
         if d.get("heldout_file"):
+            if not isinstance(d["heldout_file"], str) or not _SAFE_NAME.fullmatch(d["heldout_file"]):
+                raise fail(f"field 'heldout_file' must be a file name in tasks/indego/ (got {d['heldout_file']!r})")
             d["heldout_users"] = load_heldout(d["heldout_file"], read)
         return from_dict(TaskSpec, d, source=source)
     except ConfigError as exc:
@@ -172,14 +206,21 @@ def load_heldout(name: str, read=_read) -> tuple[UserProfile, ...]:
     """A versioned file of held-out users: ``{"version": N, "users": [profile, ...]}``."""
     src = f"tasks/indego/{name}"
     try:
-        data = json.loads(read(name))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{src}: held-out user file not found") from exc
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{src}: not valid JSON ({exc})") from exc
+        text = read(name)
+    except (OSError, UnicodeDecodeError) as exc:  # missing, a directory, unreadable, not text
+        raise ConfigError(f"{src}: held-out user file cannot be read ({type(exc).__name__}: {exc})") from exc
+    data = load_json(text, src)
     if not isinstance(data, Mapping) or not isinstance(data.get("users"), list) or not data["users"]:
         raise ConfigError(f"{src}: needs a non-empty list 'users'")
+    if len(data["users"]) > MAX_HELDOUT_USERS:
+        raise ConfigError(f"{src}: at most {MAX_HELDOUT_USERS} held-out users (got {len(data['users'])})")
     return tuple(UserProfile.from_dict(u, source=f"{src} users[{i}]") for i, u in enumerate(data["users"]))
+
+
+#: Most held-out users a file may list (each is evaluated, and a physics model is built for each).
+MAX_HELDOUT_USERS = 1000
+#: A held-out file is named, never a path: it lives beside the task file.
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_.-]{1,128}\.json")
 
 
 TASK_FILES = {

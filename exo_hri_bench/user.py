@@ -21,28 +21,38 @@ from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
 from exo_hri_bench.gait import HIP, KNEE
 from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_JOINT_ORDER, HUMAN_SPANNED
 from exo_hri_bench.redundancy import MuscleRedundancySolver
-from exo_hri_bench.validation import ConfigError, require_nonnegative, require_positive
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds
+
+#: Rate of the muscle-redundancy solve (Hz): from 1 Hz to the 200 Hz physics rate (a faster solve
+#: than the physics would repeat itself; the loop divides the physics rate by it).
+SOLVE_RATE_HZ = (1.0, 200.0)
+#: Neural delay to the muscles (s): physiological delays are 10–100 ms; the bound sizes the
+#: excitation delay line.
+NEURAL_DELAY_S = (0.0, 0.2)
+#: λ of the redundancy solve: with λ = 0 the least-squares problem is singular where muscles are
+#: redundant and the solve diverges within a few steps; above 1 effort outweighs torque error.
+EFFORT_WEIGHT = (1e-4, 1.0)
 
 
 @dataclass(frozen=True)
 class IntentConfig:
     """How the user acts. Gains and rates are assumptions."""
 
-    #: Desired gait frequency (rad/s of gait phase).
-    desired_frequency: float = 1.8
+    #: Desired gait frequency (rad/s of gait phase); the iCPG's reach ends at ω_max = 3 rad/s.
+    desired_frequency: float = bounded(1.8, 0.0, 3.0, "rad/s", low_open=True)
     #: PD gains of the desired joint torque (N·m/rad, N·m·s/rad), scaled by ``effort``.
-    kp: float = 60.0
-    kd: float = 4.0
-    effort: float = 1.0
-    #: Rate of the muscle-redundancy solve (Hz) and neural delay (s).
-    rate_hz: float = 100.0
-    neural_delay_s: float = 0.02
-    #: Regularization λ of the activation effort.
-    effort_weight: float = 1e-2
+    kp: float = bounded(60.0, 0.0, 1000.0, "N·m/rad")
+    kd: float = bounded(4.0, 0.0, 100.0, "N·m·s/rad")
+    effort: float = bounded(1.0, 0.0, 10.0)
+    #: Rate of the muscle-redundancy solve and neural delay: see :data:`SOLVE_RATE_HZ` and
+    #: :data:`NEURAL_DELAY_S`.
+    rate_hz: float = bounded(100.0, *SOLVE_RATE_HZ, "Hz")
+    neural_delay_s: float = bounded(0.02, *NEURAL_DELAY_S, "s")
+    #: Regularization λ of the activation effort (see :data:`EFFORT_WEIGHT`).
+    effort_weight: float = bounded(1e-2, *EFFORT_WEIGHT)
 
     def __post_init__(self) -> None:
-        require_positive(self, "desired_frequency", "rate_hz")
-        require_nonnegative(self, "kp", "kd", "effort", "neural_delay_s", "effort_weight")
+        check_bounds(self)
 
 
 class GaitIntentUser:
@@ -110,20 +120,23 @@ class InteractionConfig:
     what their muscles deliver is limited by their strength through the redundancy solve.
     """
 
-    #: Torque asked of each hip and knee while pushing (N·m), before the muscles limit it.
-    effort_nm: float = 20.0
+    #: Torque asked of each hip and knee while pushing (N·m), before the muscles limit it; the bound
+    #: is above the strongest muscles' peak isometric torque (≈ 300 N·m at the hip).
+    effort_nm: float = bounded(20.0, 0.0, 500.0, "N·m")
     #: Half width of the cadence error the user accepts without acting (rad/s).
-    band_rad_s: float = 0.05
-    velocity_scale_rad_s: float = 0.3
-    pulse_period_s: float = 0.5
-    pulse_duration_s: float = 0.2
-    #: Delay with which the user perceives the exo's cadence (s).
-    reaction_delay_s: float = 0.3
-    #: Rate of the muscle-redundancy solve (Hz) and the neural delay to the muscles (s).
-    rate_hz: float = 100.0
-    neural_delay_s: float = 0.02
+    band_rad_s: float = bounded(0.05, 0.0, 1.0, "rad/s", low_open=True)
+    velocity_scale_rad_s: float = bounded(0.3, 0.0, 10.0, "rad/s", low_open=True)
+    #: Pulse timing: at least one physics step long, at most a segment.
+    pulse_period_s: float = bounded(0.5, 0.01, 10.0, "s")
+    pulse_duration_s: float = bounded(0.2, 0.005, 10.0, "s")
+    #: Delay with which the user perceives the exo's cadence; human reaction times are 0.1–0.5 s and
+    #: the bound sizes the perception buffer.
+    reaction_delay_s: float = bounded(0.3, 0.0, 2.0, "s")
+    #: Rate of the muscle-redundancy solve and the neural delay to the muscles.
+    rate_hz: float = bounded(100.0, *SOLVE_RATE_HZ, "Hz")
+    neural_delay_s: float = bounded(0.02, *NEURAL_DELAY_S, "s")
     #: λ of the redundancy solve (activation effort against torque error).
-    effort_weight: float = 1e-2
+    effort_weight: float = bounded(1e-2, *EFFORT_WEIGHT)
     #: Muscle fatigue (3CC-r, :mod:`exo_hri_bench.fatigue`); ``None`` for a user who never tires. The
     #: 3CC-r recruitment controller adds its own lag (1/L_D = 0.1 s) on top of the activation dynamics.
     fatigue: FatigueConfig | None = None
@@ -132,11 +145,27 @@ class InteractionConfig:
         name = type(self).__name__
         if self.fatigue is not None and not isinstance(self.fatigue, FatigueConfig):
             raise ConfigError(f"{name}.fatigue must be a FatigueConfig or None")
-        require_positive(self, "band_rad_s", "velocity_scale_rad_s", "pulse_period_s", "pulse_duration_s", "rate_hz")
-        require_nonnegative(self, "effort_nm", "reaction_delay_s", "neural_delay_s", "effort_weight")
+        check_bounds(self)
         if self.pulse_duration_s > self.pulse_period_s:
             raise ConfigError(f"{name}.pulse_duration_s ({self.pulse_duration_s}) must be <= pulse_period_s "
                               f"({self.pulse_period_s})")
+
+
+#: Largest step count of a user's clock (an interval, a delay line): far above what the configs'
+#: bounds allow (10 s at 0.1 ms is 1e5) and far below a C int.
+MAX_STEP_COUNT = 10**6
+#: The counts a divisor is made of (a zero would divide by zero); the others may be 0 (no delay).
+_DIVISORS = ("every", "period", "pulse")
+
+
+def check_step_counts(counts: dict[str, int], owner: str) -> dict[str, int]:
+    """``counts`` unchanged when each is an int in [1 or 0, MAX_STEP_COUNT]; a ConfigError naming it otherwise."""
+    for name, value in counts.items():
+        low = 1 if name in _DIVISORS else 0
+        if not (isinstance(value, int) and low <= value <= MAX_STEP_COUNT):
+            raise ConfigError(f"{owner}: the user's {name} of {value!r} physics steps is outside [{low}, "
+                              f"{MAX_STEP_COUNT}]")
+    return counts
 
 
 class InteractingUser:
@@ -153,9 +182,15 @@ class InteractingUser:
         self._pulse = max(1, round(c.pulse_duration_s / dt))
         self._perception = max(0, round(c.reaction_delay_s / dt))
         self._neural = max(0, round(c.neural_delay_s / dt))
+        check_step_counts(self.step_counts(), "InteractingUser")
         self._solver = MuscleRedundancySolver(physics, c.effort_weight)
         # hips and knees act; ankles relax (order HUMAN_JOINT_ORDER)
         self._acting = np.array([j.split("_", 1)[1] in ("hip", "knee") for j in HUMAN_JOINT_ORDER], float)
+
+    def step_counts(self) -> dict[str, int]:
+        """The user's clock in physics steps: solve interval, pulse period and length, delays."""
+        return {"every": self._every, "period": self._period, "pulse": self._pulse,
+                "perception": self._perception, "neural": self._neural}
 
     def reset(self, omega0: float, rng: np.random.Generator) -> None:
         self._k = 0

@@ -1,5 +1,6 @@
 """The physics model: scene composition, anthropometry, muscles, cuffs, stability, rendering."""
 
+import dataclasses
 import itertools
 import math
 
@@ -7,7 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from exo_hri_bench.model.anthropometry import GroupStrength, UserConfig
+from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, GroupStrength, UserConfig
+from exo_hri_bench.model.exo import fit_to_user
 from exo_hri_bench.model.human import JOINT_PROPERTIES
 from exo_hri_bench.model.muscles import MUSCLES, REFERENCE_STATURE_M
 from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
@@ -281,8 +283,27 @@ def test_unknown_group_and_out_of_range_users_are_refused():
         UserConfig.from_dict({"groups": {"calf_raisers": 0.5}})
     with pytest.raises(ConfigError, match="hip_flexors"):
         GroupStrength(hip_flexors=0.0)
+    with pytest.raises(ConfigError, match=r"UserConfig.height_m must lie in \[1.55, 1.91\] m"):
+        UserConfig(height_m=1.45)
+
+
+@pytest.mark.parametrize("height", HEIGHT_RANGE_M)
+def test_every_valid_height_fits_the_exo(height):
+    """The validated statures are the ones the exo really fits: both ends pass fit_to_user, and a
+    little beyond them the exo itself refuses (so the range is not narrower than it must be)."""
+    fit_to_user(UserConfig(height_m=height))
+    beyond = height + (-0.01 if height == HEIGHT_RANGE_M[0] else 0.01)
     with pytest.raises(ConfigError, match="adjustment range"):
-        make_physics(SceneConfig(user=UserConfig(height_m=1.45)))
+        fit_to_user(_unchecked_user(beyond))
+
+
+def _unchecked_user(height):
+    """A UserConfig that skips validation, to probe the exo's own fit check beyond the range."""
+    user = object.__new__(UserConfig)
+    for f in dataclasses.fields(UserConfig):
+        object.__setattr__(user, f.name, getattr(UserConfig(), f.name))
+    object.__setattr__(user, "height_m", height)
+    return user
     with pytest.raises(ConfigError, match="mode"):
         SceneConfig(mode="flying")
 

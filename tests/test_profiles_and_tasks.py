@@ -78,10 +78,11 @@ def test_every_task_file_loads_and_heldout_users_are_versioned_and_distinct():
 
 
 def test_random_schedules_respect_their_rules():
-    rs = RandomSchedule(n_segments=50, low=1.6, high=2.3, min_change=0.15)
-    sched = rs.draw(np.random.default_rng(0), start=1.5)
-    w = np.array((1.5,) + sched)
-    assert np.all(np.abs(np.diff(w)) >= 0.15 - 1e-4) and w[1:].min() >= 1.6 and w[1:].max() <= 2.3
+    rs = RandomSchedule(n_segments=20, low=1.6, high=2.3, min_change=0.15)
+    for seed in range(3):
+        sched = rs.draw(np.random.default_rng(seed), start=1.5)
+        w = np.array((1.5,) + sched)
+        assert np.all(np.abs(np.diff(w)) >= 0.15 - 1e-4) and w[1:].min() >= 1.6 and w[1:].max() <= 2.3
     with pytest.raises(ConfigError, match="min_change"):
         RandomSchedule(low=1.6, high=1.7, min_change=0.2)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from exo_hri_bench.validation import ConfigError, from_dict, replace_checked, require_in_range, require_positive
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, replace_checked, require_choice
 
 SEXES = ("male", "female")
 
@@ -48,19 +48,30 @@ MUSCLE_GROUPS = (
 )
 
 
+#: Strength factors (× a healthy adult's muscle forces): above 0 (a muscle with no force makes the
+#: redundancy solve singular) and at most 3, beyond the strongest athletes' ≈ 2×.
+STRENGTH_RANGE = (0.0, 3.0)
+#: Statures the Indego fits (m): its thigh and shank links adjust over THIGH_RANGE_M and
+#: SHANK_RANGE_M (model/exo.py), which de Leva's length ratios map to 1.546–1.917 m; a test checks
+#: that both ends fit. Heights outside it would pass here and fail when the exo is fitted.
+HEIGHT_RANGE_M = (1.55, 1.91)
+#: Body masses (kg) the model is built for.
+MASS_RANGE_KG = (35.0, 150.0)
+
+
 @dataclass(frozen=True)
 class GroupStrength:
     """Strength factor per muscle group, multiplying the global factor (1 = healthy adult)."""
 
-    hip_flexors: float = 1.0
-    hip_extensors: float = 1.0
-    knee_flexors: float = 1.0
-    knee_extensors: float = 1.0
-    ankle_plantarflexors: float = 1.0
-    ankle_dorsiflexors: float = 1.0
+    hip_flexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    hip_extensors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    knee_flexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    knee_extensors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    ankle_plantarflexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    ankle_dorsiflexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
 
     def __post_init__(self) -> None:
-        require_positive(self, *MUSCLE_GROUPS)
+        check_bounds(self)
 
     def factor(self, group: str) -> float:
         if group not in MUSCLE_GROUPS:
@@ -84,22 +95,20 @@ class Segment:
 
 @dataclass(frozen=True)
 class UserConfig:
-    """A simulated user's body. Heights 1.4–2.0 m, masses 35–150 kg, strength > 0."""
+    """A simulated user's body: a stature the Indego fits (:data:`HEIGHT_RANGE_M`), a mass in
+    :data:`MASS_RANGE_KG`, strength factors in :data:`STRENGTH_RANGE`."""
 
-    height_m: float = 1.75
-    mass_kg: float = 75.0
+    height_m: float = bounded(1.75, *HEIGHT_RANGE_M, "m")
+    mass_kg: float = bounded(75.0, *MASS_RANGE_KG, "kg")
     sex: str = "male"
     #: Global strength factor on every muscle's active (maximum isometric) force.
-    strength: float = 1.0
+    strength: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
     #: Per-group factors, multiplied with ``strength``.
     groups: GroupStrength = field(default_factory=GroupStrength)
 
     def __post_init__(self) -> None:
-        require_in_range(self, "height_m", 1.4, 2.0)
-        require_in_range(self, "mass_kg", 35.0, 150.0)
-        require_positive(self, "strength")
-        if self.sex not in SEXES:
-            raise ConfigError(f"UserConfig.sex must be one of {SEXES} (got {self.sex!r})")
+        check_bounds(self)
+        require_choice(self, "sex", SEXES)
         if not isinstance(self.groups, GroupStrength):
             raise ConfigError("UserConfig.groups must be a GroupStrength")
 

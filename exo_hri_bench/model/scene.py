@@ -29,7 +29,7 @@ from dm_control import mjcf
 from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.exo import load_indego
 from exo_hri_bench.model.human import SIDES, build_human
-from exo_hri_bench.validation import ConfigError, require_in_range, require_nonnegative, require_positive
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 
 MODES = ("treadmill", "suspended")
 INTEGRATORS = ("Euler", "implicitfast", "implicit", "RK4")
@@ -60,25 +60,27 @@ class SceneConfig:
     user: UserConfig = field(default_factory=UserConfig)
     mode: str = "treadmill"
     #: Limb cuffs (thigh, shank): stiffness (N/m) and damping (N·s/m).
-    cuff_stiffness: float = 3000.0
-    cuff_damping: float = 30.0
+    #: Stiffness bounds: from barely holding a leg (10 N/m) to twice the stiffest published cuff model
+    #: (1e4 N/m), which keeps the spring explicit-stable at the 5 ms step on a ≈ 1 kg link.
+    cuff_stiffness: float = bounded(3000.0, 10.0, 2e4, "N/m")
+    cuff_damping: float = bounded(30.0, 0.0, 1e3, "N·s/m")
     #: Pelvis belt (two points, which also resist relative pitch).
-    belt_stiffness: float = 5000.0
-    belt_damping: float = 100.0
+    belt_stiffness: float = bounded(5000.0, 10.0, 2e4, "N/m")
+    belt_damping: float = bounded(100.0, 0.0, 1e3, "N·s/m")
     #: Fraction of the total (human + exo) weight the harness carries at standing height.
-    body_weight_support: float = 0.6
-    harness_stiffness_x: float = 2000.0  # N/m
-    harness_stiffness_z: float = 10000.0  # N/m
-    harness_stiffness_pitch: float = 2000.0  # N·m/rad
-    harness_damping_x: float = 300.0  # N·s/m
-    harness_damping_z: float = 600.0  # N·s/m
-    harness_damping_pitch: float = 200.0  # N·m·s/rad
+    body_weight_support: float = bounded(0.6, 0.0, 1.0)
+    harness_stiffness_x: float = bounded(2000.0, 1.0, 1e5, "N/m")
+    harness_stiffness_z: float = bounded(10000.0, 1.0, 1e5, "N/m")
+    harness_stiffness_pitch: float = bounded(2000.0, 1.0, 1e5, "N·m/rad")
+    harness_damping_x: float = bounded(300.0, 0.0, 1e4, "N·s/m")
+    harness_damping_z: float = bounded(600.0, 0.0, 1e4, "N·s/m")
+    harness_damping_pitch: float = bounded(200.0, 0.0, 1e4, "N·m·s/rad")
     #: Add the passive ankle-foot orthosis (exo.py) strapped to each foot by a cuff.
     afo: bool = False
     #: Physics step (s). 5 ms is stable for every element (random muscle and motor commands give no
     #: MuJoCo warning; contacts keep solref 0.02 s ≥ 2 steps; activation τ 10 ms ≥ 2 steps) and
     #: keeps raw physics fast; see the README's speed table.
-    timestep: float = 0.005
+    timestep: float = bounded(0.005, 1e-4, 0.01, "s")
     #: MuJoCo integrator. Semi-implicit Euler (joint damping implicit) is the default: against a 10×
     #: finer reference it tracks the nominal gait more closely than implicitfast at 5 ms (whose
     #: implicit actuator and tendon damping add numerical dissipation) and is ~25 % cheaper; measure
@@ -86,18 +88,13 @@ class SceneConfig:
     integrator: str = "Euler"
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ConfigError(f"SceneConfig.mode must be one of {MODES} (got {self.mode!r})")
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(f"SceneConfig.integrator must be one of {INTEGRATORS} (got {self.integrator!r})")
+        require_choice(self, "mode", MODES)
+        require_choice(self, "integrator", INTEGRATORS)
         if not isinstance(self.user, UserConfig):
             raise ConfigError("SceneConfig.user must be a UserConfig")
-        require_positive(self, "cuff_stiffness", "belt_stiffness", "harness_stiffness_x", "harness_stiffness_z",
-                         "harness_stiffness_pitch", "timestep")
-        require_nonnegative(self, "cuff_damping", "belt_damping", "harness_damping_x", "harness_damping_z",
-                            "harness_damping_pitch")
-        require_in_range(self, "body_weight_support", 0.0, 1.0)
-        require_in_range(self, "timestep", 1e-4, 0.01)
+        if not isinstance(self.afo, bool):
+            raise ConfigError(f"SceneConfig.afo must be true or false (got {self.afo!r})")
+        check_bounds(self)
 
 
 def _world() -> mjcf.RootElement:
