@@ -4,13 +4,61 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
+from pathlib import Path
 
 import click
 
+from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
+
+#: Seeds are what numpy's and torch's generators take: whole numbers in [0, 2^32).
+SEED = click.IntRange(0, 2**32 - 1)
 #: Options every benchmark shares.
 _json_flag = click.option("--json", "as_json", is_flag=True, help="Print JSON.")
-_seed_option = click.option("--seed", type=int, default=0, show_default=True)
+_seed_option = click.option("--seed", type=SEED, default=0, show_default=True)
+
+
+def _out_dir(ctx, param, value):
+    """An output folder: named, creatable and writable, checked before any work starts (a usage
+    error naming the option, not a traceback after a long run)."""
+    if value is None:
+        return None
+    if not value.strip():
+        raise click.BadParameter("must name a folder (got an empty string)")
+    path = Path(value)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise click.BadParameter(f"cannot create folder {value!r}: {exc.strerror or exc}") from exc
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise click.BadParameter(f"folder {value!r} is not writable")
+    return str(path)
+
+
+def _out_file(suffixes: tuple[str, ...]):
+    def check(ctx, param, value):
+        path = Path(value)
+        if path.suffix.lower() not in suffixes:
+            raise click.BadParameter(f"must end in {' or '.join(suffixes)} (got {value!r})")
+        _out_dir(ctx, param, str(path.parent))
+        if path.is_dir():
+            raise click.BadParameter(f"{value!r} is a folder")
+        return str(path)
+    return check
+
+
+def _names(kind: str):
+    """A comma-separated list of names: none empty, none twice."""
+    def check(ctx, param, value):
+        names = [n.strip() for n in value.split(",")]
+        if not value.strip() or not all(names):
+            raise click.BadParameter(f"must list {kind} names separated by commas (got {value!r})")
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise click.BadParameter(f"lists {', '.join(twice)} more than once")
+        return names
+    return check
 
 
 @click.group()
@@ -22,12 +70,12 @@ def main(verbose: bool) -> None:
 
 @main.command()
 @click.option("--scenario", type=click.Choice(["weak", "strong"]), required=True)
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True, help="Output folder.")
-@click.option("--trials", type=click.IntRange(min=1), default=30, show_default=True)
-@click.option("--seed", type=int, default=10, show_default=True, help="The paper's seed is 10.")
-@click.option("--train-episodes", type=click.IntRange(min=1), default=5, show_default=True,
+@click.option("--out", "out_dir", callback=_out_dir, required=True, help="Output folder.")
+@click.option("--trials", type=click.IntRange(1, 10_000), default=30, show_default=True)
+@click.option("--seed", type=SEED, default=10, show_default=True, help="The paper's seed is 10.")
+@click.option("--train-episodes", type=click.IntRange(1, 10_000), default=5, show_default=True,
               help="TD3 training episodes of 300 steps (the paper's protocol is 5).")
-@click.option("--train-steps", type=click.IntRange(min=1), default=None,
+@click.option("--train-steps", type=click.IntRange(1, 10**8), default=None,
               help="Exact TD3 training steps (overrides --train-episodes), e.g. for a smoke run.")
 @click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True,
               help="TD3's action: E_eff in joules (the paper) or a log gain on E.")
@@ -43,15 +91,18 @@ def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, acti
                   train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
                   plots=not no_plots)
     click.echo(format_summary(results))
-    click.echo(f"wrote {out_dir}/results.json")
+    click.echo(f"wrote {Path(out_dir) / 'results.json'}")
 
 
 def _user_options(f):
     for opt in reversed([
-        click.option("--height", "height_m", type=float, default=1.75, show_default=True, help="Stature (m)."),
-        click.option("--mass", "mass_kg", type=float, default=75.0, show_default=True, help="Body mass (kg)."),
+        click.option("--height", "height_m", type=click.FloatRange(*HEIGHT_RANGE_M), default=1.75, show_default=True,
+                     help="Stature (m), one the Indego fits."),
+        click.option("--mass", "mass_kg", type=click.FloatRange(*MASS_RANGE_KG), default=75.0, show_default=True,
+                     help="Body mass (kg)."),
         click.option("--sex", type=click.Choice(["male", "female"]), default="male", show_default=True),
-        click.option("--strength", type=float, default=1.0, show_default=True, help="Global muscle strength."),
+        click.option("--strength", type=click.FloatRange(*STRENGTH_RANGE, min_open=True), default=1.0,
+                     show_default=True, help="Global muscle strength (1 = healthy adult)."),
         click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True),
         click.option("--afo", is_flag=True, help="Add the passive ankle-foot orthoses."),
     ]):
@@ -96,8 +147,8 @@ def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None
 
 @model.command("render")
 @_user_options
-@click.option("--out", type=click.Path(dir_okay=False), default="runs/nominal_gait.mp4", show_default=True)
-@click.option("--duration", type=click.FloatRange(min=0.1), default=4.0, show_default=True, help="Seconds.")
+@click.option("--out", callback=_out_file((".mp4",)), default="runs/nominal_gait.mp4", show_default=True)
+@click.option("--duration", type=click.FloatRange(0.1, 600.0), default=4.0, show_default=True, help="Seconds.")
 @click.option("--camera", type=click.Choice(["side", "front"]), default="side", show_default=True)
 def model_render_cmd(height_m, mass_kg, sex, strength, mode, afo, out, duration, camera) -> None:
     """Render an MP4 of the model under the nominal gait trajectory (headless: MUJOCO_GL=egl)."""
@@ -115,8 +166,8 @@ def bench() -> None:
 
 @bench.command("physics")
 @click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True)
-@click.option("--steps", type=click.IntRange(min=10), default=2000, show_default=True)
-@click.option("--repeats", type=click.IntRange(min=1), default=7, show_default=True)
+@click.option("--steps", type=click.IntRange(10, 10**7), default=2000, show_default=True)
+@click.option("--repeats", type=click.IntRange(1, 1000), default=7, show_default=True)
 @_json_flag
 def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
     """Raw mj_step cost of the default model (median over repeats, one core)."""
@@ -136,8 +187,8 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
 
 
 @bench.command("integrator")
-@click.option("--duration", type=click.FloatRange(min=0.5), default=6.0, show_default=True)
-@click.option("--refine", type=click.IntRange(min=2), default=10, show_default=True)
+@click.option("--duration", type=click.FloatRange(0.5, 600.0), default=6.0, show_default=True)
+@click.option("--refine", type=click.IntRange(2, 100), default=10, show_default=True)
 @_seed_option
 @_json_flag
 def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
@@ -156,7 +207,8 @@ def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
 
 
 @bench.command("estimator")
-@click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True, help="Trial length (s).")
+@click.option("--duration", type=click.FloatRange(1.0, 600.0), default=10.0, show_default=True,
+              help="Trial length (s).")
 @_seed_option
 @click.option("--learned/--no-learned", default=True, show_default=True, help="Also train and score the learned one.")
 @_json_flag
@@ -190,8 +242,8 @@ def _task_option(default: str):
 
 @bench.command("env")
 @_task_option("weak_muscle")
-@click.option("--episodes", type=click.IntRange(min=1), default=3, show_default=True)
-@click.option("--steps", type=click.IntRange(min=1), default=None, help="Agent steps per episode (default: all).")
+@click.option("--episodes", type=click.IntRange(1, 10_000), default=3, show_default=True)
+@click.option("--steps", type=click.IntRange(1, 10**6), default=None, help="Agent steps per episode (default: all).")
 @click.option("--plant", type=click.Choice(["auto", "compiled", "python"]), default="auto", show_default=True,
               help="Where the plant's inner loop runs (python: the reference, for comparison).")
 @click.option("--breakdown", is_flag=True, help="Instead: where an agent period goes (one episode, µs per part).")
@@ -220,7 +272,7 @@ def bench_env_cmd(task, episodes, steps, plant, breakdown, seed, as_json) -> Non
 
 @bench.command("push")
 @_task_option("strong_muscle")
-@click.option("--duration", type=click.FloatRange(min=1.0), default=10.0, show_default=True)
+@click.option("--duration", type=click.FloatRange(1.0, 600.0), default=10.0, show_default=True)
 @_seed_option
 @_json_flag
 def bench_push_cmd(task, duration, seed, as_json) -> None:
@@ -238,7 +290,7 @@ def bench_push_cmd(task, duration, seed, as_json) -> None:
 
 @bench.command("behaviour")
 @_task_option("weak_muscle")
-@click.option("--episodes", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--episodes", type=click.IntRange(1, 10_000), default=10, show_default=True)
 @_seed_option
 @_json_flag
 def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
@@ -260,11 +312,11 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
 @main.command("rollout")
 @click.option("--task", type=click.Choice(_task_names()), required=True)
 @click.option("--agent", default="acpg", show_default=True, help="A registered agent or module:Class.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True)
+@click.option("--out", "out_dir", callback=_out_dir, required=True)
 @_seed_option
 @click.option("--split", type=click.Choice(["train", "test"]), default="test", show_default=True)
-@click.option("--user", "user_index", type=click.IntRange(min=0), default=None, help="Held-out cohort user index.")
-@click.option("--budget", "budget_steps", type=click.IntRange(min=0), default=0, show_default=True,
+@click.option("--user", "user_index", type=click.IntRange(0, 10_000), default=None, help="Held-out cohort user index.")
+@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=0, show_default=True,
               help="Training steps for learning agents.")
 @click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True)
 @click.option("--video/--no-video", default=True, show_default=True)
@@ -281,21 +333,22 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
     ttb = ", ".join("never" if v is None else f"{v:.1f} s" for v in m["time_to_band_s"])
     click.echo(f"{task} / {agent}: time to band {ttb}; steady IAE {m['steady_iae']:.3f}; "
                f"return {m['return']:.1f}; success {m['success']}")
-    click.echo(f"wrote {out_dir}/timeseries.csv, metrics.json, omega.png, energy.png, joints.png"
+    click.echo(f"wrote {Path(out_dir) / 'timeseries.csv'}, metrics.json, omega.png, energy.png, joints.png"
                + (", rollout.mp4" if video else ""))
 
 
 @main.command("leaderboard")
-@click.option("--agents", required=True, help="Comma-separated agent names (or module:Class).")
-@click.option("--tasks", required=True, help="Comma-separated task names.")
-@click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True)
-@click.option("--budget", "budget_steps", type=click.IntRange(min=0), default=3000, show_default=True,
+@click.option("--agents", required=True, callback=_names("agent"),
+              help="Comma-separated agent names (or module:Class).")
+@click.option("--tasks", required=True, callback=_names("task"), help="Comma-separated task names.")
+@click.option("--seeds", type=click.IntRange(1, 1000), default=3, show_default=True)
+@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=3000, show_default=True,
               help="Training env steps per cell.")
-@click.option("--eval-episodes", type=click.IntRange(min=1), default=3, show_default=True,
+@click.option("--eval-episodes", type=click.IntRange(1, 1000), default=3, show_default=True,
               help="Test episodes per cell (cohort: every held-out user once).")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True)
+@click.option("--out", "out_dir", callback=_out_dir, required=True)
 @click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True)
-@click.option("--workers", type=click.IntRange(min=1), default=None, help="Parallel cells (default: 2 or CPUs).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Parallel cells (default: 2 or CPUs).")
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray instance).")
 @click.option("--no-progress", is_flag=True)
 @click.option("--no-plots", is_flag=True)
@@ -305,8 +358,7 @@ def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, 
     from exo_hri_bench.leaderboard import run_leaderboard
 
     try:
-        board = run_leaderboard([a.strip() for a in agents.split(",") if a.strip()],
-                                [t.strip() for t in tasks.split(",") if t.strip()], seeds, out_dir,
+        board = run_leaderboard(agents, tasks, seeds, out_dir,
                                 budget_steps=budget_steps, backend=backend, workers=workers,
                                 eval_episodes=eval_episodes, address=address, progress=not no_progress,
                                 plots=not no_plots)
@@ -318,7 +370,7 @@ def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, 
         click.echo(f"{r['task']:<16} {r['agent']:<12} rank {r['rank'] or '-':<3} score {score}"
                    + (" (privileged: upper bound)" if r["privileged"] else "")
                    + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
-    click.echo(f"wrote {out_dir}/leaderboard.md, leaderboard.csv, leaderboard.json, index.html")
+    click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")
 
 
 def _printed_json(result: dict, as_json: bool) -> bool:

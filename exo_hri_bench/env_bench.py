@@ -16,7 +16,7 @@ The machine's speed changes from hour to hour on a shared host (dm_control's wal
 39 µs per step on machines like this one), so every run also times that yardstick, before and after
 the episodes: ``walker_mj_step_us`` is the mean of the two medians and ``cost_in_walker_steps`` the
 env's wall time per physics step in walker steps, which moves less with the machine than
-``realtime_factor`` does (16 December: 2.4–3.6 walker steps while real time ran 47–96×; README, "Speed").
+``realtime_factor`` does (16 December: 2.4–3.6 walker steps while real time ran 47–96×; docs/performance.md).
 """
 
 from __future__ import annotations

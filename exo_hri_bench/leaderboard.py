@@ -5,8 +5,11 @@ budget, then runs the evaluation episodes: every held-out user once for ``cohort
 ``eval_episodes`` test-split episodes for the other tasks. Evaluation seeds depend on (task, seed)
 only, so every agent meets the same users, schedules and sensor noise.
 
-Each finished cell is written at once (atomically) to ``<out>/cells/``; a rerun reuses cells whose
-configuration hash matches and computes only the rest, so an interrupted leaderboard resumes. Cells
+Each finished cell is written at once (atomically) to ``<out>/cells/`` with a digest of its own
+content; a rerun reuses cells whose configuration hash and content digest match and computes only the
+rest, so an interrupted leaderboard resumes. A cell that cannot be read, fails its digest (edited by
+hand) or is not a cell is named in the log, moved to ``<out>/cells/rejected/`` and recomputed.
+Workers die with the leaderboard's process (Ctrl-C, SIGTERM, or SIGKILL of the parent). Cells
 run in a local process pool or as Ray tasks; a cell is a pure function of its configuration, so
 both give identical numbers. An agent that raises (or returns NaN, which the env refuses) becomes a
 failed cell with its error; the rest completes.
@@ -33,7 +36,6 @@ import os
 import subprocess
 import traceback
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -177,6 +179,13 @@ def _validate(agents: Iterable[str], tasks: Iterable[str]) -> None:
     from baselines.registry import agent_class
     from exo_hri_bench.taskspec import TASK_FILES
 
+    for kind, names in (("agent", agents), ("task", tasks)):
+        names = list(names)
+        if not names:
+            raise ValueError(f"no {kind} given")
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:  # two rows of one agent would rank it against itself
+            raise ValueError(f"{kind}(s) {twice} listed more than once")
     for t in tasks:
         if t not in TASK_FILES:
             raise ValueError(f"unknown task {t!r}; valid: {sorted(TASK_FILES)}")
@@ -206,16 +215,21 @@ def _execute(cells: list[Cell], backend: str, workers: int, address: str | None,
         else:
             import multiprocessing
 
-            # spawn: MuJoCo, OpenGL and torch do not survive fork reliably
-            with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-                for fut in as_completed([pool.submit(run_cell, c) for c in cells]):
-                    on_result(fut.result())
+            # spawn: MuJoCo, OpenGL and torch do not survive fork reliably. Pool.__exit__ terminates
+            # the workers (Ctrl-C, or SIGTERM turned into SystemExit); each worker also dies when this
+            # process does, even by SIGKILL (_die_with_parent).
+            ctx = multiprocessing.get_context("spawn")
+            with _sigterm_exits(), ctx.Pool(workers, initializer=_die_with_parent, initargs=(os.getpid(),)) as pool:
+                for res in pool.imap_unordered(run_cell, cells):
+                    on_result(res)
                     bar and bar.update(1)
     else:
         import ray
 
         started = not ray.is_initialized()
         if started:
+            if address and address != "auto":
+                check_ray_address(address)
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      **({} if address else {"num_cpus": workers}))
         try:
@@ -230,6 +244,71 @@ def _execute(cells: list[Cell], backend: str, workers: int, address: str | None,
                 ray.shutdown()
     if bar:
         bar.close()
+
+
+#: How long a Ray cluster's address may take to accept a connection before the run gives up (s).
+RAY_CONNECT_TIMEOUT_S = 10.0
+
+
+def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Refuse a Ray address nothing listens on within ``timeout_s`` (ray.init itself waits for minutes)."""
+    import socket
+
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"--address {address!r} must be host:port (or 'auto')")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ValueError(f"no Ray cluster reachable at {address} within {timeout_s:g} s ({exc})") from exc
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Pool initializer: the kernel kills this worker when the leaderboard's process dies (Linux's
+    PR_SET_PDEATHSIG; elsewhere a thread polls the parent's pid)."""
+    import signal
+    import sys
+    import threading
+    import time
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+    if os.getppid() != parent_pid:  # the parent died before the line above took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+class _sigterm_exits:
+    """Within this block SIGTERM raises SystemExit (so ``with`` blocks clean up: the pool terminates its
+    workers); the previous handler comes back after it."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self._prev = None
+        if threading.current_thread() is threading.main_thread():
+            self._prev = signal.signal(signal.SIGTERM, self._raise)
+        return self
+
+    @staticmethod
+    def _raise(signum, frame):
+        raise SystemExit(128 + signum)
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._prev is not None:
+            signal.signal(signal.SIGTERM, self._prev)
+        return False
 
 
 def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: str | Path,
@@ -248,12 +327,8 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
     results: dict[str, dict] = {}
     todo = []
     for c in cells:
-        path = out / "cells" / f"{c.key}.json"
-        try:
-            prev = json.loads(path.read_text()) if path.exists() else None
-        except json.JSONDecodeError:  # a corrupt cell (not written by us) is recomputed
-            prev = None
-        if prev is not None and prev.get("config_hash") == c.config_hash():
+        prev = load_cell(out / "cells" / f"{c.key}.json", c)
+        if prev is not None:
             results[c.key] = prev
         else:
             todo.append(c)
@@ -261,7 +336,7 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
 
     def on_result(res: dict) -> None:
         results[res["key"]] = res
-        atomic_write(out / "cells" / f"{res['key']}.json", json.dumps(res, indent=1))
+        atomic_write(out / "cells" / f"{res['key']}.json", json.dumps(with_digest(res), indent=1))
 
     workers = workers or min(2, os.cpu_count() or 1)
     _execute(todo, backend, workers, address, on_result, progress)
@@ -271,6 +346,48 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
     board["provenance"]["cell_commits"] = sorted({results[c.key].get("git_commit", "unknown") for c in cells})
     write_outputs(board, out, plots=plots, results=[results[c.key] for c in cells])
     return board
+
+
+def content_digest(res: dict) -> str:
+    """SHA-256 (16 hex) of a cell result's content, its own digest field left out."""
+    body = {k: v for k, v in res.items() if k != "content_digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def with_digest(res: dict) -> dict:
+    return {**res, "content_digest": content_digest(res)}
+
+
+#: Fields every stored cell has, with their types: what aggregate() reads.
+_CELL_FIELDS = {"cell": dict, "key": str, "config_hash": str, "status": str, "episodes": list,
+                "content_digest": str}
+
+
+def load_cell(path: Path, cell: Cell) -> dict | None:
+    """The stored result of ``cell`` when it is intact and of the same configuration; ``None`` when it
+    must be (re)computed. A file that is not an intact cell is moved to ``cells/rejected/``, logged."""
+    if not path.exists() and not path.is_symlink():
+        return None
+    why = None
+    try:
+        res = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        why, res = f"unreadable ({type(exc).__name__})", None
+    if why is None:
+        if not isinstance(res, dict) or any(not isinstance(res.get(k), t) for k, t in _CELL_FIELDS.items()):
+            why = "not a leaderboard cell (fields missing or of the wrong type)"
+        elif res["content_digest"] != content_digest(res):
+            why = "its content does not match its digest (edited after it was written)"
+        elif res["key"] != cell.key or not all(isinstance(e, dict) and "score" in e for e in res["episodes"]):
+            why = "not a cell of this key, or malformed episodes"
+    if why is not None:
+        rejected = path.parent / "rejected"
+        rejected.mkdir(exist_ok=True)
+        dest = rejected / f"{path.name}.{os.getpid()}.{len(list(rejected.iterdir()))}"
+        os.replace(path, dest)
+        log.warning("leaderboard cell %s is %s: moved to %s and recomputed", path, why, dest)
+        return None
+    return res if res["config_hash"] == cell.config_hash() else None
 
 
 def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:

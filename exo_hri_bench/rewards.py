@@ -9,7 +9,7 @@ Why the default departs from eq. (13) as printed: the paper's text says R_E "pen
 number of interactions that a user has applied", and a user who *resists* interacts as much as one
 who pushes. The signed form is also exploitable: on the weak scenario TD3 learned to hold E_eff near
 its ceiling so the gait ran above every desired frequency — the user then only resists, which the
-signed detector never penalizes (see the README's "Reproducing the paper"). The signed form stays
+signed detector never penalizes (see docs/paper.md). The signed form stays
 available for faithful comparisons.
 
 The paper publishes none of the constants; the defaults below are **assumptions** chosen so each
@@ -41,7 +41,7 @@ class RewardConfig:
     #: K_E (1/J²): a 100 J swing of E about its average costs 0.1 per step. Chosen on the training
     #: schedules so no term swamps the others: at 1e-4 the strong user's swings of hundreds of J made
     #: this term ~10× all others, and the reward then preferred a gain (0.5) that tracks worse than
-    #: the 0.2–0.3 the other terms prefer (README, "Reproducing the paper").
+    #: the 0.2–0.3 the other terms prefer (docs/paper.md).
     k_energy: float = bounded(1e-5, 0.0, 1.0, "1/J²")
     #: K_ω ((s/rad)²): a 0.3 rad/s change of ω from its average costs 0.09 per step.
     k_omega: float = bounded(1.0, 0.0, 100.0, "(s/rad)²")

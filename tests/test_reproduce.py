@@ -47,7 +47,7 @@ def test_reproduce_is_deterministic(tmp_path):
 def test_import_is_light_and_silent():
     import subprocess
 
-    # (how long the import takes is measured by a command, not a test: see the README's speed table)
+    # (how long the import takes is measured by a command, not a test: see docs/performance.md)
     code = "import sys, exo_hri_bench; print('torch' in sys.modules, 'stable_baselines3' in sys.modules, " \
            "'mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -84,7 +84,8 @@ class IndegoEnv(gym.Env):
     (``"rgb_array"``), ``camera`` (``"side"``/``"front"``).
 
     **Pickling.** A pickled env carries its arguments and generator state, not the simulator state:
-    the copy must be reset before stepping.
+    the copy must be reset before stepping; a step before that raises, saying whether the original
+    was mid-episode.
 
     **Cost.** One step is 100 ms of simulation, with the compiled loop: 2.4–3.5 steps of dm_control's
     walker per 5 ms physics step, which on this project's noisy machine was 1.05–2.13 ms wall per env
@@ -134,6 +135,7 @@ class IndegoEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.max_episode_steps = round(self.task.spec.duration_s / 0.1)
         self._seeded = False
+        self._unpickled_mid_episode = False
 
     @property
     def physics(self):
@@ -187,6 +189,7 @@ class IndegoEnv(gym.Env):
                                   f"(got {i!r})")
             self.task.user_index = int(i)
         ts = self._env.reset()
+        self._unpickled_mid_episode = False
         info = self.task.info()
         info["user"] = self.task.profile.to_dict()
         info["schedule_rad_s"] = list(self.task.loop.schedule)
@@ -194,6 +197,9 @@ class IndegoEnv(gym.Env):
 
     def step(self, action):
         a = checked_action(action, "IndegoEnv.step")
+        if self._unpickled_mid_episode and self._env.needs_reset:
+            raise RuntimeError("IndegoEnv.step: this env was unpickled from one in mid-episode; a pickle carries the "
+                               "arguments and the generator, not the simulator state: call reset() first")
         # the dm_control env's step without its observation dict: the same hooks, the same numbers
         reward, truncated = self._env.advance(a)
         if self.task.observation_mode == "paper":
@@ -217,10 +223,12 @@ class IndegoEnv(gym.Env):
         super().close()
 
     def __getstate__(self) -> dict:
-        return {"args": self._args, "rng": self.task.rng.bit_generator.state if self._seeded else None}
+        return {"args": self._args, "rng": self.task.rng.bit_generator.state if self._seeded else None,
+                "mid_episode": not self._env.needs_reset}
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(**state["args"])
+        self._unpickled_mid_episode = bool(state.get("mid_episode"))
         if state["rng"] is not None:
             self.task.rng.bit_generator.state = state["rng"]
             self._np_random = self.task.rng

@@ -4,7 +4,7 @@ A path crosses a joint on one straight segment, from a pulley site on one of the
 to a far site on the other. Its moment arm is then |∂L/∂q| = a·r·sin ψ / L (r and a: the two sites'
 distances from the joint centre, ψ the angle between them at the centre), so it peaks inside the
 joint range and falls towards both ends, without the cylinder wrapping that would hold it constant
-(and that cost a sixth of every physics step, README "Speed").
+(and that cost a sixth of every physics step, docs/performance.md).
 
 The pulley is placed by solving two conditions (two unknowns: its distance and its angle):
 

@@ -79,7 +79,7 @@ class SceneConfig:
     afo: bool = False
     #: Physics step (s). 5 ms is stable for every element (random muscle and motor commands give no
     #: MuJoCo warning; contacts keep solref 0.02 s ≥ 2 steps; activation τ 10 ms ≥ 2 steps) and
-    #: keeps raw physics fast; see the README's speed table.
+    #: keeps raw physics fast; see docs/performance.md.
     timestep: float = bounded(0.005, 1e-4, 0.01, "s")
     #: MuJoCo integrator. Semi-implicit Euler (joint damping implicit) is the default: against a 10×
     #: finer reference it tracks the nominal gait more closely than implicitfast at 5 ms (whose

@@ -199,11 +199,23 @@ class IndegoEnvironment(control.Environment):
             observation = control.flatten_observation(observation)
         return dm_env.TimeStep(dm_env.StepType.LAST if last else dm_env.StepType.MID, reward, 1.0, observation)
 
+    _started = False  # set by the first reset()
+
+    def reset(self) -> dm_env.TimeStep:
+        self._started = True
+        return super().reset()
+
+    @property
+    def needs_reset(self) -> bool:
+        """True before the first reset and after an episode's last step."""
+        return self._reset_next_step
+
     def advance(self, action) -> tuple[float, bool]:
         """:meth:`step` but the observation (which the Gymnasium env builds flat): the task's hooks in
         dm_control's order; returns the reward and whether the episode ended. Not after a last step."""
         if self._reset_next_step:
-            raise RuntimeError("a step after the episode ended (its last step was taken): call reset() first")
+            raise RuntimeError("a step after the episode ended (its last step was taken): call reset() first"
+                               if self._started else "a step before the first reset(): call reset() first")
         self._task.before_step(action, self._physics)
         self._task.advance(self._physics)
         self._task.after_step(self._physics)

@@ -1,0 +1,113 @@
+"""The README runs as written: every shell command and Python snippet in it is executed — here, or by
+``.ci/run`` verbatim (set-up, tests and the main job) — so a README that lies fails CI. The commands
+in ``docs/`` (benchmarks of minutes to an hour) are parsed by the CLI, so an option they name that
+does not exist, or a value it refuses, fails here too."""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import click
+import pytest
+
+from exo_hri_bench.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+CI = ROOT / ".ci" / "run"
+DOCS = sorted((ROOT / "docs").glob("*.md"))
+_BLOCK = re.compile(r"```(bash|python)\n(.*?)```", re.S)
+
+
+def _blocks(path: Path, lang: str) -> list[str]:
+    return [body for kind, body in _BLOCK.findall(path.read_text()) if kind == lang]
+
+
+def _commands(path: Path) -> list[str]:
+    """Each shell command of ``path``'s bash blocks, continuation lines joined, comments dropped."""
+    out = []
+    for body in _blocks(path, "bash"):
+        for line in body.replace("\\\n", " ").splitlines():
+            line = re.sub(r"\s+#.*$", "", line).strip()
+            if line and not line.startswith("#"):
+                out.append(line)
+    return out
+
+
+def _ci_lines() -> set[str]:
+    return {line.strip() for line in CI.read_text().splitlines()}
+
+
+def test_readme_is_a_page_with_commands():
+    assert README.stat().st_size <= 12 * 1024, "the README is a page: details go to docs/"
+    assert _commands(README) and _blocks(README, "python")
+
+
+def test_set_up_and_main_job_are_run_by_ci_verbatim():
+    """The README's set-up, test and main-job lines are lines of .ci/run, as written."""
+    ci = _ci_lines()
+    readme = _commands(README)
+    by_ci = [c for c in readme if not c.startswith("exo-hri-bench rollout")]
+    assert by_ci, "the README has no set-up commands"
+    missing = [c for c in by_ci if c not in ci]
+    assert not missing, f"README commands that .ci/run does not run verbatim: {missing}"
+    assert "exo-hri-bench reproduce --scenario weak --out runs/weak" in by_ci
+
+
+@pytest.mark.parametrize("command", [c for c in _commands(README) if c not in _ci_lines()])
+def test_readme_command_runs(command, tmp_path):
+    """The README's other commands, run as written in a scratch folder."""
+    argv = shlex.split(command)
+    assert argv[0] == "exo-hri-bench", f"unexpected README command {command!r}"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    run = subprocess.run([sys.executable, "-m", "exo_hri_bench.cli", *argv[1:]], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "wrote" in run.stdout
+
+
+@pytest.mark.parametrize("index", range(len(_blocks(README, "python"))))
+def test_readme_python_snippet_runs(index, tmp_path):
+    code = _blocks(README, "python")[index]
+    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, f"README snippet {index} failed:\n{code}\n{run.stderr[-3000:]}"
+
+
+def _doc_cli_commands() -> list[tuple[str, str]]:
+    return [(p.name, c) for p in DOCS for c in _commands(p) if c.startswith("exo-hri-bench ")]
+
+
+@pytest.mark.parametrize(("doc", "command"), _doc_cli_commands())
+def test_docs_commands_parse(doc, command, tmp_path, monkeypatch):
+    """Every exo-hri-bench command in docs/ names a real command and options the CLI accepts, with
+    values it accepts (parsed in a scratch folder, where ``--out`` folders are made; not run)."""
+    monkeypatch.chdir(tmp_path)
+    args = shlex.split(command)[1:]
+    check_parses(args, f"{doc}: {command!r}")
+
+
+def check_parses(args: list[str], where: str) -> None:
+    """Resolve ``args`` down the command groups and parse the command's options and values, as the
+    CLI would before running it."""
+    ctx = click.Context(main, info_name="exo-hri-bench")
+    cmd: click.Command = main
+    while isinstance(cmd, click.Group):
+        assert args, f"{where}: names a group, not a command"
+        name, cmd, args = cmd.resolve_command(ctx, args)
+        assert cmd is not None, f"{where}: no command {name!r}"
+        ctx = click.Context(cmd, info_name=name, parent=ctx)
+    sub = cmd.make_context(ctx.info_name, list(args), parent=ctx.parent)
+    assert not sub.args, f"{where}: unexpected arguments {sub.args}"
+
+
+@pytest.mark.parametrize("args", [["bench", "env", "--tsk", "weak_muscle"], ["bench", "envv"],
+                                  ["bench", "env", "--episodes", "many"], ["leaderboard", "--seeds", "0"]])
+def test_the_parse_check_catches_a_wrong_command(args, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises((AssertionError, click.ClickException)):
+        check_parses(args, "made up")
