@@ -309,6 +309,34 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
                f"{res['max_overshoot_rad_s']:.3f} rad/s")
 
 
+@bench.command("fuzz")
+@click.option("--cases", type=click.IntRange(4, 10**7), default=10_000, show_default=True,
+              help="Cases, spread evenly over the surfaces.")
+@click.option("--surface", "surfaces", type=click.Choice(["action", "task_file", "config", "cli"]), multiple=True,
+              help="Only these surfaces (repeatable; default: all).")
+@click.option("--timeout", "timeout_s", type=click.FloatRange(1.0, 3600.0), default=60.0, show_default=True,
+              help="Seconds a case may take before it counts as a hang.")
+@_seed_option
+@_json_flag
+def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
+    """Hostile input (actions, task files, configs, CLI arguments), each case in an isolated process:
+    counts of ok / clear error / uncaught exception / silent NaN / hang / crash. Target: zeros."""
+    from exo_hri_bench.fuzz import SURFACES, fuzz
+
+    res = fuzz(cases, seed=seed, timeout_s=timeout_s, surfaces=tuple(surfaces) or SURFACES)
+    if _printed_json(res, as_json):
+        return
+    for surface, row in res["per_surface"].items():
+        click.echo(f"{surface:10s} " + "  ".join(f"{k} {v}" for k, v in row.items()))
+    click.echo(f"total {res['cases']} cases in {res['wall_s']:.0f} s: "
+               + "  ".join(f"{k} {v}" for k, v in res["totals"].items()))
+    for outcome, cases_ in res["examples"].items():
+        for c in cases_:
+            click.echo(f"  {outcome}: {c['surface']}: {c['case']}")
+    bad = sum(res["totals"][k] for k in ("uncaught", "silent_nan", "hang", "crash"))
+    sys.exit(1 if bad else 0)
+
+
 @main.command("rollout")
 @click.option("--task", type=click.Choice(_task_names()), required=True)
 @click.option("--agent", default="acpg", show_default=True, help="A registered agent or module:Class.")
@@ -371,6 +399,24 @@ def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, 
                    + (" (privileged: upper bound)" if r["privileged"] else "")
                    + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
     click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")
+
+
+def parse_command(argv: list[str]) -> click.Context:
+    """Parse ``argv`` as the CLI would, down to its command, running every option's check (callbacks
+    included: output folders are created), without running the command. Raises click's usage errors."""
+    args = [a for a in argv]
+    while args and args[0] in ("-v", "--verbose"):
+        args.pop(0)
+    ctx = click.Context(main, info_name="exo-hri-bench")
+    cmd: click.Command = main
+    name = "exo-hri-bench"
+    while isinstance(cmd, click.Group):
+        if not args:
+            raise click.UsageError("missing command", ctx)
+        name, cmd, args = cmd.resolve_command(ctx, args)
+        if isinstance(cmd, click.Group):
+            ctx = click.Context(cmd, info_name=name, parent=ctx)
+    return cmd.make_context(name, list(args), parent=ctx)
 
 
 def _printed_json(result: dict, as_json: bool) -> bool:

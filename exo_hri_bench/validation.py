@@ -101,6 +101,13 @@ def require_text(obj: Any, field: str, max_len: int = 10_000, *, nonempty: bool 
                           f"{max_len} characters (got {len(value)})")
 
 
+def require_instance(value: Any, cls: type, what: str, *, optional: bool = True) -> None:
+    """``value`` is a ``cls`` (or ``None`` when ``optional``): a config object, not a dict or a string."""
+    if not (isinstance(value, cls) or (optional and value is None)):
+        raise ConfigError(f"{what} must be a {cls.__name__}{' or None' if optional else ''} "
+                          f"(got {type(value).__name__})")
+
+
 def require_choice(obj: Any, field: str, choices: tuple[str, ...]) -> None:
     value = getattr(obj, field)
     if not isinstance(value, str) or value not in choices:

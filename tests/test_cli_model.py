@@ -32,7 +32,7 @@ def test_model_info_with_orthoses():
 
 def test_model_info_rejects_bad_users_with_a_clear_error():
     res = CliRunner().invoke(main, ["model", "info", "--height", "2.5", "--json"])
-    assert res.exit_code == 2 and "height_m" in res.output
+    assert res.exit_code == 2 and "'--height'" in res.output and "1.55<=x<=1.91" in res.output
     res = CliRunner().invoke(main, ["model", "info", "--strength", "0", "--json"])
     assert res.exit_code == 2 and "strength" in res.output
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 import pytest
 
-from exo_hri_bench.cli import main
+from exo_hri_bench.cli import parse_command
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -92,17 +92,9 @@ def test_docs_commands_parse(doc, command, tmp_path, monkeypatch):
 
 
 def check_parses(args: list[str], where: str) -> None:
-    """Resolve ``args`` down the command groups and parse the command's options and values, as the
-    CLI would before running it."""
-    ctx = click.Context(main, info_name="exo-hri-bench")
-    cmd: click.Command = main
-    while isinstance(cmd, click.Group):
-        assert args, f"{where}: names a group, not a command"
-        name, cmd, args = cmd.resolve_command(ctx, args)
-        assert cmd is not None, f"{where}: no command {name!r}"
-        ctx = click.Context(cmd, info_name=name, parent=ctx)
-    sub = cmd.make_context(ctx.info_name, list(args), parent=ctx.parent)
-    assert not sub.args, f"{where}: unexpected arguments {sub.args}"
+    """Parse ``args`` as the CLI would before running the command."""
+    ctx = parse_command(args)
+    assert ctx.command is not None, where
 
 
 @pytest.mark.parametrize("args", [["bench", "env", "--tsk", "weak_muscle"], ["bench", "envv"],

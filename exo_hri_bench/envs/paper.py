@@ -14,7 +14,7 @@ from exo_hri_bench.cpg import ICPG, ICPGParams
 from exo_hri_bench.energy import DelayLine, MovingAverage, StepDetector
 from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.scenarios import PaperScenario, load_paper_scenario
-from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales
+from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
 
 #: Agent (control) period (s): the paper's 10 Hz.
 AGENT_DT_S = 0.1
@@ -80,6 +80,10 @@ class PaperEnv(gym.Env):
         icpg: ICPGParams | None = None,
         reward: RewardConfig | None = None,
     ) -> None:
+        if not isinstance(scenario, str):
+            require_instance(scenario, PaperScenario, "PaperEnv.scenario", optional=False)
+        require_instance(icpg, ICPGParams, "PaperEnv.icpg")
+        require_instance(reward, RewardConfig, "PaperEnv.reward")
         self.scenario = load_paper_scenario(scenario) if isinstance(scenario, str) else scenario
         self.schedule_name = schedule
         self.omega_schedule = self.scenario.schedule(schedule)

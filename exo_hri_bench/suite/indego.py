@@ -29,7 +29,7 @@ from exo_hri_bench.model.scene import SceneConfig, make_physics
 from exo_hri_bench.profile import UserProfile
 from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.taskspec import SPLITS, TaskSpec, load_task
-from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales
+from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
 
 ACTION_MODES = ("energy", "gain")
 OBSERVATION_MODES = ("paper", "extended")
@@ -72,8 +72,14 @@ class IndegoTask(base.Task):
         if observation_mode not in OBSERVATION_MODES:
             raise ConfigError(f"observation_mode must be one of {OBSERVATION_MODES} (got {observation_mode!r})")
         require_action_scales("IndegoTask", e_eff_max_j, gain_max)
+        require_instance(spec, TaskSpec, "IndegoTask.spec", optional=False)
+        require_instance(loop, LoopConfig, "IndegoTask.loop")
+        require_instance(reward, RewardConfig, "IndegoTask.reward")
         if user_index is not None and (split != "test" or spec.users is None):
             raise ConfigError("user_index selects a held-out user: only for split='test' of a cohort task")
+        if user_index is not None and not (isinstance(user_index, int | np.integer) and not isinstance(user_index, bool)
+                                           and 0 <= user_index < len(spec.heldout_users)):
+            raise ConfigError(f"user_index must be an int in [0, {len(spec.heldout_users)}) (got {user_index!r})")
         super().__init__(random=None)
         self.spec, self.split, self.action_mode, self.observation_mode = spec, split, action_mode, observation_mode
         self.loop_config = loop or LoopConfig()
@@ -229,7 +235,12 @@ class IndegoEnvironment(control.Environment):
 def make(task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
          ) -> IndegoEnvironment:
     """The environment of task ``task_name`` (a file in ``tasks/indego/``)."""
-    spec = load_task(task_name)
+    return make_from_spec(load_task(task_name), task_kwargs, environment_kwargs)
+
+
+def make_from_spec(spec: TaskSpec, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
+                   ) -> IndegoEnvironment:
+    """The environment of a task definition (e.g. one parsed with :func:`~exo_hri_bench.taskspec.parse_task`)."""
     task = IndegoTask(spec, **(task_kwargs or {}))
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     physics = make_physics(SceneConfig(user=profile.body), physics_class=Physics)

@@ -1,0 +1,437 @@
+"""Hostile input, generated: actions, task files, user and scene configs, and CLI arguments.
+
+Each *surface* is a hypothesis strategy of picklable cases and a function that feeds one case to the
+library and says what happened:
+
+* ``ok`` — accepted, and every number that came out is finite;
+* ``clear_error`` — refused with a :class:`~exo_hri_bench.validation.ConfigError`, a click usage
+  error, or a ``ValueError`` / ``RuntimeError`` raised by this package's own code (a message naming
+  what is wrong), and the object refusing it still works afterwards;
+* ``uncaught`` — any other exception (a ``TypeError`` from deep inside, a ``MemoryError``, …);
+* ``silent_nan`` — accepted, but a NaN or inf came out;
+* ``hang`` — a case ran past its time limit; ``crash`` — the process running it died (a signal).
+
+:func:`fuzz` runs cases in a child process (so a crash or hang is counted, not suffered) whose
+address space is capped, so an unbounded allocation fails there instead of exhausting the machine.
+The tests draw a few hundred cases from the same strategies (``tests/test_fuzz.py``);
+``exo-hri-bench bench fuzz`` draws ten thousand and more.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import tempfile
+import time
+import traceback
+from collections import Counter
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+OUTCOMES = ("ok", "clear_error", "uncaught", "silent_nan", "hang", "crash")
+SURFACES = ("action", "task_file", "config", "cli")
+#: The child's address-space cap (bytes): ten times what a physics env needs.
+MEMORY_CAP_BYTES = 6 * 2**30
+_PACKAGE_DIR = str(Path(__file__).resolve().parent)
+
+
+# ----------------------------------------------------------------------------------- strategies
+def strategies() -> dict[str, Any]:
+    """The hypothesis strategy of each surface (imported lazily: hypothesis is a dev dependency)."""
+    from hypothesis import strategies as st
+
+    finite = st.floats(allow_nan=False, allow_infinity=False)
+    number = st.one_of(finite, st.floats(), st.integers(-10**6, 10**6), st.sampled_from(
+        [0, 1, -1, 1e-300, 1e300, -1e300, 1e6, 1e-6, 0.5, 2.0]))
+    scalar = st.one_of(number, st.booleans(), st.none(), st.text(max_size=6), st.sampled_from(["1.5", "nan", ""]))
+    json_value = st.recursive(scalar, lambda c: st.one_of(st.lists(c, max_size=4),
+                                                            st.dictionaries(st.text(max_size=8), c, max_size=4)),
+                              max_leaves=12)
+
+    action = st.one_of(
+        finite.map(lambda x: [x]), st.floats(width=32).map(lambda x: np.array([x], np.float32)), scalar,
+        st.lists(number, max_size=4), st.complex_numbers(max_magnitude=1e3),
+        st.sampled_from([np.zeros((1, 1, 1)), np.array([1], np.int64), np.array([True]), np.array(["0.5"]),
+                         np.array([[0.5]]), np.array([], float), np.array([0.1], object)]),
+    )
+    actions = st.tuples(st.sampled_from(["paper", "indego"]), st.lists(action, min_size=1, max_size=4))
+
+    def mutate(doc: dict, path: list, value) -> str:
+        target = doc
+        for key in path[:-1]:
+            target = target[key]
+        if value is _DELETE:
+            target.pop(path[-1], None)
+        else:
+            target[path[-1]] = value
+        return json.dumps(doc)
+
+    task_docs = {name: json.loads(text) for name, text in _task_texts().items()}
+    paths = [(name, p) for name, doc in task_docs.items() for p in _leaf_paths(doc)]
+    mutation = st.tuples(st.sampled_from(paths), st.one_of(scalar, json_value, st.just(_DELETE)))
+    # plausible edits: a number of a shipped file scaled, so most are accepted and reach the physics
+    numeric = [(n, p) for n, p in paths if isinstance(_at(task_docs[n], p), int | float)
+               and not isinstance(_at(task_docs[n], p), bool)]
+    factors = [0.0, 0.1, 0.5, 0.9, 0.99, 1.01, 1.1, 2.0, 10.0, -1.0]
+    scaled = st.tuples(st.sampled_from(numeric), st.sampled_from(factors))
+    task_file = st.one_of(
+        mutation.map(lambda m: (m[0][0], mutate(json.loads(json.dumps(task_docs[m[0][0]])), m[0][1], m[1]))),
+        scaled.map(lambda m: (m[0][0], mutate(json.loads(json.dumps(task_docs[m[0][0]])), m[0][1],
+                                              _at(task_docs[m[0][0]], m[0][1]) * m[1]))),
+        st.tuples(st.sampled_from(sorted(task_docs)), json_value.map(json.dumps)),
+        st.tuples(st.sampled_from(sorted(task_docs)), st.sampled_from(
+            ["null", "42", '"x"', "[]", "{", "\x00", "[" * 5000 + "]" * 5000, '{"name": NaN}'])),
+    )
+
+    def near(low: float, high: float):  # values around a plausible range, its edges and beyond
+        return st.one_of(number, st.floats(low, high), st.sampled_from([low, high]))
+
+    body_fields = {"height_m": near(1.5, 1.95), "mass_kg": near(30, 160), "strength": near(0, 3.5), "sex": st.one_of(
+        scalar, st.sampled_from(["male", "female"]))}
+    profile_fields = {"effort_nm": near(0, 600), "band_rad_s": near(0, 1.2), "reaction_delay_s": near(0, 2.5),
+                      "pulse_period_s": near(0, 12), "pulse_duration_s": near(0, 12), "rate_hz": near(0, 250),
+                      "neural_delay_s": near(0, 0.3), "effort_weight": near(0, 1.2)}
+    scene_fields = {"cuff_stiffness": near(0, 3e4), "cuff_damping": near(0, 1.2e3), "belt_stiffness": near(0, 3e4),
+                    "body_weight_support": near(0, 1), "timestep": near(1e-4, 0.012)}
+    config = st.one_of(
+        st.tuples(st.just("profile"), st.fixed_dictionaries({}, optional={
+            **profile_fields, "body": st.fixed_dictionaries({}, optional=body_fields)})),
+        st.tuples(st.just("scene"), st.fixed_dictionaries({}, optional={
+            **scene_fields, "user": st.fixed_dictionaries({}, optional=body_fields)})),
+    )
+
+    words = st.lists(st.one_of(st.sampled_from(_CLI_WORDS), st.text(max_size=8), number.map(str)),
+                     min_size=1, max_size=7)
+    # a real command with some of its options and values drawn from numbers and words
+    option_value = st.tuples(st.sampled_from([o for o in _CLI_WORDS if o.startswith("--")]),
+                             st.one_of(number.map(str), st.sampled_from(_CLI_WORDS)))
+    structured = st.tuples(st.sampled_from(_CLI_COMMANDS), st.lists(option_value, max_size=3)).map(
+        lambda c: [*c[0], *[w for pair in c[1] for w in pair]])
+    cli = st.one_of(words, structured)
+    return {"action": actions, "task_file": task_file, "config": config, "cli": cli}
+
+
+_DELETE = "<delete>"
+#: Words the CLI fuzzer combines: commands, options and a few values.
+_CLI_WORDS = ["reproduce", "rollout", "leaderboard", "model", "info", "render", "bench", "env", "push", "behaviour",
+              "physics", "integrator", "estimator", "--seed", "-1", "--out", "", "x.txt", "--agents", "acpg,acpg",
+              "--tasks", "weak_muscle", "--scenario", "weak", "--height", "--mass", "--strength", "--episodes",
+              "--steps", "--duration", "--json", "--task", "--trials", "0", "1e309", "nan", "--budget",
+              "--address", "127.0.0.1:1", "--backend", "ray", "--workers", "--camera"]
+
+
+_CLI_COMMANDS = [["model", "info"], ["leaderboard", "--agents", "acpg", "--tasks", "weak_muscle", "--out", "o"],
+                 ["reproduce", "--scenario", "weak", "--out", "o"], ["bench", "env"], ["rollout", "--task", "cohort",
+                                                                                        "--out", "o"]]
+
+
+def _at(doc: Any, path: list) -> Any:
+    for key in path:
+        doc = doc[key]
+    return doc
+
+
+def _task_texts() -> dict[str, str]:
+    from exo_hri_bench.taskspec import TASK_FILES
+
+    root = resources.files("exo_hri_bench.tasks")
+    texts = {name: root.joinpath("indego", f).read_text() for name, f in TASK_FILES.items()}
+    texts |= {f"paper_{n}": root.joinpath("paper", f"{n}.json").read_text() for n in ("weak", "strong")}
+    return texts
+
+
+def _leaf_paths(doc: Any, prefix: tuple = ()) -> list[list]:
+    out = [list(prefix)] if prefix else []
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            out += _leaf_paths(v, prefix + (k,))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            out += _leaf_paths(v, prefix + (i,))
+    return out
+
+
+# ------------------------------------------------------------------------------ running a case
+_ENVS: dict[str, Any] = {}
+
+
+def _env(kind: str):
+    if kind not in _ENVS:
+        if kind == "paper":
+            from exo_hri_bench.envs.paper import PaperEnv
+
+            _ENVS[kind] = PaperEnv("weak")
+        else:
+            from exo_hri_bench.envs.indego import IndegoEnv
+
+            _ENVS[kind] = IndegoEnv("weak_muscle")
+    return _ENVS[kind]
+
+
+def _finite(*values: Any) -> bool:
+    for v in values:
+        if isinstance(v, dict):
+            if not _finite(*v.values()):
+                return False
+        elif isinstance(v, list | tuple | np.ndarray):
+            arr = np.asarray(v, dtype=object).ravel()
+            if not all(_finite(x) for x in arr):
+                return False
+        elif isinstance(v, float | np.floating) and not math.isfinite(v):
+            return False
+    return True
+
+
+def _run_episode_steps(env, actions: list, seed: int = 0) -> str:
+    """Step ``env`` with ``actions``: a refused action must leave the env working (a valid step after it)."""
+    obs, info = env.reset(seed=seed)
+    outcome = "ok"
+    for a in actions:
+        try:
+            obs, r, term, trunc, info = env.step(a)
+        except ValueError as exc:
+            if not _ours(exc):
+                raise
+            outcome = "clear_error"
+            obs, r, term, trunc, info = env.step(np.array([0.1], np.float32))  # nothing was lost
+        if not _finite(obs, r):
+            return "silent_nan"
+        if term or trunc:
+            obs, info = env.reset(seed=seed)
+    return outcome
+
+
+def _ours(exc: BaseException) -> bool:
+    """Raised by this package's own code (its last frame is in exo_hri_bench), not deep in a library."""
+    tb = traceback.extract_tb(exc.__traceback__)
+    return bool(tb) and tb[-1].filename.startswith(_PACKAGE_DIR)
+
+
+def run_case(surface: str, case: Any) -> str:
+    """Feed one case to the library; returns its outcome (one of :data:`OUTCOMES` but hang/crash)."""
+    import click
+
+    from exo_hri_bench.validation import ConfigError
+
+    try:
+        return _RUNNERS[surface](case)
+    except ConfigError:
+        return "clear_error"
+    except click.exceptions.ClickException:
+        return "clear_error"
+    except (ValueError, RuntimeError) as exc:
+        return "clear_error" if _ours(exc) else "uncaught"
+    except Exception:
+        return "uncaught"
+
+
+def _action_case(case) -> str:
+    kind, actions = case
+    return _run_episode_steps(_env(kind), actions)
+
+
+def _task_file_case(case) -> str:
+    name, text = case
+    if name.startswith("paper_"):
+        from exo_hri_bench.envs.paper import PaperEnv
+        from exo_hri_bench.scenarios import parse_paper_scenario
+
+        env = PaperEnv(parse_paper_scenario(text, source="fuzz.json"))
+    else:
+        from exo_hri_bench.suite.indego import make_from_spec
+        from exo_hri_bench.taskspec import parse_task
+
+        spec = parse_task(text, source="fuzz.json")
+        dm_env = make_from_spec(spec, {"split": "test"})
+        ts = dm_env.reset()
+        for _ in range(3):
+            ts = dm_env.step([0.1])
+            if not _finite(ts.observation, ts.reward):
+                return "silent_nan"
+        dm_env.physics.free()
+        return "ok"
+    return _run_episode_steps(env, [np.array([0.0], np.float32)] * 3)
+
+
+def _config_case(case) -> str:
+    from exo_hri_bench.model.anthropometry import UserConfig
+    from exo_hri_bench.model.scene import SceneConfig, make_physics
+    from exo_hri_bench.profile import UserProfile
+    from exo_hri_bench.validation import from_dict
+
+    kind, data = case
+    if kind == "profile":
+        profile = UserProfile.from_dict(data, source="fuzz")
+        scene = SceneConfig(user=profile.body)
+    else:
+        d = dict(data)
+        if "user" in d:
+            d["user"] = UserConfig.from_dict(d["user"], source="fuzz user")
+        scene = from_dict(SceneConfig, d, source="fuzz")
+    physics = make_physics(scene)
+    if kind == "profile":  # the user acting on the physics: a few redundancy solves
+        from exo_hri_bench.user import InteractingUser
+
+        user = InteractingUser(physics, profile)
+        user.reset(1.5, np.random.default_rng(0))
+        for _ in range(20):
+            user.control(1.5, 2.0, np.ones(6))
+            physics.step()
+    else:
+        for _ in range(50):
+            physics.step()
+    ok = _finite(physics.data.qpos.tolist(), physics.data.qvel.tolist())
+    physics.free()
+    return "ok" if ok else "silent_nan"
+
+
+def _cli_case(argv: list[str]) -> str:
+    """Parse the arguments as the CLI does (every check and callback, in a scratch folder); the cheap
+    commands then run for real (``model info``; the leaderboard's name checks)."""
+    import click
+
+    from exo_hri_bench.cli import parse_command
+
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        try:
+            ctx = parse_command(argv)
+            if ctx.command.name == "leaderboard":
+                from exo_hri_bench.leaderboard import _validate
+
+                _validate(ctx.params["agents"], ctx.params["tasks"])
+            elif ctx.command.name == "info":
+                ctx.command.invoke(ctx)
+            return "ok"
+        except click.exceptions.Exit as exc:  # --help: printed, exit 0
+            return "ok" if exc.exit_code == 0 else "uncaught"
+        except SystemExit as exc:  # the CLI's own error exit (rc 2) after its message
+            return "clear_error" if exc.code == 2 else "uncaught"
+        finally:
+            os.chdir(cwd)
+
+
+def _self_check_crash(case) -> str:
+    os.abort()  # SIGABRT: stands in for a crash in C, to check that the runner counts one
+
+
+def _self_check_hang(case) -> str:
+    time.sleep(3600.0)  # stands in for an endless loop
+    return "ok"
+
+
+_RUNNERS = {"action": _action_case, "task_file": _task_file_case, "config": _config_case, "cli": _cli_case,
+            "_crash": _self_check_crash, "_hang": _self_check_hang}
+
+
+# ------------------------------------------------------------------------- isolated execution
+def _worker(conn) -> None:
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
+    devnull = os.open(os.devnull, os.O_WRONLY)  # what the commands under test print is not the report
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    while True:
+        job = conn.recv()
+        if job is None:
+            return
+        conn.send(run_case(*job))
+
+
+class IsolatedRunner:
+    """Runs cases one at a time in a child process; a case past ``timeout_s`` is a hang (the child is
+    killed and replaced), a child that dies is a crash."""
+
+    def __init__(self, timeout_s: float = 60.0) -> None:
+        self.timeout_s = timeout_s
+        self._ctx = multiprocessing.get_context("spawn")
+        self._start()
+
+    def _start(self) -> None:
+        self._conn, child = self._ctx.Pipe()
+        self._proc = self._ctx.Process(target=_worker, args=(child,), daemon=True)
+        self._proc.start()
+
+    def run(self, surface: str, case: Any) -> str:
+        try:
+            self._conn.send((surface, case))
+        except (BrokenPipeError, OSError):
+            self._restart()
+            return "crash"
+        if self._conn.poll(self.timeout_s):
+            try:
+                return self._conn.recv()
+            except EOFError:
+                self._restart()
+                return "crash"
+        self._restart()
+        return "hang"
+
+    def _restart(self) -> None:
+        self._proc.kill()
+        self._proc.join()
+        self._start()
+
+    def close(self) -> None:
+        try:
+            self._conn.send(None)
+        except OSError:
+            pass
+        self._proc.join(5)
+        if self._proc.is_alive():
+            self._proc.kill()
+
+
+def _draw_cases(strategy, n: int, seed: int, run) -> None:
+    """Feed ``n`` examples of ``strategy`` (hypothesis, seeded, generation only: no shrinking) to ``run``."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import seed as hseed
+
+    @hseed(seed)
+    @settings(max_examples=n, database=None, deadline=None, phases=["generate"],
+              suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def each(case):
+        run(case)
+
+    each()
+
+
+def fuzz(cases: int = 10_000, seed: int = 0, timeout_s: float = 60.0, surfaces: tuple[str, ...] = SURFACES,
+         progress: bool = False) -> dict[str, Any]:
+    """Draw ``cases`` cases spread over ``surfaces`` (hypothesis, seeded) and run each isolated; returns
+    the counts per surface and outcome, and up to 5 examples of each bad outcome."""
+    strats = strategies()
+    counts = {s: Counter() for s in surfaces}
+    examples: dict[str, list] = {}
+    runner = IsolatedRunner(timeout_s)
+    t0 = time.perf_counter()
+
+    def record(surface: str, case: Any) -> None:
+        outcome = runner.run(surface, case)
+        counts[surface][outcome] += 1
+        if outcome in ("uncaught", "silent_nan", "hang", "crash") and len(examples.setdefault(outcome, [])) < 5:
+            examples[outcome].append({"surface": surface, "case": repr(case)[:300]})
+
+    per = [cases // len(surfaces) + (i < cases % len(surfaces)) for i in range(len(surfaces))]
+    try:
+        for surface, n in zip(surfaces, per, strict=True):
+            _draw_cases(strats[surface], n, seed, lambda case, surface=surface: record(surface, case))
+            if progress:
+                print(f"{surface}: {dict(counts[surface])}", flush=True)
+    finally:
+        runner.close()
+    totals = Counter()
+    for c in counts.values():
+        totals.update(c)
+    return {"cases": sum(totals.values()), "seed": seed, "wall_s": time.perf_counter() - t0,
+            "totals": {o: totals.get(o, 0) for o in OUTCOMES},
+            "per_surface": {s: {o: counts[s].get(o, 0) for o in OUTCOMES} for s in surfaces},
+            "examples": examples}

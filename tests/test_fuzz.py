@@ -1,0 +1,73 @@
+"""Property-based fuzzing (hypothesis) of every surface a user types into: actions, task files, user
+and scene configs, CLI arguments. Bounded so CI stays fast; ``exo-hri-bench bench fuzz`` runs the same
+strategies for ten thousand cases and more, each in an isolated process."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from exo_hri_bench import fuzz
+
+STRATEGIES = fuzz.strategies()
+FEW = settings(max_examples=60, deadline=None, database=None, derandomize=True,
+               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+@pytest.mark.parametrize("surface", fuzz.SURFACES)
+def test_no_input_crashes_hangs_or_leaks_a_nan(surface):
+    """In-process: each case is ok or a clear error (run_case classifies the rest as uncaught or
+    silent_nan, which fail here with the case hypothesis found)."""
+
+    @FEW
+    @given(STRATEGIES[surface])
+    def check(case):
+        assert fuzz.run_case(surface, case) in ("ok", "clear_error"), case
+
+    check()
+
+
+def test_the_classifier_tells_bad_outcomes_apart(monkeypatch):
+    """run_case's verdicts are what they claim: a deep TypeError is uncaught, a NaN that comes out is
+    silent_nan, a ConfigError is clear (so the property above can fail)."""
+    from exo_hri_bench.validation import ConfigError
+
+    def deep(case):
+        return {}["missing"]
+
+    def nan(case):
+        return fuzz._run_episode_steps(_NaNEnv(), [0.0])
+
+    def refused(case):
+        raise ConfigError("X.y must lie in [0, 1] (got 2)")
+
+    for runner, expected in ((deep, "uncaught"), (nan, "silent_nan"), (refused, "clear_error")):
+        monkeypatch.setitem(fuzz._RUNNERS, "action", runner)
+        assert fuzz.run_case("action", None) == expected
+
+
+class _NaNEnv:
+    def reset(self, seed=None):
+        return [0.0], {}
+
+    def step(self, action):
+        return [float("nan")], 0.0, False, False, {}
+
+
+def test_isolated_runner_counts_crashes_and_hangs(monkeypatch):
+    """A case that kills its process is a crash, one that never returns a hang; the runner goes on."""
+    runner = fuzz.IsolatedRunner(timeout_s=3.0)
+    try:
+        assert runner.run("cli", ["model", "info", "--height", "9"]) == "clear_error"
+        assert runner.run("_crash", None) == "crash"
+        assert runner.run("_hang", None) == "hang"
+        assert runner.run("cli", ["bench", "envv"]) == "clear_error"
+    finally:
+        runner.close()
+
+
+def test_fuzz_counts_add_up():
+    res = fuzz.fuzz(8, seed=0, timeout_s=120, surfaces=("action", "cli"))
+    assert res["cases"] == 8 and sum(res["totals"].values()) == 8
+    assert all(sum(row.values()) == 4 for row in res["per_surface"].values())
+    assert res["totals"]["uncaught"] == res["totals"]["crash"] == res["totals"]["hang"] == 0
