@@ -57,7 +57,7 @@ class RandomSchedule:
         check_bounds(self)
         if not self.low < self.high:
             raise ConfigError(f"RandomSchedule.low ({self.low}) must be < high ({self.high})")
-        if self.min_change > MAX_CHANGE_FRACTION * (self.high - self.low):
+        if self.min_change > MAX_CHANGE_FRACTION * (self.high - self.low) + 1e-9:
             # a larger change can leave no frequency far enough from the previous one: draw() would hang
             raise ConfigError(f"RandomSchedule.min_change ({self.min_change}) must be <= {MAX_CHANGE_FRACTION} × "
                               f"(high − low) = {MAX_CHANGE_FRACTION * (self.high - self.low):.4g} rad/s")

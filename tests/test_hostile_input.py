@@ -248,8 +248,9 @@ def test_a_damaged_cell_is_named_moved_aside_and_recomputed(damage, tmp_path, ca
 _PARENT = textwrap.dedent("""
     import sys
     from exo_hri_bench.leaderboard import run_leaderboard
-    run_leaderboard(["acpg", "template", "random"], ["weak_muscle"], 2, sys.argv[1], budget_steps=0,
-                    eval_episodes=3, workers=2, progress=False, plots=False)
+    # cells of minutes each: a worker that outlived its parent would still be running them
+    run_leaderboard(["acpg", "random"], ["fatigue"], 1, sys.argv[1], budget_steps=0,
+                    eval_episodes=500, workers=2, progress=False, plots=False)
 """)
 
 
@@ -287,7 +288,7 @@ def test_workers_die_with_their_parent(sig, tmp_path):
         time.sleep(2.0)  # the workers are importing or running cells
         os.kill(parent.pid, sig)
         parent.wait(timeout=60)
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 10
         while any(_alive(k) for k in kids) and time.monotonic() < deadline:
             time.sleep(0.2)
         assert not [k for k in kids if _alive(k)], f"workers outlived their parent ({signal.Signals(sig).name})"
