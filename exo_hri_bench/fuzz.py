@@ -66,7 +66,7 @@ def strategies() -> dict[str, Any]:
         for key in path[:-1]:
             target = target[key]
         if value is _DELETE:
-            target.pop(path[-1], None)
+            del target[path[-1]]
         else:
             target[path[-1]] = value
         return json.dumps(doc)

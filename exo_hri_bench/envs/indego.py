@@ -105,6 +105,8 @@ class IndegoEnv(gym.Env):
     REFERENCE's mid-range 4 cm (was 5 cm), which brings the plantarflexors' peak torque into the
     published healthy range (205 N·m, was 256); results before 0.6.0 are not comparable. The ids keep
     ``-v0`` (the project has not had a release; the task files are unchanged).
+    Package 0.7.0 validates its inputs more strictly (actions must be one real number; config numbers
+    real and within stated ranges) and changes no result.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

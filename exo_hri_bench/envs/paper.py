@@ -63,12 +63,19 @@ class PaperEnv(gym.Env):
 
     **Arguments.** ``scenario`` (``"weak"``, ``"strong"`` or a :class:`PaperScenario`),
     ``schedule`` (``"train"`` or ``"test"``), ``action_mode``, ``e_eff_max_j``, ``gain_max``,
-    ``icpg`` (:class:`ICPGParams`), ``reward`` (:class:`RewardConfig`).
+    ``icpg`` (:class:`ICPGParams`), ``reward`` (:class:`RewardConfig`), ``render_mode`` (``None`` or
+    ``"rgb_array"``), ``width``, ``height`` (pixels of a frame).
 
-    **Version history.** v0: initial release.
+    **Rendering.** ``render_mode="rgb_array"``: :meth:`render` returns a frame of the episode so far —
+    ω with the hidden ω_d (drawn for people; the agent never observes it), and the user's E with the
+    agent's E_eff — at ``metadata["render_fps"]`` = 10 frames per simulated second, one per step, so
+    ``gymnasium.wrappers.RecordVideo`` records in real time. ``None`` renders nothing.
+
+    **Version history.** v0: initial release. Package 0.7.0 refuses actions that are not one real
+    number and scenarios outside stated ranges; no result changes.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / AGENT_DT_S)}
 
     def __init__(
         self,
@@ -79,7 +86,16 @@ class PaperEnv(gym.Env):
         gain_max: float = 100.0,
         icpg: ICPGParams | None = None,
         reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
     ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(f"PaperEnv.render_mode must be None or one of {self.metadata['render_modes']} "
+                              f"(got {render_mode!r})")
+        if not all(isinstance(v, int) and not isinstance(v, bool) and 16 <= v <= 4096 for v in (width, height)):
+            raise ConfigError(f"PaperEnv.width and height must be ints in [16, 4096] (got {width!r}, {height!r})")
+        self.render_mode, self._frame_size, self._frames = render_mode, (width, height), None
         if not isinstance(scenario, str):
             require_instance(scenario, PaperScenario, "PaperEnv.scenario", optional=False)
         require_instance(icpg, ICPGParams, "PaperEnv.icpg")
@@ -222,6 +238,17 @@ class PaperEnv(gym.Env):
         if truncated:
             info["episode_metrics"] = self.episode_metrics()
         return self._obs(), reward, False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        if self._frames is None:
+            from exo_hri_bench.envs.trace_frame import TraceFrames
+
+            self._frames = TraceFrames(*self._frame_size, duration_s=self._episode_substeps * self.icpg_params.dt,
+                                       omega_range=(0.0, self.icpg_params.omega_max))
+        h = self._history
+        return self._frames.draw(h["t"], h["omega"], h["omega_d"], h["energy"], h["e_eff"])
 
     # ------------------------------------------------------------------------------------ metrics
     def trajectory(self) -> dict[str, np.ndarray]:
