@@ -120,6 +120,51 @@ class BaseAgent:
         return agent
 
 
+#: What a tuned baseline maximizes on the training split: the env's reward (what learners optimize),
+#: or the leaderboard's score (:func:`exo_hri_bench.metrics.episode_score`, from the episode's metrics).
+OBJECTIVES = ("return", "score")
+
+
+def episode_value(total_reward: float, info: dict, objective: str) -> float:
+    """An episode's value under ``objective`` (its last step's ``info`` carries the episode metrics)."""
+    if objective == "return":
+        return float(total_reward)
+    if objective == "score":
+        from exo_hri_bench.metrics import score_of
+
+        return score_of(info["episode_metrics"])
+    raise ValueError(f"objective must be one of {OBJECTIVES} (got {objective!r})")
+
+
+def grid_search(env, candidates, policy_for, seeds, objective: str) -> tuple[float, dict[str, float]]:
+    """The candidate whose policy has the best mean ``objective`` over episodes of ``seeds`` (the
+    larger candidate on ties), and every candidate's mean. ``policy_for(c)`` is an ``act(obs, info)``."""
+    best, table = (-np.inf, candidates[0]), {}
+    for c in candidates:
+        act = policy_for(c)
+        value = float(np.mean([episode_value(*_total_and_info(run_episode(env, act, s)), objective) for s in seeds]))
+        table[f"{c:.6g}"] = value
+        best = max(best, (value, c))
+    return float(best[1]), table
+
+
+def _total_and_info(result: tuple[float, int, dict]) -> tuple[float, dict]:
+    return result[0], result[2]
+
+
+def budgeted_grid(candidates: tuple[float, ...], per_candidate: int, budget_steps: int | None, horizon: int,
+                  spacing: str = "log") -> tuple[tuple[float, ...], int]:
+    """The grid and episodes per candidate a step budget affords: at least 3 candidates of one episode,
+    the grid thinned evenly (in log or linear spacing) over the same range."""
+    if budget_steps is None:
+        return candidates, per_candidate
+    affordable = max(1, budget_steps // horizon)
+    per = max(1, min(per_candidate, affordable // 3))
+    n = max(3, min(len(candidates), affordable // per))
+    space = np.geomspace if spacing == "log" else np.linspace
+    return tuple(float(c) for c in space(min(candidates), max(candidates), n)), per
+
+
 def run_episode(env, act: Callable[[np.ndarray, dict], np.ndarray], seed: int | None) -> tuple[float, int, dict]:
     """One episode: total reward, steps, and the last step's info."""
     obs, info = env.reset(seed=seed)

@@ -10,6 +10,8 @@ from typing import Any
 AGENTS: dict[str, str] = {
     "acpg": "baselines.acpg:ACPGAgent",
     "fixed_gain": "baselines.fixed_gain:FixedGainAgent",
+    "fixed_gain_score": "baselines.fixed_gain:ScoreTunedFixedGainAgent",
+    "constant": "baselines.constant:ConstantAgent",
     "oracle": "baselines.oracle:OracleAgent",
     "random": "baselines.random_agent:RandomAgent",
     "td3": "baselines.td3:TD3Agent",
@@ -20,6 +22,9 @@ AGENTS: dict[str, str] = {
 }
 #: Agents that learn (they get the training budget); the others only calibrate or bind.
 LEARNERS = ("td3", "sac", "ppo", "ddpg")
+#: The non-adaptive yardsticks, tuned by the score on the training users: an agent that does not beat
+#: both has not shown personalization (the leaderboard says which do).
+YARDSTICKS = ("constant", "fixed_gain_score")
 
 
 def agent_class(name: str):

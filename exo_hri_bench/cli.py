@@ -332,7 +332,7 @@ def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
                + "  ".join(f"{k} {v}" for k, v in res["totals"].items()))
     for outcome, cases_ in res["examples"].items():
         for c in cases_:
-            click.echo(f"  {outcome}: {c['surface']}: {c['case']}")
+            click.echo(f"  {outcome}: {c['surface']}: {c['case']}\n      {c['detail']}")
     bad = sum(res["totals"][k] for k in ("uncaught", "silent_nan", "hang", "crash"))
     sys.exit(1 if bad else 0)
 

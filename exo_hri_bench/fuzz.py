@@ -37,7 +37,8 @@ OUTCOMES = ("ok", "clear_error", "uncaught", "silent_nan", "hang", "crash")
 SURFACES = ("action", "task_file", "config", "cli")
 #: The child's address-space cap (bytes): ten times what a physics env needs.
 MEMORY_CAP_BYTES = 6 * 2**30
-_PACKAGE_DIR = str(Path(__file__).resolve().parent)
+#: Where this project's own code lives: an error raised there is a deliberate refusal with a message.
+_OWN_DIRS = (str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1] / "baselines"))
 
 
 # ----------------------------------------------------------------------------------- strategies
@@ -207,27 +208,38 @@ def _run_episode_steps(env, actions: list, seed: int = 0) -> str:
 
 
 def _ours(exc: BaseException) -> bool:
-    """Raised by this package's own code (its last frame is in exo_hri_bench), not deep in a library."""
+    """Raised by this project's own code (its last frame in exo_hri_bench or baselines), not deep in a library."""
     tb = traceback.extract_tb(exc.__traceback__)
-    return bool(tb) and tb[-1].filename.startswith(_PACKAGE_DIR)
+    return bool(tb) and tb[-1].filename.startswith(_OWN_DIRS)
 
 
 def run_case(surface: str, case: Any) -> str:
     """Feed one case to the library; returns its outcome (one of :data:`OUTCOMES` but hang/crash)."""
+    return classify(surface, case)[0]
+
+
+def classify(surface: str, case: Any) -> tuple[str, str]:
+    """:func:`run_case`'s outcome and, for an uncaught exception, its type, message and last frame."""
     import click
 
     from exo_hri_bench.validation import ConfigError
 
     try:
-        return _RUNNERS[surface](case)
+        return _RUNNERS[surface](case), ""
     except ConfigError:
-        return "clear_error"
+        return "clear_error", ""
     except click.exceptions.ClickException:
-        return "clear_error"
+        return "clear_error", ""
     except (ValueError, RuntimeError) as exc:
-        return "clear_error" if _ours(exc) else "uncaught"
-    except Exception:
-        return "uncaught"
+        return ("clear_error", "") if _ours(exc) else ("uncaught", _describe(exc))
+    except Exception as exc:
+        return "uncaught", _describe(exc)
+
+
+def _describe(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    where = f" at {tb[-1].filename}:{tb[-1].lineno}" if tb else ""
+    return f"{type(exc).__name__}: {str(exc)[:200]}{where}"
 
 
 def _action_case(case) -> str:
@@ -342,7 +354,7 @@ def _worker(conn) -> None:
         job = conn.recv()
         if job is None:
             return
-        conn.send(run_case(*job))
+        conn.send(classify(*job))
 
 
 class IsolatedRunner:
@@ -360,21 +372,27 @@ class IsolatedRunner:
         self._proc.start()
 
     def run(self, surface: str, case: Any) -> str:
+        return self.run_detailed(surface, case)[0]
+
+    def run_detailed(self, surface: str, case: Any) -> tuple[str, str]:
+        """The outcome, and what went wrong for an uncaught exception."""
         try:
             self._conn.send((surface, case))
         except (BrokenPipeError, OSError):
-            self._restart()
-            return "crash"
+            self.restart()
+            return "crash", "the worker could not be reached"
         if self._conn.poll(self.timeout_s):
             try:
                 return self._conn.recv()
             except EOFError:
-                self._restart()
-                return "crash"
-        self._restart()
-        return "hang"
+                code = self._proc.exitcode
+                self.restart()
+                return "crash", f"the worker died (exit code {code})"
+        self.restart()
+        return "hang", f"no answer within {self.timeout_s:g} s"
 
-    def _restart(self) -> None:
+    def restart(self) -> None:
+        """A fresh worker (each surface starts with one, so no surface inherits another's memory)."""
         self._proc.kill()
         self._proc.join()
         self._start()
@@ -415,14 +433,16 @@ def fuzz(cases: int = 10_000, seed: int = 0, timeout_s: float = 60.0, surfaces: 
     t0 = time.perf_counter()
 
     def record(surface: str, case: Any) -> None:
-        outcome = runner.run(surface, case)
+        outcome, detail = runner.run_detailed(surface, case)
         counts[surface][outcome] += 1
         if outcome in ("uncaught", "silent_nan", "hang", "crash") and len(examples.setdefault(outcome, [])) < 5:
-            examples[outcome].append({"surface": surface, "case": repr(case)[:300]})
+            examples[outcome].append({"surface": surface, "case": repr(case)[:300], "detail": detail})
 
     per = [cases // len(surfaces) + (i < cases % len(surfaces)) for i in range(len(surfaces))]
     try:
-        for surface, n in zip(surfaces, per, strict=True):
+        for i, (surface, n) in enumerate(zip(surfaces, per, strict=True)):
+            if i:
+                runner.restart()
             _draw_cases(strats[surface], n, seed, lambda case, surface=surface: record(surface, case))
             if progress:
                 print(f"{surface}: {dict(counts[surface])}", flush=True)

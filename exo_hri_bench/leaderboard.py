@@ -31,7 +31,6 @@ import hashlib
 import io
 import json
 import logging
-import math
 import os
 import subprocess
 import traceback
@@ -44,6 +43,7 @@ import numpy as np
 
 from exo_hri_bench import __version__
 from exo_hri_bench.io import atomic_write, jsonable
+from exo_hri_bench.metrics import IAE_SCALE_RAD, episode_score  # noqa: F401  (the score, re-exported)
 from exo_hri_bench.plots import plot_leaderboard
 from exo_hri_bench.stats import mean_ci
 
@@ -51,18 +51,12 @@ log = logging.getLogger(__name__)
 
 DEFAULT_BUDGET = 3000
 EVAL_EPISODES = 3
-IAE_SCALE_RAD = 0.5
 BACKENDS = ("local", "ray")
 #: Per-episode metrics aggregated in every row (name -> how to read it from an episode).
 ROW_METRICS = ("score", "success", "reached_fraction", "steady_iae", "mean_time_to_band_s", "return",
                "user_effort_activation", "user_effort_work_j", "interaction_jumps", "peak_interaction_torque_nm",
                "safety_violations", "smoothness_rms_omega_ddot", "tracking_error_max_deg", "tracking_error_rms_deg",
                "energy_estimation_error_j")
-
-
-def episode_score(time_to_band: list[float | None], steady_iae: float) -> float:
-    reached = float(np.mean([v is not None for v in time_to_band])) if time_to_band else 0.0
-    return 100.0 * (0.5 * reached + 0.5 * math.exp(-steady_iae / IAE_SCALE_RAD))
 
 
 @dataclass(frozen=True)
@@ -426,9 +420,22 @@ def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[
             r["rank"] = i + 1
         for r in task_rows:
             r.setdefault("rank", None)
+        _mark_yardstick_beaters(task_rows)
         rows += task_rows
     return {"rows": rows, "score": "100·(0.5·reached + 0.5·exp(−IAE / 0.5 rad)), per episode; mean over "
             "seeds and held-out users; 95 % percentile-bootstrap CI"}
+
+
+def _mark_yardstick_beaters(task_rows: list[dict]) -> None:
+    """``beats_yardsticks`` on each row of one task: its score's 95 % interval lies above both
+    non-adaptive yardsticks' intervals (None when a yardstick is not on the board, or for a yardstick)."""
+    from baselines.registry import YARDSTICKS
+
+    sticks = [r for r in task_rows if r["agent"] in YARDSTICKS and r["score"] is not None]
+    bar = max((r["score_ci_high"] for r in sticks), default=None) if len(sticks) == len(YARDSTICKS) else None
+    for r in task_rows:
+        r["beats_yardsticks"] = (None if bar is None or r["agent"] in YARDSTICKS or r["score"] is None
+                                 else bool(r["score_ci_low"] > bar))
 
 
 def _fmt(x, digits=2) -> str:
@@ -458,6 +465,11 @@ def _markdown(board: dict) -> str:
                 f"{_fmt(r['user_effort_activation'])} | "
                 f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
                 f"{r['failed_cells']}/{r['cells']} |")
+        task_rows = [r for r in board["rows"] if r["task"] == task]
+        if any(r.get("beats_yardsticks") is not None for r in task_rows):
+            beaters = [r["agent"] for r in task_rows if r.get("beats_yardsticks")]
+            lines += ["", "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): "
+                      + (", ".join(beaters) if beaters else "none")]
         lines.append("")
     return "\n".join(lines)
 

@@ -7,9 +7,14 @@ A *schedule* is the hidden desired gait frequency as segments: segment ``k`` sta
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+
+#: IAE at which the score's tracking half is worth 1/e of its 50 points (rad).
+IAE_SCALE_RAD = 0.5
 
 #: Steady-state windows of the paper's strong-muscle result (s), Sec. IV-A.
 PAPER_STEADY_WINDOWS_S: tuple[tuple[float, float], ...] = ((7.0, 10.0), (18.0, 20.0), (27.0, 30.0))
@@ -170,3 +175,15 @@ def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float
     return {"time_to_band_s": ttb, "success": success(ttb),
             "steady_iae": integral_abs_error(t, w, wd_old, steady_windows(segment_s, len(schedule))),
             "overshoot_rad_s": over, "band_exits": exits}
+
+
+def episode_score(time_to_band: Sequence[float | None], steady_iae: float) -> float:
+    """The leaderboard's per-episode score, 0–100: ``100·(0.5·reached + 0.5·exp(−IAE / 0.5 rad))``
+    with ``reached`` the fraction of segments whose band was reached and held."""
+    reached = float(np.mean([v is not None for v in time_to_band])) if len(time_to_band) else 0.0
+    return 100.0 * (0.5 * reached + 0.5 * math.exp(-steady_iae / IAE_SCALE_RAD))
+
+
+def score_of(episode_metrics: dict[str, Any]) -> float:
+    """:func:`episode_score` of an env's ``info["episode_metrics"]``."""
+    return episode_score(episode_metrics["time_to_band_s"], episode_metrics["steady_iae"])

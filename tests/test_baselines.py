@@ -37,3 +37,36 @@ def test_acpg_passes_the_users_energy_through():
     assert act(np.array([50.0, 0, 1.5, 1.5], np.float32)) * env.e_eff_max_j == pytest.approx(50.0)
     gain_env = PaperEnv("strong", action_mode="gain")
     assert ACPGAgent(gain_env).act(np.zeros(4, np.float32))[0] == 0.0  # gain_max ** 0 = 1
+
+
+def test_the_score_tuned_yardsticks_pick_by_the_leaderboards_score():
+    """fixed_gain_score and constant maximize the score (from the episode metrics) on the training
+    split; on the weak user the score prefers a smaller gain than the reward does."""
+    from baselines.constant import ConstantAgent
+    from baselines.fixed_gain import ScoreTunedFixedGainAgent
+    from exo_hri_bench.metrics import score_of
+
+    gains = (1.0, 17.8, 35.5)
+    by_score = ScoreTunedFixedGainAgent().train(lambda: PaperEnv("weak"), episodes=1, gains=gains)
+    by_return = FixedGainAgent().train(lambda: PaperEnv("weak"), episodes=1, gains=gains)
+    assert by_score.gain == max(by_score.tuning, key=by_score.tuning.get)
+    assert all(0.0 <= v <= 100.0 for v in by_score.tuning.values())  # scores, not returns
+    assert by_score.tuning != by_return.tuning and by_score.gain != by_return.gain
+
+    const = ConstantAgent().train(lambda: PaperEnv("weak"), budget_steps=900, seed=0)
+    values = {float(k): v for k, v in const.state["tuning"].items()}
+    assert len(values) == 3 and const.e_eff_j == pytest.approx(max(values, key=values.get), rel=1e-5)
+    env = PaperEnv("weak", "train")
+    obs, _ = env.reset(seed=5)
+    actions, done, info = set(), False, {}
+    while not done:  # one constant action whatever the user does, and its episode scores as tuned
+        a = const.act(obs, info)
+        actions.add(float(a[0]))
+        obs, _, term, trunc, info = env.step(a)
+        done = term or trunc
+    assert actions == {float(np.float32(const.e_eff_j / env.e_eff_max_j))}
+    assert 0.0 <= score_of(info["episode_metrics"]) <= 100.0
+    with pytest.raises(ValueError, match="energy"):
+        ConstantAgent().train(lambda: PaperEnv("weak", action_mode="gain"), budget_steps=900)
+    with pytest.raises(ValueError, match="objective"):
+        ConstantAgent(objective="vibes")
