@@ -1,7 +1,7 @@
 """The README runs as written: every shell command and Python snippet in it is executed — here, or by
-``.ci/run`` verbatim (set-up, tests and the main job) — so a README that lies fails CI. The commands
-in ``docs/`` (benchmarks of minutes to an hour) are parsed by the CLI, so an option they name that
-does not exist, or a value it refuses, fails here too."""
+``.ci/run`` verbatim (set-up, tests and the main job) — so a README that lies fails CI. The Python
+snippets of ``docs/`` run too; their ``exo-hri-bench`` commands (benchmarks of minutes to an hour) are
+parsed by the CLI, so an option they name that does not exist, or a value it refuses, fails here."""
 
 from __future__ import annotations
 
@@ -71,11 +71,16 @@ def test_readme_command_runs(command, tmp_path):
     assert "wrote" in run.stdout
 
 
-@pytest.mark.parametrize("index", range(len(_blocks(README, "python"))))
-def test_readme_python_snippet_runs(index, tmp_path):
-    code = _blocks(README, "python")[index]
-    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, f"README snippet {index} failed:\n{code}\n{run.stderr[-3000:]}"
+_SNIPPETS = [(p.name, i, code) for p in (README, *DOCS) for i, code in enumerate(_blocks(p, "python"))]
+
+
+@pytest.mark.parametrize(("doc", "index", "code"), _SNIPPETS, ids=[f"{d}-{i}" for d, i, _ in _SNIPPETS])
+def test_python_snippet_runs(doc, index, code, tmp_path):
+    """Every Python snippet of the README and docs/, as written, in a fresh interpreter."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, f"{doc} snippet {index} failed:\n{code}\n{run.stderr[-3000:]}"
 
 
 def _doc_cli_commands() -> list[tuple[str, str]]:
