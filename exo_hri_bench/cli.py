@@ -309,6 +309,57 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
                f"{res['max_overshoot_rad_s']:.3f} rad/s")
 
 
+def _diagnostic_task_option():
+    from exo_hri_bench.diagnostics import PAPER_TASKS
+
+    return click.option("--task", type=click.Choice(sorted(PAPER_TASKS) + _task_names()), required=True,
+                        help="A physics task, or paper_weak / paper_strong (the reduced env).")
+
+
+@bench.command("intent")
+@_diagnostic_task_option()
+@click.option("--episodes", type=click.IntRange(1, 1000), default=2, show_default=True,
+              help="Episodes per policy and split.")
+@_seed_option
+@_json_flag
+def bench_intent_cmd(task, episodes, seed, as_json) -> None:
+    """Whether the agent's observed E tells the user's pushes and resistance from relaxing (ROC AUC)."""
+    from exo_hri_bench.diagnostics import intent_observability
+
+    res = intent_observability(task, episodes=episodes, seed=seed)
+    if _printed_json(res, as_json):
+        return
+    for split, r in res["splits"].items():
+        w = r["windows"]
+        click.echo(f"{task} {split}: AUC push vs relax {_opt(r['auc_push_vs_relax'])}, resist vs relax "
+                   f"{_opt(r['auc_resist_vs_relax'])} ({w['push']} push, {w['resist']} resist, {w['relax']} relax "
+                   f"windows); median ΔE push {_opt(r['median_delta_e_j']['push'])} J, relax "
+                   f"{_opt(r['median_delta_e_j']['relax'])} J (IQR {_opt(r['relax_delta_e_iqr_j'])})")
+
+
+@bench.command("alignment")
+@_diagnostic_task_option()
+@click.option("--episodes", type=click.IntRange(1, 1000), default=2, show_default=True,
+              help="Episodes per policy and split.")
+@_seed_option
+@_json_flag
+def bench_alignment_cmd(task, episodes, seed, as_json) -> None:
+    """Whether the reward ranks a fixed sweep of 27 policies as the score does (Spearman, per split)."""
+    from exo_hri_bench.diagnostics import reward_alignment
+
+    res = reward_alignment(task, episodes=episodes, seed=seed)
+    if _printed_json(res, as_json):
+        return
+    for split, r in res["splits"].items():
+        click.echo(f"{task} {split}: Spearman(return, score) {_opt(r['spearman'])}; best by return "
+                   f"{r['best_by_return']} (score {r['score_of_best_by_return']:.1f}), best by score "
+                   f"{r['best_by_score']} (score {r['best_score']:.1f})")
+
+
+def _opt(x, digits: int = 3) -> str:
+    return "—" if x is None else f"{x:.{digits}f}"
+
+
 @bench.command("fuzz")
 @click.option("--cases", type=click.IntRange(4, 10**7), default=10_000, show_default=True,
               help="Cases, spread evenly over the surfaces.")

@@ -1,0 +1,42 @@
+"""The task-design diagnostics: pulse windows and AUC on known data, and both diagnostics end to end
+on the reduced env (whose pulses are noise-free, so its intent is perfectly observable)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exo_hri_bench import diagnostics as dg
+
+
+def test_pulse_windows_cut_runs_and_measure_the_observed_change():
+    #            reset  push push relax x4          resist resist
+    pushing = np.array([0, 1, 1, 0, 0, 0, 0, -1, -1], float)
+    energy = np.array([0, 1, 2, 2, 2, 2.1, 2.1, 1.5, 1.0])
+    labels, deltas = dg.pulse_windows(energy, pushing)
+    assert labels.tolist() == [1.0, 0.0, 0.0, -1.0]
+    assert deltas == pytest.approx([2.0, 0.0, 0.1, -1.1])
+
+
+def test_roc_auc_on_known_samples():
+    assert dg.roc_auc(np.array([2.0, 3.0]), np.array([0.0, 1.0])) == 1.0
+    assert dg.roc_auc(np.array([0.0, 1.0]), np.array([2.0, 3.0])) == 0.0
+    assert dg.roc_auc(np.array([1.0, 1.0]), np.array([1.0])) == 0.5
+    assert dg.roc_auc(np.array([]), np.array([1.0])) is None
+
+
+def test_the_reduced_envs_intent_is_observable():
+    res = dg.intent_observability("paper_strong", episodes=1, seed=0)
+    for split in ("train", "test"):
+        r = res["splits"][split]
+        assert r["windows"]["push"] > 0 and r["windows"]["resist"] > 0 and r["windows"]["relax"] > 0
+        assert r["auc_push_vs_relax"] == 1.0 and r["auc_resist_vs_relax"] == 1.0
+
+
+def test_alignment_sweeps_27_policies_on_both_splits():
+    res = dg.reward_alignment("paper_strong", episodes=1, seed=0)
+    for split in ("train", "test"):
+        r = res["splits"][split]
+        assert len(r["policies"]) == 27 and -1.0 <= r["spearman"] <= 1.0
+        scores = {p["policy"]: p["score"] for p in r["policies"]}
+        assert r["best_score"] == max(scores.values()) and scores[r["best_by_score"]] == r["best_score"]
