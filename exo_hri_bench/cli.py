@@ -309,19 +309,23 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
                f"{res['max_overshoot_rad_s']:.3f} rad/s")
 
 
-def _diagnostic_task_option():
+def _diagnostic_options(f):
+    """--task (physics, or paper_weak / paper_strong), --episodes, --seed, --json."""
     from exo_hri_bench.diagnostics import PAPER_TASKS
 
-    return click.option("--task", type=click.Choice(sorted(PAPER_TASKS) + _task_names()), required=True,
-                        help="A physics task, or paper_weak / paper_strong (the reduced env).")
+    for opt in reversed([
+        click.option("--task", type=click.Choice(sorted(PAPER_TASKS) + _task_names()), required=True,
+                     help="A physics task, or paper_weak / paper_strong (the reduced env)."),
+        click.option("--episodes", type=click.IntRange(1, 1000), default=2, show_default=True,
+                     help="Episodes per policy and split."),
+        _seed_option, _json_flag,
+    ]):
+        f = opt(f)
+    return f
 
 
 @bench.command("intent")
-@_diagnostic_task_option()
-@click.option("--episodes", type=click.IntRange(1, 1000), default=2, show_default=True,
-              help="Episodes per policy and split.")
-@_seed_option
-@_json_flag
+@_diagnostic_options
 def bench_intent_cmd(task, episodes, seed, as_json) -> None:
     """Whether the agent's observed E tells the user's pushes and resistance from relaxing (ROC AUC)."""
     from exo_hri_bench.diagnostics import intent_observability
@@ -338,11 +342,7 @@ def bench_intent_cmd(task, episodes, seed, as_json) -> None:
 
 
 @bench.command("alignment")
-@_diagnostic_task_option()
-@click.option("--episodes", type=click.IntRange(1, 1000), default=2, show_default=True,
-              help="Episodes per policy and split.")
-@_seed_option
-@_json_flag
+@_diagnostic_options
 def bench_alignment_cmd(task, episodes, seed, as_json) -> None:
     """Whether the reward ranks a fixed sweep of 27 policies as the score does (Spearman, per split)."""
     from exo_hri_bench.diagnostics import reward_alignment
