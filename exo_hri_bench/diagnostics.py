@@ -5,7 +5,9 @@
   assists, +1, or resists, −1) and relax windows of the same length; each window's feature is the
   change of the *observed* interaction energy E over it. The ROC AUC of that feature for push vs
   relax (and of its negative for resist vs relax) says how well the agent could tell them apart from
-  its own observation: 0.5 is chance, 1 is perfect.
+  its own observation: 0.5 is chance, 1 is perfect. The same AUC of the *true* interaction energy
+  (the physics tasks' ground truth; the reduced env has no estimator) separates what the estimator
+  loses from what the device's own motion of the user's limbs buries.
 * :func:`reward_alignment` — does the reward rank policies as the leaderboard's score does? A fixed
   sweep of non-learning policies (gains E_eff = k·E on a log grid and constants E_eff = c whose
   steady state spans the schedules' frequencies) is run on each split; the Spearman rank correlation
@@ -62,13 +64,15 @@ def _constant_policy(env, omega: float):
 def _episode(env, policy, seed: int) -> dict[str, Any]:
     obs, info = env.reset(seed=seed)
     energy, pushing, total, done = [float(obs[0])], [0.0], 0.0, False
+    true = [float(info.get("energy_true", obs[0]))]
     while not done:
         obs, reward, terminated, truncated, info = env.step(policy(obs))
         energy.append(float(obs[0]))
+        true.append(float(info.get("energy_true", obs[0])))
         pushing.append(float(info["user_pushing"]))
         total += reward
         done = terminated or truncated
-    return {"energy": np.array(energy), "pushing": np.array(pushing), "return": total,
+    return {"energy": np.array(energy), "energy_true": np.array(true), "pushing": np.array(pushing), "return": total,
             "score": score_of(info["episode_metrics"])}
 
 
@@ -118,19 +122,22 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0) -> dict[st
     for split in ("train", "test"):
         env = make_env(task, split)
         policies = [_gain_policy(env, 1.0), *[_constant_policy(env, w) for w in INTENT_FREQUENCIES_RAD_S]]
-        labels, deltas = [], []
+        labels, deltas, true_deltas = [], [], []
         for i, policy in enumerate(policies):
             for s in _seeds(seed + 1000 * i, episodes):
                 ep = _episode(env, policy, s)
                 lab, d = pulse_windows(ep["energy"], ep["pushing"])
                 labels.append(lab)
                 deltas.append(d)
+                true_deltas.append(pulse_windows(ep["energy_true"], ep["pushing"])[1])
         env.close()
-        lab, d = np.concatenate(labels), np.concatenate(deltas)
+        lab, d, dt = np.concatenate(labels), np.concatenate(deltas), np.concatenate(true_deltas)
         push, resist, relax = d[lab > 0], d[lab < 0], d[lab == 0]
         out["splits"][split] = {
             "windows": {"push": int(len(push)), "resist": int(len(resist)), "relax": int(len(relax))},
             "auc_push_vs_relax": roc_auc(push, relax), "auc_resist_vs_relax": roc_auc(-resist, -relax),
+            "auc_push_vs_relax_true_energy": roc_auc(dt[lab > 0], dt[lab == 0]),
+            "auc_resist_vs_relax_true_energy": roc_auc(-dt[lab < 0], -dt[lab == 0]),
             "median_delta_e_j": {"push": _median(push), "resist": _median(resist), "relax": _median(relax)},
             "relax_delta_e_iqr_j": _iqr(relax),
         }

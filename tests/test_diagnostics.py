@@ -31,6 +31,7 @@ def test_the_reduced_envs_intent_is_observable():
         r = res["splits"][split]
         assert r["windows"]["push"] > 0 and r["windows"]["resist"] > 0 and r["windows"]["relax"] > 0
         assert r["auc_push_vs_relax"] == 1.0 and r["auc_resist_vs_relax"] == 1.0
+        assert r["auc_push_vs_relax_true_energy"] == 1.0  # no estimator: the observed E is the true one
 
 
 def test_alignment_sweeps_27_policies_on_both_splits():

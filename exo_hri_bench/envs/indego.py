@@ -87,11 +87,10 @@ class IndegoEnv(gym.Env):
     the copy must be reset before stepping; a step before that raises, saying whether the original
     was mid-episode.
 
-    **Cost.** One step is 100 ms of simulation, with the compiled loop: 2.4–3.5 steps of dm_control's
-    walker per 5 ms physics step, which on this project's noisy machine was 1.05–2.13 ms wall per env
-    step in 0.6.0 (``exo-hri-bench bench env``: 47–96× real time, 1.49–1.60× the episode's own
-    ``mj_step`` time, walker 14.7–30.7 µs) and 0.76–1.02 ms in a faster phase in 0.5.0 (98–131×,
-    1.43–1.48×).
+    **Cost.** One step is 100 ms of simulation: 20 physics steps of 5 ms with the user, the sensors and
+    the estimator between them, in the compiled loop. Measured as a ratio in one run (``exo-hri-bench
+    bench env``), an episode costs about 1.4–1.6 times the ``mj_step`` time of its own model; absolute
+    rates depend on the machine (docs/performance.md).
 
     **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
     in the last bits (≤ 4e−14 relative in the leaderboard's metrics). Package 0.3.1 (more of the
