@@ -326,11 +326,13 @@ def _diagnostic_options(f):
 
 @bench.command("intent")
 @_diagnostic_options
-def bench_intent_cmd(task, episodes, seed, as_json) -> None:
+@click.option("--window-steps", type=click.IntRange(1, 600), default=None,
+              help="Windows of this many agent steps from each pulse onset (default: the pulses themselves).")
+def bench_intent_cmd(task, episodes, seed, as_json, window_steps) -> None:
     """Whether the agent's observed E tells the user's pushes and resistance from relaxing (ROC AUC)."""
     from exo_hri_bench.diagnostics import intent_observability
 
-    res = intent_observability(task, episodes=episodes, seed=seed)
+    res = intent_observability(task, episodes=episodes, seed=seed, window_steps=window_steps)
     if _printed_json(res, as_json):
         return
     for split, r in res["splits"].items():

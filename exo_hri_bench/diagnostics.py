@@ -101,6 +101,21 @@ def pulse_windows(energy: np.ndarray, pushing: np.ndarray) -> tuple[np.ndarray, 
     return np.array(labels), np.array(deltas)
 
 
+def onset_windows(energy: np.ndarray, pushing: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Windows of ``steps`` agent steps: one from each pulse's onset (labelled by its sign), and relax
+    windows at multiples of ``steps`` with no pulse from half a second before them to their end; the
+    feature is the observed ΔE over the window. Longer windows let the energy the cuffs exchange within
+    a gait cycle average out."""
+    labels, deltas, n = [], [], len(pushing)
+    for k in range(1, n - steps):
+        onset = pushing[k] != 0 and pushing[k - 1] == 0
+        quiet = k % steps == 0 and not np.any(pushing[max(1, k - 5): k + steps])
+        if onset or quiet:
+            labels.append(pushing[k] if onset else 0.0)
+            deltas.append(energy[k + steps - 1] - energy[k - 1])
+    return np.array(labels), np.array(deltas)
+
+
 def roc_auc(positive: np.ndarray, negative: np.ndarray) -> float | None:
     """P(a positive's value > a negative's), ties counted half (the Mann–Whitney statistic)."""
     if len(positive) == 0 or len(negative) == 0:
@@ -113,10 +128,17 @@ def _seeds(seed: int, n: int) -> list[int]:
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
 
 
-def intent_observability(task: str, episodes: int = 2, seed: int = 0) -> dict[str, Any]:
-    """Per split: window counts and the ROC AUC of ΔE (observed) for push vs relax and resist vs relax,
-    over ``episodes`` episodes of each intent-sweep policy."""
+def intent_observability(task: str, episodes: int = 2, seed: int = 0, window_steps: int | None = None
+                         ) -> dict[str, Any]:
+    """Per split: window counts and the ROC AUC of ΔE (observed, and true) for push vs relax and resist
+    vs relax, over ``episodes`` episodes of each intent-sweep policy. Windows are the pulses themselves
+    (:func:`pulse_windows`), or ``window_steps`` agent steps from each onset (:func:`onset_windows`)."""
+    def cut(energy, pushing):
+        return pulse_windows(energy, pushing) if window_steps is None else onset_windows(energy, pushing,
+                                                                                          window_steps)
+
     out: dict[str, Any] = {"task": task, "episodes_per_policy": episodes, "seed": seed,
+                           "window_steps": window_steps,
                            "policies": ["acpg", *[f"constant@{w:g}rad/s" for w in INTENT_FREQUENCIES_RAD_S]],
                            "splits": {}}
     for split in ("train", "test"):
@@ -126,10 +148,10 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0) -> dict[st
         for i, policy in enumerate(policies):
             for s in _seeds(seed + 1000 * i, episodes):
                 ep = _episode(env, policy, s)
-                lab, d = pulse_windows(ep["energy"], ep["pushing"])
+                lab, d = cut(ep["energy"], ep["pushing"])
                 labels.append(lab)
                 deltas.append(d)
-                true_deltas.append(pulse_windows(ep["energy_true"], ep["pushing"])[1])
+                true_deltas.append(cut(ep["energy_true"], ep["pushing"])[1])
         env.close()
         lab, d, dt = np.concatenate(labels), np.concatenate(deltas), np.concatenate(true_deltas)
         push, resist, relax = d[lab > 0], d[lab < 0], d[lab == 0]

@@ -41,3 +41,12 @@ def test_alignment_sweeps_27_policies_on_both_splits():
         assert len(r["policies"]) == 27 and -1.0 <= r["spearman"] <= 1.0
         scores = {p["policy"]: p["score"] for p in r["policies"]}
         assert r["best_score"] == max(scores.values()) and scores[r["best_by_score"]] == r["best_score"]
+
+
+def test_onset_windows_start_at_each_pulse_and_relax_only_where_quiet():
+    pushing = np.array([0] + [0] * 12 + [1, 1] + [0] * 12 + [-1] + [0] * 20, float)
+    energy = np.cumsum(np.where(pushing > 0, 1.0, np.where(pushing < 0, -1.0, 0.0)))
+    labels, deltas = dg.onset_windows(energy, pushing, 4)
+    assert labels.tolist().count(1.0) == 1 and labels.tolist().count(-1.0) == 1
+    assert deltas[labels == 1.0] == pytest.approx([2.0]) and deltas[labels == -1.0] == pytest.approx([-1.0])
+    assert np.all(deltas[labels == 0.0] == 0.0) and (labels == 0.0).sum() >= 3
