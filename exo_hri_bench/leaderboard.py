@@ -428,14 +428,15 @@ def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[
 
 def _mark_yardstick_beaters(task_rows: list[dict]) -> None:
     """``beats_yardsticks`` on each row of one task: its score's 95 % interval lies above both
-    non-adaptive yardsticks' intervals (None when a yardstick is not on the board, or for a yardstick)."""
+    non-adaptive yardsticks' intervals (None when a yardstick is not on the board, for a yardstick,
+    and for a privileged row, which is an upper bound, not a method)."""
     from baselines.registry import YARDSTICKS
 
     sticks = [r for r in task_rows if r["agent"] in YARDSTICKS and r["score"] is not None]
     bar = max((r["score_ci_high"] for r in sticks), default=None) if len(sticks) == len(YARDSTICKS) else None
     for r in task_rows:
         r["beats_yardsticks"] = (None if bar is None or r["agent"] in YARDSTICKS or r["score"] is None
-                                 else bool(r["score_ci_low"] > bar))
+                                 or r["privileged"] else bool(r["score_ci_low"] > bar))
 
 
 def _fmt(x, digits=2) -> str:

@@ -13,6 +13,8 @@ import numbers
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
+import numpy as np
+
 T = TypeVar("T")
 
 
@@ -26,13 +28,7 @@ def _name(obj: Any, field: str) -> str:
 
 def is_real(value: Any) -> bool:
     """A real number: Python's or numpy's ints and floats, never a bool, a string or an array."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | _np_bool())
-
-
-def _np_bool() -> type:
-    import numpy as np
-
-    return np.bool_
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
 def require_finite(obj: Any, field: str) -> float:
@@ -184,8 +180,6 @@ def require_action_scales(owner: str, e_eff_max_j: float, gain_max: float) -> No
 def checked_action(action: Any, owner: str):
     """``action`` as a float64 array of shape (1,); raises ``ValueError`` naming ``owner`` (e.g.
     ``"IndegoEnv.step"``) for another shape or a NaN/inf, before anything in the env changes."""
-    import numpy as np
-
     try:
         raw = np.asarray(action)
     except (TypeError, ValueError) as exc:

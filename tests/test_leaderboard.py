@@ -122,15 +122,16 @@ def test_the_board_says_who_beats_both_yardsticks():
                 "episodes": [{m: (s if m == "score" else 0.0) for m in lb.ROW_METRICS} for s in scores]}
 
     results = [cell("constant", [40.0, 42.0, 41.0]), cell("fixed_gain_score", [50.0, 51.0, 52.0]),
-               cell("good", [80.0, 81.0, 82.0]), cell("close", [50.0, 60.0, 55.0]), cell("acpg", [10.0, 11.0, 9.0])]
+               cell("good", [80.0, 81.0, 82.0]), cell("close", [50.0, 60.0, 55.0]), cell("acpg", [10.0, 11.0, 9.0]),
+               {**cell("oracle", [100.0, 100.0, 100.0]), "privileged": True}]
     rows = {r["agent"]: r for r in lb.aggregate(results, [c["cell"]["agent"] for c in results], ["t"])["rows"]}
     assert rows["good"]["beats_yardsticks"] is True
     assert rows["close"]["beats_yardsticks"] is False and rows["acpg"]["beats_yardsticks"] is False
-    assert rows["constant"]["beats_yardsticks"] is None
+    assert rows["constant"]["beats_yardsticks"] is None and rows["oracle"]["beats_yardsticks"] is None
     board = {"rows": list(rows.values()), "score": "s", "provenance": {
         "package_version": "x", "git_commit": "c" * 12, "mujoco_version": "m", "seeds": [0], "budget_steps": 0,
         "config_hash": "h", "task_versions": {"t": 0}}}
     assert "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): good" in \
         lb._markdown(board)
-    without = lb.aggregate(results[2:], ["good", "close", "acpg"], ["t"])["rows"]
+    without = lb.aggregate(results[2:5], ["good", "close", "acpg"], ["t"])["rows"]
     assert all(r["beats_yardsticks"] is None for r in without)
