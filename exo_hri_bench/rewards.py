@@ -54,8 +54,9 @@ class RewardConfig:
     jump_penalty: float = bounded(2.0, 0.0, 100.0)
     #: ε_E, jump threshold on E(t) − E(t − τ_E) (J).
     jump_threshold_j: float = bounded(0.01, 0.0, 1000.0, "J")
-    #: τ_E, delay of the step detector (s); paper Sec. IV. The bound sizes the detector's delay line.
-    jump_delay_s: float = bounded(0.05, 0.0, 1.0, "s")
+    #: τ_E, delay of the step detector (s); paper Sec. IV. The bound (a few gait cycles) sizes the
+    #: detector's delay line.
+    jump_delay_s: float = bounded(0.05, 0.0, 10.0, "s")
     #: ``"absolute"`` counts pushes and resistance; ``"signed"`` is eq. (13) as printed (pushes only).
     jump_detector: str = "absolute"
     #: Safe gait-frequency range [ω_min, ω_max] (rad/s).
