@@ -338,7 +338,8 @@ def bench_intent_cmd(task, episodes, seed, as_json, window_steps) -> None:
     for split, r in res["splits"].items():
         w = r["windows"]
         click.echo(f"{task} {split}: AUC push vs relax {_opt(r['auc_push_vs_relax'])}, resist vs relax "
-                   f"{_opt(r['auc_resist_vs_relax'])} ({w['push']} push, {w['resist']} resist, {w['relax']} relax "
+                   f"{_opt(r['auc_resist_vs_relax'])}, push vs resist {_opt(r['auc_push_vs_resist'])} "
+                   f"({w['push']} push, {w['resist']} resist, {w['relax']} relax "
                    f"windows); median ΔE push {_opt(r['median_delta_e_j']['push'])} J, relax "
                    f"{_opt(r['median_delta_e_j']['relax'])} J (IQR {_opt(r['relax_delta_e_iqr_j'])}); with the true "
                    f"E: {_opt(r['auc_push_vs_relax_true_energy'])}, {_opt(r['auc_resist_vs_relax_true_energy'])}")

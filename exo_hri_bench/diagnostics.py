@@ -5,7 +5,8 @@
   assists, +1, or resists, −1) and relax windows of the same length; each window's feature is the
   change of the *observed* interaction energy E over it. The ROC AUC of that feature for push vs
   relax (and of its negative for resist vs relax) says how well the agent could tell them apart from
-  its own observation: 0.5 is chance, 1 is perfect. The same AUC of the *true* interaction energy
+  its own observation: 0.5 is chance, 1 is perfect (push vs resist too, for users who never
+  relax). The same AUC of the *true* interaction energy
   (the physics tasks' ground truth; the reduced env has no estimator) separates what the estimator
   loses from what the device's own motion of the user's limbs buries.
 * :func:`reward_alignment` — does the reward rank policies as the leaderboard's score does? A fixed
@@ -158,6 +159,7 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window_ste
         out["splits"][split] = {
             "windows": {"push": int(len(push)), "resist": int(len(resist)), "relax": int(len(relax))},
             "auc_push_vs_relax": roc_auc(push, relax), "auc_resist_vs_relax": roc_auc(-resist, -relax),
+            "auc_push_vs_resist": roc_auc(push, resist),
             "auc_push_vs_relax_true_energy": roc_auc(dt[lab > 0], dt[lab == 0]),
             "auc_resist_vs_relax_true_energy": roc_auc(-dt[lab < 0], -dt[lab == 0]),
             "median_delta_e_j": {"push": _median(push), "resist": _median(resist), "relax": _median(relax)},
