@@ -1,9 +1,13 @@
 """TD3 baseline (stable-baselines3) with the iCPG paper's hyperparameters (Sec. IV).
 
 Paper: seed 10, 64 random start steps, Gaussian exploration noise σ = 0.1, batch 512, γ = 0.99,
-τ = 0.005, target policy noise 0.2, policy delay 2. Everything the paper does not name keeps
-stable-baselines3's default (learning rate 1e-3, networks [400, 300], target noise clip 0.5, one
-gradient step per env step). Observation standardization and threading: :mod:`baselines.sb3_agents`.
+τ = 0.005, target policy noise 0.2, policy delay 2. The paper gives no network size; ours is two
+hidden layers of 64 for actor and critics, sized for a 4-number observation and 1 action (SB3's
+default for TD3, [400, 300], was sized for MuJoCo locomotion's tens of inputs, and trained 5.7 times
+slower here: 17.9 against 102 env steps per second, paired, on the reduced env). Everything else the
+paper does not name keeps stable-baselines3's default (learning rate 1e-3, target noise clip 0.5,
+one gradient step per env step). Observation standardization and threading:
+:mod:`baselines.sb3_agents`.
 """
 
 from __future__ import annotations
@@ -32,8 +36,16 @@ class TD3Config:
     learning_rate: float = 1e-3
     normalize_observations: bool = True
     torch_threads: int = 1
+    #: Hidden layer widths of the actor and of each critic (not in the paper; see the module docstring).
+    net_arch: tuple[int, ...] = (64, 64)
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.net_arch, tuple | list) and 1 <= len(self.net_arch) <= 8
+                and all(isinstance(w, int) and 1 <= w <= 4096 for w in self.net_arch)):
+            from exo_hri_bench.validation import ConfigError
+
+            raise ConfigError(f"TD3Config.net_arch must be 1 to 8 layer widths in [1, 4096] (got {self.net_arch!r})")
+        object.__setattr__(self, "net_arch", tuple(self.net_arch))  # a saved config's JSON list
         require_nonnegative(self, "learning_starts", "action_noise_sigma", "target_policy_noise")
         require_positive(self, "batch_size", "policy_delay", "learning_rate", "torch_threads")
         require_in_range(self, "gamma", 0.0, 1.0)
@@ -56,7 +68,8 @@ class TD3Agent(SB3Agent):
         c, n = self.config, venv.action_space.shape[0]
         return dict(learning_rate=c.learning_rate, learning_starts=c.learning_starts, batch_size=c.batch_size,
                     gamma=c.gamma, tau=c.tau, policy_delay=c.policy_delay, target_policy_noise=c.target_policy_noise,
-                    action_noise=NormalActionNoise(np.zeros(n), c.action_noise_sigma * np.ones(n)))
+                    action_noise=NormalActionNoise(np.zeros(n), c.action_noise_sigma * np.ones(n)),
+                    policy_kwargs={"net_arch": list(c.net_arch)})
 
     def train(self, env_factory: Callable[[], object], budget_steps: int, seed: int | None = None,
               progress: bool = False) -> TD3Agent:

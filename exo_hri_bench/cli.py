@@ -79,9 +79,11 @@ def main(verbose: bool) -> None:
               help="Exact TD3 training steps (overrides --train-episodes), e.g. for a smoke run.")
 @click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True,
               help="TD3's action: E_eff in joules (the paper) or a log gain on E.")
+@click.option("--td3-seeds", type=click.IntRange(1, 100), default=5, show_default=True,
+              help="TD3 training seeds (--seed, --seed + 1, …): the spread of a learner's result.")
 @click.option("--no-progress", is_flag=True, help="Hide progress bars.")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
-def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, no_progress,
+def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, no_progress,
               no_plots) -> None:
     """Reproduce the paper: ACPG, a fixed gain and TD3 on the reduced scenario's test schedule."""
     from exo_hri_bench.reproduce import format_summary
@@ -89,7 +91,7 @@ def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, acti
 
     results = run(scenario, out_dir, trials=trials, seed=seed, train_steps=train_steps,
                   train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
-                  plots=not no_plots)
+                  plots=not no_plots, td3_seeds=td3_seeds)
     click.echo(format_summary(results))
     click.echo(f"wrote {Path(out_dir) / 'results.json'}")
 

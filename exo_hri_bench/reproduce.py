@@ -1,10 +1,12 @@
 """Reproduce the iCPG paper's simulation results on the reduced env (paper Sec. IV-A).
 
-Trains TD3 on the scenario's training schedule (5 episodes of 30 s, as in the paper), tunes the
-fixed-gain baseline's one gain on the same schedule, then runs ``trials`` test trials of the ACPG
-(E_eff = E), the fixed gain and the trained TD3 on the test schedule. All methods meet the same
-users: trial ``i`` uses the same env seed for each. All seeds derive from the one ``seed`` through
-:class:`numpy.random.SeedSequence`.
+Trains TD3 on the scenario's training schedule (5 episodes of 30 s, as in the paper) once per
+training seed — ``td3_seeds`` of them, the paper's seed first (10, 11, …) — tunes the fixed-gain
+baseline's one gain on the same schedule, then runs ``trials`` test trials of the ACPG (E_eff = E),
+the fixed gain and each trained TD3 on the test schedule. All methods and TD3 seeds meet the same
+users: trial ``i`` uses the same env seed for each. ``results.json`` keeps every TD3 seed's trials
+and summary, and the median over seeds; ``td3`` itself is the paper's seed (as before). Trial seeds
+derive from the one ``seed`` through :class:`numpy.random.SeedSequence`.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from exo_hri_bench.scenarios import PAPER_SCENARIOS
 log = logging.getLogger(__name__)
 METHODS = ("acpg", "fixed_gain", "td3")
 TRAIN_EPISODES = 5
+#: TD3 training seeds by default: one result of a learner is luck (the paper reports one, seed 10).
+TD3_SEEDS = 5
 
 
 def trial_seeds(seed: int, trials: int) -> list[int]:
@@ -48,10 +52,10 @@ def _median_or_none(values: list[float | None]) -> float | None:
     return None if not np.isfinite(m) else m
 
 
-def summarize(results: dict[str, Any]) -> dict[str, Any]:
+def summarize(results: dict[str, Any], methods: tuple[str, ...] = METHODS) -> dict[str, Any]:
     """Per method: median time to band per segment, median steady IAE, median amplification."""
     out: dict[str, Any] = {}
-    for method in METHODS:
+    for method in methods:
         r = results[method]
         per_segment = list(zip(*r["time_to_band_s"], strict=True))
         amp = [a for a in r["amplification"] if a is not None]
@@ -64,6 +68,19 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _median_over_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The median over TD3 seeds of each seed's medians (a segment never reached counts as +inf),
+    with the seeds' range of steady IAE and iae_reduction."""
+    rows = list(per_seed.values())
+    ttb = [_median_or_none(list(seg)) for seg in zip(*[r["median_time_to_band_s"] for r in rows], strict=True)]
+    iae = [r["median_steady_iae"] for r in rows]
+    red = [r["iae_reduction"] for r in rows if r["iae_reduction"] is not None]
+    return {"seeds": [int(s) for s in per_seed], "median_time_to_band_s": ttb,
+            "median_steady_iae": float(np.median(iae)), "steady_iae_range": [float(min(iae)), float(max(iae))],
+            "median_iae_reduction": float(np.median(red)) if red else None,
+            "iae_reduction_range": [float(min(red)), float(max(red))] if red else None}
+
+
 def reproduce(
     scenario: str,
     out_dir: str | Path,
@@ -74,6 +91,7 @@ def reproduce(
     plots: bool = True,
     action_mode: str = "energy",
     train_episodes: int = TRAIN_EPISODES,
+    td3_seeds: int = TD3_SEEDS,
 ) -> dict[str, Any]:
     """Run the reproduction and write ``results.json`` (and plots) into ``out_dir``."""
     from baselines.acpg import ACPGAgent
@@ -82,16 +100,20 @@ def reproduce(
 
     if scenario not in PAPER_SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; valid: {list(PAPER_SCENARIOS)}")
-    if trials < 1:
-        raise ValueError(f"trials must be >= 1 (got {trials})")
+    if trials < 1 or td3_seeds < 1:
+        raise ValueError(f"trials and td3_seeds must be >= 1 (got {trials}, {td3_seeds})")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     probe = PaperEnv(scenario, "test", action_mode=action_mode)
     steps = train_steps if train_steps is not None else train_episodes * probe.max_episode_steps
 
-    log.info("training TD3 on %s for %d steps", scenario, steps)
-    td3 = TD3Agent(TD3Config(seed=seed)).train(lambda: PaperEnv(scenario, "train", action_mode=action_mode), steps,
-                                               progress=progress)
+    def train_env():
+        return PaperEnv(scenario, "train", action_mode=action_mode)
+
+    td3_runs = {}
+    for s in range(seed, seed + td3_seeds):
+        log.info("training TD3 (seed %d) on %s for %d steps", s, scenario, steps)
+        td3_runs[s] = TD3Agent(TD3Config(seed=s)).train(train_env, steps, progress=progress)
     fixed = FixedGainAgent().train(lambda: PaperEnv(scenario, "train"), seed=seed)
 
     seeds = trial_seeds(seed, trials)
@@ -106,28 +128,42 @@ def reproduce(
         "trial_seeds": seeds,
     }
     examples: dict[str, dict[str, np.ndarray]] = {}
-    bar = _progress(total=len(METHODS) * trials, enabled=progress, desc=f"test trials ({scenario})")
-    for method in METHODS:
+    runs = [("acpg", None), ("fixed_gain", None), *[("td3", s) for s in td3_runs]]
+    bar = _progress(total=len(runs) * trials, enabled=progress, desc=f"test trials ({scenario})")
+    for method, td3_seed in runs:
         rec: dict[str, list] = {"time_to_band_s": [], "steady_iae": [], "amplification": []}
         env = PaperEnv(scenario, "test", action_mode=action_mode if method == "td3" else "energy")
-        act = {"acpg": ACPGAgent(env).act, "fixed_gain": fixed.act_on(env), "td3": td3.act}[method]
+        if method == "acpg":
+            act = ACPGAgent(env).act
+        else:
+            act = fixed.act_on(env) if method == "fixed_gain" else td3_runs[td3_seed].act
         for i, s in enumerate(seeds):
             m, traj = rollout(env, act, s)
             for key in rec:
                 rec[key].append(m[key])
-            if i == 0:
+            if i == 0 and td3_seed in (None, seed):
                 examples[method] = traj
             bar.update(1)
-        results[method] = rec
+        if method != "td3":
+            results[method] = rec
+        else:
+            results.setdefault("td3_seeds", {})[str(td3_seed)] = rec
+            if td3_seed == seed:
+                results["td3"] = rec
     results["fixed_gain"] = {**results["fixed_gain"], "gain": fixed.gain,
                              "tuning_returns": {f"{g:.4g}": r for g, r in fixed.tuning.items()}}
     bar.close()
     acpg_iae = float(np.median(results["acpg"]["steady_iae"]))
-    td3_iae = float(np.median(results["td3"]["steady_iae"]))
-    fixed_iae = float(np.median(results["fixed_gain"]["steady_iae"]))
-    results["iae_reduction"] = 1.0 - td3_iae / acpg_iae if acpg_iae > 0 else None
-    results["iae_reduction_fixed_gain"] = 1.0 - fixed_iae / acpg_iae if acpg_iae > 0 else None
+
+    def reduction(rec) -> float | None:
+        return 1.0 - float(np.median(rec["steady_iae"])) / acpg_iae if acpg_iae > 0 else None
+
+    results["iae_reduction"] = reduction(results["td3"])
+    results["iae_reduction_fixed_gain"] = reduction(results["fixed_gain"])
     results["summary"] = summarize(results)
+    results["td3_seeds_summary"] = {s: {**summarize({"td3": rec}, ("td3",))["td3"], "iae_reduction": reduction(rec)}
+                                    for s, rec in results["td3_seeds"].items()}
+    results["td3_median_over_seeds"] = _median_over_seeds(results["td3_seeds_summary"])
     atomic_write(out / "results.json", json.dumps(results, indent=2))
     if plots:
         from exo_hri_bench.plots import plot_paper_figures
@@ -167,5 +203,18 @@ def format_summary(results: dict[str, Any]) -> str:
     lines.append(f"iae_reduction (1 - median IAE td3 / acpg): {'-' if red is None else f'{red:.3f}'}")
     lines.append(f"iae_reduction_fixed_gain (gain {results['fixed_gain']['gain']:.3g}): "
                  f"{'-' if red_fixed is None else f'{red_fixed:.3f}'}")
-    lines.append(f"td3: {results['train_steps']} training steps, action mode {results['action_mode']}")
+    lines.append(f"td3: {results['train_steps']} training steps, action mode {results['action_mode']}; the rows above "
+                 f"are seed {results['seed']}")
+    for s, r in results["td3_seeds_summary"].items():
+        ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in r["median_time_to_band_s"])
+        red = "-" if r["iae_reduction"] is None else f"{r['iae_reduction']:.3f}"
+        lines.append(f"  td3 seed {s:>4}: time to band {ttb}; steady IAE {r['median_steady_iae']:.3f}; "
+                     f"iae_reduction {red}")
+    m = results["td3_median_over_seeds"]
+    ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in m["median_time_to_band_s"])
+    red = "-" if m["median_iae_reduction"] is None else (f"{m['median_iae_reduction']:.3f} (range "
+                                                         f"{m['iae_reduction_range'][0]:.3f} to "
+                                                         f"{m['iae_reduction_range'][1]:.3f})")
+    lines.append(f"  td3 median over {len(m['seeds'])} seeds: time to band {ttb}; steady IAE "
+                 f"{m['median_steady_iae']:.3f}; iae_reduction {red}")
     return "\n".join(lines)

@@ -14,7 +14,7 @@ def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
     out = tmp_path / scenario
     res = CliRunner().invoke(
         main, ["reproduce", "--scenario", scenario, "--out", str(out), "--trials", "2", "--seed", "3",
-               "--train-steps", "80", "--no-progress"],
+               "--train-steps", "80", "--td3-seeds", "2", "--no-progress"],
     )
     assert res.exit_code == 0, res.output
     data = json.loads((out / "results.json").read_text())
@@ -26,6 +26,12 @@ def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
         assert len(r["steady_iae"]) == 2 and all(v >= 0 for v in r["steady_iae"])
         assert len(r["amplification"]) == 2
     assert isinstance(data["iae_reduction"], float) and isinstance(data["iae_reduction_fixed_gain"], float)
+    # TD3 over 2 training seeds (the run's seed first): each kept, the first is "td3", and the median
+    assert list(data["td3_seeds"]) == ["3", "4"] and data["td3_seeds"]["3"] == data["td3"]
+    assert data["td3_seeds_summary"]["3"]["iae_reduction"] == pytest.approx(data["iae_reduction"])
+    iaes = [data["td3_seeds_summary"][s]["median_steady_iae"] for s in ("3", "4")]
+    assert data["td3_median_over_seeds"]["median_steady_iae"] == pytest.approx(sum(iaes) / 2)
+    assert data["td3_median_over_seeds"]["seeds"] == [3, 4] and "td3 seed    4" in res.output
     assert data["fixed_gain"]["gain"] > 0 and len(data["fixed_gain"]["tuning_returns"]) > 5
     assert (out / "energy.png").stat().st_size > 10_000 and (out / "frequency.png").stat().st_size > 10_000
     assert "iae_reduction" in res.output
