@@ -48,6 +48,19 @@ def _out_file(suffixes: tuple[str, ...]):
     return check
 
 
+def _budgets(value: str | None) -> list[int] | None:
+    """--budgets: distinct whole numbers of env steps in [0, 1e8], comma-separated."""
+    if value is None:
+        return None
+    try:
+        budgets = [int(v) for v in value.split(",")]
+    except ValueError as exc:
+        raise click.BadParameter(f"must be whole numbers separated by commas (got {value!r})") from exc
+    if not budgets or any(not 0 <= b <= 10**8 for b in budgets) or len(set(budgets)) != len(budgets):
+        raise click.BadParameter(f"must be distinct budgets in [0, 100000000] (got {value!r})")
+    return budgets
+
+
 def _names(kind: str):
     """A comma-separated list of names: none empty, none twice."""
     def check(ctx, param, value):
@@ -429,6 +442,9 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--seeds", type=click.IntRange(1, 1000), default=3, show_default=True)
 @click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=3000, show_default=True,
               help="Training env steps per cell.")
+@click.option("--budgets", callback=lambda ctx, p, v: _budgets(v), default=None,
+              help="Several budgets, comma-separated (e.g. 1500,6000,30000): every cell at each, with a "
+                   "sample-efficiency table and a score-vs-budget plot per task. Overrides --budget.")
 @click.option("--eval-episodes", type=click.IntRange(1, 1000), default=3, show_default=True,
               help="Test episodes per cell (cohort: every held-out user once).")
 @click.option("--out", "out_dir", callback=_out_dir, required=True)
@@ -437,7 +453,7 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray instance).")
 @click.option("--no-progress", is_flag=True)
 @click.option("--no-plots", is_flag=True)
-def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, backend, workers, address,
+def leaderboard_cmd(agents, tasks, seeds, budget_steps, budgets, eval_episodes, out_dir, backend, workers, address,
                     no_progress, no_plots) -> None:
     """Train every agent on every task's training users, score on held-out users, write the tables."""
     from exo_hri_bench.leaderboard import run_leaderboard
@@ -446,13 +462,14 @@ def leaderboard_cmd(agents, tasks, seeds, budget_steps, eval_episodes, out_dir, 
         board = run_leaderboard(agents, tasks, seeds, out_dir,
                                 budget_steps=budget_steps, backend=backend, workers=workers,
                                 eval_episodes=eval_episodes, address=address, progress=not no_progress,
-                                plots=not no_plots)
+                                plots=not no_plots, budgets=budgets)
     except ValueError as exc:
         _fail(str(exc))
     for r in board["rows"]:
         score = ("failed" if r["score"] is None
                  else f"{r['score']:.1f} [{r['score_ci_low']:.1f}, {r['score_ci_high']:.1f}]")
-        click.echo(f"{r['task']:<16} {r['agent']:<12} rank {r['rank'] or '-':<3} score {score}"
+        click.echo(f"{r['task']:<16} {r['agent']:<12} budget {r['budget_steps']:<7} rank {r['rank'] or '-':<3} "
+                   f"score {score}"
                    + (" (privileged: upper bound)" if r["privileged"] else "")
                    + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
     click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")

@@ -70,7 +70,7 @@ class Cell:
 
     @property
     def key(self) -> str:
-        return f"{self.agent.replace(':', '.')}__{self.task}__seed{self.seed}"
+        return f"{self.agent.replace(':', '.')}__{self.task}__b{self.budget_steps}__seed{self.seed}"
 
     def config(self) -> dict[str, Any]:
         from exo_hri_bench.taskspec import load_task, task_file_digest
@@ -308,16 +308,19 @@ class _sigterm_exits:
 def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: str | Path,
                     budget_steps: int = DEFAULT_BUDGET, backend: str = "local", workers: int | None = None,
                     eval_episodes: int = EVAL_EPISODES, address: str | None = None, progress: bool = True,
-                    plots: bool = True) -> dict[str, Any]:
-    """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``."""
+                    plots: bool = True, budgets: list[int] | None = None) -> dict[str, Any]:
+    """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``. With
+    ``budgets`` (training steps, several), every cell is run at each budget: the rows gain a budget and
+    the outputs a sample-efficiency table and a score-vs-budget plot per task."""
+    budgets = sorted(set(budgets)) if budgets else [budget_steps]
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
-    if seeds < 1 or budget_steps < 0 or eval_episodes < 1:
-        raise ValueError("seeds and eval_episodes must be >= 1 and budget_steps >= 0")
+    if seeds < 1 or min(budgets) < 0 or eval_episodes < 1:
+        raise ValueError("seeds and eval_episodes must be >= 1 and budgets >= 0")
     _validate(agents, tasks)
     out = Path(out_dir)
     (out / "cells").mkdir(parents=True, exist_ok=True)
-    cells = [Cell(a, t, s, budget_steps, eval_episodes) for t in tasks for a in agents for s in range(seeds)]
+    cells = [Cell(a, t, s, b, eval_episodes) for b in budgets for t in tasks for a in agents for s in range(seeds)]
     results: dict[str, dict] = {}
     todo = []
     for c in cells:
@@ -393,18 +396,22 @@ def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
     return {"package_version": __version__, "git_commit": _git_commit(), "mujoco_version": mujoco.__version__,
             "task_versions": {t: load_task(t).version for t in tasks}, "seeds": list(range(seeds)),
             "budget_steps": cells[0].budget_steps if cells else None,
+            "budgets": sorted({c.budget_steps for c in cells}),
             "config_hash": hashlib.sha256("".join(c.config_hash() for c in cells).encode()).hexdigest()[:16]}
 
 
 def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[str, Any]:
-    """One row per (agent, task): mean and 95 % CI of every metric over seeds and users, and ranks."""
+    """One row per (agent, task, budget): mean and 95 % CI of every metric over seeds and users, and
+    ranks among the rows of the same task and budget."""
     rows = []
-    for task in tasks:
+    budgets = sorted({r["cell"].get("budget_steps", DEFAULT_BUDGET) for r in results}) or [DEFAULT_BUDGET]
+    for task, budget in ((t, b) for t in tasks for b in budgets):
         task_rows = []
         for agent in agents:
-            cells = [r for r in results if r["cell"]["agent"] == agent and r["cell"]["task"] == task]
+            cells = [r for r in results if r["cell"]["agent"] == agent and r["cell"]["task"] == task
+                     and r["cell"].get("budget_steps", DEFAULT_BUDGET) == budget]
             eps = [e for r in cells if r["status"] == "ok" for e in r["episodes"]]
-            row: dict[str, Any] = {"agent": agent, "task": task,
+            row: dict[str, Any] = {"agent": agent, "task": task, "budget_steps": budget,
                                    "privileged": any(r.get("privileged") for r in cells),
                                    "cells": len(cells), "failed_cells": sum(r["status"] != "ok" for r in cells),
                                    "errors": sorted({r["error"] for r in cells if r["error"]}), "episodes": len(eps),
@@ -445,34 +452,54 @@ def _fmt(x, digits=2) -> str:
 
 def _markdown(board: dict) -> str:
     p = board["provenance"]
+    budgets = p.get("budgets") or [p["budget_steps"]]
     lines = ["# exo-hri-bench leaderboard", "",
              f"package {p['package_version']} · commit {p['git_commit'][:12]} · mujoco {p['mujoco_version']} · "
-             f"seeds {p['seeds']} · budget {p['budget_steps']} steps · config {p['config_hash']}", "",
+             f"seeds {p['seeds']} · budget{'s' if len(budgets) > 1 else ''} {', '.join(map(str, budgets))} steps · "
+             f"config {p['config_hash']}", "",
              f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked.", ""]
     for task in dict.fromkeys(r["task"] for r in board["rows"]):
-        v = p["task_versions"][task]
-        lines += [f"## {task} (v{v})", "",
-                  "| rank | agent | score [95 % CI] | success | reached | steady IAE | time to band (s) | effort ∫a² "
-                  "| jumps | peak τ (N·m) | failed |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
-        rows = sorted((r for r in board["rows"] if r["task"] == task),
-                      key=lambda r: (r["rank"] is None, r["rank"] or 0))
-        for r in rows:
-            name = r["agent"] + (" †" if r["privileged"] else "")
-            lines.append(
-                f"| {r['rank'] or '—'} | {name} | {_fmt(r['score'], 1)} [{_fmt(r['score_ci_low'], 1)}, "
-                f"{_fmt(r['score_ci_high'], 1)}] | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
-                f"{_fmt(r['steady_iae'], 3)} | {_fmt(r['mean_time_to_band_s'])} | "
-                f"{_fmt(r['user_effort_activation'])} | "
-                f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
-                f"{r['failed_cells']}/{r['cells']} |")
-        task_rows = [r for r in board["rows"] if r["task"] == task]
-        if any(r.get("beats_yardsticks") is not None for r in task_rows):
-            beaters = [r["agent"] for r in task_rows if r.get("beats_yardsticks")]
-            lines += ["", "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): "
-                      + (", ".join(beaters) if beaters else "none")]
-        lines.append("")
+        lines += [f"## {task} (v{p['task_versions'][task]})", ""]
+        if len(budgets) > 1:
+            lines += _sample_efficiency(board["rows"], task, budgets)
+        for budget in budgets:
+            rows = [r for r in board["rows"] if r["task"] == task and r.get("budget_steps", budget) == budget]
+            if len(budgets) > 1:
+                lines += [f"### budget {budget} steps", ""]
+            lines += _task_table(rows)
     return "\n".join(lines)
+
+
+def _sample_efficiency(rows: list[dict], task: str, budgets: list[int]) -> list[str]:
+    """Score [95 % CI] of each agent at each budget: how fast each learns."""
+    out = ["Score by training budget (env steps):", "",
+           "| agent | " + " | ".join(str(b) for b in budgets) + " |", "|---|" + "---|" * len(budgets)]
+    for agent in dict.fromkeys(r["agent"] for r in rows if r["task"] == task):
+        by_budget = {r["budget_steps"]: r for r in rows if r["task"] == task and r["agent"] == agent}
+        cells = [f"{_fmt(by_budget[b]['score'], 1)} [{_fmt(by_budget[b]['score_ci_low'], 1)}, "
+                 f"{_fmt(by_budget[b]['score_ci_high'], 1)}]" if b in by_budget else "—" for b in budgets]
+        out.append(f"| {agent} | " + " | ".join(cells) + " |")
+    return out + [""]
+
+
+def _task_table(task_rows: list[dict]) -> list[str]:
+    lines = ["| rank | agent | score [95 % CI] | success | reached | steady IAE | time to band (s) | effort ∫a² "
+             "| jumps | peak τ (N·m) | failed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(task_rows, key=lambda r: (r["rank"] is None, r["rank"] or 0)):
+        name = r["agent"] + (" †" if r["privileged"] else "")
+        lines.append(
+            f"| {r['rank'] or '—'} | {name} | {_fmt(r['score'], 1)} [{_fmt(r['score_ci_low'], 1)}, "
+            f"{_fmt(r['score_ci_high'], 1)}] | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
+            f"{_fmt(r['steady_iae'], 3)} | {_fmt(r['mean_time_to_band_s'])} | "
+            f"{_fmt(r['user_effort_activation'])} | "
+            f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
+            f"{r['failed_cells']}/{r['cells']} |")
+    if any(r.get("beats_yardsticks") is not None for r in task_rows):
+        beaters = [r["agent"] for r in task_rows if r.get("beats_yardsticks")]
+        lines += ["", "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): "
+                  + (", ".join(beaters) if beaters else "none")]
+    return lines + [""]
 
 
 def _csv(board: dict) -> str:
@@ -502,7 +529,7 @@ def _html(board: dict, images: list[str]) -> str:
             continue
         elif line.startswith("|"):
             cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            tag = "th" if cells[0] == "rank" else "td"
+            tag = "th" if cells[0] in ("rank", "agent") else "td"
             body.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
         elif line:
             body.append(f"<p>{html.escape(line)}</p>")

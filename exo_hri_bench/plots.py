@@ -94,16 +94,19 @@ def plot_rollout(record: dict[str, np.ndarray], band: float, out: Path, title: s
 
 def plot_leaderboard(board: dict, results: list[dict], out: Path) -> list[str]:
     """Per task: ``omega_<task>.png`` (every agent's first evaluation episode of seed 0 against ω_d)
-    and ``score_<task>.png`` (mean score with its 95 % interval; privileged rows grey). Returns the
-    file names."""
+    and ``score_<task>.png`` (mean score with its 95 % interval; privileged rows grey), both at the
+    largest budget, and with several budgets ``budget_<task>.png`` (score against training budget per
+    agent). Returns the file names."""
     plt = _pyplot()
     names = []
+    budgets = sorted({r.get("budget_steps") for r in board["rows"]}, key=lambda b: (b is None, b))
+    top = budgets[-1]
     for task in dict.fromkeys(r["task"] for r in board["rows"]):
         fig, ax = plt.subplots(figsize=(8, 3.5))
         shown = False
         for res in results:
             c = res["cell"]
-            if c["task"] == task and c["seed"] == 0 and res["trajectory"]:
+            if c["task"] == task and c["seed"] == 0 and res["trajectory"] and c.get("budget_steps") == top:
                 tr = res["trajectory"]
                 t = 0.1 * (np.arange(len(tr["omega"])) + 1)  # one value per 10 Hz agent step
                 if not shown:
@@ -114,7 +117,7 @@ def plot_leaderboard(board: dict, results: list[dict], out: Path) -> list[str]:
         _finish(plt, fig, ax, "ω (rad/s)", f"{task}: first evaluation episode, seed 0", out / names[-1])
 
         fig, ax = plt.subplots(figsize=(6, 3.2))
-        ok = [r for r in board["rows"] if r["task"] == task and r["score"] is not None]
+        ok = [r for r in board["rows"] if r["task"] == task and r["score"] is not None and r.get("budget_steps") == top]
         x = np.arange(len(ok))
         means = np.array([r["score"] for r in ok])
         err = np.array([[m - r["score_ci_low"], r["score_ci_high"] - m] for m, r in zip(means, ok, strict=True)]).T
@@ -124,4 +127,27 @@ def plot_leaderboard(board: dict, results: list[dict], out: Path) -> list[str]:
         ax.set(ylabel="score (95 % CI)", title=task, ylim=(0, 100))
         names.append(f"score_{task}.png")
         _save(plt, fig, out / names[-1])
+        if len(budgets) > 1:
+            names.append(_plot_budgets(plt, [r for r in board["rows"] if r["task"] == task], task, out))
     return names
+
+
+def _plot_budgets(plt, rows: list[dict], task: str, out: Path) -> str:
+    """Score (95 % CI band) against training budget, one line per agent."""
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for agent in dict.fromkeys(r["agent"] for r in rows):
+        mine = [r for r in rows if r["agent"] == agent and r["score"] is not None]
+        if not mine:
+            continue
+        pts = sorted((r["budget_steps"], r["score"], r["score_ci_low"], r["score_ci_high"]) for r in mine)
+        b, m, lo, hi = (np.array(v, float) for v in zip(*pts, strict=True))
+        (line,) = ax.plot(b, m, marker="o", label=agent + (" †" if mine[0]["privileged"] else ""))
+        ax.fill_between(b, lo, hi, color=line.get_color(), alpha=0.15)
+    if len({r["budget_steps"] for r in rows}) > 1 and min(r["budget_steps"] for r in rows) > 0:
+        ax.set_xscale("log")
+    ax.set(xlabel="training budget (env steps)", ylabel="score (95 % CI)", title=f"{task}: score vs budget",
+           ylim=(0, 100))
+    ax.legend(fontsize=7, ncol=2)
+    name = f"budget_{task}.png"
+    _save(plt, fig, out / name)
+    return name

@@ -223,7 +223,7 @@ TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, wor
 def test_a_damaged_cell_is_named_moved_aside_and_recomputed(damage, tmp_path, caplog):
     out = tmp_path / "lb"
     first = lb.run_leaderboard(["acpg"], out_dir=out, **TINY)
-    cell = out / "cells" / "acpg__weak_muscle__seed0.json"
+    cell = out / "cells" / "acpg__weak_muscle__b0__seed0.json"
     good = json.loads(cell.read_text())
     if damage == "garbage":
         cell.write_bytes(os.urandom(300))

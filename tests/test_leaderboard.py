@@ -61,10 +61,10 @@ def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
     assert calls == [] and again["rows"] == board["rows"]
     # simulated interruption: one cell lost, one half-written; only those two are recomputed
     cells = tmp_path / "a" / "cells"
-    (cells / "acpg__weak_muscle__seed0.json").unlink()
-    (cells / "template__weak_muscle__seed0.json").write_text('{"key": "templ')
+    (cells / "acpg__weak_muscle__b0__seed0.json").unlink()
+    (cells / "template__weak_muscle__b0__seed0.json").write_text('{"key": "templ')
     resumed = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
-    assert sorted(calls) == ["acpg__weak_muscle__seed0", "template__weak_muscle__seed0"]
+    assert sorted(calls) == ["acpg__weak_muscle__b0__seed0", "template__weak_muscle__b0__seed0"]
     assert resumed["rows"] == board["rows"]
     # a fresh folder gives the same numbers bit for bit
     fresh = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "b", **TINY)
@@ -135,3 +135,17 @@ def test_the_board_says_who_beats_both_yardsticks():
         lb._markdown(board)
     without = lb.aggregate(results[2:5], ["good", "close", "acpg"], ["t"])["rows"]
     assert all(r["beats_yardsticks"] is None for r in without)
+
+
+def test_several_budgets_give_sample_efficiency_columns_and_plots(tmp_path):
+    board = lb.run_leaderboard(["acpg", "constant"], ["weak_muscle"], 1, tmp_path, budget_steps=0, workers=1,
+                               eval_episodes=1, progress=False, budgets=[600, 0])
+    rows = {(r["agent"], r["budget_steps"]): r for r in board["rows"]}
+    assert set(rows) == {("acpg", 0), ("acpg", 600), ("constant", 0), ("constant", 600)}
+    assert rows[("acpg", 0)]["score"] == rows[("acpg", 600)]["score"]  # the ACPG does not learn
+    assert {r["rank"] for r in board["rows"] if r["budget_steps"] == 0} == {1, 2}  # ranked per budget
+    assert board["provenance"]["budgets"] == [0, 600]
+    md = (tmp_path / "leaderboard.md").read_text()
+    assert "Score by training budget" in md and "### budget 600 steps" in md and "budgets 0, 600 steps" in md
+    assert (tmp_path / "budget_weak_muscle.png").stat().st_size > 5000
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 4
