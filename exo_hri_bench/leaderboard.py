@@ -452,7 +452,7 @@ def _fmt(x, digits=2) -> str:
 
 def _markdown(board: dict) -> str:
     p = board["provenance"]
-    budgets = p.get("budgets") or [p["budget_steps"]]
+    budgets = sorted({r.get("budget_steps", p["budget_steps"]) for r in board["rows"]})  # the rows' own
     lines = ["# exo-hri-bench leaderboard", "",
              f"package {p['package_version']} · commit {p['git_commit'][:12]} · mujoco {p['mujoco_version']} · "
              f"seeds {p['seeds']} · budget{'s' if len(budgets) > 1 else ''} {', '.join(map(str, budgets))} steps · "
