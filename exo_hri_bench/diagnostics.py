@@ -32,8 +32,8 @@ PAPER_TASKS = {"paper_weak": "weak", "paper_strong": "strong"}
 #: The alignment sweep: 14 gains on a log grid and 13 constants 0.133 rad/s apart (27 policies).
 SWEEP_GAINS = tuple(float(k) for k in np.geomspace(0.01, 100.0, 14))
 SWEEP_FREQUENCIES_RAD_S = tuple(float(w) for w in np.linspace(1.0, 2.6, 13))
-#: The intent sweep: the ACPG (E_eff = E) and constants holding the gait at three frequencies, so
-#: the user pushes, resists and relaxes.
+#: The intent sweep: the ACPG (E_eff = E), constants holding the gait at three frequencies, and a
+#: policy that holds it at the hidden ω_d (so every user, the weakest too, relaxes in its band).
 INTENT_FREQUENCIES_RAD_S = (1.5, 1.9, 2.3)
 
 
@@ -52,14 +52,22 @@ def _gain_policy(env, k: float):
     from baselines.base import ActionMap
 
     amap = ActionMap.of(env)
-    return lambda obs: amap.for_gain(k, float(obs[0]))
+    return lambda obs, info: amap.for_gain(k, float(obs[0]))
 
 
 def _constant_policy(env, omega: float):
     from baselines.base import ActionMap
 
     action = ActionMap.of(env).for_energy(env.unwrapped.energy_for_frequency(omega))
-    return lambda obs: action
+    return lambda obs, info: action
+
+
+def _desired_policy(env):
+    """E_eff whose steady state is the hidden ω_d (a diagnostic's privilege, not an agent's)."""
+    from baselines.base import ActionMap
+
+    amap, base = ActionMap.of(env), env.unwrapped
+    return lambda obs, info: amap.for_energy(base.energy_for_frequency(info["omega_desired"]))
 
 
 def _episode(env, policy, seed: int) -> dict[str, Any]:
@@ -67,7 +75,7 @@ def _episode(env, policy, seed: int) -> dict[str, Any]:
     energy, pushing, total, done = [float(obs[0])], [0.0], 0.0, False
     true = [float(info.get("energy_true", obs[0]))]
     while not done:
-        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        obs, reward, terminated, truncated, info = env.step(policy(obs, info))
         energy.append(float(obs[0]))
         true.append(float(info.get("energy_true", obs[0])))
         pushing.append(float(info["user_pushing"]))
@@ -140,11 +148,13 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window_ste
 
     out: dict[str, Any] = {"task": task, "episodes_per_policy": episodes, "seed": seed,
                            "window_steps": window_steps,
-                           "policies": ["acpg", *[f"constant@{w:g}rad/s" for w in INTENT_FREQUENCIES_RAD_S]],
+                           "policies": ["acpg", *[f"constant@{w:g}rad/s" for w in INTENT_FREQUENCIES_RAD_S],
+                                        "at_desired_frequency"],
                            "splits": {}}
     for split in ("train", "test"):
         env = make_env(task, split)
-        policies = [_gain_policy(env, 1.0), *[_constant_policy(env, w) for w in INTENT_FREQUENCIES_RAD_S]]
+        policies = [_gain_policy(env, 1.0), *[_constant_policy(env, w) for w in INTENT_FREQUENCIES_RAD_S],
+                    _desired_policy(env)]
         labels, deltas, true_deltas = [], [], []
         for i, policy in enumerate(policies):
             for s in _seeds(seed + 1000 * i, episodes):
