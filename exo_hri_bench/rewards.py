@@ -15,6 +15,11 @@ available for faithful comparisons.
 The paper publishes none of the constants; the defaults below are **assumptions** chosen so each
 term is of order one in the scenarios of this benchmark. Terms are returned as signed contributions
 (each ≤ 0) whose sum is the reward.
+
+``kind="tracking"`` is a **privileged** research reward, never the default: R = −K_track (ω − ω_d)² −
+R_P, which reads the user's hidden desired frequency ω_d (as the oracle agent does). It tells a
+learning problem from a reward problem — can the learner track when told the target? — and is not
+a method: a device has no ω_d.
 """
 
 from __future__ import annotations
@@ -31,7 +36,10 @@ TERM_NAMES: tuple[str, ...] = (
     "frequency_acceleration",
     "safety",
     "interaction_jump",
+    "tracking",
 )
+#: ``RewardConfig.kind``: the iCPG reward of eqs. (11)–(13), or the privileged tracking reward.
+REWARD_KINDS = ("icpg", "tracking")
 
 
 @dataclass(frozen=True)
@@ -65,12 +73,22 @@ class RewardConfig:
     #: Safe amplitude range [ρ_min, ρ_max] (deg of hip peak-to-peak).
     rho_min: float = bounded(0.8 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
     rho_max: float = bounded(1.1 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
+    #: ``"icpg"`` (eqs. 11–13, the default) or ``"tracking"`` (privileged: reads ω_d; see the module).
+    kind: str = "icpg"
+    #: K_track ((s/rad)²) of the tracking reward: a 0.3 rad/s miss costs 0.09 per step.
+    k_tracking: float = bounded(1.0, 0.0, 100.0, "(s/rad)²")
 
     def __post_init__(self) -> None:
         check_bounds(self)
         require_less(self, "omega_min", "omega_max")
         require_less(self, "rho_min", "rho_max")
         require_choice(self, "jump_detector", ("absolute", "signed"))
+        require_choice(self, "kind", REWARD_KINDS)
+
+    @property
+    def privileged(self) -> bool:
+        """True when the reward reads hidden state (ω_d): for research, never a leaderboard's reward."""
+        return self.kind == "tracking"
 
 
 def reward_terms(
@@ -82,8 +100,10 @@ def reward_terms(
     rho: float,
     energy_jump: float,
     cfg: RewardConfig,
+    omega_desired: float | None = None,
 ) -> dict[str, float]:
-    """Each term of eq. (11) as a signed contribution (≤ 0); their sum is the reward.
+    """Each term of eq. (11) as a signed contribution (≤ 0); their sum is the reward. With
+    ``cfg.kind == "tracking"`` only the safety and tracking terms are non-zero.
 
     Args:
         energy, energy_avg: E(t) and its moving average (J).
@@ -91,15 +111,23 @@ def reward_terms(
         omega_ddot: ω̈(t) (rad/s²).
         rho: ρ(t) (deg).
         energy_jump: E(t) − E(t − τ_E) (J).
+        omega_desired: the hidden ω_d (rad/s); read only by the tracking reward.
     """
-    jump = abs(energy_jump) if cfg.jump_detector == "absolute" else energy_jump
     unsafe = not (cfg.omega_min <= omega <= cfg.omega_max and cfg.rho_min <= rho <= cfg.rho_max)
+    safety = -cfg.safety_penalty if unsafe else 0.0
+    if cfg.kind == "tracking":
+        if omega_desired is None:
+            raise ValueError("the tracking reward needs omega_desired")
+        return {**dict.fromkeys(TERM_NAMES, 0.0), "safety": safety,
+                "tracking": -cfg.k_tracking * (omega - omega_desired) ** 2}
+    jump = abs(energy_jump) if cfg.jump_detector == "absolute" else energy_jump
     return {
         "energy_deviation": -cfg.k_energy * (energy - energy_avg) ** 2,
         "frequency_deviation": -cfg.k_omega * (omega - omega_avg) ** 2,
         "frequency_acceleration": -cfg.k_omega_ddot * omega_ddot**2,
-        "safety": -cfg.safety_penalty if unsafe else 0.0,
+        "safety": safety,
         "interaction_jump": -cfg.jump_penalty if jump > cfg.jump_threshold_j else 0.0,
+        "tracking": 0.0,
     }
 
 

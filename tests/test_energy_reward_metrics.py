@@ -141,3 +141,22 @@ def test_constant_acceleration_filter_differentiates_a_sinusoid():
     assert x[2] == pytest.approx([-w * w * np.sin(w * T), -2 * w * w * np.sin(w * T)], abs=0.1 * w * w)
     with pytest.raises(ValueError):
         ConstantAccelerationFilter(1, 0.0, 1.0, 1.0)
+
+
+def test_the_privileged_tracking_reward_reads_the_desired_frequency():
+    from exo_hri_bench.envs.paper import PaperEnv
+    from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+
+    cfg = RewardConfig(kind="tracking", k_tracking=2.0)
+    assert cfg.privileged and not RewardConfig().privileged
+    terms = reward_terms(50.0, 0.0, 1.8, 1.5, 3.0, 36.6, 9.0, cfg, omega_desired=2.1)
+    assert terms["tracking"] == pytest.approx(-2.0 * 0.3**2)
+    assert all(terms[n] == 0.0 for n in TERM_NAMES if n != "tracking")  # only safety may join it
+    with pytest.raises(ValueError, match="omega_desired"):
+        reward_terms(0.0, 0.0, 1.8, 1.5, 0.0, 36.6, 0.0, cfg)
+    assert reward_terms(50.0, 0.0, 1.8, 1.5, 3.0, 36.6, 9.0, RewardConfig(), 2.1)["tracking"] == 0.0
+    env = PaperEnv("weak", reward=cfg)
+    env.reset(seed=0)
+    obs, r, _, _, info = env.step(np.array([0.2], np.float32))
+    assert r == pytest.approx(-2.0 * (info["omega"] - info["omega_desired"]) ** 2 + info["reward_safety"])
+    assert r == pytest.approx(total_reward({n: info[f"reward_{n}"] for n in TERM_NAMES}))

@@ -60,7 +60,8 @@ class IndegoEnv(gym.Env):
     | 15–18 | estimated τ_HRI per joint | N·m | extended |
 
     **Reward.** Eq. (11)–(13) (:mod:`exo_hri_bench.rewards`) on the controller's E, at every agent step;
-    every term is in ``info`` as ``reward_<term>`` and they sum to the reward. The physics tasks raise
+    every term is in ``info`` as ``reward_<term>`` and they sum to the reward (``RewardConfig(kind=
+    "tracking")``: the privileged tracking reward, for research only). The physics tasks raise
     ε_E to 1.5 J (task files): without any push the estimated energy of a relaxed user walking moves
     by 0.49 J in 50 ms at the median, 1.31 J at the 99th percentile and 1.34 J at most (measured,
     v0.2.0: 3 relaxed 30 s episodes each of the weak and strong user), far above the paper's 0.01 J;

@@ -50,7 +50,9 @@ class PaperEnv(gym.Env):
     | 3 | ω_avg, its 10 s moving average | rad/s |
 
     **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.rewards`, evaluated at each agent step; every
-    term is in ``info`` as ``reward_<term>`` and they sum to the reward.
+    term is in ``info`` as ``reward_<term>`` and they sum to the reward. ``reward=RewardConfig(kind=
+    "tracking")`` is the privileged tracking reward −K_track (ω − ω_d)² (it reads the hidden ω_d: for
+    research, never the benchmark's reward).
 
     **Starting state.** ω = Ω, ρ = A_ρ, E = 0, averages at those values; the user's first pulse time
     is drawn uniformly within one period.
@@ -213,12 +215,12 @@ class PaperEnv(gym.Env):
         s = self._cpg.state
         e_avg = self._e_avg.update(self._energy)
         w_avg = self._w_avg.update(s.omega)
+        omega_d = self.desired_frequency(self._k - 1)
         terms = reward_terms(
-            self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self._jump.jump, self.reward_config
+            self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self._jump.jump, self.reward_config, omega_d
         )
         reward = total_reward(terms)
         t = self._k * dt
-        omega_d = self.desired_frequency(self._k - 1)
         h = self._history
         for key, val in (("t", t), ("omega", s.omega), ("omega_d", omega_d), ("energy", self._energy),
                          ("e_eff", e_eff), ("rho", s.rho), ("pushing", pushing), ("omega_ddot", s.omega_ddot)):

@@ -143,7 +143,8 @@ class IndegoTask(base.Task):
         s = lp.cpg.state
         e = lp.energy_used
         e_avg, w_avg = self._e_avg.update(e), self._w_avg.update(s.omega)
-        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc)
+        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc,
+                                         lp.desired_frequency(max(lp.tick - 1, 0)))
 
     # -------------------------------------------------------------------------- observations
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
