@@ -21,14 +21,14 @@ def test_render_convention(env_id, tmp_path):
     env = gym.make(env_id, render_mode="rgb_array", **SMALL)
     meta = env.unwrapped.metadata
     assert "rgb_array" in meta["render_modes"] and meta["render_fps"] == 10
-    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: e == 0, disable_logger=True)
+    env = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: e == 0, disable_logger=True)
     env.reset(seed=0)
     for _ in range(6):
         env.step(env.action_space.sample())
     frame = env.unwrapped.render()
     assert frame.shape == (SMALL["height"], SMALL["width"], 3) and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
-    (video,) = tmp_path.glob("*.mp4")
+    (video,) = (tmp_path / "videos").glob("*.mp4")
     frames = iio.imread(video, plugin="pyav") if _has_pyav() else np.stack(list(iio.imiter(video)))
     assert len(frames) >= 6 and frames[0].ndim == 3  # the reset frame and one per step
 
