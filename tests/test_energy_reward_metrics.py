@@ -160,3 +160,14 @@ def test_the_privileged_tracking_reward_reads_the_desired_frequency():
     obs, r, _, _, info = env.step(np.array([0.2], np.float32))
     assert r == pytest.approx(-2.0 * (info["omega"] - info["omega_desired"]) ** 2 + info["reward_safety"])
     assert r == pytest.approx(total_reward({n: info[f"reward_{n}"] for n in TERM_NAMES}))
+
+
+def test_the_physics_tasks_pass_the_desired_frequency_only_to_the_tracking_reward():
+    from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.rewards import RewardConfig
+
+    env = IndegoEnv("weak_muscle", reward=RewardConfig(kind="tracking"))
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(np.array([0.1], np.float32))
+    assert r == pytest.approx(-(info["omega"] - info["omega_desired"]) ** 2 + info["reward_safety"])
+    assert info["reward_interaction_jump"] == 0.0 and info["reward_tracking"] < 0.0

@@ -10,8 +10,8 @@ from gymnasium import spaces
 
 from exo_hri_bench.closed_loop import LoopConfig
 from exo_hri_bench.rewards import RewardConfig
-from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS
-from exo_hri_bench.validation import ConfigError, checked_action
+from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS, checked_user_index
+from exo_hri_bench.validation import checked_action
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
 #: could leave them, and it ends the episode).
@@ -181,15 +181,8 @@ class IndegoEnv(gym.Env):
             self.task.seed(self.np_random)  # one generator: the env's
             self._seeded = True
         if options and "user_index" in options:
-            i = options["user_index"]
-            spec = self.task.spec
-            if self.task.split != "test" or spec.users is None:
-                raise ConfigError("options['user_index'] selects a held-out user: only for split='test' of a "
-                                  "cohort task")
-            if not (isinstance(i, int | np.integer) and 0 <= i < len(spec.heldout_users)):
-                raise ConfigError(f"options['user_index'] must be an int in [0, {len(spec.heldout_users)}) "
-                                  f"(got {i!r})")
-            self.task.user_index = int(i)
+            self.task.user_index = checked_user_index(self.task.spec, self.task.split, options["user_index"],
+                                                      "options['user_index']")
         ts = self._env.reset()
         self._unpickled_mid_episode = False
         info = self.task.info()

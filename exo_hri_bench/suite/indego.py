@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import collections
 import math
+from typing import Any
 
 import dm_env
 import numpy as np
@@ -75,11 +76,8 @@ class IndegoTask(base.Task):
         require_instance(spec, TaskSpec, "IndegoTask.spec", optional=False)
         require_instance(loop, LoopConfig, "IndegoTask.loop")
         require_instance(reward, RewardConfig, "IndegoTask.reward")
-        if user_index is not None and (split != "test" or spec.users is None):
-            raise ConfigError("user_index selects a held-out user: only for split='test' of a cohort task")
-        if user_index is not None and not (isinstance(user_index, int | np.integer) and not isinstance(user_index, bool)
-                                           and 0 <= user_index < len(spec.heldout_users)):
-            raise ConfigError(f"user_index must be an int in [0, {len(spec.heldout_users)}) (got {user_index!r})")
+        if user_index is not None:
+            user_index = checked_user_index(spec, split, user_index, "user_index")
         super().__init__(random=None)
         self.spec, self.split, self.action_mode, self.observation_mode = spec, split, action_mode, observation_mode
         self.loop_config = loop or LoopConfig()
@@ -143,8 +141,9 @@ class IndegoTask(base.Task):
         s = lp.cpg.state
         e = lp.energy_used
         e_avg, w_avg = self._e_avg.update(e), self._w_avg.update(s.omega)
-        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc,
-                                         lp.desired_frequency(max(lp.tick - 1, 0)))
+        # only the privileged tracking reward reads ω_d: the default one needs no lookup per step
+        omega_d = lp.desired_frequency(max(lp.tick - 1, 0)) if rc.privileged else None
+        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc, omega_d)
 
     # -------------------------------------------------------------------------- observations
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
@@ -231,6 +230,17 @@ class IndegoEnvironment(control.Environment):
         discount = 1.0 if self._step_count >= self._step_limit else self._task.get_termination(self._physics)
         self._reset_next_step = discount is not None or self._task.loop.done
         return reward, self._reset_next_step
+
+
+def checked_user_index(spec: TaskSpec, split: str, index: Any, what: str) -> int:
+    """``index`` as the int of a held-out user of a cohort task's test split; a ConfigError naming
+    ``what`` otherwise."""
+    if split != "test" or spec.users is None:
+        raise ConfigError(f"{what} selects a held-out user: only for split='test' of a cohort task")
+    if not (isinstance(index, int | np.integer) and not isinstance(index, bool)
+            and 0 <= index < len(spec.heldout_users)):
+        raise ConfigError(f"{what} must be an int in [0, {len(spec.heldout_users)}) (got {index!r})")
+    return int(index)
 
 
 def make(task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
