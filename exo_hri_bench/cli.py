@@ -341,16 +341,27 @@ def _diagnostic_options(f):
 
 @bench.command("intent")
 @_diagnostic_options
+@click.option("--window", "window_kind", type=click.Choice(["cycle", "pulse"]), default="cycle", show_default=True,
+              help="One gait cycle ending at each agent step, or the user's pulses themselves.")
 @click.option("--window-steps", type=click.IntRange(1, 600), default=None,
-              help="Windows of this many agent steps from each pulse onset (default: the pulses themselves).")
-def bench_intent_cmd(task, episodes, seed, as_json, window_steps) -> None:
-    """Whether the agent's observed E tells the user's pushes and resistance from relaxing (ROC AUC)."""
+              help="Instead: windows of this many agent steps from each pulse onset.")
+def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -> None:
+    """Whether the agent's observed E tells the user's pushes and resistance from relaxing (ROC AUC),
+    and (cycle windows) how the reward's interaction detector separates them at the task's ε_E."""
     from exo_hri_bench.diagnostics import intent_observability
 
-    res = intent_observability(task, episodes=episodes, seed=seed, window_steps=window_steps)
+    window = window_steps if window_steps is not None else window_kind
+    res = intent_observability(task, episodes=episodes, seed=seed, window=window)
     if _printed_json(res, as_json):
         return
     for split, r in res["splits"].items():
+        if "detector" in r:
+            det = r["detector"]
+            click.echo(f"{task} {split} detector (ε_E {det['threshold_j']:g} J): AUC push vs relax "
+                       f"{_opt(det['auc_push_vs_relax'])}, fires on {_opt(det['detection_rate']['push'], 2)} of push, "
+                       f"{_opt(det['detection_rate']['resist'], 2)} of resist, {_opt(det['false_alarm_rate'], 2)} "
+                       f"of relax windows; best ε_E here {_opt(det['youden_threshold_j'], 1)} J "
+                       f"(Youden J {_opt(det['youden_j'], 2)})")
         w = r["windows"]
         click.echo(f"{task} {split}: AUC push vs relax {_opt(r['auc_push_vs_relax'])}, resist vs relax "
                    f"{_opt(r['auc_resist_vs_relax'])}, push vs resist {_opt(r['auc_push_vs_resist'])} "

@@ -129,7 +129,7 @@ class ClosedLoop:
             # and the period's end (energies, scoring record) from its buffers, in C too
             self._score = CompiledScore(self.plant, self.dt, physics.indices.muscle_act, physics.indices.human_dof)
         self.reward_config = reward
-        self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt)
+        self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt, reward.jump_delay_cycles)
         idx = physics.indices
         self._human_dof, self._muscle_act = _as_slice(idx.human_dof), idx.muscle_act
         self._leg_length = profile.body.hip_height_m
@@ -317,7 +317,8 @@ class ClosedLoop:
 
     @property
     def jump(self) -> float:
-        return self._jump.jump
+        """E(t) − E(t − τ_E) (J) of the reward's detector, τ_E phase-locked to the gait when configured."""
+        return self._jump.jump_at(self.cpg.state.omega)
 
     # --------------------------------------------------------------------------- the record
     def record(self) -> dict[str, np.ndarray]:

@@ -1,9 +1,11 @@
 """Two diagnostics of a task's design, for whoever calibrates its reward and its user.
 
 * :func:`intent_observability` — does what the agent observes carry the user's intent? Episodes of
-  fixed policies are cut into the user's pulse windows (maximal runs of agent steps in which the user
-  assists, +1, or resists, −1) and relax windows of the same length; each window's feature is the
-  change of the *observed* interaction energy E over it. The ROC AUC of that feature for push vs
+  fixed policies are cut into windows of one gait cycle ending at each agent step (the default,
+  :func:`cycle_windows`: labelled push, resist or relax by what the user did within it), or into the
+  user's pulses themselves, or into windows of a fixed length from each pulse's onset; each window's
+  feature is the change of the *observed* interaction energy E over it (from the agent's own
+  observation stream: E and ω). The ROC AUC of that feature for push vs
   relax (and of its negative for resist vs relax) says how well the agent could tell them apart from
   its own observation: 0.5 is chance, 1 is perfect (push vs resist too, for users who never
   relax). The same AUC of the *true* interaction energy
@@ -72,16 +74,19 @@ def _desired_policy(env):
 
 def _episode(env, policy, seed: int) -> dict[str, Any]:
     obs, info = env.reset(seed=seed)
-    energy, pushing, total, done = [float(obs[0])], [0.0], 0.0, False
+    energy, omega, pushing, jump, total, done = [float(obs[0])], [float(obs[2])], [0.0], [0.0], 0.0, False
     true = [float(info.get("energy_true", obs[0]))]
     while not done:
         obs, reward, terminated, truncated, info = env.step(policy(obs, info))
         energy.append(float(obs[0]))
+        omega.append(float(obs[2]))
         true.append(float(info.get("energy_true", obs[0])))
         pushing.append(float(info["user_pushing"]))
+        jump.append(float(info["energy_jump"]))
         total += reward
         done = terminated or truncated
-    return {"energy": np.array(energy), "energy_true": np.array(true), "pushing": np.array(pushing), "return": total,
+    return {"energy": np.array(energy), "energy_true": np.array(true), "omega": np.array(omega),
+            "pushing": np.array(pushing), "jump": np.array(jump), "return": total,
             "score": score_of(info["episode_metrics"])}
 
 
@@ -125,6 +130,48 @@ def onset_windows(energy: np.ndarray, pushing: np.ndarray, steps: int) -> tuple[
     return np.array(labels), np.array(deltas)
 
 
+def cycle_windows(energy: np.ndarray, omega: np.ndarray, pushing: np.ndarray, dt: float = 0.1
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Windows of one gait cycle ending at each agent step k (once a cycle has passed): the label is
+    +1 if the user pushed and never resisted within it, −1 the reverse, 0 if the user did nothing
+    from half a second before it to its end (mixed windows are left out); the feature is
+    E(k) − E(k − 2π/ω(k)), interpolated between the agent's samples ``dt`` apart. Returns
+    (labels, features, the steps k): ``energy[k]``/``omega[k]`` observed after step k, ``pushing[k]``
+    the user's action in step k. Over one cycle the energy a relaxed user's limbs trade with the exo
+    within the cycle cancels (energy.StepDetector)."""
+    steps = np.arange(len(energy), dtype=float)
+    labels, feats, at = [], [], []
+    for k in range(1, len(energy)):
+        lag = 2 * np.pi / max(float(omega[k]), 1e-6) / dt
+        n = int(np.ceil(lag))
+        if n > k - 1:
+            continue
+        window = pushing[k - n + 1: k + 1]
+        pushed, resisted = bool(np.any(window > 0)), bool(np.any(window < 0))
+        if pushed != resisted:
+            label = 1.0 if pushed else -1.0
+        elif not pushed and not np.any(pushing[max(1, k - n - 4): k + 1]):
+            label = 0.0
+        else:
+            continue
+        labels.append(label)
+        feats.append(float(energy[k] - np.interp(k - lag, steps, energy)))
+        at.append(k)
+    return np.array(labels), np.array(feats), np.array(at, dtype=int)
+
+
+def youden_threshold(active: np.ndarray, relax: np.ndarray) -> tuple[float | None, float | None]:
+    """The threshold ε on |x| that best separates ``active`` from ``relax`` windows (Youden's J =
+    detection rate − false-alarm rate, maximal; candidates at 0.1 resolution) and that J."""
+    a, r = np.abs(np.asarray(active, float)), np.abs(np.asarray(relax, float))
+    if not len(a) or not len(r):
+        return None, None
+    candidates = np.unique(np.round(np.concatenate([a, r]), 1))
+    j = [float(np.mean(a > t) - np.mean(r > t)) for t in candidates]
+    best = int(np.argmax(j))
+    return float(candidates[best]), j[best]
+
+
 def roc_auc(positive: np.ndarray, negative: np.ndarray) -> float | None:
     """P(a positive's value > a negative's), ties counted half (the Mann–Whitney statistic)."""
     if len(positive) == 0 or len(negative) == 0:
@@ -137,36 +184,48 @@ def _seeds(seed: int, n: int) -> list[int]:
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
 
 
-def intent_observability(task: str, episodes: int = 2, seed: int = 0, window_steps: int | None = None
+def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: str | int = "cycle"
                          ) -> dict[str, Any]:
     """Per split: window counts and the ROC AUC of ΔE (observed, and true) for push vs relax and resist
-    vs relax, over ``episodes`` episodes of each intent-sweep policy. Windows are the pulses themselves
-    (:func:`pulse_windows`), or ``window_steps`` agent steps from each onset (:func:`onset_windows`)."""
-    def cut(energy, pushing):
-        return pulse_windows(energy, pushing) if window_steps is None else onset_windows(energy, pushing,
-                                                                                          window_steps)
+    vs relax, over ``episodes`` episodes of each intent-sweep policy. ``window`` is ``"cycle"`` (one
+    gait cycle ending at each agent step, :func:`cycle_windows`), ``"pulse"`` (the pulses themselves,
+    :func:`pulse_windows`) or a number of agent steps from each onset (:func:`onset_windows`). With
+    cycle windows the reward's own detector is measured too: the AUC of its E(t) − E(t − τ_E) at the
+    same steps, its detection and false-alarm rates at the task's ε_E, and the ε_E that would best
+    separate interaction from relaxing on this split (Youden's J)."""
+    if window not in ("cycle", "pulse") and not (isinstance(window, int) and window >= 1):
+        raise ValueError(f"window must be 'cycle', 'pulse' or a positive number of steps (got {window!r})")
 
-    out: dict[str, Any] = {"task": task, "episodes_per_policy": episodes, "seed": seed,
-                           "window_steps": window_steps,
+    def cut(energy, ep):
+        if window == "cycle":
+            return cycle_windows(energy, ep["omega"], ep["pushing"])[:2]
+        if window == "pulse":
+            return pulse_windows(energy, ep["pushing"])
+        return onset_windows(energy, ep["pushing"], window)
+
+    out: dict[str, Any] = {"task": task, "episodes_per_policy": episodes, "seed": seed, "window": window,
                            "policies": ["acpg", *[f"constant@{w:g}rad/s" for w in INTENT_FREQUENCIES_RAD_S],
                                         "at_desired_frequency"],
                            "splits": {}}
     for split in ("train", "test"):
         env = make_env(task, split)
+        threshold = env.unwrapped.reward_config.jump_threshold_j
         policies = [_gain_policy(env, 1.0), *[_constant_policy(env, w) for w in INTENT_FREQUENCIES_RAD_S],
                     _desired_policy(env)]
-        labels, deltas, true_deltas = [], [], []
+        labels, deltas, true_deltas, jumps = [], [], [], []
         for i, policy in enumerate(policies):
             for s in _seeds(seed + 1000 * i, episodes):
                 ep = _episode(env, policy, s)
-                lab, d = cut(ep["energy"], ep["pushing"])
+                lab, d = cut(ep["energy"], ep)
                 labels.append(lab)
                 deltas.append(d)
-                true_deltas.append(cut(ep["energy_true"], ep["pushing"])[1])
+                true_deltas.append(cut(ep["energy_true"], ep)[1])
+                if window == "cycle":
+                    jumps.append(ep["jump"][cycle_windows(ep["energy"], ep["omega"], ep["pushing"])[2]])
         env.close()
         lab, d, dt = np.concatenate(labels), np.concatenate(deltas), np.concatenate(true_deltas)
         push, resist, relax = d[lab > 0], d[lab < 0], d[lab == 0]
-        out["splits"][split] = {
+        r = {
             "windows": {"push": int(len(push)), "resist": int(len(resist)), "relax": int(len(relax))},
             "auc_push_vs_relax": roc_auc(push, relax), "auc_resist_vs_relax": roc_auc(-resist, -relax),
             "auc_push_vs_resist": roc_auc(push, resist),
@@ -175,6 +234,19 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window_ste
             "median_delta_e_j": {"push": _median(push), "resist": _median(resist), "relax": _median(relax)},
             "relax_delta_e_iqr_j": _iqr(relax),
         }
+        if window == "cycle":
+            j = np.concatenate(jumps)
+            eps, youden = youden_threshold(j[lab != 0], j[lab == 0])
+            r["detector"] = {
+                "threshold_j": threshold,
+                "auc_push_vs_relax": roc_auc(j[lab > 0], j[lab == 0]),
+                "auc_resist_vs_relax": roc_auc(-j[lab < 0], -j[lab == 0]),
+                "detection_rate": {"push": _rate(j[lab > 0], threshold), "resist": _rate(j[lab < 0], threshold)},
+                "false_alarm_rate": _rate(j[lab == 0], threshold),
+                "relax_abs_jump_q95_j": _quantile(np.abs(j[lab == 0]), 95),
+                "youden_threshold_j": eps, "youden_j": youden,
+            }
+        out["splits"][split] = r
     return out
 
 
@@ -204,6 +276,15 @@ def reward_alignment(task: str, episodes: int = 2, seed: int = 0) -> dict[str, A
 
 def _median(x: np.ndarray) -> float | None:
     return float(np.median(x)) if len(x) else None
+
+
+def _rate(x: np.ndarray, threshold: float) -> float | None:
+    """The fraction of ``x`` whose magnitude exceeds ``threshold`` (the absolute detector's firing)."""
+    return float(np.mean(np.abs(x) > threshold)) if len(x) else None
+
+
+def _quantile(x: np.ndarray, q: float) -> float | None:
+    return float(np.percentile(x, q)) if len(x) else None
 
 
 def _iqr(x: np.ndarray) -> float | None:

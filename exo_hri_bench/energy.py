@@ -129,35 +129,72 @@ class DelayLine:
     def delayed(self) -> float:
         return self._buf[0]
 
+    def at_lag(self, lag: float) -> float:
+        """The value ``lag`` samples before the newest (fractional: interpolated linearly; capped at
+        the line's delay)."""
+        lag = min(max(float(lag), 0.0), float(self.delay))
+        whole = int(lag)
+        frac = lag - whole
+        newer = self._buf[-1 - whole]
+        return newer if frac == 0.0 else newer + frac * (self._buf[-2 - whole] - newer)
+
     @property
     def newest(self) -> float:
         return self._buf[-1]
 
 
 class StepDetector:
-    """Paper eq. (13): a step is ``E(t) − E(t − τ_E) > ε_E``, sampled at ``dt``."""
+    """Paper eq. (13): a step is ``E(t) − E(t − τ_E) > ε_E``, sampled at ``dt``.
 
-    def __init__(self, delay_s: float, threshold_j: float, dt: float) -> None:
-        if not delay_s >= 0 or not dt > 0:
-            raise ValueError(f"StepDetector needs delay_s >= 0 and dt > 0 (got {delay_s}, {dt})")
+    With ``cycles > 0`` the delay is phase-locked to the gait: τ_E = ``cycles`` · 2π/ω(t), ω the
+    controller's current frequency (:meth:`jump_at`). Why: a relaxed user's limbs, moved by the exo,
+    trade energy with it through the cuffs within every gait cycle (several J over a fraction of a
+    cycle on the physics tasks), which buries a push at any fixed window shorter than a cycle; over
+    exactly one cycle that periodic exchange cancels and what remains is the user's own work
+    (docs/calibration.md). E(t − τ_E) is interpolated linearly between samples; before the history
+    covers τ_E the oldest sample stands in, as for the fixed delay.
+    """
+
+    #: The lowest ω the phase-locked delay follows (rad/s); slower gaits use its period. It sizes the
+    #: history: ``cycles`` · 2π/0.5 s.
+    OMEGA_FLOOR = 0.5
+
+    def __init__(self, delay_s: float, threshold_j: float, dt: float, cycles: float = 0.0) -> None:
+        if not delay_s >= 0 or not dt > 0 or not cycles >= 0:
+            raise ValueError(f"StepDetector needs delay_s >= 0, dt > 0, cycles >= 0 (got {delay_s}, {dt}, {cycles})")
         self.threshold_j = float(threshold_j)
-        self._line = DelayLine(round(delay_s / dt))
+        self.dt, self.cycles = float(dt), float(cycles)
+        size = math.ceil(cycles * 2 * math.pi / self.OMEGA_FLOOR / dt) if cycles > 0 else round(delay_s / dt)
+        self._line = DelayLine(size)
 
     def reset(self, energy: float = 0.0) -> None:
         self._line.reset(energy)
 
     def update(self, energy: float) -> float:
-        """Push E(t); returns the jump E(t) − E(t − τ_E) (J)."""
+        """Push E(t); returns the fixed-delay jump E(t) − E(t − τ_E) (J)."""
         return float(energy) - self._line.push(energy)
 
-    def update_block(self, energies) -> float:
-        """Push E at several samples, oldest first; returns the jump after the last (J)."""
+    def update_block(self, energies) -> None:
+        """Push E at several samples, oldest first (read the jump with :attr:`jump` or :meth:`jump_at`)."""
         self._line.extend(energies)
-        return self.jump
 
     @property
     def jump(self) -> float:
+        """E(t) − E(t − τ_E) with the fixed delay (J); the phase-locked one needs ω: :meth:`jump_at`."""
+        if self.cycles > 0:
+            raise ValueError("a phase-locked StepDetector's jump depends on ω: call jump_at(omega)")
         return self._line.newest - self._line.delayed
+
+    def jump_at(self, omega: float) -> float:
+        """The jump for a gait at ``omega`` (rad/s): over ``cycles`` of its period when phase-locked,
+        the fixed delay's otherwise (J)."""
+        if self.cycles <= 0:
+            return self._line.newest - self._line.delayed
+        lag = self.cycles * 2 * math.pi / max(float(omega), self.OMEGA_FLOOR) / self.dt  # samples
+        return self._line.newest - self._line.at_lag(lag)
+
+    def detected_at(self, omega: float) -> bool:
+        return self.jump_at(omega) > self.threshold_j
 
     @property
     def detected(self) -> bool:

@@ -4,6 +4,7 @@
     R_P = P_P  if ω ∉ [ω_min, ω_max] or ρ ∉ [ρ_min, ρ_max], else 0
     R_E = P_E  if E(t) − E(t − τ_E) > ε_E, else 0          (``jump_detector="signed"``, eq. 13 as printed)
     R_E = P_E  if |E(t) − E(t − τ_E)| > ε_E, else 0        (``jump_detector="absolute"``, the default)
+    τ_E = 0.05 s (paper Sec. IV), or one gait cycle 2π/ω(t) (``jump_delay_cycles=1``, the physics tasks)
 
 Why the default departs from eq. (13) as printed: the paper's text says R_E "penalizes based on the
 number of interactions that a user has applied", and a user who *resists* interacts as much as one
@@ -65,6 +66,10 @@ class RewardConfig:
     #: τ_E, delay of the step detector (s); paper Sec. IV. The bound (a few gait cycles) sizes the
     #: detector's delay line.
     jump_delay_s: float = bounded(0.05, 0.0, 10.0, "s")
+    #: τ_E in gait cycles (phase-locked: τ_E = cycles · 2π/ω(t)); 0 uses ``jump_delay_s``. The physics
+    #: tasks use one cycle, over which the energy a relaxed user's limbs trade with the exo cancels
+    #: (energy.StepDetector, docs/calibration.md).
+    jump_delay_cycles: float = bounded(0.0, 0.0, 3.0, "cycles")
     #: ``"absolute"`` counts pushes and resistance; ``"signed"`` is eq. (13) as printed (pushes only).
     jump_detector: str = "absolute"
     #: Safe gait-frequency range [ω_min, ω_max] (rad/s).

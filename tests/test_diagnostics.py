@@ -26,7 +26,7 @@ def test_roc_auc_on_known_samples():
 
 
 def test_the_reduced_envs_intent_is_observable():
-    res = dg.intent_observability("paper_strong", episodes=1, seed=0)
+    res = dg.intent_observability("paper_strong", episodes=1, seed=0, window="pulse")
     for split in ("train", "test"):
         r = res["splits"][split]
         assert r["windows"]["push"] > 0 and r["windows"]["resist"] > 0 and r["windows"]["relax"] > 0
@@ -50,3 +50,35 @@ def test_onset_windows_start_at_each_pulse_and_relax_only_where_quiet():
     assert labels.tolist().count(1.0) == 1 and labels.tolist().count(-1.0) == 1
     assert deltas[labels == 1.0] == pytest.approx([2.0]) and deltas[labels == -1.0] == pytest.approx([-1.0])
     assert np.all(deltas[labels == 0.0] == 0.0) and (labels == 0.0).sum() >= 3
+
+
+def test_cycle_windows_label_by_the_last_gait_cycle_and_cancel_a_periodic_exchange():
+    # ω = 2π/1 s, so one cycle is 10 agent steps of 0.1 s; a relaxed user's E oscillates with the gait
+    # and a push adds 1 J per step from step 40 on
+    n = 80
+    k = np.arange(n)
+    omega = np.full(n, 2 * np.pi)
+    pushing = np.where(k >= 40, 1.0, 0.0)
+    energy = 3.0 * np.sin(2 * np.pi * k / 10) + np.where(k >= 40, k - 39.0, 0.0)
+    labels, feats, at = dg.cycle_windows(energy, omega, pushing)
+    relax, push = feats[labels == 0], feats[labels == 1]
+    assert np.allclose(relax, 0.0, atol=1e-9)  # the oscillation cancels over exactly one cycle
+    assert np.allclose(push[at[labels == 1] >= 50], 10.0)  # ten steps of pushing, 1 J each
+    assert not np.any(labels == -1) and at.min() >= 11
+    # a fixed window shorter than the cycle does not cancel it
+    assert np.ptp(energy[15:40] - energy[12:37]) > 1.0
+
+
+def test_youden_threshold_separates_interaction_from_relaxing():
+    eps, j = dg.youden_threshold(np.array([3.0, -4.0, 5.0]), np.array([0.5, -1.0, 2.0]))
+    assert 2.0 <= eps < 3.0 and j == 1.0
+    assert dg.youden_threshold(np.array([]), np.array([1.0])) == (None, None)
+
+
+def test_the_shipped_detector_sees_the_weak_users_pushes():
+    """weak_muscle's calibration (one-cycle detector, its ε_E): the target AUC ≥ 0.9 holds on the
+    training split."""
+    res = dg.intent_observability("weak_muscle", episodes=1, seed=0)
+    r = res["splits"]["train"]
+    assert r["auc_push_vs_relax"] >= 0.9 and r["detector"]["auc_push_vs_relax"] >= 0.9
+    assert r["detector"]["detection_rate"]["push"] > 0.8 and r["detector"]["false_alarm_rate"] < 0.1

@@ -55,6 +55,32 @@ def test_step_detector_flags_rises_faster_than_threshold_only():
     assert not det.detected
 
 
+def test_delay_line_interpolates_fractional_lags():
+    dl = DelayLine(4)
+    dl.extend([0.0, 1.0, 2.0, 4.0, 8.0])
+    assert dl.at_lag(0) == 8.0 and dl.at_lag(1) == 4.0 and dl.at_lag(1.5) == 3.0 and dl.at_lag(4) == 0.0
+    assert dl.at_lag(9) == 0.0  # capped at the line's delay
+
+
+def test_phase_locked_detector_spans_one_gait_cycle():
+    """τ_E = 2π/ω: a periodic exchange at the gait's frequency cancels; a slower gait looks further back."""
+    dt, omega = 0.005, 2.0  # a cycle of π s, 628.3 samples
+    det = StepDetector(delay_s=0.05, threshold_j=0.5, dt=dt, cycles=1.0)
+    t = np.arange(4000) * dt
+    det.update_block(3.0 * np.sin(omega * t))
+    assert abs(det.jump_at(omega)) < 1e-3 and not det.detected_at(omega)
+    fixed = StepDetector(delay_s=0.5, threshold_j=0.5, dt=dt)
+    fixed.update_block(3.0 * np.sin(omega * t))
+    assert abs(fixed.jump) > 0.5  # a fixed window shorter than the cycle sees the exchange
+    ramp = StepDetector(delay_s=0.05, threshold_j=0.5, dt=dt, cycles=1.0)
+    ramp.update_block(t)  # E = t: the jump is the lag itself
+    assert ramp.jump_at(2.0) == pytest.approx(np.pi, abs=1e-9)
+    assert ramp.jump_at(1.0) == pytest.approx(2 * np.pi, abs=1e-9)
+    assert ramp.jump_at(0.01) == pytest.approx(2 * np.pi / StepDetector.OMEGA_FLOOR, abs=1e-6)
+    with pytest.raises(ValueError, match="jump_at"):
+        _ = ramp.jump
+
+
 def test_reward_terms_sum_to_reward_and_each_term_acts():
     cfg = RewardConfig()
     base = dict(energy=10.0, energy_avg=10.0, omega=1.8, omega_avg=1.8, omega_ddot=0.0, rho=36.6, energy_jump=0.0)

@@ -109,7 +109,7 @@ def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(tas
 
 
 def test_pickling_keeps_arguments_and_generator():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v0", observation_mode="extended").unwrapped
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v1", observation_mode="extended").unwrapped
     o1, r1 = _rollout(env, seed=9, n=5)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.observation_space == env.observation_space
@@ -137,7 +137,7 @@ def test_vector_envs(task):
 
 
 def test_rendering_gives_frames():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v0", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v1", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
     frame = env.render()
@@ -155,19 +155,19 @@ def test_invalid_task_arguments_name_the_argument(kwargs, field):
     from exo_hri_bench.validation import ConfigError
 
     with pytest.raises(ConfigError, match=field):
-        gym.make("ExoHRI/Indego-WeakMuscle-v0", **kwargs)
+        gym.make("ExoHRI/Indego-WeakMuscle-v1", **kwargs)
 
 
 def test_held_out_users_by_index_and_bad_indices():
     from exo_hri_bench.validation import ConfigError
 
-    env = gym.make("ExoHRI/Indego-Cohort-v0", split="test").unwrapped
+    env = gym.make("ExoHRI/Indego-Cohort-v1", split="test").unwrapped
     _, info = env.reset(seed=0, options={"user_index": 5})
     assert info["user"] == env.task.spec.heldout_users[5].to_dict()
     with pytest.raises(ConfigError, match="user_index"):
         env.reset(seed=0, options={"user_index": 8})
     with pytest.raises(ConfigError, match="split='test'"):
-        gym.make("ExoHRI/Indego-Cohort-v0").unwrapped.reset(seed=0, options={"user_index": 0})
+        gym.make("ExoHRI/Indego-Cohort-v1").unwrapped.reset(seed=0, options={"user_index": 0})
 
 
 def test_dm_control_env_refuses_bad_actions_before_anything_changes():

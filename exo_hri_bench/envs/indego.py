@@ -160,6 +160,11 @@ class IndegoEnv(gym.Env):
         return self.task.action_for_energy(e_eff_j).astype(np.float32)
 
     @property
+    def reward_config(self):
+        """The task's reward constants (:class:`~exo_hri_bench.rewards.RewardConfig`)."""
+        return self.task.reward_config
+
+    @property
     def icpg_params(self):
         """The iCPG's :class:`~exo_hri_bench.cpg.ICPGParams` (as ``PaperEnv.icpg_params``)."""
         return self.task.loop_config.icpg

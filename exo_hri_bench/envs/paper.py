@@ -134,7 +134,8 @@ class PaperEnv(gym.Env):
 
         self._cpg = ICPG(self.icpg_params)
         self._perceived = DelayLine(round(user.reaction_delay_s / dt))
-        self._jump = StepDetector(self.reward_config.jump_delay_s, self.reward_config.jump_threshold_j, dt)
+        rc = self.reward_config
+        self._jump = StepDetector(rc.jump_delay_s, rc.jump_threshold_j, dt, rc.jump_delay_cycles)
         window = round(AVERAGE_WINDOW_S / AGENT_DT_S)
         self._e_avg = MovingAverage(window)
         self._w_avg = MovingAverage(window)
@@ -216,9 +217,8 @@ class PaperEnv(gym.Env):
         e_avg = self._e_avg.update(self._energy)
         w_avg = self._w_avg.update(s.omega)
         omega_d = self.desired_frequency(self._k - 1)
-        terms = reward_terms(
-            self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self._jump.jump, self.reward_config, omega_d
-        )
+        jump = self._jump.jump_at(s.omega)
+        terms = reward_terms(self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, jump, self.reward_config, omega_d)
         reward = total_reward(terms)
         t = self._k * dt
         h = self._history
@@ -234,7 +234,7 @@ class PaperEnv(gym.Env):
             "energy": self._energy,
             "e_eff": e_eff,
             "user_pushing": pushing,
-            "energy_jump": self._jump.jump,
+            "energy_jump": jump,
             **{f"reward_{name}": terms[name] for name in TERM_NAMES},
         }
         if truncated:

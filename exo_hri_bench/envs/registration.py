@@ -8,11 +8,11 @@ import gymnasium as gym
 ENV_IDS: dict[str, tuple[str, dict]] = {
     "ExoHRI/PaperWeak-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak"}),
     "ExoHRI/PaperStrong-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "strong"}),
-    "ExoHRI/Indego-WeakMuscle-v0": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "weak_muscle"}),
-    "ExoHRI/Indego-StrongMuscle-v0": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "strong_muscle"}),
-    "ExoHRI/Indego-ChangingIntent-v0": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "changing_intent"}),
-    "ExoHRI/Indego-Fatigue-v0": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "fatigue"}),
-    "ExoHRI/Indego-Cohort-v0": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "cohort"}),
+    "ExoHRI/Indego-WeakMuscle-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "weak_muscle"}),
+    "ExoHRI/Indego-StrongMuscle-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "strong_muscle"}),
+    "ExoHRI/Indego-ChangingIntent-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "changing_intent"}),
+    "ExoHRI/Indego-Fatigue-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "fatigue"}),
+    "ExoHRI/Indego-Cohort-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "cohort"}),
 }
 #: The physics ids (dm_control task name -> Gymnasium id).
 INDEGO_IDS: dict[str, str] = {kw["task"]: env_id for env_id, (ep, kw) in ENV_IDS.items() if "indego" in ep}
