@@ -218,7 +218,8 @@ class PaperEnv(gym.Env):
         w_avg = self._w_avg.update(s.omega)
         omega_d = self.desired_frequency(self._k - 1)
         jump = self._jump.jump_at(s.omega)
-        terms = reward_terms(self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, jump, self.reward_config, omega_d)
+        terms = reward_terms(self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, jump, self.reward_config,
+                             omega_d)
         reward = total_reward(terms)
         t = self._k * dt
         h = self._history
