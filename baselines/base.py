@@ -121,7 +121,7 @@ class BaseAgent:
 
 
 #: What a tuned baseline maximizes on the training split: the env's reward (what learners optimize),
-#: or the leaderboard's score (:func:`exo_hri_bench.metrics.episode_score`, from the episode's metrics).
+#: or the leaderboard's score (:func:`exo_hri_bench.icpg.metrics.episode_score`, from the episode's metrics).
 OBJECTIVES = ("return", "score")
 
 
@@ -130,7 +130,7 @@ def episode_value(total_reward: float, info: dict, objective: str) -> float:
     if objective == "return":
         return float(total_reward)
     if objective == "score":
-        from exo_hri_bench.metrics import score_of
+        from exo_hri_bench.icpg.metrics import score_of
 
         return score_of(info["episode_metrics"])
     raise ValueError(f"objective must be one of {OBJECTIVES} (got {objective!r})")

@@ -147,7 +147,7 @@ def model() -> None:
 @_json_flag
 def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None:
     """Model dimensions, masses and the simulator-measured peak isometric joint torques."""
-    from exo_hri_bench.model.info import model_info
+    from exo_hri_bench.perf.model_info import model_info
     from exo_hri_bench.validation import ConfigError
 
     try:
@@ -167,7 +167,7 @@ def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None
 @click.option("--camera", type=click.Choice(["side", "front"]), default="side", show_default=True)
 def model_render_cmd(height_m, mass_kg, sex, strength, mode, afo, out, duration, camera) -> None:
     """Render an MP4 of the model under the nominal gait trajectory (headless: MUJOCO_GL=egl)."""
-    from exo_hri_bench.model.render import render_nominal_gait
+    from exo_hri_bench.perf.nominal_gait import render_nominal_gait
 
     path = render_nominal_gait(out, duration_s=duration, camera=camera,
                                cfg=_scene(height_m, mass_kg, sex, strength, mode, afo))
@@ -186,8 +186,8 @@ def bench() -> None:
 @_json_flag
 def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
     """Raw mj_step cost of the default model (median over repeats, one core)."""
-    from exo_hri_bench.model.info import bench_physics
     from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.perf.model_info import bench_physics
 
     res = bench_physics(SceneConfig(mode=mode), steps=steps, repeats=repeats)
     if as_json:
@@ -208,7 +208,7 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
 @_json_flag
 def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
     """Accuracy of each MuJoCo integrator at the benchmark step against a finer-step reference."""
-    from exo_hri_bench.model.accuracy import integrator_accuracy
+    from exo_hri_bench.perf.integrator import integrator_accuracy
 
     res = integrator_accuracy(duration_s=duration, refine=refine, seed=seed)
     if _printed_json(res, as_json):
@@ -229,7 +229,7 @@ def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
 @_json_flag
 def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
     """Interaction-torque estimation against ground truth on nominal gait trials (weak and strong users)."""
-    from exo_hri_bench.estimation_bench import bench_estimator
+    from exo_hri_bench.perf.estimation import bench_estimator
 
     res = bench_estimator(duration_s=duration, seed=seed, learned=learned)
     if _printed_json(res, as_json):
@@ -246,7 +246,7 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
 
 
 def _task_names() -> list[str]:
-    from exo_hri_bench.taskspec import TASK_FILES
+    from exo_hri_bench.specs.taskspec import TASK_FILES
 
     return sorted(TASK_FILES)
 
@@ -266,7 +266,7 @@ def _task_option(default: str):
 @_json_flag
 def bench_env_cmd(task, episodes, steps, plant, breakdown, seed, as_json) -> None:
     """Cost of a physics task, everything included, against raw mj_step of the same model (one core)."""
-    from exo_hri_bench.env_bench import bench_env, period_breakdown
+    from exo_hri_bench.perf.env import bench_env, period_breakdown
 
     if breakdown:
         res = period_breakdown(task, seed=seed, plant=plant)
@@ -292,7 +292,7 @@ def bench_env_cmd(task, episodes, steps, plant, breakdown, seed, as_json) -> Non
 @_json_flag
 def bench_push_cmd(task, duration, seed, as_json) -> None:
     """Energy one push of a task's user delivers to the exo, at a gait held at Ω (ground truth vs estimate)."""
-    from exo_hri_bench.env_bench import push_energy
+    from exo_hri_bench.perf.env import push_energy
 
     res = push_energy(task, duration_s=duration, seed=seed)
     if _printed_json(res, as_json):
@@ -310,7 +310,7 @@ def bench_push_cmd(task, duration, seed, as_json) -> None:
 @_json_flag
 def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
     """What the ACPG (E_eff = E, no learning) does on a task's test split: time to band, overshoot."""
-    from exo_hri_bench.env_bench import behaviour_without_learning
+    from exo_hri_bench.perf.env import behaviour_without_learning
 
     res = behaviour_without_learning(task, episodes=episodes, seed=seed)
     if _printed_json(res, as_json):
@@ -326,7 +326,7 @@ def bench_behaviour_cmd(task, episodes, seed, as_json) -> None:
 
 def _diagnostic_options(f):
     """--task (physics, or paper_weak / paper_strong), --episodes, --seed, --json."""
-    from exo_hri_bench.diagnostics import PAPER_TASKS
+    from exo_hri_bench.perf.diagnostics import PAPER_TASKS
 
     for opt in reversed([
         click.option("--task", type=click.Choice(sorted(PAPER_TASKS) + _task_names()), required=True,
@@ -348,7 +348,7 @@ def _diagnostic_options(f):
 def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -> None:
     """Whether the agent's observed E tells the user's pushes and resistance from relaxing (ROC AUC),
     and (cycle windows) how the reward's interaction detector separates them at the task's ε_E."""
-    from exo_hri_bench.diagnostics import intent_observability
+    from exo_hri_bench.perf.diagnostics import intent_observability
 
     window = window_steps if window_steps is not None else window_kind
     res = intent_observability(task, episodes=episodes, seed=seed, window=window)
@@ -375,7 +375,7 @@ def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -
 @_diagnostic_options
 def bench_alignment_cmd(task, episodes, seed, as_json) -> None:
     """Whether the reward ranks a fixed sweep of 27 policies as the score does (Spearman, per split)."""
-    from exo_hri_bench.diagnostics import reward_alignment
+    from exo_hri_bench.perf.diagnostics import reward_alignment
 
     res = reward_alignment(task, episodes=episodes, seed=seed)
     if _printed_json(res, as_json):
@@ -402,9 +402,9 @@ def _opt(x, digits: int = 3) -> str:
 def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
     """Hostile input (actions, task files, configs, CLI arguments), each case in an isolated process:
     counts of ok / clear error / uncaught exception / silent NaN / hang / crash. Target: zeros."""
-    from exo_hri_bench.fuzz import SURFACES, fuzz
+    from exo_hri_bench.perf.fuzz import SURFACES, fuzz
 
-    res = fuzz(cases, seed=seed, timeout_s=timeout_s, surfaces=tuple(surfaces) or SURFACES)
+    res = fuzz(cases, seed=seed, timeout_s=timeout_s, surfaces=tuple(surfaces) or SURFACES, cli_parser=parse_command)
     if _printed_json(res, as_json):
         return
     for surface, row in res["per_surface"].items():

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench import __version__
+from exo_hri_bench.icpg.metrics import IAE_SCALE_RAD, episode_score  # noqa: F401  (the score, re-exported)
 from exo_hri_bench.io import atomic_write, jsonable
-from exo_hri_bench.metrics import IAE_SCALE_RAD, episode_score  # noqa: F401  (the score, re-exported)
 from exo_hri_bench.plots import plot_leaderboard
 from exo_hri_bench.stats import mean_ci
 
@@ -73,7 +73,7 @@ class Cell:
         return f"{self.agent.replace(':', '.')}__{self.task}__b{self.budget_steps}__seed{self.seed}"
 
     def config(self) -> dict[str, Any]:
-        from exo_hri_bench.taskspec import load_task, task_file_digest
+        from exo_hri_bench.specs.taskspec import load_task, task_file_digest
 
         spec = load_task(self.task)
         return {**asdict(self), "task_version": spec.version, "task_digest": task_file_digest(self.task, spec),
@@ -136,7 +136,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
 
     from baselines.registry import agent_class
     from exo_hri_bench.envs.indego import IndegoEnv
-    from exo_hri_bench.taskspec import load_task
+    from exo_hri_bench.specs.taskspec import load_task
 
     out: dict[str, Any] = {"cell": asdict(cell), "key": cell.key, "config_hash": cell.config_hash(),
                            "git_commit": _git_commit(), "status": "ok", "error": None, "episodes": [],
@@ -171,7 +171,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
 
 def _validate(agents: Iterable[str], tasks: Iterable[str]) -> None:
     from baselines.registry import agent_class
-    from exo_hri_bench.taskspec import TASK_FILES
+    from exo_hri_bench.specs.taskspec import TASK_FILES
 
     for kind, names in (("agent", agents), ("task", tasks)):
         names = list(names)
@@ -390,7 +390,7 @@ def load_cell(path: Path, cell: Cell) -> dict | None:
 def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
     import mujoco
 
-    from exo_hri_bench.taskspec import load_task
+    from exo_hri_bench.specs.taskspec import load_task
 
     tasks = sorted({c.task for c in cells})
     return {"package_version": __version__, "git_commit": _git_commit(), "mujoco_version": mujoco.__version__,

@@ -21,7 +21,7 @@ import numpy as np
 from exo_hri_bench import __version__
 from exo_hri_bench.envs.paper import PaperEnv
 from exo_hri_bench.io import atomic_write
-from exo_hri_bench.scenarios import PAPER_SCENARIOS
+from exo_hri_bench.specs.scenarios import PAPER_SCENARIOS
 
 log = logging.getLogger(__name__)
 METHODS = ("acpg", "fixed_gain", "td3")

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench import __version__
-from exo_hri_bench.closed_loop import RECORD_CHANNELS
+from exo_hri_bench.control.loop import RECORD_CHANNELS
 from exo_hri_bench.io import atomic_write, jsonable
 from exo_hri_bench.plots import plot_rollout
 

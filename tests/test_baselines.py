@@ -44,7 +44,7 @@ def test_the_score_tuned_yardsticks_pick_by_the_leaderboards_score():
     split; on the weak user the score prefers a smaller gain than the reward does."""
     from baselines.constant import ConstantAgent
     from baselines.fixed_gain import ScoreTunedFixedGainAgent
-    from exo_hri_bench.metrics import score_of
+    from exo_hri_bench.icpg.metrics import score_of
 
     gains = (1.0, 17.8, 35.5)
     by_score = ScoreTunedFixedGainAgent().train(lambda: PaperEnv("weak"), episodes=1, gains=gains)

@@ -81,7 +81,7 @@ def test_bench_behaviour_reports_per_episode_segments():
 
 
 def test_push_energy_has_the_sign_of_the_push():
-    from exo_hri_bench.env_bench import push_energy
+    from exo_hri_bench.perf.env import push_energy
 
     res = push_energy("strong_muscle", duration_s=2.0)
     for sensors in ("realistic", "noise_free"):

@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 
 import exo_hri_bench  # noqa: F401
-from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
-from exo_hri_bench.cpg import ICPG, ICPGParams, phase_velocity
-from exo_hri_bench.dynamics import ExoDynamics
-from exo_hri_bench.estimation_bench import run_trial
-from exo_hri_bench.estimator import InverseDynamicsEstimator, SensorFault
+from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
+from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator, SensorFault
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
+from exo_hri_bench.icpg.cpg import ICPG, ICPGParams, phase_velocity
+from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.model.anthropometry import UserConfig
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.profile import UserProfile
-from exo_hri_bench.rewards import RewardConfig
-from exo_hri_bench.sensors import SensorConfig, SensorModel
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.perf.estimation import run_trial
+from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError
 
 

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from exo_hri_bench import native
-from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.taskspec import load_task
+from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.specs.taskspec import load_task
 from exo_hri_bench.validation import ConfigError
 
 # Asked for on purpose (EXO_HRI_BENCH_PURE_PYTHON=1), the Python references run alone: skip. Otherwise a

@@ -6,8 +6,8 @@ import os
 import numpy as np
 import pytest
 
-from exo_hri_bench.cpg import ICPG, JOINTS, ICPGParams, frequency_acceleration
-from exo_hri_bench.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG
+from exo_hri_bench.icpg.cpg import ICPG, JOINTS, ICPGParams, frequency_acceleration
+from exo_hri_bench.icpg.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG
 from exo_hri_bench.validation import ConfigError
 
 

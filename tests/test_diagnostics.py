@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_hri_bench import diagnostics as dg
+from exo_hri_bench.perf import diagnostics as dg
 
 
 def test_pulse_windows_cut_runs_and_measure_the_observed_change():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from exo_hri_bench import metrics
-from exo_hri_bench.energy import DelayLine, EnergyIntegrator, MovingAverage, StepDetector, cumulative_energy
-from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+from exo_hri_bench.icpg import metrics
+from exo_hri_bench.icpg.energy import DelayLine, EnergyIntegrator, MovingAverage, StepDetector, cumulative_energy
+from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.validation import ConfigError
 
 
@@ -155,7 +155,7 @@ def test_effort_work_peak_tracking_and_success_metrics():
 
 
 def test_constant_acceleration_filter_differentiates_a_sinusoid():
-    from exo_hri_bench.filters import ConstantAccelerationFilter
+    from exo_hri_bench.estimation.filters import ConstantAccelerationFilter
 
     dt, w = 0.005, 2 * np.pi * 0.8
     f = ConstantAccelerationFilter(2, dt, jerk_psd=2e4, measurement_var=1e-10)
@@ -171,7 +171,7 @@ def test_constant_acceleration_filter_differentiates_a_sinusoid():
 
 def test_the_privileged_tracking_reward_reads_the_desired_frequency():
     from exo_hri_bench.envs.paper import PaperEnv
-    from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+    from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 
     cfg = RewardConfig(kind="tracking", k_tracking=2.0)
     assert cfg.privileged and not RewardConfig().privileged
@@ -190,7 +190,7 @@ def test_the_privileged_tracking_reward_reads_the_desired_frequency():
 
 def test_the_physics_tasks_pass_the_desired_frequency_only_to_the_tracking_reward():
     from exo_hri_bench.envs.indego import IndegoEnv
-    from exo_hri_bench.rewards import RewardConfig
+    from exo_hri_bench.icpg.rewards import RewardConfig
 
     env = IndegoEnv("weak_muscle", reward=RewardConfig(kind="tracking"))
     env.reset(seed=0)

@@ -4,12 +4,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from exo_hri_bench.dynamics import ExoDynamics, ModelMismatch
-from exo_hri_bench.estimation_bench import TRIAL_USERS, run_trial, trial_metrics
-from exo_hri_bench.estimator import InverseDynamicsEstimator, SensorFault
+from exo_hri_bench.estimation.exo_dynamics import ExoDynamics, ModelMismatch
+from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator, SensorFault
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorSample
 from exo_hri_bench.model.anthropometry import UserConfig
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.sensors import SensorConfig, SensorSample
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.perf.estimation import TRIAL_USERS, run_trial, trial_metrics
 from exo_hri_bench.validation import ConfigError
 
 
@@ -43,9 +44,9 @@ def test_pinocchio_and_mujoco_dynamics_agree(mode):
 
 def test_perfect_model_and_true_accelerations_recover_ground_truth_exactly():
     """With the true (q, q̇, q̈) and motor torque, eq. (1) gives the cuffs' torque to 1e−6 N·m."""
-    from exo_hri_bench.cpg import ICPG, ICPGParams
-    from exo_hri_bench.model.render import fourier_to_exo_targets
-    from exo_hri_bench.user import GaitIntentUser
+    from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
+    from exo_hri_bench.icpg.targets import fourier_to_exo_targets
+    from exo_hri_bench.user.interacting import GaitIntentUser
 
     physics = make_physics(SceneConfig())
     m, d = physics.model.ptr, physics.data.ptr
@@ -158,10 +159,11 @@ def test_learned_estimator_trains_on_other_users_and_generalizes():
     import subprocess
     import sys
 
-    from exo_hri_bench.learned_estimator import LearnedConfig, LearnedEstimator, training_streams
+    from exo_hri_bench.estimation.learned import LearnedConfig, LearnedEstimator
+    from exo_hri_bench.perf.estimation import training_streams
 
     # importing the learned estimator does not import torch; only fit() does
-    code = "import sys, exo_hri_bench.learned_estimator; print('torch' in sys.modules)"
+    code = "import sys, exo_hri_bench.estimation.learned; print('torch' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
     sensors = SensorConfig.realistic()
     est = LearnedEstimator(ExoDynamics(), sensors, LearnedConfig(epochs=150))
@@ -174,7 +176,7 @@ def test_learned_estimator_trains_on_other_users_and_generalizes():
 
 
 def test_lag_metric_recovers_a_known_delay():
-    from exo_hri_bench.estimation_bench import _lag_ms
+    from exo_hri_bench.perf.estimation import _lag_ms
 
     t = np.arange(0, 10, 0.005)
     true = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t)], axis=1)
@@ -185,8 +187,8 @@ def test_lag_metric_recovers_a_known_delay():
 
 
 def test_simulated_exo_interface():
-    from exo_hri_bench.interface import SimulatedExo
-    from exo_hri_bench.sensors import SensorModel
+    from exo_hri_bench.device.simulated import SimulatedExo
+    from exo_hri_bench.estimation.sensors import SensorModel
 
     physics = make_physics(SceneConfig())
     exo = SimulatedExo(physics, SensorModel(SensorConfig.noise_free(), np.random.default_rng(0)))
@@ -274,7 +276,7 @@ def test_compiled_sensor_readings_equal_numpy_bit_for_bit():
     import os
 
     from exo_hri_bench import native
-    from exo_hri_bench.sensors import SensorModel
+    from exo_hri_bench.estimation.sensors import SensorModel
 
     if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
         pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
+from exo_hri_bench.user.fatigue import FatigueConfig, MuscleFatigue
 
 
 def _run(model, target, seconds, dt=0.005):

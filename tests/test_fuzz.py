@@ -7,8 +7,10 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from exo_hri_bench import fuzz
+from exo_hri_bench.cli import parse_command
+from exo_hri_bench.perf import fuzz
 
+fuzz.set_cli_parser(parse_command)
 STRATEGIES = fuzz.strategies()
 FEW = settings(max_examples=60, deadline=None, database=None, derandomize=True,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -56,7 +58,7 @@ class _NaNEnv:
 
 def test_isolated_runner_counts_crashes_and_hangs(monkeypatch):
     """A case that kills its process is a crash, one that never returns a hang; the runner goes on."""
-    runner = fuzz.IsolatedRunner(timeout_s=3.0)
+    runner = fuzz.IsolatedRunner(timeout_s=3.0, cli_parser=parse_command)
     try:
         assert runner.run("cli", ["model", "info", "--height", "9"]) == "clear_error"
         assert runner.run("_crash", None) == "crash"
@@ -67,7 +69,7 @@ def test_isolated_runner_counts_crashes_and_hangs(monkeypatch):
 
 
 def test_fuzz_counts_add_up():
-    res = fuzz.fuzz(8, seed=0, timeout_s=120, surfaces=("action", "cli"))
+    res = fuzz.fuzz(8, seed=0, timeout_s=120, surfaces=("action", "cli"), cli_parser=parse_command)
     assert res["cases"] == 8 and sum(res["totals"].values()) == 8
     assert all(sum(row.values()) == 4 for row in res["per_surface"].values())
     assert res["totals"]["uncaught"] == res["totals"]["crash"] == res["totals"]["hang"] == 0

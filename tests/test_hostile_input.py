@@ -21,9 +21,9 @@ from exo_hri_bench import leaderboard as lb
 from exo_hri_bench.cli import main
 from exo_hri_bench.envs.indego import IndegoEnv
 from exo_hri_bench.envs.paper import PaperEnv
-from exo_hri_bench.scenarios import parse_paper_scenario
-from exo_hri_bench.taskspec import RandomSchedule, load_task, parse_task
-from exo_hri_bench.user import check_step_counts
+from exo_hri_bench.specs.scenarios import parse_paper_scenario
+from exo_hri_bench.specs.taskspec import RandomSchedule, load_task, parse_task
+from exo_hri_bench.user.interacting import check_step_counts
 from exo_hri_bench.validation import ConfigError
 
 
@@ -60,7 +60,7 @@ def test_the_compiled_plant_checks_its_step_counts_as_python_does():
     code = textwrap.dedent("""
         from exo_hri_bench import native
         from exo_hri_bench.envs.indego import IndegoEnv
-        from exo_hri_bench.compiled_plant import CompiledPlant
+        from exo_hri_bench.device.compiled_plant import CompiledPlant
         from exo_hri_bench.validation import ConfigError
         if not native.available():
             print("no native"); raise SystemExit(0)

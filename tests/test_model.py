@@ -12,8 +12,8 @@ from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, GroupStrength, Use
 from exo_hri_bench.model.exo import fit_to_user
 from exo_hri_bench.model.human import JOINT_PROPERTIES
 from exo_hri_bench.model.muscles import MUSCLES, REFERENCE_STATURE_M
-from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
-from exo_hri_bench.model.scene import SceneConfig, build_scene, make_physics
+from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER, make_physics
+from exo_hri_bench.model.scene import SceneConfig, build_scene
 from exo_hri_bench.model.strength import max_isometric_torques
 from exo_hri_bench.validation import ConfigError
 
@@ -58,7 +58,7 @@ def test_explicit_foot_contacts_are_the_broad_phase_contacts_bit_for_bit():
     same contacts, in the same order, with the same parameters, so the same trajectory exactly
     (a walk with random muscle commands: heel strikes, double support, a foot in the air)."""
     from exo_hri_bench.model.physics import ExoHRIPhysics
-    from exo_hri_bench.model.render import NominalGait
+    from exo_hri_bench.perf.nominal_gait import NominalGait
 
     runs = []
     for explicit in (True, False):
@@ -362,7 +362,7 @@ def test_default_integrator_converges_at_first_order_to_a_fine_reference():
     asymptotic branch (its error is discretization, not instability) — bench integrator's premise."""
     import dataclasses
 
-    from exo_hri_bench.model.accuracy import nominal_trial
+    from exo_hri_bench.perf.integrator import nominal_trial
 
     base = SceneConfig()
     ref = nominal_trial(dataclasses.replace(base, timestep=0.0005, integrator="implicitfast"), 1.0, 0.005, 0)

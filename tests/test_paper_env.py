@@ -9,8 +9,8 @@ import pytest
 
 import exo_hri_bench  # noqa: F401  (registers the ids)
 from exo_hri_bench.envs.paper import PaperEnv
-from exo_hri_bench.rewards import TERM_NAMES
-from exo_hri_bench.scenarios import load_paper_scenario, parse_paper_scenario
+from exo_hri_bench.icpg.rewards import TERM_NAMES
+from exo_hri_bench.specs.scenarios import load_paper_scenario, parse_paper_scenario
 from exo_hri_bench.validation import ConfigError
 
 IDS = ["ExoHRI/PaperWeak-v0", "ExoHRI/PaperStrong-v0"]
@@ -142,7 +142,7 @@ def test_scenario_files_load_and_bad_files_name_the_field():
 def test_a_sample_at_a_change_of_desired_frequency_belongs_to_the_new_segment():
     """ω held at Ω = 1.5 rad/s is outside the first segment's band (1.4 ± 0.05) and inside the second's
     (1.5 ± 0.05) from the instant of the change: time to band 0 there, never in the first."""
-    from exo_hri_bench.scenarios import PaperScenario, PaperUser
+    from exo_hri_bench.specs.scenarios import PaperScenario, PaperUser
 
     sc = PaperScenario("probe", PaperUser(pulse_energy_j=1.0), band_rad_s=0.05,
                        train_schedule_rad_s=(1.4, 1.5), test_schedule_rad_s=(1.4, 1.5))

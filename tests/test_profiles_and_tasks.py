@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from exo_hri_bench.profile import UserDistribution, UserProfile
-from exo_hri_bench.redundancy import bounded_least_squares
-from exo_hri_bench.taskspec import TASK_FILES, RandomSchedule, load_heldout, load_task, parse_task
+from exo_hri_bench.specs.taskspec import TASK_FILES, RandomSchedule, load_heldout, load_task, parse_task
+from exo_hri_bench.user.profile import UserDistribution, UserProfile
+from exo_hri_bench.user.redundancy import bounded_least_squares
 from exo_hri_bench.validation import ConfigError
 
 

@@ -12,7 +12,7 @@ import pytest
 import exo_hri_bench  # noqa: F401  (registers the ids)
 from exo_hri_bench import suite
 from exo_hri_bench.envs.registration import INDEGO_IDS
-from exo_hri_bench.rewards import TERM_NAMES
+from exo_hri_bench.icpg.rewards import TERM_NAMES
 
 TASKS = [t for _, t in suite.ALL_TASKS]
 

@@ -4,11 +4,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from exo_hri_bench.cpg import ICPG, ICPGParams
+from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
+from exo_hri_bench.icpg.targets import fourier_to_exo_targets
 from exo_hri_bench.model.anthropometry import UserConfig
-from exo_hri_bench.model.render import fourier_to_exo_targets
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.user import InteractingUser, InteractionConfig, gait_motion
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.user.interacting import InteractingUser, InteractionConfig, gait_motion
 
 
 def _interaction_energy(strength: float, desired: float, torque: float = 25.0, seconds: float = 6.0):
@@ -51,7 +52,7 @@ def test_a_fatiguing_user_delivers_less_and_less():
     """Continuous maximal pushing for 60 s: with 3CC-r fatigue the activation reaching the muscles falls
     from the first 10 s to the last, ends well below a fresh user's in the same trial, and their
     capacity drops; without fatigue it does not fall."""
-    from exo_hri_bench.fatigue import FatigueConfig
+    from exo_hri_bench.user.fatigue import FatigueConfig
 
     def windows(fatigue):
         physics = make_physics(SceneConfig(mode="suspended"))
@@ -85,7 +86,7 @@ def test_interaction_config_validation():
 def test_redundancy_capacities_are_the_muscles_present_force_length_velocity():
     """The solve's force capacity is what MuJoCo's muscles can pull right now: F_max × strength × FLV,
     so capacity × activation plus the passive force is the actuator force MuJoCo computes."""
-    from exo_hri_bench.redundancy import MuscleRedundancySolver
+    from exo_hri_bench.user.redundancy import MuscleRedundancySolver
 
     physics = make_physics(SceneConfig(mode="suspended", user=UserConfig(strength=0.7)))
     m, d = physics.model.ptr, physics.data.ptr
@@ -110,8 +111,8 @@ def test_a_push_produces_the_torque_the_user_asks_for(wanted):
     """On the treadmill, inside the device loop: the muscle torque the simulator produces follows the
     torque the user asked for. (A push that followed the limb's own velocity chattered through the
     neural delay; its produced and asked torque correlated at −0.4 while resisting.)"""
-    from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
-    from exo_hri_bench.taskspec import load_task
+    from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task("strong_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))

@@ -8,8 +8,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from exo_hri_bench.closed_loop import LoopConfig
-from exo_hri_bench.rewards import RewardConfig
+from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS, checked_user_index
 from exo_hri_bench.validation import checked_action
 
@@ -25,7 +25,7 @@ _BOUNDS = {
 class IndegoEnv(gym.Env):
     """iCPG personalization on physics: a muscle-driven user walks in an Indego on a treadmill.
 
-    **Description.** The user (:class:`~exo_hri_bench.profile.UserProfile`) has a hidden desired gait
+    **Description.** The user (:class:`~exo_hri_bench.user.profile.UserProfile`) has a hidden desired gait
     frequency ω_d that changes every segment (the task's schedule). Every ``pulse_period_s`` they
     compare the cadence they perceive (delayed) with ω_d and, through their Hill-type muscles (a
     muscle-redundancy solve at 100 Hz, so strength limits what they deliver), push along the motion
@@ -59,7 +59,7 @@ class IndegoEnv(gym.Env):
     | 14 | ρ, iCPG amplitude | deg | extended |
     | 15–18 | estimated τ_HRI per joint | N·m | extended |
 
-    **Reward.** Eq. (11)–(13) (:mod:`exo_hri_bench.rewards`) on the controller's E, at every agent step;
+    **Reward.** Eq. (11)–(13) (:mod:`exo_hri_bench.icpg.rewards`) on the controller's E, at every agent step;
     every term is in ``info`` as ``reward_<term>`` and they sum to the reward (``RewardConfig(kind=
     "tracking")``: the privileged tracking reward, for research only). The physics tasks raise
     ε_E to 1.5 J (task files): without any push the estimated energy of a relaxed user walking moves
@@ -74,11 +74,11 @@ class IndegoEnv(gym.Env):
     **Episode end.** Never terminates (the harness keeps the user up); truncated after the task's
     duration (30 s = 300 steps; fatigue 120 s; changing_intent 40 s) or when the simulation diverges
     (``info["physics_error"]``). At the last step ``info["episode_metrics"]`` holds the metrics of
-    :mod:`exo_hri_bench.metrics`: time to band per segment, success, steady-state IAE, user effort (∫a²,
+    :mod:`exo_hri_bench.icpg.metrics`: time to band per segment, success, steady-state IAE, user effort (∫a²,
     ∫|P|), interaction jumps, peak interaction torque, safety violations, smoothness, tracking error.
 
     **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``
-    (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.closed_loop.LoopConfig`: sensors,
+    (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.control.loop.LoopConfig`: sensors,
     energy source ``"estimator"``/``"ground_truth"``, ``plant`` ``"auto"``/``"compiled"``/``"python"``
     — where the inner loop runs, the same numbers either way), ``reward`` (:class:`RewardConfig`),
     ``e_eff_max_j``, ``gain_max``, ``user_index`` (a held-out cohort user), ``render_mode``
@@ -161,12 +161,12 @@ class IndegoEnv(gym.Env):
 
     @property
     def reward_config(self):
-        """The task's reward constants (:class:`~exo_hri_bench.rewards.RewardConfig`)."""
+        """The task's reward constants (:class:`~exo_hri_bench.icpg.rewards.RewardConfig`)."""
         return self.task.reward_config
 
     @property
     def icpg_params(self):
-        """The iCPG's :class:`~exo_hri_bench.cpg.ICPGParams` (as ``PaperEnv.icpg_params``)."""
+        """The iCPG's :class:`~exo_hri_bench.icpg.cpg.ICPGParams` (as ``PaperEnv.icpg_params``)."""
         return self.task.loop_config.icpg
 
     def energy_for_frequency(self, omega: float) -> float:

@@ -9,11 +9,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from exo_hri_bench import metrics
-from exo_hri_bench.cpg import ICPG, ICPGParams
-from exo_hri_bench.energy import DelayLine, MovingAverage, StepDetector
-from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
-from exo_hri_bench.scenarios import PaperScenario, load_paper_scenario
+from exo_hri_bench.icpg import metrics
+from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
+from exo_hri_bench.icpg.energy import DelayLine, MovingAverage, StepDetector
+from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+from exo_hri_bench.specs.scenarios import PaperScenario, load_paper_scenario
 from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
 
 #: Agent (control) period (s): the paper's 10 Hz.
@@ -49,7 +49,7 @@ class PaperEnv(gym.Env):
     | 2 | ω, iCPG gait frequency | rad/s |
     | 3 | ω_avg, its 10 s moving average | rad/s |
 
-    **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.rewards`, evaluated at each agent step; every
+    **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.icpg.rewards`, evaluated at each agent step; every
     term is in ``info`` as ``reward_<term>`` and they sum to the reward. ``reward=RewardConfig(kind=
     "tracking")`` is the privileged tracking reward −K_track (ω − ω_d)² (it reads the hidden ω_d: for
     research, never the benchmark's reward).
@@ -61,7 +61,7 @@ class PaperEnv(gym.Env):
     At the last step ``info["episode_metrics"]`` holds ``time_to_band_s`` (per segment), ``success``
     (every segment reached), ``steady_iae`` (∫|ω − ω_d| over 7–10, 18–20, 27–30 s), ``safety_violations``
     (agent steps with ω or ρ outside the reward's safe ranges), ``amplification`` (mean E_eff/E),
-    ``interaction_jumps`` and ``smoothness_rms_omega_ddot``; definitions in :mod:`exo_hri_bench.metrics`.
+    ``interaction_jumps`` and ``smoothness_rms_omega_ddot``; definitions in :mod:`exo_hri_bench.icpg.metrics`.
 
     **Arguments.** ``scenario`` (``"weak"``, ``"strong"`` or a :class:`PaperScenario`),
     ``schedule`` (``"train"`` or ``"test"``), ``action_mode``, ``e_eff_max_j``, ``gain_max``,

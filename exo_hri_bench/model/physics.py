@@ -2,7 +2,7 @@
 
 ``ExoHRIPhysics`` is a ``dm_control.mujoco.Physics``: it works with dm_control's ``named`` views,
 rendering and ``control.Environment``. Array accessors return values in fixed, documented orders:
-exo joints follow :data:`exo_hri_bench.cpg.JOINTS` (left hip, right hip, left knee, right knee), the
+exo joints follow :data:`exo_hri_bench.joints.JOINTS` (left hip, right hip, left knee, right knee), the
 human's follow :data:`HUMAN_JOINT_ORDER`, muscles follow :attr:`ExoHRIPhysics.muscle_names`.
 Index arrays are computed once per model, so the accessors are cheap on the hot path.
 """
@@ -15,15 +15,15 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from exo_hri_bench.cpg import JOINTS as EXO_JOINT_ORDER
+from exo_hri_bench.joints import JOINTS as EXO_JOINT_ORDER
 from exo_hri_bench.model.human import HUMAN_JOINTS, SIDES
 from exo_hri_bench.model.muscles import MUSCLE_NAMES
-from exo_hri_bench.model.scene import BELT_CUFFS, FOOT_CUFFS, LIMB_CUFFS
+from exo_hri_bench.model.scene import BELT_CUFFS, FOOT_CUFFS, LIMB_CUFFS, SceneConfig, build_scene
 
 HUMAN_JOINT_ORDER: tuple[str, ...] = tuple(f"{s}_{j}" for s in SIDES for j in HUMAN_JOINTS)
 HUMAN_PREFIX, EXO_PREFIX = "human/", "indego/"
 #: The human joints the exo spans and, for each, its exo joint: HUMAN_JOINT_ORDER[HUMAN_SPANNED[k]] is
-#: driven by cpg.JOINTS[EXO_OF_SPANNED[k]] (left hip, left knee, right hip, right knee).
+#: driven by joints.JOINTS[EXO_OF_SPANNED[k]] (left hip, left knee, right hip, right knee).
 HUMAN_SPANNED = np.array([0, 1, 3, 4])
 EXO_OF_SPANNED = np.array([0, 2, 1, 3])
 
@@ -91,8 +91,6 @@ class ExoHRIPhysics(dm_mujoco.Physics):
     def rebuild(self, cfg) -> None:
         """Recompile in place for another :class:`~exo_hri_bench.model.scene.SceneConfig` (e.g. the next
         cohort user's body); every cached index is looked up again."""
-        from exo_hri_bench.model.scene import build_scene
-
         root = build_scene(cfg)
         self.reload_from_xml_string(root.to_xml_string(), assets=root.get_assets())
         self.__dict__.pop("indices", None)
@@ -249,3 +247,12 @@ class ExoHRIPhysics(dm_mujoco.Physics):
         else:
             row[:] = np.asarray(d.ten_J).reshape(m.ntendon, m.nv)[t]
         return row
+
+
+def make_physics(cfg: SceneConfig | None = None, physics_class=None):
+    """Compile the scene into an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics` (or the subclass
+    ``physics_class``)."""
+    root = build_scene(cfg)
+    physics = (physics_class or ExoHRIPhysics).from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    physics.scene_config = cfg or SceneConfig()
+    return physics

@@ -177,15 +177,4 @@ def build_scene(cfg: SceneConfig | None = None, explicit_contacts: bool = True) 
     return world
 
 
-def make_physics(cfg: SceneConfig | None = None, physics_class=None):
-    """Compile the scene into an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics` (or the subclass
-    ``physics_class``)."""
-    from exo_hri_bench.model.physics import ExoHRIPhysics
-
-    root = build_scene(cfg)
-    physics = (physics_class or ExoHRIPhysics).from_xml_string(root.to_xml_string(), assets=root.get_assets())
-    physics.scene_config = cfg or SceneConfig()
-    return physics
-
-
-__all__ = ["SIDES", "SceneConfig", "build_scene", "make_physics", "MODES", "INTEGRATORS"]
+__all__ = ["SIDES", "SceneConfig", "build_scene", "MODES", "INTEGRATORS"]

@@ -3,7 +3,7 @@
 Three pieces, as in dm_control's suite: :class:`Physics` (the scene's named accessors), :class:`IndegoTask`
 (the simulated user, the device loop, observations and reward) and factories per task, built from the
 data files in ``tasks/indego/``. An agent step is the paper's 10 Hz decision: the agent sets E_eff and
-the device loop (:mod:`exo_hri_bench.closed_loop`) runs 20 sensor periods of 5 ms with it.
+the device loop (:mod:`exo_hri_bench.control.loop`) runs 20 sensor periods of 5 ms with it.
 
 dm_control's ``Environment.step`` would step the physics itself after ``before_step``; here the plant
 must be stepped by the device loop (user and sensors between physics steps), so
@@ -23,13 +23,13 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from exo_hri_bench.closed_loop import AGENT_DT_S, ClosedLoop, LoopConfig
-from exo_hri_bench.energy import MovingAverage
-from exo_hri_bench.model.physics import ExoHRIPhysics
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.profile import UserProfile
-from exo_hri_bench.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
-from exo_hri_bench.taskspec import SPLITS, TaskSpec, load_task
+from exo_hri_bench.control.loop import AGENT_DT_S, ClosedLoop, LoopConfig
+from exo_hri_bench.icpg.energy import MovingAverage
+from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
+from exo_hri_bench.model.physics import ExoHRIPhysics, make_physics
+from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.specs.taskspec import SPLITS, TaskSpec, load_task
+from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
 
 ACTION_MODES = ("energy", "gain")
@@ -55,7 +55,7 @@ class Physics(ExoHRIPhysics):
 
 
 class IndegoTask(base.Task):
-    """The iCPG personalization task of one :class:`~exo_hri_bench.taskspec.TaskSpec`.
+    """The iCPG personalization task of one :class:`~exo_hri_bench.specs.taskspec.TaskSpec`.
 
     ``split`` picks the training users and schedules or the evaluation ones (held-out users for
     cohorts; the paper's test schedules). ``user_index`` fixes a held-out user (evaluation only).
@@ -251,7 +251,7 @@ def make(task_name: str, task_kwargs: dict | None = None, environment_kwargs: di
 
 def make_from_spec(spec: TaskSpec, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
                    ) -> IndegoEnvironment:
-    """The environment of a task definition (e.g. one parsed with :func:`~exo_hri_bench.taskspec.parse_task`)."""
+    """The environment of a task definition (e.g. one parsed with :func:`~exo_hri_bench.specs.taskspec.parse_task`)."""
     task = IndegoTask(spec, **(task_kwargs or {}))
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     physics = make_physics(SceneConfig(user=profile.body), physics_class=Physics)

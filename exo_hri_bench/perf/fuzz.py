@@ -38,7 +38,7 @@ SURFACES = ("action", "task_file", "config", "cli")
 #: The child's address-space cap (bytes): ten times what a physics env needs.
 MEMORY_CAP_BYTES = 6 * 2**30
 #: Where this project's own code lives: an error raised there is a deliberate refusal with a message.
-_OWN_DIRS = (str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1] / "baselines"))
+_OWN_DIRS = (str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parents[2] / "baselines"))
 
 
 # ----------------------------------------------------------------------------------- strategies
@@ -138,7 +138,7 @@ def _at(doc: Any, path: list) -> Any:
 
 
 def _task_texts() -> dict[str, str]:
-    from exo_hri_bench.taskspec import TASK_FILES
+    from exo_hri_bench.specs.taskspec import TASK_FILES
 
     root = resources.files("exo_hri_bench.tasks")
     texts = {name: root.joinpath("indego", f).read_text() for name, f in TASK_FILES.items()}
@@ -251,12 +251,12 @@ def _task_file_case(case) -> str:
     name, text = case
     if name.startswith("paper_"):
         from exo_hri_bench.envs.paper import PaperEnv
-        from exo_hri_bench.scenarios import parse_paper_scenario
+        from exo_hri_bench.specs.scenarios import parse_paper_scenario
 
         env = PaperEnv(parse_paper_scenario(text, source="fuzz.json"))
     else:
+        from exo_hri_bench.specs.taskspec import parse_task
         from exo_hri_bench.suite.indego import make_from_spec
-        from exo_hri_bench.taskspec import parse_task
 
         spec = parse_task(text, source="fuzz.json")
         dm_env = make_from_spec(spec, {"split": "test"})
@@ -272,8 +272,9 @@ def _task_file_case(case) -> str:
 
 def _config_case(case) -> str:
     from exo_hri_bench.model.anthropometry import UserConfig
-    from exo_hri_bench.model.scene import SceneConfig, make_physics
-    from exo_hri_bench.profile import UserProfile
+    from exo_hri_bench.model.physics import make_physics
+    from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.user.profile import UserProfile
     from exo_hri_bench.validation import from_dict
 
     kind, data = case
@@ -287,7 +288,7 @@ def _config_case(case) -> str:
         scene = from_dict(SceneConfig, d, source="fuzz")
     physics = make_physics(scene)
     if kind == "profile":  # the user acting on the physics: a few redundancy solves
-        from exo_hri_bench.user import InteractingUser
+        from exo_hri_bench.user.interacting import InteractingUser
 
         user = InteractingUser(physics, profile)
         user.reset(1.5, np.random.default_rng(0))
@@ -307,13 +308,13 @@ def _cli_case(argv: list[str]) -> str:
     commands then run for real (``model info``; the leaderboard's name checks)."""
     import click
 
-    from exo_hri_bench.cli import parse_command
-
+    if _CLI_PARSER is None:
+        raise RuntimeError("the cli surface needs the CLI's parser: set_cli_parser(exo_hri_bench.cli.parse_command)")
     cwd = os.getcwd()
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)
         try:
-            ctx = parse_command(argv)
+            ctx = _CLI_PARSER(argv)
             if ctx.command.name == "leaderboard":
                 from exo_hri_bench.leaderboard import _validate
 
@@ -338,13 +339,26 @@ def _self_check_hang(case) -> str:
     return "ok"
 
 
+#: The CLI's ``parse_command``, handed in by whoever fuzzes the CLI (the CLI itself): this harness sits
+#: below the CLI in the package's layers and does not import it.
+_CLI_PARSER = None
+
+
+def set_cli_parser(parse) -> None:
+    """Give the ``cli`` surface the CLI's ``parse_command`` (in this process)."""
+    global _CLI_PARSER
+    _CLI_PARSER = parse
+
+
 _RUNNERS = {"action": _action_case, "task_file": _task_file_case, "config": _config_case, "cli": _cli_case,
             "_crash": _self_check_crash, "_hang": _self_check_hang}
 
 
 # ------------------------------------------------------------------------- isolated execution
-def _worker(conn) -> None:
+def _worker(conn, cli_parser=None) -> None:
     import resource
+
+    set_cli_parser(cli_parser)
 
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
     devnull = os.open(os.devnull, os.O_WRONLY)  # what the commands under test print is not the report
@@ -361,14 +375,14 @@ class IsolatedRunner:
     """Runs cases one at a time in a child process; a case past ``timeout_s`` is a hang (the child is
     killed and replaced), a child that dies is a crash."""
 
-    def __init__(self, timeout_s: float = 60.0) -> None:
-        self.timeout_s = timeout_s
+    def __init__(self, timeout_s: float = 60.0, cli_parser=None) -> None:
+        self.timeout_s, self._cli_parser = timeout_s, cli_parser
         self._ctx = multiprocessing.get_context("spawn")
         self._start()
 
     def _start(self) -> None:
         self._conn, child = self._ctx.Pipe()
-        self._proc = self._ctx.Process(target=_worker, args=(child,), daemon=True)
+        self._proc = self._ctx.Process(target=_worker, args=(child, self._cli_parser), daemon=True)
         self._proc.start()
 
     def run(self, surface: str, case: Any) -> str:
@@ -423,13 +437,16 @@ def _draw_cases(strategy, n: int, seed: int, run) -> None:
 
 
 def fuzz(cases: int = 10_000, seed: int = 0, timeout_s: float = 60.0, surfaces: tuple[str, ...] = SURFACES,
-         progress: bool = False) -> dict[str, Any]:
+         progress: bool = False, cli_parser=None) -> dict[str, Any]:
     """Draw ``cases`` cases spread over ``surfaces`` (hypothesis, seeded) and run each isolated; returns
-    the counts per surface and outcome, and up to 5 examples of each bad outcome."""
+    the counts per surface and outcome, and up to 5 examples of each bad outcome. The ``cli`` surface
+    needs ``cli_parser``, the CLI's ``parse_command``."""
+    if "cli" in surfaces and cli_parser is None:
+        raise ValueError("fuzzing the cli surface needs cli_parser=exo_hri_bench.cli.parse_command")
     strats = strategies()
     counts = {s: Counter() for s in surfaces}
     examples: dict[str, list] = {}
-    runner = IsolatedRunner(timeout_s)
+    runner = IsolatedRunner(timeout_s, cli_parser)
     t0 = time.perf_counter()
 
     def record(surface: str, case: Any) -> None:

@@ -1,7 +1,7 @@
 """Estimator trials and metrics behind ``exo-hri-bench bench estimator``.
 
 A trial: the exo's PD follows the nominal iCPG gait (E_eff = 0, so ω = Ω) while the user pulls
-toward their own desired gait (:class:`exo_hri_bench.user.GaitIntentUser`) — a faster one — so the
+toward their own desired gait (:class:`exo_hri_bench.user.interacting.GaitIntentUser`) — a faster one — so the
 cuffs carry real interaction. Every physics step is one 200 Hz sensor sample. Ground truth is the cuff
 forces' generalized torque on the exo joints (:meth:`ExoHRIPhysics.interaction_torques`), taken from
 the same simulator state the sample describes.
@@ -15,15 +15,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exo_hri_bench.dynamics import ExoDynamics, ModelMismatch
-from exo_hri_bench.energy import cumulative_energy
-from exo_hri_bench.estimator import InverseDynamicsEstimator
-from exo_hri_bench.interface import SimulatedExo
+from exo_hri_bench.device.simulated import SimulatedExo
+from exo_hri_bench.estimation.exo_dynamics import ExoDynamics, ModelMismatch
+from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator
+from exo_hri_bench.estimation.learned import LearnedEstimator
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
+from exo_hri_bench.icpg.energy import cumulative_energy
 from exo_hri_bench.model.anthropometry import UserConfig
-from exo_hri_bench.model.render import NominalGait
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-from exo_hri_bench.sensors import SensorConfig, SensorModel
-from exo_hri_bench.user import GaitIntentUser, IntentConfig
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.perf.nominal_gait import NominalGait
+from exo_hri_bench.user.interacting import GaitIntentUser, IntentConfig
 
 #: Users of the benchmark trials: strength factor and desired frequency (rad/s).
 TRIAL_USERS = {"weak": UserConfig(strength=0.3), "strong": UserConfig(strength=1.0)}
@@ -34,7 +36,7 @@ AGENT_PERIOD_SAMPLES = 20
 
 @dataclass
 class Trial:
-    """Time series of one trial at the sensor rate; joints in cpg.JOINTS order."""
+    """Time series of one trial at the sensor rate; joints in joints.JOINTS order."""
 
     t: np.ndarray
     tau_true: np.ndarray
@@ -141,10 +143,8 @@ def bench_estimator(duration_s: float = 10.0, seed: int = 0, learned: bool = Fal
             tr = run_trial(user, sensors, duration_s=duration_s, seed=seed)
             per_user[name] = trial_metrics(tr)
             costs += tr.update_s
-        results[label] = _pool(per_user)
+        results[label] = pool_users(per_user)
     if learned:
-        from exo_hri_bench.learned_estimator import bench_learned
-
         results["learned"] = bench_learned(duration_s=duration_s, seed=seed)
     # Cost per sample. The headline follows `bench physics`' convention (the component alone, in a
     # tight loop) and the tasks' call pattern: a recorded stream replayed through update_block one
@@ -185,9 +185,34 @@ def replay_cost(user: UserConfig, sensors: SensorConfig, seed: int = 0, repeats:
     return statistics.median(per) * 1e6
 
 
-def _pool(per_user: dict[str, dict]) -> dict:
+def pool_users(per_user: dict[str, dict]) -> dict:
     keys = ("nrmse", "rmse_nm", "correlation", "lag_ms", "energy_error_pct")
     out = {k: max(v[k] for v in per_user.values()) if k != "correlation" else min(v[k] for v in per_user.values())
            for k in keys}
     out["per_user"] = per_user
+    return out
+
+
+#: Training users: strengths and desired frequencies distinct from the benchmark's weak/strong users.
+TRAINING_SET = ((0.5, 1.7, 11), (0.8, 2.0, 12), (0.65, 1.9, 13), (1.2, 1.6, 14))
+
+
+def training_streams(duration_s: float, sensors: SensorConfig, seed: int) -> list:
+    streams = []
+    for strength, w_d, s in TRAINING_SET:
+        tr = run_trial(UserConfig(strength=strength), sensors, duration_s=duration_s, seed=seed + s,
+                       intent=IntentConfig(desired_frequency=w_d), keep_samples=True)
+        streams.append((tr.samples, tr.tau_true))
+    return streams
+
+
+def bench_learned(duration_s: float = 10.0, seed: int = 0) -> dict:
+    """Train on the training users (realistic sensors), score on the benchmark's weak and strong users."""
+    sensors = SensorConfig.realistic()
+    est = LearnedEstimator(ExoDynamics(UserConfig()), sensors)
+    info = est.fit(training_streams(duration_s, sensors, seed))
+    per_user = {name: trial_metrics(run_trial(user, sensors, duration_s=duration_s, seed=seed, estimator=est))
+                for name, user in TRIAL_USERS.items()}
+    out = pool_users(per_user)
+    out["training"] = {**info, "users": [dict(strength=s, desired_frequency=w) for s, w, _ in TRAINING_SET]}
     return out

@@ -34,11 +34,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exo_hri_bench import native
-from exo_hri_bench.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG, FourierGait
+from exo_hri_bench.icpg.gait import HIP, KNEE, NOMINAL_HIP_AMPLITUDE_DEG, FourierGait
+from exo_hri_bench.joints import JOINTS
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, is_real, replace_checked, require_less
 
 #: Exo joints driven by the iCPG, in the order used by every array in this module.
-JOINTS: tuple[str, ...] = ("left_hip", "right_hip", "left_knee", "right_knee")
 #: Adjacent joints that are phase-coupled: the two hips, and each hip with its knee.
 COUPLED_PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (0, 2), (1, 3))
 

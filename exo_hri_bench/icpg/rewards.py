@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from exo_hri_bench.gait import NOMINAL_HIP_AMPLITUDE_DEG
+from exo_hri_bench.icpg.gait import NOMINAL_HIP_AMPLITUDE_DEG
 from exo_hri_bench.validation import bounded, check_bounds, require_choice, require_less
 
 #: Stable names of the reward terms (keys of :func:`reward_terms`).

@@ -13,8 +13,9 @@ import dataclasses
 
 import numpy as np
 
-from exo_hri_bench.model.render import NominalGait
-from exo_hri_bench.model.scene import INTEGRATORS, SceneConfig, make_physics
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import INTEGRATORS, SceneConfig
+from exo_hri_bench.perf.nominal_gait import NominalGait
 
 #: Muscle excitations are drawn uniformly in [0, MAX_EXCITATION] and held for HOLD_S.
 MAX_EXCITATION = 0.3

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from exo_hri_bench.cpg import JOINTS
+from exo_hri_bench.joints import JOINTS
 from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.exo import load_indego
 from exo_hri_bench.validation import ConfigError, require_finite
@@ -69,7 +69,7 @@ class ExoDynamics:
     """Pinocchio model of the Indego: ``M(q)``, ``C(q, q̇)q̇ + G(q)``, ``G(q)`` and inverse dynamics.
 
     Coordinates follow the simulator's exo DOFs: ``(root_x, root_z, root_pitch,)`` left hip, left
-    knee, right hip, right knee. :attr:`joint_dofs` maps :data:`exo_hri_bench.cpg.JOINTS` order onto
+    knee, right hip, right knee. :attr:`joint_dofs` maps :data:`exo_hri_bench.joints.JOINTS` order onto
     them.
     """
 
@@ -105,7 +105,7 @@ class ExoDynamics:
         return np.array(self._pin.rnea(self.model, self.data, q, v, a))
 
     def interaction_torque(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, motor_torque: np.ndarray) -> np.ndarray:
-        """Eq. (1) solved for the human's torque on the exo joints (N·m, order cpg.JOINTS):
+        """Eq. (1) solved for the human's torque on the exo joints (N·m, order joints.JOINTS):
         [M a + C v + G]_joints + b·q̇ − τ_motor, for a full state (q, v, a) of this model."""
         jd = self.joint_dofs
         return self.rnea(q, v, a)[jd] + self.damping[jd] * v[jd] - motor_torque

@@ -3,7 +3,7 @@
 The user has a desired gait (the nominal gait at their own desired frequency, phase-locked to where
 they start) and asks for joint torques that pull their legs toward it (a PD law with an effort gain).
 Muscle excitations come from a muscle-redundancy solve at a physiological rate: bounded least
-squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]`` (:mod:`exo_hri_bench.redundancy`), with
+squares ``min ‖R F u − τ_des‖² + λ‖u‖²`` over ``u ∈ [0, 1]`` (:mod:`exo_hri_bench.user.redundancy`), with
 ``R`` the current moment arms and ``F`` the muscles' active force capacity at their present length and
 velocity (F_max × strength × force–length–velocity), so a weak user truly cannot produce what a strong
 one can. Excitations reach the muscles after a neural delay.
@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exo_hri_bench.fatigue import FatigueConfig, MuscleFatigue
-from exo_hri_bench.gait import HIP, KNEE
+from exo_hri_bench.icpg.gait import HIP, KNEE
 from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_JOINT_ORDER, HUMAN_SPANNED
-from exo_hri_bench.redundancy import MuscleRedundancySolver
+from exo_hri_bench.user.fatigue import FatigueConfig, MuscleFatigue
+from exo_hri_bench.user.redundancy import MuscleRedundancySolver
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds
 
 #: Rate of the muscle-redundancy solve (Hz): from 1 Hz to the 200 Hz physics rate (a faster solve
@@ -99,7 +99,7 @@ class GaitIntentUser:
 
 def gait_motion(exo_velocity: np.ndarray) -> np.ndarray:
     """The gait's joint velocities as an interacting user feels them, HUMAN_JOINT_ORDER (…, 6), from
-    the exo's reference joint velocities in cpg.JOINTS order (…, 4): hips and knees as the exo moves
+    the exo's reference joint velocities in joints.JOINTS order (…, 4): hips and knees as the exo moves
     them (the cuffs keep the limbs on the exo), ankles 0."""
     v = np.asarray(exo_velocity, float)
     out = np.zeros(v.shape[:-1] + (len(HUMAN_JOINT_ORDER),))
@@ -137,7 +137,7 @@ class InteractionConfig:
     neural_delay_s: float = bounded(0.02, *NEURAL_DELAY_S, "s")
     #: λ of the redundancy solve (activation effort against torque error).
     effort_weight: float = bounded(1e-2, *EFFORT_WEIGHT)
-    #: Muscle fatigue (3CC-r, :mod:`exo_hri_bench.fatigue`); ``None`` for a user who never tires. The
+    #: Muscle fatigue (3CC-r, :mod:`exo_hri_bench.user.fatigue`); ``None`` for a user who never tires. The
     #: 3CC-r recruitment controller adds its own lag (1/L_D = 0.1 s) on top of the activation dynamics.
     fatigue: FatigueConfig | None = None
 

@@ -1,42 +1,18 @@
-"""The boundary between the exo's controller and the plant: read sensors, write joint commands, a clock.
-
-A controller (iCPG, estimator, agent) talks to an :class:`ExoDevice` only, so the same code can run
-on the simulator (:class:`SimulatedExo`) and later on hardware behind the same three calls. Names follow
-ros2_control's state/command interfaces (REFERENCE.md §8): position and effort are read, position is
-commanded.
-"""
+"""The simulated device: :class:`~exo_hri_bench.device.protocol.ExoDevice` over the MuJoCo scene."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Protocol
 
 import mujoco
 import numpy as np
 
-from exo_hri_bench.sensors import SensorModel, SensorSample
-
-
-class ExoDevice(Protocol):
-    """What a controller may do with an exoskeleton."""
-
-    @property
-    def rate_hz(self) -> float:
-        """The sensor/command rate (Hz)."""
-
-    def now(self) -> float:
-        """The device clock (s)."""
-
-    def read(self) -> SensorSample:
-        """The latest sensor sample: joint angles, motor torque (from current), IMU."""
-
-    def write(self, joint_targets: np.ndarray) -> None:
-        """Position commands for the four joints (rad, order cpg.JOINTS, flexion positive)."""
+from exo_hri_bench.estimation.sensors import SensorModel, SensorSample
 
 
 class SimulatedExo:
-    """:class:`ExoDevice` over an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics`.
+    """:class:`~exo_hri_bench.device.protocol.ExoDevice` over an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics`.
 
     A sample describes the instant a sensor period begins and is delivered when the period ends (one
     sample of bus latency, as on a fieldbus): encoders and IMU tilt and rate at that instant, the motor

@@ -42,9 +42,9 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     """Time ``episodes`` ACPG episodes of ``task`` (``steps`` agent steps each, default the whole
     episode) and the raw physics of the same model; ``plant`` as :attr:`LoopConfig.plant`."""
     from baselines.acpg import ACPGAgent
-    from exo_hri_bench.closed_loop import LoopConfig
+    from exo_hri_bench.control.loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
-    from exo_hri_bench.model.info import walker_step_us
+    from exo_hri_bench.perf.model_info import walker_step_us
 
     cpu = _pin_one_core()
     env = IndegoEnv(task, split="test", loop=LoopConfig(plant=plant))
@@ -108,7 +108,7 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
     and the task's hooks (the ACPG's own act included). ``icpg_rollout`` includes the joint references
     of the rolled-out phases."""
     from baselines.acpg import ACPGAgent
-    from exo_hri_bench.closed_loop import LoopConfig
+    from exo_hri_bench.control.loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
 
     cpu = _pin_one_core()
@@ -191,9 +191,10 @@ def push_energy(task: str = "strong_muscle", duration_s: float = 10.0, seed: int
     the user wants a much faster gait (assists every pulse) or a much slower one (resists every
     pulse). Per direction and sensor model: pulses, true and estimated interaction energy at the end,
     and the muscles' absolute work."""
-    from exo_hri_bench.closed_loop import ClosedLoop, LoopConfig
-    from exo_hri_bench.model.scene import SceneConfig, make_physics
-    from exo_hri_bench.taskspec import load_task
+    from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.model.physics import make_physics
+    from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task(task)
     profile = spec.user if spec.user is not None else spec.heldout_users[0]

@@ -2,28 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
-from exo_hri_bench.cpg import ICPG, ICPGParams
-from exo_hri_bench.gait import NOMINAL_HIP_AMPLITUDE_DEG
-from exo_hri_bench.model.scene import SceneConfig, make_physics
-
-#: Exo joint sign between the gait fit (knee flexion negative, gait.py) and the model (flexion positive).
-FIT_TO_MODEL_SIGN = np.array([1.0, 1.0, -1.0, -1.0])
-
-
-def fourier_to_exo_targets(q_fit: np.ndarray) -> np.ndarray:
-    """Gait-fit joint angles (order cpg.JOINTS) to exo PD targets in the model's convention."""
-    return FIT_TO_MODEL_SIGN * q_fit
-
-
-def walking_speed(leg_length_m: float, omega_rad_s: float, rho_deg: float = NOMINAL_HIP_AMPLITUDE_DEG) -> float:
-    """Treadmill speed (m/s) matching a gait: two steps per cycle, each 2·L·sin(excursion / 2)."""
-    step = 2.0 * leg_length_m * math.sin(math.radians(rho_deg) / 2.0)
-    return 2.0 * step * omega_rad_s / (2.0 * math.pi)
+from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
+from exo_hri_bench.icpg.targets import fourier_to_exo_targets, walking_speed
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
 
 
 class NominalGait:

@@ -2,8 +2,8 @@
 
     τ̂_HRI = M(q)q̈ + C(q, q̇)q̇ + G(q) − τ_motor + b·q̇          (exo joints)
 
-with the exo's Pinocchio model (:mod:`exo_hri_bench.dynamics`), ``b`` the joint damping Pinocchio's
-``rnea`` leaves out, and q̇, q̈ from a causal Kalman differentiator (:mod:`exo_hri_bench.filters`)
+with the exo's Pinocchio model (:mod:`exo_hri_bench.estimation.exo_dynamics`), ``b`` the joint damping Pinocchio's
+``rnea`` leaves out, and q̇, q̈ from a causal Kalman differentiator (:mod:`exo_hri_bench.estimation.filters`)
 over the encoder samples; the hip module's pitch comes from the IMU tilt through the same filter
 and its linear acceleration from the IMU accelerometer. Only sensor samples enter: the estimator
 never reads the simulator's accelerations or forces.
@@ -29,10 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from exo_hri_bench import native
-from exo_hri_bench.dynamics import ExoDynamics
-from exo_hri_bench.energy import continue_energy
-from exo_hri_bench.filters import ConstantAccelerationFilter
-from exo_hri_bench.sensors import SensorConfig, SensorSample
+from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
+from exo_hri_bench.estimation.filters import ConstantAccelerationFilter
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorSample
+from exo_hri_bench.icpg.energy import continue_energy
 from exo_hri_bench.validation import bounded, check_bounds
 
 
@@ -54,7 +54,7 @@ class FilterConfig:
 
 
 class Estimate:
-    """One estimator output: time, τ̂_HRI per joint (N·m, order cpg.JOINTS), filtered q̇ (rad/s), and the
+    """One estimator output: time, τ̂_HRI per joint (N·m, order joints.JOINTS), filtered q̇ (rad/s), and the
     streamed interaction energy per joint and in total (J, eq. 3)."""
 
     __slots__ = ("t", "torque", "velocity", "energy")
@@ -99,7 +99,7 @@ class InverseDynamicsEstimator:
         var_q = max(sensors.encoder_noise_rad**2 + sensors.encoder_step_rad**2 / 12.0, f.min_measurement_var)
         var_p = max(sensors.tilt_noise_rad**2, f.min_measurement_var)
         # Channels: (filter, index of its measurement in SensorSample.values, DOF in the dynamics);
-        # the joint channels first, in cpg.JOINTS order (csrc/estimator.c relies on it).
+        # the joint channels first, in joints.JOINTS order (csrc/estimator.c relies on it).
         channels = [(ConstantAccelerationFilter(1, sensors.dt, f.joint_jerk_psd, var_q), j, int(dof))
                     for j, dof in enumerate(dynamics.joint_dofs)]
         self.n_values = 8
@@ -143,7 +143,7 @@ class InverseDynamicsEstimator:
 
     @property
     def joint_velocities(self) -> np.ndarray:
-        """The filtered q̇ of the four joints at the last sample (rad/s, order cpg.JOINTS)."""
+        """The filtered q̇ of the four joints at the last sample (rad/s, order joints.JOINTS)."""
         return self._x[1, :4].copy()
 
     def _fault(self, s: SensorSample) -> SensorFault:

@@ -10,11 +10,11 @@ Per sensor sample (200 Hz by default, one physics step of 5 ms):
 3. the controller reads the sample (``ExoDevice.read``) and the Pinocchio estimator turns it into
    τ̂_HRI and the energy E(t) (eq. 3) — or, as an option, the simulator's ground truth does.
 
-The controller touches the plant only through :class:`~exo_hri_bench.interface.ExoDevice`, so the
+The controller touches the plant only through :class:`~exo_hri_bench.device.protocol.ExoDevice`, so the
 same loop runs on a device. Ground truth (cuff torques, muscle states) is read only to score.
 
 Step 2 for a whole agent period — the user's steps, MuJoCo's steps, the samples — runs in one call to
-C (:mod:`exo_hri_bench.compiled_plant`) when the extension is built; ``LoopConfig(plant="python")``
+C (:mod:`exo_hri_bench.device.compiled_plant`) when the extension is built; ``LoopConfig(plant="python")``
 runs the Python reference (:meth:`SimulatedExo.advance_block` calling the user each step), which
 gives the same numbers bit for bit.
 
@@ -30,20 +30,21 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from exo_hri_bench import metrics, native
-from exo_hri_bench.compiled_plant import CompiledPlant
-from exo_hri_bench.compiled_score import CompiledScore
-from exo_hri_bench.cpg import ICPG, ICPGParams
-from exo_hri_bench.dynamics import ExoDynamics
-from exo_hri_bench.energy import StepDetector, continue_energy
-from exo_hri_bench.estimator import InverseDynamicsEstimator
-from exo_hri_bench.interface import SimulatedExo
+from exo_hri_bench import native
+from exo_hri_bench.device.compiled_plant import CompiledPlant
+from exo_hri_bench.device.compiled_score import CompiledScore
+from exo_hri_bench.device.simulated import SimulatedExo
+from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
+from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
+from exo_hri_bench.icpg import metrics
+from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
+from exo_hri_bench.icpg.energy import StepDetector, continue_energy
+from exo_hri_bench.icpg.rewards import RewardConfig
+from exo_hri_bench.icpg.targets import fourier_to_exo_targets, walking_speed
 from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
-from exo_hri_bench.model.render import fourier_to_exo_targets, walking_speed
-from exo_hri_bench.profile import UserProfile
-from exo_hri_bench.rewards import RewardConfig
-from exo_hri_bench.sensors import SensorConfig, SensorModel
-from exo_hri_bench.user import InteractingUser, gait_motion
+from exo_hri_bench.user.interacting import InteractingUser, gait_motion
+from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
@@ -326,7 +327,7 @@ class ClosedLoop:
         return {k: (v[: self.tick, 0] if v.shape[1] == 1 else v[: self.tick]) for k, v in self._rec.items()}
 
     def episode_metrics(self) -> dict:
-        """The benchmark's metrics (:mod:`exo_hri_bench.metrics`) over the episode so far."""
+        """The benchmark's metrics (:mod:`exo_hri_bench.icpg.metrics`) over the episode so far."""
         r, rc = self.record(), self.reward_config
         out = metrics.frequency_metrics(r["t"], r["omega"], self.schedule, self.segment_s, self.profile.band_rad_s,
                                         omega0=self._omega0)

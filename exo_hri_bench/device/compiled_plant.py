@@ -1,6 +1,6 @@
 """The plant's inner loop compiled (``csrc/plant.c``): the simulated user and MuJoCo for one agent period
-per call, the same arithmetic as the Python reference (:class:`~exo_hri_bench.user.InteractingUser`
-driven by :meth:`~exo_hri_bench.interface.SimulatedExo.advance_block`), bit for bit.
+per call, the same arithmetic as the Python reference (:class:`~exo_hri_bench.user.interacting.InteractingUser`
+driven by :meth:`~exo_hri_bench.device.simulated.SimulatedExo.advance_block`), bit for bit.
 
 The library (:mod:`exo_hri_bench.native`) calls MuJoCo through the function addresses of the
 ``libmujoco`` the bindings loaded, so it needs no MuJoCo headers and cannot pick up another MuJoCo
@@ -18,8 +18,8 @@ from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
 from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import INTS as _I
 from exo_hri_bench.native import pointer as _ptr
-from exo_hri_bench.redundancy import bounded_least_squares
-from exo_hri_bench.user import check_step_counts
+from exo_hri_bench.user.interacting import check_step_counts
+from exo_hri_bench.user.redundancy import bounded_least_squares
 
 MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = 64, 6, 4, 4, 16
 _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
@@ -78,7 +78,7 @@ def _scipy_fallback(a_ptr, b_ptr, reg, n, out_ptr):
 
 
 class CompiledPlant:
-    """The user of a :class:`~exo_hri_bench.closed_loop.ClosedLoop` and MuJoCo's stepping, in C.
+    """The user of a :class:`~exo_hri_bench.control.loop.ClosedLoop` and MuJoCo's stepping, in C.
 
     Holds preallocated buffers for blocks of up to ``n_max`` samples; :meth:`run` returns views of
     them, valid until the next call."""

@@ -20,7 +20,7 @@ from importlib import resources
 from typing import Any
 
 from exo_hri_bench.io import load_json
-from exo_hri_bench.taskspec import MAX_EPISODE_S, check_schedule
+from exo_hri_bench.specs.taskspec import MAX_EPISODE_S, check_schedule
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, require_text
 
 #: Frequencies a reduced scenario may ask for (rad/s): inside the iCPG's reach (ω_max = 3 rad/s).

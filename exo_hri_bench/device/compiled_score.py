@@ -1,7 +1,7 @@
 """The end of an agent period compiled (``csrc/score.c``): the true interaction energy, the estimated
 energy's total and the episode's scoring record, written straight from the compiled plant's sample
 buffers — about twenty numpy calls fewer per period than the Python lines of
-:meth:`~exo_hri_bench.closed_loop.ClosedLoop._period`, which stay the reference (the same numbers bit
+:meth:`~exo_hri_bench.control.loop.ClosedLoop._period`, which stay the reference (the same numbers bit
 for bit; the plant's Python-vs-compiled episode tests compare every record channel).
 """
 
@@ -36,7 +36,7 @@ class _ScoreBlock(ctypes.Structure):
 
 
 class CompiledScore:
-    """Scores the periods of a :class:`~exo_hri_bench.compiled_plant.CompiledPlant`'s loop: reads its
+    """Scores the periods of a :class:`~exo_hri_bench.device.compiled_plant.CompiledPlant`'s loop: reads its
     sample buffers, and the period's staged inputs (:meth:`run` copies them in)."""
 
     def __init__(self, plant, dt: float, muscle_act: np.ndarray, human_dof: np.ndarray) -> None:

@@ -61,7 +61,7 @@ class SensorConfig:
 
 
 class SensorSample:
-    """One sample at time ``t`` (s). Joint arrays follow :data:`exo_hri_bench.cpg.JOINTS`; ``base`` is
+    """One sample at time ``t`` (s). Joint arrays follow :data:`exo_hri_bench.joints.JOINTS`; ``base`` is
     the IMU's (pitch rad, pitch rate rad/s, ẍ m/s², z̈ m/s²) or ``None`` for a fixed hip module.
 
     The readings are stored in one flat array, :attr:`values` = (q[4], motor_torque[4], base[4]?), so

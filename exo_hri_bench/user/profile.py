@@ -21,18 +21,18 @@ from typing import Any
 
 import numpy as np
 
-from exo_hri_bench.fatigue import FatigueConfig
 from exo_hri_bench.model.anthropometry import MASS_RANGE_KG, MUSCLE_GROUPS, SEXES, GroupStrength, UserConfig
-from exo_hri_bench.user import InteractionConfig
+from exo_hri_bench.user.fatigue import FatigueConfig
+from exo_hri_bench.user.interacting import InteractionConfig
 from exo_hri_bench.validation import ConfigError, field_bounds, from_dict, is_real, replace_checked
 
 
 @dataclass(frozen=True)
 class UserProfile(InteractionConfig):
     """A simulated user: how they interact (every field of
-    :class:`~exo_hri_bench.user.InteractionConfig`: effort, band, reaction delay, pulse timing,
+    :class:`~exo_hri_bench.user.interacting.InteractionConfig`: effort, band, reaction delay, pulse timing,
     redundancy-solve settings, optional fatigue) and their ``body``. A profile *is* the
-    :class:`~exo_hri_bench.user.InteractingUser`'s configuration. Values other than the body's are
+    :class:`~exo_hri_bench.user.interacting.InteractingUser`'s configuration. Values other than the body's are
     **assumptions** (no public source gives a person's interaction pulses); the paper's user pushes
     in pulses (Sec. IV-A), hence the timing."""
 

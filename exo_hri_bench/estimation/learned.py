@@ -14,14 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exo_hri_bench.dynamics import ExoDynamics
-from exo_hri_bench.estimator import Estimate, InverseDynamicsEstimator
-from exo_hri_bench.model.anthropometry import UserConfig
-from exo_hri_bench.sensors import SensorConfig, SensorSample
-from exo_hri_bench.user import IntentConfig
-
-#: Training users: strengths and desired frequencies distinct from the benchmark's weak/strong users.
-TRAINING_SET = ((0.5, 1.7, 11), (0.8, 2.0, 12), (0.65, 1.9, 13), (1.2, 1.6, 14))
+from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
+from exo_hri_bench.estimation.inverse_dynamics import Estimate, InverseDynamicsEstimator
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorSample
 
 
 @dataclass(frozen=True)
@@ -112,28 +107,3 @@ class LearnedEstimator:
                          for m in net if isinstance(m, torch.nn.Linear)]
         self.reset()
         return {"train_loss": float(loss.item()), "n_samples": len(X)}
-
-
-def training_streams(duration_s: float, sensors: SensorConfig, seed: int) -> list:
-    from exo_hri_bench.estimation_bench import run_trial
-
-    streams = []
-    for strength, w_d, s in TRAINING_SET:
-        tr = run_trial(UserConfig(strength=strength), sensors, duration_s=duration_s, seed=seed + s,
-                       intent=IntentConfig(desired_frequency=w_d), keep_samples=True)
-        streams.append((tr.samples, tr.tau_true))
-    return streams
-
-
-def bench_learned(duration_s: float = 10.0, seed: int = 0) -> dict:
-    """Train on the training users (realistic sensors), score on the benchmark's weak and strong users."""
-    from exo_hri_bench.estimation_bench import TRIAL_USERS, _pool, run_trial, trial_metrics
-
-    sensors = SensorConfig.realistic()
-    est = LearnedEstimator(ExoDynamics(UserConfig()), sensors)
-    info = est.fit(training_streams(duration_s, sensors, seed))
-    per_user = {name: trial_metrics(run_trial(user, sensors, duration_s=duration_s, seed=seed, estimator=est))
-                for name, user in TRIAL_USERS.items()}
-    out = _pool(per_user)
-    out["training"] = {**info, "users": [dict(strength=s, desired_frequency=w) for s, w, _ in TRAINING_SET]}
-    return out

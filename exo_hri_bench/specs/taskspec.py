@@ -1,7 +1,7 @@
 """Benchmark task definitions on physics: data files in ``tasks/indego/``, loaded and validated.
 
-A task file says who the users are (one :class:`~exo_hri_bench.profile.UserProfile`, or a
-:class:`~exo_hri_bench.profile.UserDistribution` for training plus a versioned file of held-out
+A task file says who the users are (one :class:`~exo_hri_bench.user.profile.UserProfile`, or a
+:class:`~exo_hri_bench.user.profile.UserDistribution` for training plus a versioned file of held-out
 evaluation users), what they want (the hidden desired-frequency schedule: fixed train/test lists as in
 the paper, or random segments), and how long an episode lasts. Errors name the file and the field.
 """
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.io import load_json
-from exo_hri_bench.profile import UserDistribution, UserProfile
-from exo_hri_bench.rewards import RewardConfig
+from exo_hri_bench.user.profile import UserDistribution, UserProfile
 from exo_hri_bench.validation import (
     ConfigError,
     bounded,

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from exo_hri_bench.metrics import score_of
+from exo_hri_bench.icpg.metrics import score_of
 
 #: The reduced tasks (the paper's scenarios) by the name these diagnostics give them.
 PAPER_TASKS = {"paper_weak": "weak", "paper_strong": "strong"}

@@ -9,7 +9,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from exo_hri_bench.model.scene import SceneConfig, make_physics
+from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.model.scene import SceneConfig
 from exo_hri_bench.model.strength import max_isometric_torques
 
 
@@ -79,7 +80,7 @@ def walking_step_us(cfg: SceneConfig, duration_s: float = 12.0, settle_s: float 
     """Median µs per ``mj_step`` while the exo's PD servos walk the relaxed user through the nominal
     iCPG gait on the treadmill, one step per call with the targets written between calls (as a
     controller does); the first ``settle_s`` are not timed. Also the mean number of contacts."""
-    from exo_hri_bench.model.render import NominalGait
+    from exo_hri_bench.perf.nominal_gait import NominalGait
 
     physics = make_physics(cfg)
     m, d = physics.model.ptr, physics.data.ptr
