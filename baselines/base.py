@@ -18,6 +18,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from exo_hri_bench.icpg.agent import ActionMap
+
 EnvFactory = Callable[[], Any]
 
 
@@ -39,43 +41,6 @@ class Agent(Protocol):
     @classmethod
     def load(cls, path: str | Path) -> Agent:
         """The agent saved in ``path``."""
-
-
-class ActionMap:
-    """The env's action semantics, read once from a probe env: E_eff ↔ normalized action."""
-
-    def __init__(self, mode: str = "energy", e_eff_max_j: float = 250.0, gain_max: float = 100.0) -> None:
-        self.mode, self.e_eff_max_j, self.gain_max = mode, float(e_eff_max_j), float(gain_max)
-
-    @classmethod
-    def of(cls, env) -> ActionMap:
-        """The action semantics of ``env`` (either iCPG env, wrapped or not)."""
-        base = env.unwrapped
-        return cls(getattr(base, "action_mode", "energy"), getattr(base, "e_eff_max_j", 250.0),
-                   getattr(base, "gain_max", 100.0))
-
-    def for_energy(self, e_eff_j: float) -> np.ndarray:
-        """Energy mode: the action giving E_eff = ``e_eff_j`` (clipped)."""
-        if self.mode != "energy":
-            raise ValueError("for_energy needs an env in 'energy' action mode")
-        x = e_eff_j / self.e_eff_max_j
-        return np.array([min(max(x, -1.0), 1.0)], np.float32)  # np.clip's value (NaN kept), ten times cheaper
-
-    def for_gain(self, gain: float, energy: float) -> np.ndarray:
-        """E_eff = gain · E in either mode."""
-        if self.mode == "gain":
-            return np.array([np.clip(np.log(gain) / np.log(self.gain_max), -1.0, 1.0)], np.float32)
-        return self.for_energy(gain * energy)
-
-    def for_effective_energy(self, e_eff_j: float, energy: float) -> np.ndarray:
-        """E_eff = ``e_eff_j`` in either mode; gain mode can only scale E, so it takes the closest
-        positive gain (1 when E ≈ 0)."""
-        if self.mode == "energy":
-            return self.for_energy(e_eff_j)
-        return self.for_gain(max(e_eff_j / energy, 1e-9) if abs(energy) > 1e-6 else 1.0, energy)
-
-    def to_dict(self) -> dict:
-        return {"mode": self.mode, "e_eff_max_j": self.e_eff_max_j, "gain_max": self.gain_max}
 
 
 class BaseAgent:

@@ -125,7 +125,7 @@ def test_a_diverging_simulation_truncates_with_physics_error(plant):
 
     env = IndegoEnv("weak_muscle", loop=LoopConfig(plant=plant))
     env.reset(seed=0)
-    assert (env.task.loop.plant is None) == (plant == "python" or not native.available())
+    assert (env.task.loop.device.plant is None) == (plant == "python" or not native.available())
     env.physics.data.qvel[:] = np.nan
     obs, r, term, trunc, info = env.step(np.zeros(1, np.float32))
     assert trunc and not term

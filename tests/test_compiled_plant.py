@@ -29,9 +29,9 @@ def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, s
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
                       LoopConfig(plant=plant, warmup_s=0.5, sensor_rate_hz=sensor_rate_hz), spec.reward_config())
-    assert (loop.plant is not None) == (loop._score is not None) == (plant == "compiled")
+    assert (loop.device.plant is not None) == (loop._score is not None) == (plant == "compiled")
     if max_rounds is not None:
-        loop.user._solver.max_rounds = max_rounds
+        loop.device.user._solver.max_rounds = max_rounds
     loop.reset(schedule, segment_s, np.random.default_rng(7))
     k = 0
     while not loop.done:  # an agent that amplifies, then reverses: assists, resists and relaxes all occur
@@ -47,20 +47,20 @@ def test_compiled_and_python_plants_give_identical_episodes(task):
     assert set(np.unique(a["user_pushing"])) == {-1.0, 0.0, 1.0}  # every branch of the user ran
     for name in a:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
-    assert ref.user_pushing == fast.user_pushing and fast.plant.fallbacks == 0
+    assert ref.user_pushing == fast.user_pushing and fast.device.plant.fallbacks == 0
     # what the scoring carries between periods, and what the agent sees
     for name in ("_e_est_raw", "_e_true_raw", "_p_true_last", "energy", "energy_true", "jump"):
         assert getattr(ref, name) == getattr(fast, name), name
     np.testing.assert_array_equal(ref.tau_est, fast.tau_est)
     if task == "fatigue":  # C integrated MuscleFatigue's own state
-        np.testing.assert_array_equal(ref.user.fatigue.active, fast.user.fatigue.active)
-        assert fast.user.fatigue.capacity.min() < 1.0
+        np.testing.assert_array_equal(ref.device.user.fatigue.active, fast.device.user.fatigue.active)
+        assert fast.device.user.fatigue.capacity.min() < 1.0
 
 
 def test_two_physics_steps_per_sensor_sample_agree_too():
     """At 100 Hz sensors the loop takes two 5 ms physics steps per sample (the user acts at each)."""
     ref, fast = (_episode("strong_muscle", plant, sensor_rate_hz=100.0) for plant in ("python", "compiled"))
-    assert fast.exo.steps_per_sample == 2
+    assert fast.device.exo.steps_per_sample == 2
     for name, values in ref.record().items():
         np.testing.assert_array_equal(values, fast.record()[name], err_msg=name)
 
@@ -68,7 +68,7 @@ def test_two_physics_steps_per_sensor_sample_agree_too():
 def test_the_scipy_fallback_runs_from_c_and_agrees():
     """With one active-set round allowed, solves end in scipy's bvls, called back from C."""
     ref, fast = _episode("strong_muscle", "python", max_rounds=1), _episode("strong_muscle", "compiled", max_rounds=1)
-    assert fast.plant.fallbacks > 0
+    assert fast.device.plant.fallbacks > 0
     for name, values in ref.record().items():
         np.testing.assert_array_equal(values, fast.record()[name], err_msg=name)
 

@@ -66,9 +66,9 @@ def test_the_compiled_plant_checks_its_step_counts_as_python_does():
             print("no native"); raise SystemExit(0)
         env = IndegoEnv("weak_muscle"); env.reset(seed=0)
         loop = env.task.loop
-        loop.user._every = 0
+        loop.device.user._every = 0
         try:
-            CompiledPlant(loop.physics, loop.exo, loop.user, 20, ())
+            CompiledPlant(loop.physics, loop.device.exo, loop.device.user, 20, ())
         except ConfigError as exc:
             print("refused:", exc)
     """)

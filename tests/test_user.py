@@ -118,7 +118,7 @@ def test_a_push_produces_the_torque_the_user_asks_for(wanted):
     physics = make_physics(SceneConfig(user=spec.user.body))
     # the Python plant: its solver is the one spied on (the compiled loop gives the same numbers)
     loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free", plant="python"), spec.reward_config())
-    solver, asked, produced = loop.user._solver, [], []
+    solver, asked, produced = loop.device.user._solver, [], []
     solve = solver.solve
 
     def spy(tau, arms=None, flv=None):

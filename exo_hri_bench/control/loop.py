@@ -1,22 +1,23 @@
 """The device loop of one episode: iCPG → joint references → PD servos, the user in the plant, and the
 HRI energy from the estimator — everything between two agent decisions.
 
-Per sensor sample (200 Hz by default, one physics step of 5 ms):
+Per agent period (10 Hz; 20 sensor periods of 5 ms by default):
 
-1. the iCPG advances one step with the E_eff the agent set (held for the agent period, 10 Hz) and
-   its Fourier references become the four motors' position commands (``ExoDevice.write``);
-2. the plant advances: the user perceives the cadence (delayed), decides, solves for muscle
-   excitations at 100 Hz, and MuJoCo steps with the native PD position servos (torque-limited);
-3. the controller reads the sample (``ExoDevice.read``) and the Pinocchio estimator turns it into
-   τ̂_HRI and the energy E(t) (eq. 3) — or, as an option, the simulator's ground truth does.
+1. the iCPG rolls out the period with the E_eff the agent set, and its Fourier references become the
+   four motors' position commands;
+2. the controller hands them to the device in one block call, ``ExoDevice.exchange``, and gets the
+   period's sensor samples back — on the simulated device (:class:`~exo_hri_bench.device.simulated.
+   SimulatedDevice`) the user perceives the cadence (delayed), decides, solves for muscle
+   excitations at 100 Hz, and MuJoCo steps with the drives' PD position servos (torque-limited);
+3. the Pinocchio estimator turns the samples into τ̂_HRI and the energy E(t) (eq. 3) — or, as an
+   option, the simulator's ground truth does.
 
-The controller touches the plant only through :class:`~exo_hri_bench.device.protocol.ExoDevice`, so the
-same loop runs on a device. Ground truth (cuff torques, muscle states) is read only to score.
-
-Step 2 for a whole agent period — the user's steps, MuJoCo's steps, the samples — runs in one call to
-C (:mod:`exo_hri_bench.device.compiled_plant`) when the extension is built; ``LoopConfig(plant="python")``
-runs the Python reference (:meth:`SimulatedExo.advance_block` calling the user each step), which
-gives the same numbers bit for bit.
+The controller reaches the device only through :class:`~exo_hri_bench.device.protocol.ExoDevice`
+(``tests/test_device_boundary.py`` checks it). This loop also runs the simulated world, through the
+two handles the simulated device names as simulation-only: ``drive`` (the cadence the user
+perceives, their hidden desired frequency, the treadmill) and ``truth`` (ground truth, read only to
+score). The plant's period runs in C (:mod:`exo_hri_bench.device.compiled_plant`) when the extension
+is built; ``LoopConfig(plant="python")`` runs the Python reference with the same numbers bit for bit.
 
 A *warm-up* walk (the relaxed user at Ω, ``warmup_s``) precedes every episode, so t = 0 finds a
 steady gait; E and the energy baseline restart at 0 there.
@@ -27,23 +28,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
 from exo_hri_bench import native
-from exo_hri_bench.device.compiled_plant import CompiledPlant
 from exo_hri_bench.device.compiled_score import CompiledScore
-from exo_hri_bench.device.simulated import SimulatedExo
+from exo_hri_bench.device.simulated import PhysicsDiverged, SimulatedDevice
 from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
 from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg import metrics
+from exo_hri_bench.icpg.agent import AGENT_DT_S
 from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
 from exo_hri_bench.icpg.energy import StepDetector, continue_energy
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.icpg.targets import fourier_to_exo_targets, walking_speed
-from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
-from exo_hri_bench.user.interacting import InteractingUser, gait_motion
+from exo_hri_bench.user.interacting import InteractingUser
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 
@@ -52,8 +51,6 @@ SENSOR_MODELS = ("realistic", "noise_free")
 #: Where the plant's inner loop (the user's steps and MuJoCo's) runs: ``compiled`` (C, csrc/plant.c),
 #: ``python`` (the reference), or ``auto`` (compiled when built). Both give the same numbers bit for bit.
 PLANTS = ("auto", "compiled", "python")
-#: Agent period (s): the paper's 10 Hz.
-AGENT_DT_S = 0.1
 #: MjData arrays copied at every sample for scoring: muscle activations, actuator generalized forces.
 _PROBES = ("act", "qfrc_actuator")
 
@@ -99,10 +96,6 @@ def _as_slice(index: np.ndarray) -> slice | np.ndarray:
     return index
 
 
-class PhysicsDiverged(RuntimeError):
-    """The simulation produced a MuJoCo warning or a non-finite state."""
-
-
 class ClosedLoop:
     """Controller + plant for episodes of one user on one compiled physics."""
 
@@ -114,29 +107,26 @@ class ClosedLoop:
         if abs(self.ticks_per_agent_step * self.dt - AGENT_DT_S) > 1e-9:
             raise ConfigError(f"sensor period {self.dt} s must divide the agent period {AGENT_DT_S} s")
         self._sensor_model = SensorModel(sens, np.random.default_rng(0))
-        self.exo = SimulatedExo(physics, self._sensor_model)  # checks the sensor period against the physics step
         floating = physics.scene_config.mode == "treadmill"
         self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
         self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
-        self.user = InteractingUser(physics, profile)
-        # the compiled inner loop, when built and not declined; it then holds the user's per-step
-        # state (pulse clock, delay queues, active sets), and ``self.user`` only its configuration
-        # ("auto" falls back to Python where the C loop cannot run: no build, or a dense-Jacobian MuJoCo;
-        # "compiled" asked for explicitly raises there instead)
-        self.plant = self._score = None
-        if config.plant == "compiled" or (config.plant == "auto" and native.available()
-                                          and physics.indices.cuff_jac is not None):
-            self.plant = CompiledPlant(physics, self.exo, self.user, self.ticks_per_agent_step, _PROBES)
-            # and the period's end (energies, scoring record) from its buffers, in C too
-            self._score = CompiledScore(self.plant, self.dt, physics.indices.muscle_act, physics.indices.human_dof)
+        # the simulated device and its wearer; its plant loop compiled when built and not declined (the
+        # compiled loop then holds the user's per-step state — pulse clock, delay queues, active sets —
+        # and the user object only its configuration). "auto" falls back to Python where the C loop
+        # cannot run (no build, or a dense-Jacobian MuJoCo); "compiled" asked for explicitly raises there.
+        compiled = config.plant == "compiled" or (config.plant == "auto" and native.available()
+                                                  and physics.indices.cuff_jac is not None)
+        self.device = SimulatedDevice(physics, InteractingUser(physics, profile), self._sensor_model,
+                                      self.ticks_per_agent_step, _PROBES, compiled=compiled)
+        self._score = None
+        if compiled:  # and the period's end (energies, scoring record) from the plant's buffers, in C too
+            self._score = CompiledScore(self.device.plant, self.dt, physics.indices.muscle_act,
+                                        physics.indices.human_dof)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt, reward.jump_delay_cycles)
         idx = physics.indices
         self._human_dof, self._muscle_act = _as_slice(idx.human_dof), idx.muscle_act
         self._leg_length = profile.body.hip_height_m
-        self._m, self._d = physics.model.ptr, physics.data.ptr
-        self._belt_ctrl = (self._d.ctrl, idx.belt) if idx.belt >= 0 else None  # a live view, as set_belt_speed
-        self._warnings = self._d.warning.number  # a live view of MuJoCo's warning counters
 
     # ------------------------------------------------------------------------------- episode
     def reset(self, schedule: tuple[float, ...], segment_s: float, rng: np.random.Generator) -> None:
@@ -147,25 +137,11 @@ class ClosedLoop:
         self.schedule, self.segment_s = tuple(schedule), float(segment_s)
         self.n_ticks = round(segment_s * len(schedule) / self.dt)
         self._sensor_model.rng = np.random.default_rng(rng.integers(2**63))
-        ph = self.physics
-        mujoco.mj_resetData(self._m, self._d)
         self.cpg.reset()
         q = fourier_to_exo_targets(self.cpg.joint_references())
         v = fourier_to_exo_targets(self.cpg.joint_reference_velocities())
-        idx = ph.indices
-        d = self._d
-        d.qpos[idx.exo_qpos], d.qvel[idx.exo_dof] = q, v
-        # human hips and knees on the exo's (cuffs at rest), ankles neutral; order HUMAN_JOINT_ORDER
-        d.qpos[idx.human_qpos[HUMAN_SPANNED]] = q[EXO_OF_SPANNED]
-        d.qvel[idx.human_dof[HUMAN_SPANNED]] = v[EXO_OF_SPANNED]
-        ph.set_exo_targets(q)
-        self._q_ref_last = q.copy()
-        mujoco.mj_forward(self._m, d)
-        self.exo.reset()
+        self.device.reset(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
         self.estimator.reset()
-        self.user.reset(self.cpg.state.omega, rng)
-        if self.plant is not None:
-            self.plant.reset(self._q_ref_last)
         self.user_pushing = 0.0
         self.physics_error: str | None = None
         self.tick = 0
@@ -219,47 +195,26 @@ class ClosedLoop:
         n = self.ticks_per_agent_step
         if self._rec is not None:
             n = min(n, self.n_ticks - self.tick)
-        cpg, user, d = self.cpg, self.user, self._d
+        cpg, device = self.cpg, self.device
         s = cpg.state
-        if self._belt_ctrl is not None:  # physics.set_belt_speed, without the accessor's lookups
-            ctrl, belt = self._belt_ctrl
-            ctrl[belt] = -walking_speed(self._leg_length, s.omega, s.rho)
+        belt = walking_speed(self._leg_length, s.omega, s.rho)  # the treadmill matches the gait at its start
         roll = cpg.rollout(e_eff, n, references=True)
         q_ref = fourier_to_exo_targets(roll["references"])
         omega = roll["omega"]
-        if self.plant is not None:  # the same steps in C, the gait's motion and the checks below included
-            out = self.plant.run(q_ref, omega, omega_d)
-            pushing = out["pushing"]
-            self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
-            warned = self.plant.diverged
-        else:
-            warnings_before = int(np.add.reduce(self._warnings))
-            # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
-            # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
-            # through the 20 ms neural delay and activation, chatters against the cuffs)
-            motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], q_ref]), axis=0) / self.dt)
-            pushing = np.empty(n)
-
-            def plant_step(i: int) -> None:
-                w = float(omega[i])
-                user.control(w, w if omega_d is None else omega_d, motion[i])
-                pushing[i] = user.pushing
-
-            self.exo.advance_block(n, plant_step, q_ref, probes=_PROBES if self._rec is not None else ())
-            # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
-            warned = int(np.add.reduce(self._warnings)) > warnings_before or (
-                not math.isfinite(float(np.add.reduce(d.qacc))) and not np.isfinite(d.qacc).all())
-        self._q_ref_last = q_ref[-1].copy()
-        self.user_pushing = float(pushing[-1])
-        if warned:
-            bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
-            raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s (MuJoCo warnings: {bad})")
-        t, values = self.exo.read_block()
+        # the simulated world: the user perceives the gait the controller commands; a device has no such call
+        device.drive(omega, omega_d, belt)
+        device.record_probes = self._rec is not None
+        try:
+            t, values = device.exchange(q_ref)
+        except PhysicsDiverged as exc:
+            raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s ({exc})") from None
+        self.user_pushing = float(device.truth.pushing[-1])
         tau_est, _, energy = self.estimator.update_block(t, values)
         if self._score is not None:  # the lines below, in C (csrc/score.c)
             self._score_in_c(n, e_eff, omega_d, roll, q_ref, tau_est, energy)
             return
-        tau_true, v_true = self.exo.ground_truth_block()
+        truth = device.truth
+        tau_true, v_true = truth.interaction_block()
         p_true = np.add.reduce(tau_true * v_true, axis=1)  # np.sum's reduction, without its wrappers
         e_true = continue_energy(p_true, self._p_true_last, self._e_true_raw, self.dt)
         e_est = np.add.reduce(energy, axis=1)
@@ -275,13 +230,12 @@ class ClosedLoop:
         r["omega"][k, 0], r["omega_desired"][k, 0] = omega, omega_d
         r["rho"][k, 0], r["omega_ddot"][k, 0] = roll["rho"], roll["omega_ddot"]
         r["energy"][k, 0], r["energy_true"][k, 0], r["e_eff"][k, 0] = e_est, e_true, e_eff
-        r["user_pushing"][k, 0] = pushing
-        exo = self.exo
+        r["user_pushing"][k, 0] = truth.pushing
         # (the fancy index lays the copy out column by column, so this sum runs sequentially per row:
         # keep the expression, or the record changes in the last bits)
-        r["activation_sq"][k, 0] = np.sum(exo.probe_block("act")[:, self._muscle_act] ** 2, axis=1)
-        r["human_power"][k] = exo.probe_block("qfrc_actuator")[:, hd] * exo.probe_block("qvel")[:, hd]
-        r["exo_q"][k] = exo.true_joint_angles_block()
+        r["activation_sq"][k, 0] = np.sum(truth.probe_block("act")[:, self._muscle_act] ** 2, axis=1)
+        r["human_power"][k] = truth.probe_block("qfrc_actuator")[:, hd] * truth.probe_block("qvel")[:, hd]
+        r["exo_q"][k] = truth.joint_angles_block()
         r["exo_q_ref"][k] = q_ref
         r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est
         self.tick += n
@@ -302,14 +256,12 @@ class ClosedLoop:
 
     def time_physics(self, on: bool) -> None:
         """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""
-        if self.plant is not None:
-            self.plant.time_physics(on)
-        self.exo.physics_wall_s = 0.0 if on else None
+        self.device.time_physics(on)
 
     @property
     def physics_wall_s(self) -> float:
         """Wall time inside ``mj_step`` since :meth:`time_physics` started it (s)."""
-        return self.plant.physics_wall_s if self.plant is not None else self.exo.physics_wall_s
+        return self.device.physics_wall_s
 
     @property
     def energy_used(self) -> float:

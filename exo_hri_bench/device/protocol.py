@@ -8,13 +8,14 @@ effort are read, position is commanded.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from exo_hri_bench.estimation.sensors import SensorSample
 
 
+@runtime_checkable
 class ExoDevice(Protocol):
     """What a controller may do with an exoskeleton."""
 
@@ -30,3 +31,23 @@ class ExoDevice(Protocol):
 
     def write(self, joint_targets: np.ndarray) -> None:
         """Position commands for the four joints (rad, order joints.JOINTS, flexion positive)."""
+
+    def exchange(self, joint_targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The controller's block call: for each row of ``joint_targets`` (n, 4), command it for one
+        sensor period; returns the n samples that arrive meanwhile as times (n,) and readings (n, k),
+        layout of :attr:`SensorSample.values`. A device that only takes one sample at a time
+        implements it with :func:`exchange_by_sample`."""
+
+
+def exchange_by_sample(device, joint_targets: np.ndarray, wait) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`ExoDevice.exchange` from the one-sample calls: write a row, ``wait()`` for the period's
+    sample (a device-specific wait: a deadline, a packet), read it; n times."""
+    targets = np.asarray(joint_targets, float)
+    t, rows = np.empty(len(targets)), []
+    for i, row in enumerate(targets):
+        device.write(row)
+        wait()
+        sample = device.read()
+        t[i] = sample.t
+        rows.append(np.asarray(sample.values, float))
+    return t, np.array(rows)

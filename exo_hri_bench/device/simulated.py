@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
+from exo_hri_bench.device.compiled_plant import CompiledPlant
 from exo_hri_bench.estimation.sensors import SensorModel, SensorSample
+from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
+from exo_hri_bench.user.interacting import gait_motion
 
 
 class SimulatedExo:
@@ -224,3 +228,163 @@ class SimulatedExo:
     def ground_truth_block(self) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`ground_truth` for every sample of the last block, (n, 4) each."""
         return self._block["truth"], self._block["v"]
+
+
+class PhysicsDiverged(RuntimeError):
+    """The simulation produced a MuJoCo warning or a non-finite state."""
+
+
+class SimulatedDevice:
+    """The simulated Indego with its wearer: an :class:`~exo_hri_bench.device.protocol.ExoDevice` whose
+    :meth:`exchange` runs the whole plant — the user's muscles (an
+    :class:`~exo_hri_bench.user.interacting.InteractingUser`), MuJoCo's steps with the drives' PD
+    servos, the sensors — in C when the compiled plant is given, else in Python with the same numbers.
+
+    Two things only a simulation has are kept off the protocol and named so:
+
+    * :meth:`drive` — the world around the device for the next exchange: the cadence the user
+      perceives (the controller's gait frequency, what the user feels their legs do), the user's
+      hidden desired frequency, and the treadmill's speed. The harness that runs a simulated episode
+      calls it; a controller never does.
+    * :attr:`truth` — ground truth for scoring (the cuffs' torques, probed ``MjData`` arrays, the
+      noise-free joint angles, the user's action), which no device can read.
+    """
+
+    def __init__(self, physics, user, sensors: SensorModel, n_max: int, probes: tuple[str, ...] = (),
+                 compiled: bool = False) -> None:
+        self.physics, self.user = physics, user
+        self.exo = SimulatedExo(physics, sensors)  # checks the sensor period against the physics step
+        self.dt = sensors.config.dt
+        self._probes = tuple(probes)
+        self.plant = CompiledPlant(physics, self.exo, user, n_max, self._probes) if compiled else None
+        self.truth = SimulationTruth(self)
+        d = physics.data.ptr
+        idx = physics.indices
+        self._belt_ctrl = (d.ctrl, idx.belt) if idx.belt >= 0 else None  # a live view, as set_belt_speed
+        self._warnings = d.warning.number  # a live view of MuJoCo's warning counters
+        self._d = d
+        self._drive: tuple[np.ndarray, float | None] | None = None
+        self._q_ref_last = np.zeros(4)
+        self.record_probes = True
+
+    # ------------------------------------------------------------------------- ExoDevice
+    @property
+    def rate_hz(self) -> float:
+        return self.exo.rate_hz
+
+    @property
+    def has_sample(self) -> bool:
+        return self.exo.has_sample
+
+    def now(self) -> float:
+        return self.exo.now()
+
+    def read(self) -> SensorSample:
+        return self.exo.read()
+
+    def write(self, joint_targets: np.ndarray) -> None:
+        self.exchange(np.asarray(joint_targets, float)[None])
+
+    def exchange(self, joint_targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Run the plant one sensor period per row of ``joint_targets`` with the world of the last
+        :meth:`drive`; the samples taken. Raises :class:`PhysicsDiverged` if MuJoCo warned or the
+        state became non-finite."""
+        if self._drive is None:
+            raise RuntimeError("SimulatedDevice.exchange before drive(): the simulated user has no cadence")
+        omega, omega_d = self._drive
+        self._drive = None
+        n = len(joint_targets)
+        d = self._d
+        if self.plant is not None:  # the same steps in C, the gait's motion and the checks below included
+            out = self.plant.run(joint_targets, omega, omega_d)
+            pushing = out["pushing"]
+            self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
+            warned = self.plant.diverged
+        else:
+            user = self.user
+            warnings_before = int(np.add.reduce(self._warnings))
+            # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
+            # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
+            # through the 20 ms neural delay and activation, chatters against the cuffs)
+            motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], joint_targets]), axis=0) / self.dt)
+            pushing = np.empty(n)
+
+            def plant_step(i: int) -> None:
+                w = float(omega[i])
+                user.control(w, w if omega_d is None else omega_d, motion[i])
+                pushing[i] = user.pushing
+
+            self.exo.advance_block(n, plant_step, joint_targets,
+                                   probes=self._probes if self.record_probes else ())
+            # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
+            warned = int(np.add.reduce(self._warnings)) > warnings_before or (
+                not math.isfinite(float(np.add.reduce(d.qacc))) and not np.isfinite(d.qacc).all())
+        self._q_ref_last = joint_targets[-1].copy()
+        self.truth.pushing = pushing
+        if warned:
+            bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
+            raise PhysicsDiverged(f"MuJoCo warnings: {bad}")
+        return self.exo.read_block()
+
+    # ------------------------------------------------------------------ simulation only
+    def drive(self, omega: np.ndarray, omega_desired: float | None, belt_speed_m_s: float) -> None:
+        """The world for the next :meth:`exchange` (simulation only): the cadence the user perceives at
+        each of its periods (rad/s), their desired frequency (``None``: the relaxed user, who wants
+        what they get) and the treadmill's speed."""
+        self._drive = (omega, omega_desired)
+        if self._belt_ctrl is not None:  # physics.set_belt_speed, without the accessor's lookups
+            ctrl, belt = self._belt_ctrl
+            ctrl[belt] = -belt_speed_m_s
+
+    def reset(self, q: np.ndarray, v: np.ndarray, omega: float, rng: np.random.Generator) -> None:
+        """A new episode (simulation only): MuJoCo's state reset, the exo posed at joint angles ``q``
+        and velocities ``v`` with the user's hips and knees on it (cuffs at rest, ankles neutral), the
+        drives commanding ``q``; the user restarted at cadence ``omega``."""
+        ph = self.physics
+        m, d = ph.model.ptr, self._d
+        mujoco.mj_resetData(m, d)
+        idx = ph.indices
+        d.qpos[idx.exo_qpos], d.qvel[idx.exo_dof] = q, v
+        d.qpos[idx.human_qpos[HUMAN_SPANNED]] = q[EXO_OF_SPANNED]
+        d.qvel[idx.human_dof[HUMAN_SPANNED]] = v[EXO_OF_SPANNED]
+        ph.set_exo_targets(q)
+        self._q_ref_last = q.copy()
+        mujoco.mj_forward(m, d)
+        self.exo.reset()
+        self.user.reset(omega, rng)
+        if self.plant is not None:
+            self.plant.reset(self._q_ref_last)
+        self._drive = None
+        self.truth.pushing = np.zeros(0)
+
+    def time_physics(self, on: bool) -> None:
+        """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""
+        if self.plant is not None:
+            self.plant.time_physics(on)
+        self.exo.physics_wall_s = 0.0 if on else None
+
+    @property
+    def physics_wall_s(self) -> float:
+        return self.plant.physics_wall_s if self.plant is not None else self.exo.physics_wall_s
+
+
+class SimulationTruth:
+    """Ground truth of the last exchange of a :class:`SimulatedDevice`, for scoring only."""
+
+    def __init__(self, device: SimulatedDevice) -> None:
+        self._exo = device.exo
+        self.device = device
+        #: The user's action at each period of the last exchange: +1 push, −1 resist, 0 relaxed.
+        self.pushing = np.zeros(0)
+
+    def interaction_block(self) -> tuple[np.ndarray, np.ndarray]:
+        """The cuffs' torque on the exo joints and the joint velocities at each sample, (n, 4) each."""
+        return self._exo.ground_truth_block()
+
+    def probe_block(self, name: str) -> np.ndarray:
+        """``MjData.<name>`` at each sample (``qvel`` always; else a probe the device was made with)."""
+        return self._exo.probe_block(name)
+
+    def joint_angles_block(self) -> np.ndarray:
+        """The exo joint angles before sensor noise at each sample (rad)."""
+        return self._exo.true_joint_angles_block()

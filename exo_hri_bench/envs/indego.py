@@ -9,8 +9,9 @@ import numpy as np
 from gymnasium import spaces
 
 from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.icpg.agent import E_EFF_MAX_J, GAIN_MAX
 from exo_hri_bench.icpg.rewards import RewardConfig
-from exo_hri_bench.suite.indego import E_EFF_MAX_J, GAIN_MAX, OBSERVATION_KEYS, checked_user_index
+from exo_hri_bench.suite.indego import OBSERVATION_KEYS, checked_user_index
 from exo_hri_bench.validation import checked_action
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation

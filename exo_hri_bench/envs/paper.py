@@ -10,17 +10,13 @@ import numpy as np
 from gymnasium import spaces
 
 from exo_hri_bench.icpg import metrics
+from exo_hri_bench.icpg.agent import ACTION_MODES, AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMap, PaperState
 from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
-from exo_hri_bench.icpg.energy import DelayLine, MovingAverage, StepDetector
+from exo_hri_bench.icpg.energy import DelayLine, StepDetector
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.specs.scenarios import PaperScenario, load_paper_scenario
+from exo_hri_bench.user.interacting import pulse_direction
 from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
-
-#: Agent (control) period (s): the paper's 10 Hz.
-AGENT_DT_S = 0.1
-#: Window of the moving averages E_avg, ω_avg (s): the paper's 10 s.
-AVERAGE_WINDOW_S = 10.0
-ACTION_MODES = ("energy", "gain")
 
 
 class PaperEnv(gym.Env):
@@ -84,8 +80,8 @@ class PaperEnv(gym.Env):
         scenario: str | PaperScenario = "weak",
         schedule: str = "train",
         action_mode: str = "energy",
-        e_eff_max_j: float = 250.0,
-        gain_max: float = 100.0,
+        e_eff_max_j: float = E_EFF_MAX_J,
+        gain_max: float = GAIN_MAX,
         icpg: ICPGParams | None = None,
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
@@ -108,9 +104,8 @@ class PaperEnv(gym.Env):
         if action_mode not in ACTION_MODES:
             raise ConfigError(f"PaperEnv.action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
         require_action_scales("PaperEnv", e_eff_max_j, gain_max)
-        self.action_mode = action_mode
-        self.e_eff_max_j = float(e_eff_max_j)
-        self.gain_max = float(gain_max)
+        self.action_map = ActionMap(action_mode, float(e_eff_max_j), float(gain_max))
+        self.action_mode, self.e_eff_max_j, self.gain_max = action_mode, float(e_eff_max_j), float(gain_max)
         self.icpg_params = icpg or ICPGParams()
         self.reward_config = reward or RewardConfig()
 
@@ -136,15 +131,13 @@ class PaperEnv(gym.Env):
         self._perceived = DelayLine(round(user.reaction_delay_s / dt))
         rc = self.reward_config
         self._jump = StepDetector(rc.jump_delay_s, rc.jump_threshold_j, dt, rc.jump_delay_cycles)
-        window = round(AVERAGE_WINDOW_S / AGENT_DT_S)
-        self._e_avg = MovingAverage(window)
-        self._w_avg = MovingAverage(window)
+        self._state = PaperState()
         self._history: dict[str, list[float]] = {}
 
     # ----------------------------------------------------------------------------------- helpers
     def action_for_energy(self, e_eff_j: float) -> np.ndarray:
         """The action that yields E_eff = ``e_eff_j`` in ``energy`` mode (clipped to the box)."""
-        return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)], dtype=np.float32)
+        return ActionMap("energy", self.e_eff_max_j, self.gain_max).for_energy(e_eff_j)
 
     def energy_for_frequency(self, omega: float) -> float:
         """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
@@ -161,7 +154,7 @@ class PaperEnv(gym.Env):
 
     def _obs(self) -> np.ndarray:
         s = self._cpg.state
-        return np.array([self._energy, self._e_avg.value, s.omega, self._w_avg.value], dtype=np.float32)
+        return np.array([self._energy, self._state.energy_avg, s.omega, self._state.omega_avg], dtype=np.float32)
 
     # ------------------------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -174,21 +167,15 @@ class PaperEnv(gym.Env):
         self._next_pulse = int(self.np_random.integers(0, self._period_steps))
         self._perceived.reset(self._cpg.state.omega)
         self._jump.reset(0.0)
-        self._e_avg.reset(0.0)
-        self._w_avg.reset(self._cpg.state.omega)
+        self._state.reset(0.0, self._cpg.state.omega)
         self._history = {k: [] for k in ("t", "omega", "omega_d", "energy", "e_eff", "rho", "pushing", "omega_ddot")}
         return self._obs(), {"time_s": 0.0, "omega_desired": self.desired_frequency(0)}
-
-    def _effective_energy(self, a: float) -> float:
-        if self.action_mode == "energy":
-            return a * self.e_eff_max_j
-        return (self.gain_max**a) * self._energy
 
     def _user_substep(self, dt: float) -> None:
         if self._k == self._next_pulse:
             self._next_pulse += self._period_steps
             omega_seen, omega_d, band = self._perceived.delayed, self.desired_frequency(), self.scenario.band_rad_s
-            direction = 1.0 if omega_seen < omega_d - band else (-1.0 if omega_seen > omega_d + band else 0.0)
+            direction = pulse_direction(omega_seen, omega_d, band)
             if direction != 0.0:
                 j = self.scenario.user.energy_jitter
                 size = self.scenario.user.pulse_energy_j * self.np_random.uniform(1.0 - j, 1.0 + j)
@@ -207,15 +194,14 @@ class PaperEnv(gym.Env):
             self._user_substep(dt)
             if self._pulse_left > 0:
                 pushing = math.copysign(1.0, self._pulse_power)
-            e_eff = self._effective_energy(a_val)
+            e_eff = self.action_map.effective_energy(a_val, self._energy)  # gain mode: the E of this substep
             self._cpg.step(e_eff)
             self._perceived.push(self._cpg.state.omega)
             self._jump.update(self._energy)
             self._k += 1
 
         s = self._cpg.state
-        e_avg = self._e_avg.update(self._energy)
-        w_avg = self._w_avg.update(s.omega)
+        e_avg, w_avg = self._state.update(self._energy, s.omega)
         omega_d = self.desired_frequency(self._k - 1)
         jump = self._jump.jump_at(s.omega)
         terms = reward_terms(self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, jump, self.reward_config,

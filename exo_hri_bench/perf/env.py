@@ -80,7 +80,7 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     n_phys = max(1, round(sim_s / env.physics.model.opt.timestep))
     return {
         "task": task,
-        "plant": "compiled" if env.task.loop.plant is not None else "python",
+        "plant": "compiled" if env.task.loop.device.plant is not None else "python",
         "episodes": episodes,
         "simulated_s_per_episode": sim_s,
         "realtime_factor": sim_s / env_med,
@@ -129,11 +129,11 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
         setattr(obj, name, call)
 
     targets = [(loop, "_period", "device_loop"), (loop.estimator, "update_block", "estimator"),
-               (loop.exo, "read_block", "sensor_noise"), (loop.cpg, "rollout", "icpg_rollout"),
-
+               (loop.device.exo, "read_block", "sensor_noise"), (loop.cpg, "rollout", "icpg_rollout"),
                *[(env.task, hook, "task_hooks") for hook in ("before_step", "after_step", "get_observation",
                                                               "get_reward")]]
-    targets.append((loop.plant, "run", "plant") if loop.plant is not None else (loop.exo, "advance_block", "plant"))
+    dev = loop.device
+    targets.append((dev.plant, "run", "plant") if dev.plant is not None else (dev.exo, "advance_block", "plant"))
     for obj, name, label in targets:
         clocked(obj, name, label)
     loop.time_physics(True)
@@ -153,7 +153,7 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
     parts["other_in_loop"] = us["device_loop"] - us["plant"] - sum(us[k] for k in inner)
     parts["task_hooks"] = us["task_hooks"]
     parts["env_wrapper"] = 1e6 * total / n - us["device_loop"] - us["task_hooks"]
-    return {"task": task, "plant": "compiled" if loop.plant is not None else "python", "agent_periods": n,
+    return {"task": task, "plant": "compiled" if loop.device.plant is not None else "python", "agent_periods": n,
             "us_per_period": 1e6 * total / n, "parts_us": parts, "pinned_cpu": cpu}
 
 

@@ -23,8 +23,8 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from exo_hri_bench.control.loop import AGENT_DT_S, ClosedLoop, LoopConfig
-from exo_hri_bench.icpg.energy import MovingAverage
+from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.icpg.agent import ACTION_MODES, AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMap, PaperState
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.model.physics import ExoHRIPhysics, make_physics
 from exo_hri_bench.model.scene import SceneConfig
@@ -32,14 +32,7 @@ from exo_hri_bench.specs.taskspec import SPLITS, TaskSpec, load_task
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
 
-ACTION_MODES = ("energy", "gain")
 OBSERVATION_MODES = ("paper", "extended")
-#: Window of E_avg and ω_avg (s): the paper's 10 s.
-AVERAGE_WINDOW_S = 10.0
-#: Default E_eff scale of the ``energy`` action (J): a ∈ [−1, 1] ↔ E_eff ∈ [−250, 250] J, which spans
-#: ω from Ω − 1.8 to the barrier (ψ_ω = 0.0072 rad/s per J).
-E_EFF_MAX_J = 250.0
-GAIN_MAX = 100.0
 
 #: Observation keys and widths per mode (the Gymnasium env flattens them in this order).
 OBSERVATION_KEYS: dict[str, tuple[tuple[str, int], ...]] = {
@@ -86,8 +79,8 @@ class IndegoTask(base.Task):
         self.seed(random)
         self._loops: dict[UserProfile, ClosedLoop] = {}
         self.loop: ClosedLoop | None = None
-        window = round(AVERAGE_WINDOW_S / AGENT_DT_S)
-        self._e_avg, self._w_avg = MovingAverage(window), MovingAverage(window)
+        self.action_map = ActionMap(action_mode, self.e_eff_max_j, self.gain_max)
+        self._state = PaperState()
         self.e_eff = 0.0
         self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
 
@@ -109,8 +102,7 @@ class IndegoTask(base.Task):
         self.profile = profile
         schedule = self.spec.schedule(self.split, self.rng, start=self.loop_config.icpg.omega_ss)
         self.loop.reset(schedule, self.spec.segment_s, self.rng)
-        self._e_avg.reset(0.0)
-        self._w_avg.reset(self.loop.cpg.state.omega)
+        self._state.reset(0.0, self.loop.cpg.state.omega)
         self.e_eff = 0.0
         self.reward_terms = dict.fromkeys(TERM_NAMES, 0.0)
 
@@ -120,13 +112,11 @@ class IndegoTask(base.Task):
 
     def effective_energy(self, a: float) -> float:
         """E_eff (J) for a normalized action ``a`` ∈ [−1, 1] in the task's action mode."""
-        if self.action_mode == "energy":
-            return a * self.e_eff_max_j
-        return (self.gain_max ** a) * self.loop.energy_used
+        return self.action_map.effective_energy(a, self.loop.energy_used)
 
     def action_for_energy(self, e_eff_j: float) -> np.ndarray:
         """The ``energy``-mode action for E_eff = ``e_eff_j`` (clipped to the box)."""
-        return np.array([np.clip(e_eff_j / self.e_eff_max_j, -1.0, 1.0)])
+        return ActionMap("energy", self.e_eff_max_j, self.gain_max).for_energy(e_eff_j, np.float64)
 
     def before_step(self, action, physics: Physics) -> None:
         a = float(checked_action(action, "indego task")[0])  # E_eff would be undefined otherwise
@@ -140,7 +130,7 @@ class IndegoTask(base.Task):
         lp, rc = self.loop, self.reward_config
         s = lp.cpg.state
         e = lp.energy_used
-        e_avg, w_avg = self._e_avg.update(e), self._w_avg.update(s.omega)
+        e_avg, w_avg = self._state.update(e, s.omega)
         # only the privileged tracking reward reads ω_d: the default one needs no lookup per step
         omega_d = lp.desired_frequency(max(lp.tick - 1, 0)) if rc.privileged else None
         self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc, omega_d)
@@ -154,7 +144,7 @@ class IndegoTask(base.Task):
                                       omega_avg=np.array([omega_avg]))
         if self.observation_mode == "extended":
             # what the device senses: the last encoder sample (the true angles before any sample)
-            q = lp.exo.read().q.copy() if lp.exo.has_sample else physics.exo_joint_angles()
+            q = lp.device.read().q.copy() if lp.device.has_sample else physics.exo_joint_angles()
             phase = lp.cpg.gait_phase
             obs["exo_joint_angles"] = q
             obs["exo_joint_velocities"] = lp.estimator.joint_velocities
@@ -167,7 +157,7 @@ class IndegoTask(base.Task):
         """The ``paper`` observation's four entries (E, E_avg, ω, ω_avg) as floats, in
         :meth:`get_observation`'s order, without its arrays (the Gymnasium env's flat path)."""
         lp = self.loop
-        return [lp.energy_used, self._e_avg.value, lp.cpg.state.omega, self._w_avg.value]
+        return [lp.energy_used, self._state.energy_avg, lp.cpg.state.omega, self._state.omega_avg]
 
     def get_reward(self, physics: Physics) -> float:
         return total_reward(self.reward_terms)

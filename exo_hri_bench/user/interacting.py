@@ -97,6 +97,14 @@ class GaitIntentUser:
 
 
 
+def pulse_direction(seen: float, desired: float, band: float) -> float:
+    """The user's decision, the benchmark's one pulse rule: +1 (assist) if the cadence they perceive is
+    below their desired frequency by more than the band, −1 (resist) if above it by more, 0 (relax)
+    inside. The reduced env's user and this one share it; the compiled plant (csrc/plant.c) states it
+    in C, held to this by the plant tests."""
+    return 1.0 if seen < desired - band else -1.0 if seen > desired + band else 0.0
+
+
 def gait_motion(exo_velocity: np.ndarray) -> np.ndarray:
     """The gait's joint velocities as an interacting user feels them, HUMAN_JOINT_ORDER (…, 6), from
     the exo's reference joint velocities in joints.JOINTS order (…, 4): hips and knees as the exo moves
@@ -217,8 +225,7 @@ class InteractingUser:
         if self._k == self._next_pulse:
             self._next_pulse += self._period
             seen = self._seen[0]
-            self.direction = (1.0 if seen < omega_desired - self.band
-                              else -1.0 if seen > omega_desired + self.band else 0.0)
+            self.direction = pulse_direction(seen, omega_desired, self.band)
             self._pulse_left = self._pulse if self.direction else 0
         pushing = self._pulse_left > 0
         if self._k % self._every == 0:
