@@ -62,11 +62,12 @@ class IndegoEnv(gym.Env):
 
     **Reward.** Eq. (11)–(13) (:mod:`exo_hri_bench.icpg.rewards`) on the controller's E, at every agent step;
     every term is in ``info`` as ``reward_<term>`` and they sum to the reward (``RewardConfig(kind=
-    "tracking")``: the privileged tracking reward, for research only). The physics tasks raise
-    ε_E to 1.5 J (task files): without any push the estimated energy of a relaxed user walking moves
-    by 0.49 J in 50 ms at the median, 1.31 J at the 99th percentile and 1.34 J at most (measured,
-    v0.2.0: 3 relaxed 30 s episodes each of the weak and strong user), far above the paper's 0.01 J;
-    1.5 J is the smallest round value a relaxed user does not trigger.
+    "tracking")``: the privileged tracking reward, for research only). The physics tasks detect
+    interaction over one gait cycle, τ_E = 2π/ω(t) (``RewardConfig.jump_delay_cycles = 1``): within a
+    cycle a relaxed user's limbs trade several joules with the exo through the cuffs, which hides a
+    push at the paper's 50 ms, and over a whole cycle that exchange cancels. ε_E per task (2.5–7.3 J,
+    the task files) is the threshold that best separates interaction from relaxing on the training
+    split (``exo-hri-bench bench intent``; docs/calibration.md).
 
     **Starting state.** After a 2 s warm-up walk with the relaxed user at Ω (ω = 1.5 rad/s, ρ = A_ρ),
     E = 0 and the averages at those values; sensor noise, pulse timing, random schedules and cohort
@@ -108,6 +109,9 @@ class IndegoEnv(gym.Env):
     ``-v0`` (the project has not had a release; the task files are unchanged).
     Package 0.7.0 validates its inputs more strictly (actions must be one real number; config numbers
     real and within stated ranges) and changes no result.
+    **v1** (package 0.8.0): the reward's interaction detector spans one gait cycle with ε_E calibrated
+    per task, so returns (not scores) change; the physics and the users are 0.7.0's. The ``-v0`` ids
+    are gone (Gymnasium names the version to use).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

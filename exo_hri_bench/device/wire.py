@@ -1,0 +1,158 @@
+"""The wire format between a host controller and a (real or emulated) networked exo, and its checks.
+
+Fixed-size little-endian packets (``struct``), float64 throughout so a recorded session replays
+exactly. Every packet is a header, a body and an HMAC-SHA256 tag over both:
+
+    header  magic "EXOH" | version u16 | type u8 | pad u8 | session u32 | sequence u64 | send time f64
+    HELLO   client nonce (16 bytes)                                   host → device, tag by the pre-shared key
+    WELCOME client nonce, server nonce (16 bytes each)                device → host, tag by the pre-shared key
+    SENSOR  sample time f64 | last command sequence seen u64 | state u8 | fault u8 | pad u16 |
+            lost commands u32 | q (4 f64) | motor torque (4 f64) | IMU (4 f64)
+    COMMAND answers sample sequence u64 | mode u8 | pad (7) | four joint targets (f64), or E_eff in the
+            first in the "split" mode (the 200 Hz loop then runs on the device)
+
+The session key is HMAC-SHA256(pre-shared key, "exo-hri-bench session" | client nonce | server nonce |
+session id): packets of one session cannot be replayed into another. :class:`Receiver` accepts a
+packet only if its length, magic, version, type, session and tag are right and its sequence number
+is above the last one accepted; anything else is counted by reason and dropped — never raised.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+MAGIC = b"EXOH"
+VERSION = 1
+HELLO, WELCOME, SENSOR, COMMAND = 1, 2, 3, 4
+MODE_POSITION, MODE_SPLIT = 0, 1
+NONCE_BYTES = 16
+KEY_BYTES = 32
+TAG_BYTES = 32
+
+_HEADER = struct.Struct("<4sHBxIQd")
+_BODIES = {
+    HELLO: struct.Struct("<16s"),
+    WELCOME: struct.Struct("<16s16s"),
+    SENSOR: struct.Struct("<dQBBxxI4d4d4d"),
+    COMMAND: struct.Struct("<QB7x4d"),
+}
+#: Total packet size per type (header + body + tag).
+SIZES = {kind: _HEADER.size + body.size + TAG_BYTES for kind, body in _BODIES.items()}
+#: Reasons a packet is rejected (the :class:`Receiver`'s counters).
+REJECTIONS = ("truncated", "bad_magic", "wrong_version", "bad_type", "bad_tag", "old_session", "replayed",
+              "unexpected_type")
+
+
+@dataclass(frozen=True)
+class Header:
+    kind: int
+    session: int
+    sequence: int
+    send_time: float
+
+
+@dataclass(frozen=True)
+class SensorPacket:
+    sample_time: float
+    last_command_seen: int
+    state: int
+    fault: int
+    lost_commands: int
+    q: tuple[float, ...]
+    motor_torque: tuple[float, ...]
+    imu: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class CommandPacket:
+    answers: int
+    mode: int
+    targets: tuple[float, ...]
+
+
+def session_key(psk: bytes, client_nonce: bytes, server_nonce: bytes, session: int) -> bytes:
+    """The per-session key both ends derive after the handshake."""
+    check_key(psk)
+    msg = b"exo-hri-bench session" + client_nonce + server_nonce + struct.pack("<I", session)
+    return hmac.new(psk, msg, hashlib.sha256).digest()
+
+
+def check_key(key: bytes) -> None:
+    if not isinstance(key, bytes | bytearray) or len(key) != KEY_BYTES:
+        raise ValueError(f"a pre-shared key is {KEY_BYTES} bytes (got {type(key).__name__} of "
+                         f"{len(key) if isinstance(key, bytes | bytearray) else '?'})")
+
+
+def encode(kind: int, session: int, sequence: int, send_time: float, body: tuple, key: bytes) -> bytes:
+    """One packet of type ``kind`` with ``body``'s fields in the layout's order, tagged with ``key``."""
+    raw = _HEADER.pack(MAGIC, VERSION, kind, session, sequence, send_time) + _BODIES[kind].pack(*body)
+    return raw + hmac.new(key, raw, hashlib.sha256).digest()
+
+
+def sensor_body(p: SensorPacket) -> tuple:
+    return (p.sample_time, p.last_command_seen, p.state, p.fault, p.lost_commands, *p.q, *p.motor_torque, *p.imu)
+
+
+def command_body(p: CommandPacket) -> tuple:
+    return (p.answers, p.mode, *p.targets)
+
+
+def _parse_body(kind: int, fields: tuple):
+    if kind == SENSOR:
+        return SensorPacket(fields[0], fields[1], fields[2], fields[3], fields[4], tuple(fields[5:9]),
+                            tuple(fields[9:13]), tuple(fields[13:17]))
+    if kind == COMMAND:
+        return CommandPacket(fields[0], fields[1], tuple(fields[2:6]))
+    return fields
+
+
+class Receiver:
+    """Checks incoming packets of one session; counts every rejection by reason. ``key`` is the
+    session key (or the pre-shared key for the handshake's packets, ``session`` 0)."""
+
+    def __init__(self, key: bytes, session: int, accept: tuple[int, ...]) -> None:
+        self.key, self.session, self.accept = key, session, accept
+        self.last_sequence = -1
+        self.rejected = dict.fromkeys(REJECTIONS, 0)
+        self.accepted = 0
+
+    def receive(self, data: bytes) -> tuple[Header, object] | None:
+        """The packet's header and body if it passes every check, else ``None`` (and one count)."""
+        reason = self._check(data)
+        if isinstance(reason, str):
+            self.rejected[reason] += 1
+            return None
+        return reason
+
+    def _check(self, data):
+        if not isinstance(data, bytes | bytearray) or len(data) < _HEADER.size + TAG_BYTES:
+            return "truncated"
+        magic, version, kind, session, sequence, send_time = _HEADER.unpack_from(data)
+        if magic != MAGIC:
+            return "bad_magic"
+        if version != VERSION:
+            return "wrong_version"
+        if kind not in _BODIES:
+            return "bad_type"
+        if len(data) != SIZES[kind]:
+            return "truncated"
+        raw, tag = bytes(data[:-TAG_BYTES]), bytes(data[-TAG_BYTES:])
+        if not hmac.compare_digest(hmac.new(self.key, raw, hashlib.sha256).digest(), tag):
+            return "bad_tag"  # forged, corrupted, or another key
+        if session != self.session:
+            return "old_session"
+        if kind not in self.accept:
+            return "unexpected_type"
+        if sequence <= self.last_sequence:
+            return "replayed"
+        if not np.isfinite(send_time):
+            return "bad_tag"  # an authenticated sender never stamps a non-finite time
+        self.last_sequence = sequence
+        self.accepted += 1
+        fields = _BODIES[kind].unpack_from(data, _HEADER.size)
+        return Header(kind, session, sequence, send_time), _parse_body(kind, fields)
