@@ -87,3 +87,22 @@ def test_a_rebuilt_physics_is_refused_not_written_into():
     physics.rebuild(SceneConfig(user=spec.user.body))
     with pytest.raises(RuntimeError, match="rebuilt"):
         loop.run_agent_period(0.0)
+
+
+@pytest.mark.skipif(not native.available(), reason=native.WHY_NOT or "")
+def test_the_struct_mirror_is_checked_field_by_field():
+    """The ctypes mirror of the C plant struct agrees with C by name, offset and size; a mirror with two
+    fields of one type swapped — which a size check cannot see — is caught."""
+    import ctypes
+
+    from exo_hri_bench.device import compiled_plant as cp
+
+    assert cp.layout_mismatches(native.LIB, cp._Plant) == []
+    fields = list(cp._Plant._fields_)
+    i, j = next((a, b) for a in range(len(fields)) for b in range(a + 1, len(fields))
+                if fields[a][1] == fields[b][1] and fields[a][1] is ctypes.c_double)
+    fields[i], fields[j] = fields[j], fields[i]
+    swapped = type("Swapped", (ctypes.Structure,), {"_fields_": fields})
+    assert ctypes.sizeof(swapped) == ctypes.sizeof(cp._Plant)
+    bad = cp.layout_mismatches(native.LIB, swapped)
+    assert any(fields[i][0] in b for b in bad) and any(fields[j][0] in b for b in bad)

@@ -12,15 +12,12 @@
  * Built by setup.py (-ffp-contract=off: no fused multiply-add, so the arithmetic rounds as Python's).
  * Loaded with ctypes (exo_hri_bench/native.py); exo_hri_bench/compiled_plant.py mirrors the struct below.
  */
+#include <stddef.h>
 #include <math.h>
 #include <string.h>
 #include <time.h>
 
-#define EXO_MAX_MUSCLES 64
-#define EXO_JOINTS 6  /* HUMAN_JOINT_ORDER: left hip, knee, ankle, right hip, knee, ankle */
-#define EXO_MOTORS 4
-#define EXO_MAX_PROBES 4
-#define EXO_MAX_CUFFS 16
+#include "limits.h"
 
 typedef void (*mj_step_fn)(const void* m, void* d);
 typedef double (*muscle_gain_fn)(double len, double vel, const double* lengthrange, double acc0,
@@ -109,6 +106,120 @@ static long warning_count(const exo_plant* p) {
 }
 
 int exo_plant_sizeof(void) { return (int)sizeof(exo_plant); }
+
+/* The layout, field by field, for the Python side's check (compiled_plant.py compares every ctypes
+   field's offset and size with these by name, so two swapped fields of one type are caught too). */
+#define F(name) {#name, (int)offsetof(exo_plant, name), (int)sizeof(((exo_plant*)0)->name)}
+static const struct { const char* name; int offset, size; } PLANT_FIELDS[] = {
+    F(mj_step),
+    F(muscle_gain),
+    F(fallback),
+    F(m),
+    F(d),
+    F(qpos),
+    F(qvel),
+    F(ctrl),
+    F(qacc),
+    F(ten_length),
+    F(ten_velocity),
+    F(ten_J),
+    F(actuator_length),
+    F(actuator_velocity),
+    F(actuator_moment),
+    F(moment_rownnz),
+    F(moment_rowadr),
+    F(moment_colind),
+    F(nv),
+    F(steps_per_sample),
+    F(motors),
+    F(human_dof),
+    F(exo_qpos),
+    F(exo_dof),
+    F(servo_gain),
+    F(servo_bias),
+    F(servo_limit),
+    F(ctrl_range),
+    F(has_root),
+    F(root_qpos),
+    F(root_dof),
+    F(n_cuffs),
+    F(cuffs),
+    F(cuff_stiffness),
+    F(cuff_damping),
+    F(cuff_jac),
+    F(n_muscles),
+    F(muscles),
+    F(leg),
+    F(lengthrange),
+    F(acc0),
+    F(prm),
+    F(f0),
+    F(capacity),
+    F(acting),
+    F(effort_nm),
+    F(velocity_scale),
+    F(effort_weight),
+    F(band),
+    F(dt),
+    F(every),
+    F(period),
+    F(pulse),
+    F(perception),
+    F(neural),
+    F(max_rounds),
+    F(fatigue_on),
+    F(fatigue_rate),
+    F(recovery_rate),
+    F(rest_recovery),
+    F(develop_gain),
+    F(relax_gain),
+    F(fat_active),
+    F(fat_resting),
+    F(fat_fatigued),
+    F(k),
+    F(next_pulse),
+    F(pulse_left),
+    F(direction),
+    F(seen),
+    F(seen_head),
+    F(queue),
+    F(queue_head),
+    F(excitation),
+    F(desired_torque),
+    F(warm),
+    F(prev_target),
+    F(sample_dt),
+    F(spanned_human),
+    F(spanned_exo),
+    F(targets),
+    F(omega),
+    F(out_true),
+    F(out_truth),
+    F(out_v),
+    F(out_qvel),
+    F(out_pushing),
+    F(n_probes),
+    F(probe_src),
+    F(probe_size),
+    F(probe_out),
+    F(timed),
+    F(physics_wall_s),
+    F(fallbacks),
+    F(warnings),
+    F(n_warnings),
+    F(warnings_stride)
+};
+#undef F
+
+int exo_plant_field_count(void) { return (int)(sizeof(PLANT_FIELDS) / sizeof(PLANT_FIELDS[0])); }
+
+/* Offset and size of field i; its name is returned. */
+const char* exo_plant_field(int i, int* offset, int* size) {
+  if (i < 0 || i >= exo_plant_field_count()) return 0;
+  *offset = PLANT_FIELDS[i].offset;
+  *size = PLANT_FIELDS[i].size;
+  return PLANT_FIELDS[i].name;
+}
 
 static double now_s(void) {
   struct timespec ts;

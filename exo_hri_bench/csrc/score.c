@@ -7,7 +7,8 @@
  * the same numbers bit for bit (tests/test_compiled_plant.py compares whole episodes). */
 #include "numpy_sum.h"
 
-enum { MOTORS = 4, MAX_HUMAN = 8, MAX_MUSCLES = 32 };
+#include "limits.h"
+enum { MOTORS = EXO_MOTORS, MAX_HUMAN = EXO_MAX_HUMAN, MAX_MUSCLES = EXO_MAX_MUSCLES };
 
 /* Channel order of RECORD_CHANNELS in closed_loop.py (t, written at reset, is not here). */
 enum {

@@ -10,6 +10,7 @@ version. :func:`available` says whether it was built; without it the loop runs i
 from __future__ import annotations
 
 import ctypes
+import functools
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from exo_hri_bench.native import pointer as _ptr
 from exo_hri_bench.user.interacting import check_step_counts
 from exo_hri_bench.user.redundancy import bounded_least_squares
 
+#: Capacities of the C structs (csrc/limits.h; the layout check at load catches a disagreement).
 MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = 64, 6, 4, 4, 16
 _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
 
@@ -77,6 +79,31 @@ def _scipy_fallback(a_ptr, b_ptr, reg, n, out_ptr):
     return 0
 
 
+@functools.cache
+def _c_layout(lib) -> tuple[int, dict[str, tuple[int, int]]]:
+    """The C struct's size and each field's (offset, size) by name, as csrc/plant.c reports them."""
+    lib.exo_plant_field.restype = ctypes.c_char_p
+    lib.exo_plant_field.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
+    fields = {}
+    for i in range(lib.exo_plant_field_count()):
+        off, size = ctypes.c_int(), ctypes.c_int()
+        name = lib.exo_plant_field(i, ctypes.byref(off), ctypes.byref(size)).decode()
+        fields[name] = (off.value, size.value)
+    return lib.exo_plant_sizeof(), fields
+
+
+def layout_mismatches(lib, structure) -> list[str]:
+    """Where the ctypes ``structure`` differs from the C struct: its size, and every field by name,
+    offset and size (two swapped fields of one type included). Empty when they agree."""
+    size, c_fields = _c_layout(lib)
+    out = [] if size == ctypes.sizeof(structure) else [f"size {size} in C, {ctypes.sizeof(structure)} in Python"]
+    py = {name: (getattr(structure, name).offset, getattr(structure, name).size) for name, *_ in structure._fields_}
+    for name in sorted(set(py) | set(c_fields)):
+        if py.get(name) != c_fields.get(name):
+            out.append(f"{name}: C (offset, size) {c_fields.get(name)}, Python {py.get(name)}")
+    return out
+
+
 class CompiledPlant:
     """The user of a :class:`~exo_hri_bench.control.loop.ClosedLoop` and MuJoCo's stepping, in C.
 
@@ -87,9 +114,10 @@ class CompiledPlant:
         if not native.available():
             raise RuntimeError(native.WHY_NOT)
         lib, libmujoco = native.LIB, native.libmujoco()
-        if lib.exo_plant_sizeof() != ctypes.sizeof(_Plant):
-            raise RuntimeError(f"exo_hri_bench._native is stale: struct of {lib.exo_plant_sizeof()} bytes, Python "
-                               f"expects {ctypes.sizeof(_Plant)}; reinstall (pip install -e .)")
+        bad = layout_mismatches(lib, _Plant)
+        if bad:
+            raise RuntimeError(f"exo_hri_bench._native does not match the Python mirror of its struct "
+                               f"({'; '.join(bad[:3])}); reinstall (pip install -e .)")
         self._run = lib.exo_plant_run
         self._run.argtypes = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int, ctypes.c_double]
         self._run.restype = ctypes.c_int

@@ -12,10 +12,11 @@ import ctypes
 import numpy as np
 
 from exo_hri_bench import native
+from exo_hri_bench.device.compiled_plant import MAX_MUSCLES, MOTORS
 from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import pointer as _ptr
 
-MOTORS, MAX_HUMAN, MAX_MUSCLES = 4, 8, 32
+MAX_HUMAN = 8  # csrc/limits.h
 #: csrc/score.c's channel order (every record channel but ``t``, which reset fills).
 CHANNELS = ("omega", "omega_desired", "rho", "omega_ddot", "energy", "energy_true", "e_eff", "user_pushing",
             "activation_sq", "human_power", "exo_q", "exo_q_ref", "tau_hri_true", "tau_hri_est")
