@@ -12,5 +12,6 @@ from setuptools import Extension, setup
 flags = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
 sources = [f"exo_hri_bench/csrc/{name}.c" for name in ("plant", "icpg", "score", "estimator", "sensors")]
 setup(ext_modules=[Extension("exo_hri_bench._native", sources,
-                             depends=["exo_hri_bench/csrc/numpy_sum.h", "exo_hri_bench/csrc/limits.h"], extra_compile_args=flags,
+                             depends=["exo_hri_bench/csrc/numpy_sum.h", "exo_hri_bench/csrc/limits.h"],
+                             extra_compile_args=flags,
                              libraries=[] if sys.platform == "win32" else ["m"], optional=True)])
