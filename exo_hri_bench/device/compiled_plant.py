@@ -166,31 +166,32 @@ class CompiledPlant:
         for c, t in enumerate(idx.cuffs):
             p.cuffs[c], p.cuff_stiffness[c], p.cuff_damping[c] = int(t), idx.cuff_stiffness[c], idx.cuff_damping[c]
             p.cuff_jac[c][:] = [int(a) for a in idx.cuff_jac[c]]
-        solver = user._solver
+        solver = user.solver
         p.n_muscles = n_mus
-        left = set(solver._legs[0].tolist())
+        left = set(solver.legs[0].tolist())
         for i, a in enumerate(idx.muscles):
-            lr, acc0, prm, f0 = solver._curves[i]
+            lr, acc0, prm, f0 = solver.muscle_curves[i]
             p.muscles[i], p.leg[i] = int(a), 0 if i in left else 1
             p.lengthrange[i][:] = lr.tolist()
             p.acc0[i], p.f0[i] = acc0, f0
             p.prm[i][:] = prm.tolist()
-        p.acting[:] = user._acting.tolist()
+        p.acting[:] = user.acting_joints.tolist()
         c = user.config
         p.effort_nm, p.velocity_scale, p.effort_weight = c.effort_nm, c.velocity_scale_rad_s, solver.effort_weight
-        p.band, p.dt = user.band, user._dt
+        p.band, p.dt = user.band, user.dt
         # C divides by some of these and sizes buffers by others: the same check as the Python user's
         for name, value in check_step_counts(user.step_counts(), "compiled plant").items():
             setattr(p, name, value)
         p.fatigue_on = int(c.fatigue is not None)
         if c.fatigue is not None:
             f = c.fatigue
-            if max(f.develop_gain, f.relax_gain) * user._dt >= 1.0:  # as MuscleFatigue.step refuses
-                raise ValueError(f"fatigue gains of {f.develop_gain} /s are too high for dt = {user._dt} s")
+            if max(f.develop_gain, f.relax_gain) * user.dt >= 1.0:  # as MuscleFatigue.step refuses
+                raise ValueError(f"fatigue gains of {f.develop_gain} /s are too high for dt = {user.dt} s")
             p.fatigue_rate, p.recovery_rate, p.rest_recovery = f.fatigue_rate, f.recovery_rate, f.rest_recovery_factor
             p.develop_gain, p.relax_gain = f.develop_gain, f.relax_gain
-        self._seen = np.empty(user._perception + 1)
-        self._queue = np.empty((user._neural + 1, n_mus))
+        counts = user.step_counts()
+        self._seen = np.empty(counts["perception"] + 1)
+        self._queue = np.empty((counts["neural"] + 1, n_mus))
         p.seen, p.queue = _ptr(self._seen), _ptr(self._queue)
         # per-call inputs and outputs
         self.targets, self.omega = np.empty((n_max, MOTORS)), np.empty(n_max)

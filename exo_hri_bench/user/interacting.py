@@ -195,6 +195,21 @@ class InteractingUser:
         # hips and knees act; ankles relax (order HUMAN_JOINT_ORDER)
         self._acting = np.array([j.split("_", 1)[1] in ("hip", "knee") for j in HUMAN_JOINT_ORDER], float)
 
+    @property
+    def solver(self) -> MuscleRedundancySolver:
+        """The muscle-redundancy solve this user runs (its muscle curves and legs)."""
+        return self._solver
+
+    @property
+    def acting_joints(self) -> np.ndarray:
+        """1 for the joints the user pushes with (hips and knees), 0 for the ankles; HUMAN_JOINT_ORDER."""
+        return self._acting
+
+    @property
+    def dt(self) -> float:
+        """The physics step the user acts at (s)."""
+        return self._dt
+
     def step_counts(self) -> dict[str, int]:
         """The user's clock in physics steps: solve interval, pulse period and length, delays."""
         return {"every": self._every, "period": self._period, "pulse": self._pulse,

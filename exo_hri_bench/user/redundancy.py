@@ -129,6 +129,17 @@ class MuscleRedundancySolver:
         self.max_rounds = 40
         self.reset()
 
+    @property
+    def muscle_curves(self) -> list[tuple[np.ndarray, float, np.ndarray, float]]:
+        """Per muscle: MuJoCo's length range, acc0, the first 9 gain parameters and the peak force F0
+        (what the force-length-velocity curve of a solve reads)."""
+        return self._curves
+
+    @property
+    def legs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The muscle indices of the left and of the right leg (each leg is solved on its own)."""
+        return self._legs
+
     def reset(self) -> None:
         """Forget the warm-start active sets (a new episode starts from the same solver state)."""
         self._warm = tuple([0] * len(legs) for legs in self._legs)
