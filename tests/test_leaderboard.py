@@ -10,6 +10,8 @@ import pytest
 
 from baselines.base import BaseAgent
 from exo_hri_bench import leaderboard as lb
+from exo_hri_bench.leaderboard import execution
+from exo_hri_bench.leaderboard.report import markdown
 from exo_hri_bench.stats import mean_ci
 
 TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False)
@@ -56,7 +58,7 @@ def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
     # the same command again: identical numbers, and nothing recomputed
     calls = []
     real = lb.run_cell
-    monkeypatch.setattr(lb, "run_cell", lambda c: calls.append(c.key) or real(c))
+    monkeypatch.setattr(execution, "run_cell", lambda c: calls.append(c.key) or real(c))
     again = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
     assert calls == [] and again["rows"] == board["rows"]
     # simulated interruption: one cell lost, one half-written; only those two are recomputed
@@ -132,7 +134,7 @@ def test_the_board_says_who_beats_both_yardsticks():
         "package_version": "x", "git_commit": "c" * 12, "mujoco_version": "m", "seeds": [0], "budget_steps": 0,
         "config_hash": "h", "task_versions": {"t": 0}}}
     assert "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): good" in \
-        lb._markdown(board)
+        markdown(board)
     without = lb.aggregate(results[2:5], ["good", "close", "acpg"], ["t"])["rows"]
     assert all(r["beats_yardsticks"] is None for r in without)
 

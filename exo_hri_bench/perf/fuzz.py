@@ -316,9 +316,9 @@ def _cli_case(argv: list[str]) -> str:
         try:
             ctx = _CLI_PARSER(argv)
             if ctx.command.name == "leaderboard":
-                from exo_hri_bench.leaderboard import _validate
+                from exo_hri_bench.leaderboard import validate_names
 
-                _validate(ctx.params["agents"], ctx.params["tasks"])
+                validate_names(ctx.params["agents"], ctx.params["tasks"])
             elif ctx.command.name == "info":
                 ctx.command.invoke(ctx)
             return "ok"

@@ -1,0 +1,45 @@
+"""Leaderboards: every agent trained on each task's training users, scored on its held-out users.
+
+A *cell* is (agent, task, seed). It trains the agent on the task's training split within the step
+budget, then runs the evaluation episodes: every held-out user once for ``cohort``, and
+``eval_episodes`` test-split episodes for the other tasks. Evaluation seeds depend on (task, seed)
+only, so every agent meets the same users, schedules and sensor noise.
+
+Each finished cell is written at once (atomically) to ``<out>/cells/`` with a digest of its own
+content; a rerun reuses cells whose configuration hash and content digest match and computes only the
+rest, so an interrupted leaderboard resumes. A cell that cannot be read, fails its digest (edited by
+hand) or is not a cell is named in the log, moved to ``<out>/cells/rejected/`` and recomputed.
+Workers die with the leaderboard's process (Ctrl-C, SIGTERM, or SIGKILL of the parent). Cells
+run in a local process pool or as Ray tasks; a cell is a pure function of its configuration, so
+both give identical numbers. An agent that raises (or returns NaN, which the env refuses) becomes a
+failed cell with its error; the rest completes.
+
+**Score** (per episode, 0–100, higher is better)::
+
+    score = 100 · (0.5 · reached + 0.5 · exp(−IAE / 0.5 rad))
+
+with ``reached`` the fraction of schedule segments whose band was reached and held (time to band
+not None) and IAE the steady-state integral of |ω − ω_d| (metrics.py). Rows are ranked by the mean
+score; privileged agents (the oracle) are shown as upper bounds and not ranked.
+"""
+
+from exo_hri_bench.icpg.metrics import episode_score
+from exo_hri_bench.leaderboard.cells import (
+                                             BACKENDS,
+                                             DEFAULT_BUDGET,
+                                             EVAL_EPISODES,
+                                             ROW_METRICS,
+                                             Cell,
+                                             content_digest,
+                                             load_cell,
+                                             model_digest,
+                                             run_cell,
+                                             validate_names,
+                                             with_digest,
+)
+from exo_hri_bench.leaderboard.execution import RAY_CONNECT_TIMEOUT_S, check_ray_address, run_leaderboard
+from exo_hri_bench.leaderboard.report import aggregate, provenance, write_outputs
+
+__all__ = ["BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "RAY_CONNECT_TIMEOUT_S", "ROW_METRICS", "Cell", "aggregate",
+           "check_ray_address", "content_digest", "episode_score", "load_cell", "model_digest", "provenance",
+           "run_cell", "run_leaderboard", "validate_names", "with_digest", "write_outputs"]

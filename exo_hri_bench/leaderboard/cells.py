@@ -1,0 +1,212 @@
+"""A leaderboard's cells: (agent, task, budget, seed), each trained and evaluated by :func:`run_cell`, stored
+with a digest of its content and reloaded only when its configuration and digest match."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import logging
+import os
+import subprocess
+import traceback
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench import __version__
+from exo_hri_bench.icpg.metrics import episode_score
+from exo_hri_bench.io import jsonable
+
+log = logging.getLogger(__name__)
+
+
+DEFAULT_BUDGET = 3000
+EVAL_EPISODES = 3
+BACKENDS = ("local", "ray")
+#: Per-episode metrics aggregated in every row (name -> how to read it from an episode).
+ROW_METRICS = ("score", "success", "reached_fraction", "steady_iae", "mean_time_to_band_s", "return",
+               "user_effort_activation", "user_effort_work_j", "interaction_jumps", "peak_interaction_torque_nm",
+               "safety_violations", "smoothness_rms_omega_ddot", "tracking_error_max_deg", "tracking_error_rms_deg",
+               "energy_estimation_error_j")
+
+
+@dataclass(frozen=True)
+class Cell:
+    agent: str
+    task: str
+    seed: int
+    budget_steps: int = DEFAULT_BUDGET
+    eval_episodes: int = EVAL_EPISODES
+    action_mode: str = "energy"
+
+    @property
+    def key(self) -> str:
+        return f"{self.agent.replace(':', '.')}__{self.task}__b{self.budget_steps}__seed{self.seed}"
+
+    def config(self) -> dict[str, Any]:
+        from exo_hri_bench.specs.taskspec import load_task, task_file_digest
+
+        spec = load_task(self.task)
+        return {**asdict(self), "task_version": spec.version, "task_digest": task_file_digest(self.task, spec),
+                "package_version": __version__, "model_digest": model_digest()}
+
+    def config_hash(self) -> str:
+        return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+@functools.cache
+def model_digest() -> str:
+    """Digest of the default scene's compiled MJCF and the MuJoCo version: a change to the model
+    files, the scene builder's output or the engine (an integrator, a stiffness) invalidates stored
+    cells. Changes to the library's Python (the user, the loop) are not seen: each cell records its
+    git commit, and the board lists the commits its cells came from."""
+    import mujoco
+
+    from exo_hri_bench.model.scene import build_scene
+
+    text = build_scene().to_xml_string() + mujoco.__version__
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _eval_seeds(task: str, seed: int, n: int) -> list[int]:
+    salt = int(hashlib.sha256(task.encode()).hexdigest()[:8], 16)
+    return [int(s) for s in np.random.SeedSequence([seed, salt]).generate_state(n)]
+
+
+def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, dict]:
+    obs, info = env.reset(seed=seed, options=options)
+    total, done, omega, omega_d = 0.0, False, [], []
+    while not done:
+        obs, r, term, trunc, info = env.step(agent.act(obs, info))
+        total += r
+        omega.append(info["omega"])
+        omega_d.append(info["omega_desired"])
+        done = term or trunc
+    m = info["episode_metrics"]
+    ttb = m["time_to_band_s"]
+    reached = [v for v in ttb if v is not None]
+    row = {
+        "score": episode_score(ttb, m["steady_iae"]), "success": float(m["success"]),
+        "reached_fraction": float(np.mean([v is not None for v in ttb])), "steady_iae": m["steady_iae"],
+        "mean_time_to_band_s": float(np.mean(reached)) if reached else None, "return": total,
+        "user_effort_activation": m["user_effort_activation"], "user_effort_work_j": m["user_effort_work_j"],
+        "interaction_jumps": m["interaction_jumps"], "peak_interaction_torque_nm": m["peak_interaction_torque_nm"],
+        "safety_violations": m["safety_violations"], "smoothness_rms_omega_ddot": m["smoothness_rms_omega_ddot"],
+        "tracking_error_max_deg": m["tracking_error_deg"]["max_deg"],
+        "tracking_error_rms_deg": m["tracking_error_deg"]["rms_deg"],
+        "energy_estimation_error_j": m["energy_estimation_error_j"], "time_to_band_s": ttb,
+        "overshoot_rad_s": m["overshoot_rad_s"], "band_exits": m["band_exits"],
+        "physics_error": m["physics_error"],
+    }
+    return row, {"omega": omega, "omega_desired": omega_d}
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Train and evaluate one cell; never raises (a failure is recorded in the result)."""
+    import time
+
+    from baselines.registry import agent_class
+    from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.specs.taskspec import load_task
+
+    out: dict[str, Any] = {"cell": asdict(cell), "key": cell.key, "config_hash": cell.config_hash(),
+                           "git_commit": _git_commit(), "status": "ok", "error": None, "episodes": [],
+                           "trajectory": None}
+    t0 = time.perf_counter()
+    try:
+        spec = load_task(cell.task)
+        agent = agent_class(cell.agent)()
+        out["privileged"] = bool(getattr(agent, "privileged", False))
+        agent.train(lambda: IndegoEnv(cell.task, split="train", action_mode=cell.action_mode),
+                    cell.budget_steps, cell.seed)
+        out["train_s"] = time.perf_counter() - t0
+        env = IndegoEnv(cell.task, split="test", action_mode=cell.action_mode)
+        if spec.users is not None:  # every held-out user once
+            runs = [(s, {"user_index": i}) for i, s in
+                    enumerate(_eval_seeds(cell.task, cell.seed, len(spec.heldout_users)))]
+        else:
+            runs = [(s, None) for s in _eval_seeds(cell.task, cell.seed, cell.eval_episodes)]
+        for i, (s, options) in enumerate(runs):
+            row, traj = _episode(env, agent, s, options)
+            row["eval_seed"], row["user_index"] = s, (options or {}).get("user_index")
+            out["episodes"].append(row)
+            if i == 0:
+                out["trajectory"] = traj
+        env.close()
+    except Exception as exc:  # a failed cell is a result, not a crash of the leaderboard
+        out["status"], out["error"] = "failed", f"{type(exc).__name__}: {exc}"
+        out["traceback"] = traceback.format_exc(limit=6)
+    out["wall_s"] = time.perf_counter() - t0
+    return jsonable(out)
+
+
+def validate_names(agents: Iterable[str], tasks: Iterable[str]) -> None:
+    from baselines.registry import agent_class
+    from exo_hri_bench.specs.taskspec import TASK_FILES
+
+    for kind, names in (("agent", agents), ("task", tasks)):
+        names = list(names)
+        if not names:
+            raise ValueError(f"no {kind} given")
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:  # two rows of one agent would rank it against itself
+            raise ValueError(f"{kind}(s) {twice} listed more than once")
+    for t in tasks:
+        if t not in TASK_FILES:
+            raise ValueError(f"unknown task {t!r}; valid: {sorted(TASK_FILES)}")
+    for a in agents:
+        agent_class(a)  # raises listing the valid names
+
+
+def content_digest(res: dict) -> str:
+    """SHA-256 (16 hex) of a cell result's content, its own digest field left out."""
+    body = {k: v for k, v in res.items() if k != "content_digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def with_digest(res: dict) -> dict:
+    return {**res, "content_digest": content_digest(res)}
+
+
+#: Fields every stored cell has, with their types: what aggregate() reads.
+_CELL_FIELDS = {"cell": dict, "key": str, "config_hash": str, "status": str, "episodes": list,
+                "content_digest": str}
+
+
+def load_cell(path: Path, cell: Cell) -> dict | None:
+    """The stored result of ``cell`` when it is intact and of the same configuration; ``None`` when it
+    must be (re)computed. A file that is not an intact cell is moved to ``cells/rejected/``, logged."""
+    if not path.exists() and not path.is_symlink():
+        return None
+    why = None
+    try:
+        res = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        why, res = f"unreadable ({type(exc).__name__})", None
+    if why is None:
+        if not isinstance(res, dict) or any(not isinstance(res.get(k), t) for k, t in _CELL_FIELDS.items()):
+            why = "not a leaderboard cell (fields missing or of the wrong type)"
+        elif res["content_digest"] != content_digest(res):
+            why = "its content does not match its digest (edited after it was written)"
+        elif res["key"] != cell.key or not all(isinstance(e, dict) and "score" in e for e in res["episodes"]):
+            why = "not a cell of this key, or malformed episodes"
+    if why is not None:
+        rejected = path.parent / "rejected"
+        rejected.mkdir(exist_ok=True)
+        dest = rejected / f"{path.name}.{os.getpid()}.{len(list(rejected.iterdir()))}"
+        os.replace(path, dest)
+        log.warning("leaderboard cell %s is %s: moved to %s and recomputed", path, why, dest)
+        return None
+    return res if res["config_hash"] == cell.config_hash() else None
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                              cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
