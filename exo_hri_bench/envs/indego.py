@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import gymnasium as gym
@@ -11,7 +12,7 @@ from gymnasium import spaces
 from exo_hri_bench.control.loop import LoopConfig
 from exo_hri_bench.icpg.agent import E_EFF_MAX_J, GAIN_MAX
 from exo_hri_bench.icpg.rewards import RewardConfig
-from exo_hri_bench.suite.indego import OBSERVATION_KEYS, checked_user_index
+from exo_hri_bench.suite.indego import OBSERVATION_KEYS, IndegoTask, checked_user_index
 from exo_hri_bench.validation import checked_action
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
@@ -21,6 +22,10 @@ _BOUNDS = {
     "exo_joint_angles": (-np.pi, np.pi), "exo_joint_velocities": (-100.0, 100.0), "cpg_phase": (-1.0, 1.0),
     "rho": (0.0, 100.0), "tau_hri": (-1e4, 1e4),
 }
+
+
+def _parameters(fn) -> tuple[str, ...]:
+    return tuple(n for n in inspect.signature(fn).parameters if n != "self")
 
 
 class IndegoEnv(gym.Env):
@@ -124,11 +129,9 @@ class IndegoEnv(gym.Env):
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} (got {render_mode!r})")
-        self._args = dict(task=task, split=split, action_mode=action_mode, observation_mode=observation_mode,
-                          loop=loop, reward=reward, e_eff_max_j=e_eff_max_j, gain_max=gain_max,
-                          user_index=user_index, render_mode=render_mode, camera=camera, width=width, height=height)
-        task_kwargs = dict(split=split, action_mode=action_mode, observation_mode=observation_mode, loop=loop,
-                           reward=reward, e_eff_max_j=e_eff_max_j, gain_max=gain_max, user_index=user_index)
+        # every argument, for pickling; the task's share of them is what IndegoTask's signature names
+        self._args = {name: value for name, value in locals().items() if name in _ENV_ARGS}
+        task_kwargs = {name: self._args[name] for name in _TASK_ARGS}
         self._env = suite.load("indego", task, task_kwargs=task_kwargs)
         self.task = self._env.task
         self.render_mode, self.camera, self.width, self.height = render_mode, camera, width, height
@@ -238,3 +241,8 @@ class IndegoEnv(gym.Env):
             self.task.rng.bit_generator.state = state["rng"]
             self._np_random = self.task.rng
             self._seeded = True
+
+
+#: The env's arguments, and those it hands to the task (IndegoTask's, but the generator it seeds itself).
+_ENV_ARGS = _parameters(IndegoEnv.__init__)
+_TASK_ARGS = tuple(n for n in _parameters(IndegoTask.__init__) if n not in ("spec", "random"))
