@@ -44,9 +44,16 @@ def _execute(cells: list[Cell], backend: str, workers: int, address: str | None,
             # process does, even by SIGKILL (_die_with_parent).
             ctx = multiprocessing.get_context("spawn")
             with _sigterm_exits(), ctx.Pool(workers, initializer=_die_with_parent, initargs=(os.getpid(),)) as pool:
-                for res in pool.imap_unordered(run_cell, cells):
-                    on_result(res)
-                    bar and bar.update(1)
+                try:
+                    for res in pool.imap_unordered(run_cell, cells):
+                        on_result(res)
+                        bar and bar.update(1)
+                except BaseException:
+                    # Ctrl-C or SIGTERM mid-run: kill the workers outright before the pool's terminate,
+                    # which otherwise waits on them (a worker still importing can hold it up)
+                    for proc in multiprocessing.active_children():
+                        proc.kill()
+                    raise
     else:
         import ray
 
