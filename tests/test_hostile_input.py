@@ -246,7 +246,11 @@ def test_a_damaged_cell_is_named_moved_aside_and_recomputed(damage, tmp_path, ca
 
 
 _PARENT = textwrap.dedent("""
-    import sys
+    import faulthandler, signal, sys
+    # Ctrl-C raises KeyboardInterrupt even where this process was started with SIGINT ignored (a
+    # background job); SIGUSR1 dumps every thread's stack, for the test's report of a hang
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     from exo_hri_bench.leaderboard import run_leaderboard
     # cells of minutes each: a worker that outlived its parent would still be running them
     run_leaderboard(["acpg", "random"], ["fatigue"], 1, sys.argv[1], budget_steps=0,
@@ -278,7 +282,8 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, signal.SIGINT])
 def test_workers_die_with_their_parent(sig, tmp_path):
-    parent = subprocess.Popen([sys.executable, "-c", _PARENT, str(tmp_path / "lb")])
+    log = open(tmp_path / "parent.log", "w")  # noqa: SIM115  (closed below)
+    parent = subprocess.Popen([sys.executable, "-c", _PARENT, str(tmp_path / "lb")], stderr=log)
     try:
         deadline = time.monotonic() + 120
         while len(_children(parent.pid)) < 3 and time.monotonic() < deadline:  # 2 workers + resource tracker
@@ -287,7 +292,14 @@ def test_workers_die_with_their_parent(sig, tmp_path):
         assert len(kids) >= 2, "the pool never started"
         time.sleep(2.0)  # the workers are importing or running cells
         os.kill(parent.pid, sig)
-        parent.wait(timeout=60)
+        try:
+            parent.wait(timeout=60)
+        except subprocess.TimeoutExpired:  # say where it hangs
+            os.kill(parent.pid, signal.SIGUSR1)
+            time.sleep(2.0)
+            log.flush()
+            raise AssertionError(f"the leaderboard did not exit on {signal.Signals(sig).name} within 60 s; its "
+                                 f"stacks:\n{(tmp_path / 'parent.log').read_text()[-6000:]}") from None
         deadline = time.monotonic() + 10
         while any(_alive(k) for k in kids) and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -295,6 +307,7 @@ def test_workers_die_with_their_parent(sig, tmp_path):
     finally:
         if parent.poll() is None:
             parent.kill()
+        log.close()
 
 
 # 8. pickling a physics env mid-episode ----------------------------------------------------------------------
