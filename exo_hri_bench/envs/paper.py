@@ -105,7 +105,6 @@ class PaperEnv(gym.Env):
             raise ConfigError(f"PaperEnv.action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
         require_action_scales("PaperEnv", e_eff_max_j, gain_max)
         self.action_map = ActionMap(action_mode, float(e_eff_max_j), float(gain_max))
-        self.action_mode, self.e_eff_max_j, self.gain_max = action_mode, float(e_eff_max_j), float(gain_max)
         self.icpg_params = icpg or ICPGParams()
         self.reward_config = reward or RewardConfig()
 
@@ -135,9 +134,21 @@ class PaperEnv(gym.Env):
         self._history: dict[str, list[float]] = {}
 
     # ----------------------------------------------------------------------------------- helpers
+    @property
+    def action_mode(self) -> str:
+        return self.action_map.mode
+
+    @property
+    def e_eff_max_j(self) -> float:
+        return self.action_map.e_eff_max_j
+
+    @property
+    def gain_max(self) -> float:
+        return self.action_map.gain_max
+
     def action_for_energy(self, e_eff_j: float) -> np.ndarray:
         """The action that yields E_eff = ``e_eff_j`` in ``energy`` mode (clipped to the box)."""
-        return ActionMap("energy", self.e_eff_max_j, self.gain_max).for_energy(e_eff_j)
+        return self.action_map.energy_action(e_eff_j)
 
     def energy_for_frequency(self, omega: float) -> float:
         """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""

@@ -55,6 +55,10 @@ class ActionMap:
         """Energy mode: the action giving E_eff = ``e_eff_j`` (clipped to the box)."""
         if self.mode != "energy":
             raise ValueError("for_energy needs an env in 'energy' action mode")
+        return self.energy_action(e_eff_j, dtype)
+
+    def energy_action(self, e_eff_j: float, dtype=np.float32) -> np.ndarray:
+        """The ``energy``-mode action for E_eff = ``e_eff_j`` at this map's scale, whatever its mode."""
         x = e_eff_j / self.e_eff_max_j
         return np.array([min(max(x, -1.0), 1.0)], dtype)  # np.clip's value (NaN kept), ten times cheaper
 

@@ -139,8 +139,7 @@ def cycle_windows(energy: np.ndarray, omega: np.ndarray, pushing: np.ndarray, dt
     (labels, features, the steps k): ``energy[k]``/``omega[k]`` observed after step k, ``pushing[k]``
     the user's action in step k. Over one cycle the energy a relaxed user's limbs trade with the exo
     within the cycle cancels (energy.StepDetector)."""
-    steps = np.arange(len(energy), dtype=float)
-    labels, feats, at = [], [], []
+    labels, at = [], []
     for k in range(1, len(energy)):
         lag = 2 * np.pi / max(float(omega[k]), 1e-6) / dt
         n = int(np.ceil(lag))
@@ -155,9 +154,15 @@ def cycle_windows(energy: np.ndarray, omega: np.ndarray, pushing: np.ndarray, dt
         else:
             continue
         labels.append(label)
-        feats.append(float(energy[k] - np.interp(k - lag, steps, energy)))
         at.append(k)
-    return np.array(labels), np.array(feats), np.array(at, dtype=int)
+    at = np.array(at, dtype=int)
+    return np.array(labels), cycle_change(energy, omega, at, dt), at
+
+
+def cycle_change(energy: np.ndarray, omega: np.ndarray, steps: np.ndarray, dt: float = 0.1) -> np.ndarray:
+    """E(k) − E(k − 2π/ω(k)) at each agent step k of ``steps``, interpolated between samples ``dt`` apart."""
+    lag = 2 * np.pi / np.maximum(np.asarray(omega, float)[steps], 1e-6) / dt
+    return energy[steps] - np.interp(steps - lag, np.arange(len(energy), dtype=float), energy)
 
 
 def youden_threshold(active: np.ndarray, relax: np.ndarray) -> tuple[float | None, float | None]:
@@ -197,8 +202,9 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: st
         raise ValueError(f"window must be 'cycle', 'pulse' or a positive number of steps (got {window!r})")
 
     def cut(energy, ep):
-        if window == "cycle":
-            return cycle_windows(energy, ep["omega"], ep["pushing"])[:2]
+        if window == "cycle":  # the windows depend on ω and the user only: cut once, read each energy
+            labels, _, steps = ep["cycle"]
+            return labels, cycle_change(energy, ep["omega"], steps)
         if window == "pulse":
             return pulse_windows(energy, ep["pushing"])
         return onset_windows(energy, ep["pushing"], window)
@@ -216,12 +222,14 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: st
         for i, policy in enumerate(policies):
             for s in _seeds(seed + 1000 * i, episodes):
                 ep = _episode(env, policy, s)
+                if window == "cycle":
+                    ep["cycle"] = cycle_windows(ep["energy"], ep["omega"], ep["pushing"])
                 lab, d = cut(ep["energy"], ep)
                 labels.append(lab)
                 deltas.append(d)
                 true_deltas.append(cut(ep["energy_true"], ep)[1])
                 if window == "cycle":
-                    jumps.append(ep["jump"][cycle_windows(ep["energy"], ep["omega"], ep["pushing"])[2]])
+                    jumps.append(ep["jump"][ep["cycle"][2]])
         env.close()
         lab, d, dt = np.concatenate(labels), np.concatenate(deltas), np.concatenate(true_deltas)
         push, resist, relax = d[lab > 0], d[lab < 0], d[lab == 0]

@@ -72,17 +72,29 @@ class IndegoTask(base.Task):
         if user_index is not None:
             user_index = checked_user_index(spec, split, user_index, "user_index")
         super().__init__(random=None)
-        self.spec, self.split, self.action_mode, self.observation_mode = spec, split, action_mode, observation_mode
+        self.spec, self.split, self.observation_mode = spec, split, observation_mode
         self.loop_config = loop or LoopConfig()
         self.reward_config = reward or spec.reward_config()
-        self.e_eff_max_j, self.gain_max, self.user_index = float(e_eff_max_j), float(gain_max), user_index
+        self.user_index = user_index
         self.seed(random)
         self._loops: dict[UserProfile, ClosedLoop] = {}
         self.loop: ClosedLoop | None = None
-        self.action_map = ActionMap(action_mode, self.e_eff_max_j, self.gain_max)
+        self.action_map = ActionMap(action_mode, float(e_eff_max_j), float(gain_max))
         self._state = PaperState()
         self.e_eff = 0.0
         self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
+
+    @property
+    def action_mode(self) -> str:
+        return self.action_map.mode
+
+    @property
+    def e_eff_max_j(self) -> float:
+        return self.action_map.e_eff_max_j
+
+    @property
+    def gain_max(self) -> float:
+        return self.action_map.gain_max
 
     def seed(self, random=None) -> None:
         """Re-seed the task's one generator (all episode randomness flows from it)."""
@@ -116,7 +128,7 @@ class IndegoTask(base.Task):
 
     def action_for_energy(self, e_eff_j: float) -> np.ndarray:
         """The ``energy``-mode action for E_eff = ``e_eff_j`` (clipped to the box)."""
-        return ActionMap("energy", self.e_eff_max_j, self.gain_max).for_energy(e_eff_j, np.float64)
+        return self.action_map.energy_action(e_eff_j, np.float64)
 
     def before_step(self, action, physics: Physics) -> None:
         a = float(checked_action(action, "indego task")[0])  # E_eff would be undefined otherwise
