@@ -90,7 +90,7 @@ def main(verbose: bool) -> None:
               help="TD3 training episodes of 300 steps (the paper's protocol is 5).")
 @click.option("--train-steps", type=click.IntRange(1, 10**8), default=None,
               help="Exact TD3 training steps (overrides --train-episodes), e.g. for a smoke run.")
-@click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True,
+@click.option("--action-mode", type=click.Choice(["energy", "gain", "residual"]), default="energy", show_default=True,
               help="TD3's action: E_eff in joules (the paper) or a log gain on E.")
 @click.option("--td3-seeds", type=click.IntRange(1, 100), default=5, show_default=True,
               help="TD3 training seeds (--seed, --seed + 1, …): the spread of a learner's result.")
@@ -427,7 +427,7 @@ def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
 @click.option("--user", "user_index", type=click.IntRange(0, 10_000), default=None, help="Held-out cohort user index.")
 @click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=0, show_default=True,
               help="Training steps for learning agents.")
-@click.option("--action-mode", type=click.Choice(["energy", "gain"]), default="energy", show_default=True)
+@click.option("--action-mode", type=click.Choice(["energy", "gain", "residual"]), default="energy", show_default=True)
 @click.option("--video/--no-video", default=True, show_default=True)
 def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, action_mode, video) -> None:
     """Run one episode and write its time series (CSV), metrics (JSON), plots and an MP4."""

@@ -1,11 +1,13 @@
-"""The controller–plant boundary (issue 18): the loop reaches the simulated device only through the
-ExoDevice protocol and the two simulation-only handles it names (``drive``: the world; ``truth``:
-ground truth for scoring), and a one-sample device satisfies the protocol's block call."""
+"""The controller–plant boundary (issue 18): the controller (iCPG + estimator) reaches a device only
+through the ExoDevice protocol; the simulation harness around it adds only the simulation-only handles
+the simulated device names (``drive``: the world; ``truth``: ground truth for scoring); and a
+one-sample device satisfies the protocol's block call."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
 from exo_hri_bench.device.protocol import ExoDevice, exchange_by_sample
 from exo_hri_bench.device.simulated import SimulatedDevice
@@ -48,6 +50,28 @@ def test_the_loop_uses_only_the_protocol_and_the_named_simulation_handles():
         assert loop.device.used <= PROTOCOL | SIMULATION_ONLY, loop.device.used - PROTOCOL - SIMULATION_ONLY
         assert "exchange" in loop.device.used and "drive" in loop.device.used
     assert isinstance(loop.device._device, ExoDevice)  # structurally: every protocol member is there
+
+
+def test_the_controller_uses_only_the_protocol():
+    """The controller alone, on a device whose world the test sets: protocol members only, and the
+    period's samples are the device's own."""
+    spec = load_task("weak_muscle")
+    physics = make_physics(SceneConfig(user=spec.user.body))
+    sensors = SensorConfig.noise_free()
+    device = SimulatedDevice(physics, InteractingUser(physics, spec.user), SensorModel(sensors, np.random.default_rng(0)),
+                             20, compiled=True)
+    floating = physics.scene_config.mode == "treadmill"
+    controller = IcpgController(spec.user.body, sensors, LoopConfig().icpg, floating)
+    q, v = controller.reset()
+    device.reset(q, v, controller.cpg.state.omega, np.random.default_rng(1))
+    seen = Recorder(device)
+    for _ in range(3):
+        plan = controller.plan(5.0, 20)
+        device.drive(plan.omega, 2.0, 1.0)  # the test plays the world, outside the recorder
+        period = controller.execute(seen, plan)
+        assert period.t.shape == (20,) and period.tau_est.shape == (20, 4)
+        np.testing.assert_array_equal(period.values, device.exo.read_block()[1])
+    assert seen.used == {"exchange"}, seen.used
 
 
 def _device(spec, physics):

@@ -12,10 +12,12 @@ Per agent period (10 Hz; 20 sensor periods of 5 ms by default):
 3. the Pinocchio estimator turns the samples into τ̂_HRI and the energy E(t) (eq. 3) — or, as an
    option, the simulator's ground truth does.
 
-The controller reaches the device only through :class:`~exo_hri_bench.device.protocol.ExoDevice`
-(``tests/test_device_boundary.py`` checks it). This loop also runs the simulated world, through the
-two handles the simulated device names as simulation-only: ``drive`` (the cadence the user
-perceives, their hidden desired frequency, the treadmill) and ``truth`` (ground truth, read only to
+Steps 1 and 3 are the controller (:class:`~exo_hri_bench.control.controller.IcpgController`), which
+reaches the device only through :class:`~exo_hri_bench.device.protocol.ExoDevice`
+(``tests/test_device_boundary.py`` checks it). This module is the simulation harness around it: it
+owns the simulated device and runs the simulated world through the two handles the device names as
+simulation-only — ``drive`` (the cadence the user perceives, their hidden desired frequency, the
+treadmill), given to the controller as its ``world`` hook, and ``truth`` (ground truth, read only to
 score). The plant's period runs in C (:mod:`exo_hri_bench.device.compiled_plant`) when the extension
 is built; ``LoopConfig(plant="python")`` runs the Python reference with the same numbers bit for bit.
 
@@ -33,15 +35,14 @@ import numpy as np
 from exo_hri_bench import native
 from exo_hri_bench.device.compiled_score import CompiledScore
 from exo_hri_bench.device.simulated import PhysicsDiverged, SimulatedDevice
-from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
-from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator
+from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg import metrics
 from exo_hri_bench.icpg.agent import AGENT_DT_S
-from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
+from exo_hri_bench.icpg.cpg import ICPGParams
 from exo_hri_bench.icpg.energy import StepDetector, continue_energy
 from exo_hri_bench.icpg.rewards import RewardConfig
-from exo_hri_bench.icpg.targets import fourier_to_exo_targets, walking_speed
+from exo_hri_bench.icpg.targets import walking_speed
 from exo_hri_bench.user.interacting import InteractingUser
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
@@ -97,19 +98,17 @@ def _as_slice(index: np.ndarray) -> slice | np.ndarray:
 
 
 class ClosedLoop:
-    """Controller + plant for episodes of one user on one compiled physics."""
+    """The simulation harness: the controller, the simulated device and the scoring record, for
+    episodes of one user on one compiled physics."""
 
     def __init__(self, physics, profile: UserProfile, config: LoopConfig, reward: RewardConfig) -> None:
         self.physics, self.profile, self.config = physics, profile, config
         sens = config.sensor_config()
-        self.dt = sens.dt
-        self.ticks_per_agent_step = round(AGENT_DT_S / self.dt)
-        if abs(self.ticks_per_agent_step * self.dt - AGENT_DT_S) > 1e-9:
-            raise ConfigError(f"sensor period {self.dt} s must divide the agent period {AGENT_DT_S} s")
-        self._sensor_model = SensorModel(sens, np.random.default_rng(0))
         floating = physics.scene_config.mode == "treadmill"
-        self.estimator = InverseDynamicsEstimator(ExoDynamics(profile.body, floating=floating), sens)
-        self.cpg = ICPG(config.icpg.replace(dt=self.dt))  # the device's controller runs at the sensor rate
+        #: The exo's controller (iCPG + estimator); it sees the device only through ExoDevice.
+        self.controller = IcpgController(profile.body, sens, config.icpg, floating)
+        self.dt, self.ticks_per_agent_step = self.controller.dt, self.controller.ticks_per_agent_step
+        self._sensor_model = SensorModel(sens, np.random.default_rng(0))
         # the simulated device and its wearer; its plant loop compiled when built and not declined (the
         # compiled loop then holds the user's per-step state — pulse clock, delay queues, active sets —
         # and the user object only its configuration). "auto" falls back to Python where the C loop
@@ -137,11 +136,8 @@ class ClosedLoop:
         self.schedule, self.segment_s = tuple(schedule), float(segment_s)
         self.n_ticks = round(segment_s * len(schedule) / self.dt)
         self._sensor_model.rng = np.random.default_rng(rng.integers(2**63))
-        self.cpg.reset()
-        q = fourier_to_exo_targets(self.cpg.joint_references())
-        v = fourier_to_exo_targets(self.cpg.joint_reference_velocities())
+        q, v = self.controller.reset()
         self.device.reset(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
-        self.estimator.reset()
         self.user_pushing = 0.0
         self.physics_error: str | None = None
         self.tick = 0
@@ -195,21 +191,21 @@ class ClosedLoop:
         n = self.ticks_per_agent_step
         if self._rec is not None:
             n = min(n, self.n_ticks - self.tick)
-        cpg, device = self.cpg, self.device
-        s = cpg.state
+        device = self.device
+        s = self.cpg.state
         belt = walking_speed(self._leg_length, s.omega, s.rho)  # the treadmill matches the gait at its start
-        roll = cpg.rollout(e_eff, n, references=True)
-        q_ref = fourier_to_exo_targets(roll["references"])
-        omega = roll["omega"]
-        # the simulated world: the user perceives the gait the controller commands; a device has no such call
-        device.drive(omega, omega_d, belt)
-        device.record_probes = self._rec is not None
+
+        def world(plan) -> None:  # the simulated world: the user perceives the gait the controller commands
+            device.drive(plan.omega, omega_d, belt)
+            device.record_probes = self._rec is not None
+
         try:
-            t, values = device.exchange(q_ref)
+            period = self.controller.step(device, e_eff, n, world)
         except PhysicsDiverged as exc:
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s ({exc})") from None
         self.user_pushing = float(device.truth.pushing[-1])
-        tau_est, _, energy = self.estimator.update_block(t, values)
+        roll, q_ref, tau_est, energy = period.plan.roll, period.plan.q_ref, period.tau_est, period.energy
+        omega = roll["omega"]
         if self._score is not None:  # the lines below, in C (csrc/score.c)
             self._score_in_c(n, e_eff, omega_d, roll, q_ref, tau_est, energy)
             return
@@ -253,6 +249,16 @@ class ClosedLoop:
         self._jump.update_block(used)
         self.energy, self.energy_true, self.tau_est = e_rel, e_true_rel, tau_est[-1]
         self.tick += n
+
+    @property
+    def cpg(self):
+        """The controller's iCPG."""
+        return self.controller.cpg
+
+    @property
+    def estimator(self):
+        """The controller's estimator."""
+        return self.controller.estimator
 
     def time_physics(self, on: bool) -> None:
         """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""

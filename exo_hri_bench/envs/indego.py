@@ -50,6 +50,7 @@ class IndegoEnv(gym.Env):
     |---|---|
     | ``energy`` (default) | E_eff = a · ``e_eff_max_j`` (J); default 250 J |
     | ``gain`` | E_eff = g · E with g = ``gain_max`` ** a (a = 0 is the ACPG, E_eff = E) |
+    | ``residual`` | E_eff = E + a · ``e_eff_max_j`` (J; a = 0 is the ACPG: a correction around it) |
 
     **Observation** (``Box(float32)``; each value clipped to its bound):
 

@@ -35,6 +35,7 @@ class PaperEnv(gym.Env):
     |---|---|
     | ``energy`` (default) | E_eff = a · ``e_eff_max_j`` (J); default 250 J, so a ∈ [−1, 1] ↔ E_eff ∈ [−250, 250] J |
     | ``gain`` | E_eff = g · E with g = ``gain_max`` ** a (log scale; a = 0 is the ACPG, g = 1) |
+    | ``residual`` | E_eff = E + a · ``e_eff_max_j`` (J; a = 0 is the ACPG: a correction around it) |
 
     **Observation** (``Box((4,), float32)``, E within ±1e6 J, ω within [0, ω_max]), the paper's state (Sec. III-B):
 
@@ -205,7 +206,7 @@ class PaperEnv(gym.Env):
             self._user_substep(dt)
             if self._pulse_left > 0:
                 pushing = math.copysign(1.0, self._pulse_power)
-            e_eff = self.action_map.effective_energy(a_val, self._energy)  # gain mode: the E of this substep
+            e_eff = self.action_map.effective_energy(a_val, self._energy)  # gain and residual modes: the E of this substep
             self._cpg.step(e_eff)
             self._perceived.push(self._cpg.state.omega)
             self._jump.update(self._energy)

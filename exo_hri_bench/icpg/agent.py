@@ -8,6 +8,11 @@ The paper's agent decides at 10 Hz (Sec. IV) and observes E and ω with their 10
 |---|---|
 | ``energy`` | a · ``e_eff_max_j`` (J) |
 | ``gain`` | ``gain_max`` ** a · E (a log gain; a = 0 is the ACPG, E_eff = E) |
+| ``residual`` | E + a · ``e_eff_max_j`` (J; a = 0 is the ACPG, the action adds or removes energy) |
+
+``residual`` is a residual policy around the ACPG (as residual RL learns a correction to a
+hand-made controller): an untrained actor, whose outputs sit near 0, starts at the ACPG, and a
+constant offset (what the weak user needs) is one number, as in ``energy`` mode.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from exo_hri_bench.icpg.energy import MovingAverage
 AGENT_DT_S = 0.1
 #: Window of E_avg and ω_avg (s): the paper's 10 s.
 AVERAGE_WINDOW_S = 10.0
-ACTION_MODES = ("energy", "gain")
+ACTION_MODES = ("energy", "gain", "residual")
 #: Default E_eff scale of the ``energy`` action (J): a ∈ [−1, 1] ↔ E_eff ∈ [−250, 250] J, which spans
 #: ω from Ω − 1.8 to the barrier (ψ_ω = 0.0072 rad/s per J).
 E_EFF_MAX_J = 250.0
@@ -49,6 +54,8 @@ class ActionMap:
         """E_eff (J) for an action ``a`` ∈ [−1, 1] when the user's energy is ``energy`` (J)."""
         if self.mode == "energy":
             return a * self.e_eff_max_j
+        if self.mode == "residual":
+            return energy + a * self.e_eff_max_j
         return (self.gain_max ** a) * energy
 
     def for_energy(self, e_eff_j: float, dtype=np.float32) -> np.ndarray:
@@ -66,6 +73,8 @@ class ActionMap:
         """E_eff = gain · E in either mode."""
         if self.mode == "gain":
             return np.array([np.clip(np.log(gain) / np.log(self.gain_max), -1.0, 1.0)], np.float32)
+        if self.mode == "residual":
+            return self.energy_action((gain - 1.0) * energy)
         return self.for_energy(gain * energy)
 
     def for_effective_energy(self, e_eff_j: float, energy: float) -> np.ndarray:
@@ -73,6 +82,8 @@ class ActionMap:
         positive gain (1 when E ≈ 0)."""
         if self.mode == "energy":
             return self.for_energy(e_eff_j)
+        if self.mode == "residual":
+            return self.energy_action(e_eff_j - energy)
         return self.for_gain(max(e_eff_j / energy, 1e-9) if abs(energy) > 1e-6 else 1.0, energy)
 
     def to_dict(self) -> dict:

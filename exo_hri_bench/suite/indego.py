@@ -119,8 +119,8 @@ class IndegoTask(base.Task):
         self.reward_terms = dict.fromkeys(TERM_NAMES, 0.0)
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="e_eff" if self.action_mode == "energy" else
-                                  "log_gain")
+        names = {"energy": "e_eff", "gain": "log_gain", "residual": "e_eff_residual"}
+        return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name=names[self.action_mode])
 
     def effective_energy(self, a: float) -> float:
         """E_eff (J) for a normalized action ``a`` ∈ [−1, 1] in the task's action mode."""
