@@ -58,8 +58,8 @@ def test_the_controller_uses_only_the_protocol():
     spec = load_task("weak_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
     sensors = SensorConfig.noise_free()
-    device = SimulatedDevice(physics, InteractingUser(physics, spec.user), SensorModel(sensors, np.random.default_rng(0)),
-                             20, compiled=True)
+    noise = SensorModel(sensors, np.random.default_rng(0))
+    device = SimulatedDevice(physics, InteractingUser(physics, spec.user), noise, 20, compiled=True)
     floating = physics.scene_config.mode == "treadmill"
     controller = IcpgController(spec.user.body, sensors, LoopConfig().icpg, floating)
     q, v = controller.reset()

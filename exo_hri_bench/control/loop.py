@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exo_hri_bench import native
+from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.device.compiled_score import CompiledScore
 from exo_hri_bench.device.simulated import PhysicsDiverged, SimulatedDevice
-from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg import metrics
 from exo_hri_bench.icpg.agent import AGENT_DT_S

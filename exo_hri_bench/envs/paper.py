@@ -206,7 +206,7 @@ class PaperEnv(gym.Env):
             self._user_substep(dt)
             if self._pulse_left > 0:
                 pushing = math.copysign(1.0, self._pulse_power)
-            e_eff = self.action_map.effective_energy(a_val, self._energy)  # gain and residual modes: the E of this substep
+            e_eff = self.action_map.effective_energy(a_val, self._energy)  # gain, residual: this substep's E
             self._cpg.step(e_eff)
             self._perceived.push(self._cpg.state.omega)
             self._jump.update(self._energy)
