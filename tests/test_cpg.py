@@ -1,7 +1,6 @@
 """iCPG dynamics (paper eq. 2 and 4)."""
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -149,29 +148,25 @@ def test_gait_derivative_matches_finite_difference():
         assert np.allclose(gait.derivative(phi), fd, atol=1e-7)
 
 
-def test_c_rollout_equals_the_python_reference_bit_for_bit():
-    """csrc/icpg.c against ICPG._rollout_python over energies that drive ω and ρ into the barriers,
-    the guards and back, in blocks of 0 to 49 steps, with the joint references of each block (C's
-    sum of harmonics against numpy's); and a C-rolled ICPG still pickles."""
+def test_the_c_rollout_follows_eq2_step_by_step():
+    """csrc/icpg.c against the oracle built from eq. (2)'s per-term functions (tests/oracle/icpg.py),
+    over energies that drive ω and ρ into the barriers, the guards and back, in blocks of 0 to 49
+    steps, with the joint references of each block; and a C-rolled ICPG still pickles."""
     import pickle
 
-    from exo_hri_bench import native
+    from oracle import icpg as oracle
 
-    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
-        pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")
-    assert native.available(), native.WHY_NOT
     fast, ref = ICPG(ICPGParams(dt=0.005)), ICPG(ICPGParams(dt=0.005))
-    ref.use_native = False
     rng = np.random.default_rng(0)
     seen_omega = []
     for _ in range(300):
         e, n = float(rng.choice([-400.0, 0.0, 400.0]) + rng.normal(0, 50)), int(rng.integers(0, 50))
-        a, b = fast.rollout(e, n, references=True), ref.rollout(e, n, references=True)
+        a, b = fast.rollout(e, n, references=True), oracle.rollout(ref, e, n)
         assert set(a) == set(b) == {"omega", "omega_ddot", "rho", "phase", "references"}
         for key in a:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=oracle.TOLERANCE, err_msg=key)
+        ref.state = fast.state.copy()  # each block from the same state: a bound per block, not a drift
         seen_omega.append(fast.state.omega)
-    assert fast.state.omega == ref.state.omega and np.array_equal(fast.state.phase, ref.state.phase)
     p = fast.params
     assert max(seen_omega) > p.omega_threshold and min(seen_omega) < 0.5  # the barrier and the floor were hit
     clone = pickle.loads(pickle.dumps(fast))

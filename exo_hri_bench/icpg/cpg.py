@@ -218,8 +218,6 @@ class ICPG:
         self._k = np.arange(1, n + 1, dtype=float)
         off = self.params.phase_offsets
         self._pairs = tuple((i, j, off[i] - off[j]) for i, j in COUPLED_PAIRS)
-        #: Roll out in C (csrc/icpg.c, the same numbers bit for bit) when it was built.
-        self.use_native = native.available()
         self._native_for: ICPGParams | None = None
         self.state = self.initial_state()
 
@@ -245,15 +243,11 @@ class ICPG:
         ``references`` (n, 4), :meth:`joint_references` of each step's phase and amplitude."""
         if not math.isfinite(e_eff):
             raise ValueError(f"ICPG.step: E_eff must be finite (got {e_eff!r})")
-        if self.use_native:
-            return self._rollout_native(e_eff, n, references)
-        out = self._rollout_python(e_eff, n)
-        if references:
-            out["references"] = self.joint_references(out["phase"], out["rho"])
-        return out
+        return self._rollout_native(e_eff, n, references)
 
     def _rollout_native(self, e_eff: float, n: int, references: bool = False) -> dict[str, np.ndarray]:
-        """:meth:`_rollout_python` (and :meth:`joint_references`) in C (csrc/icpg.c)."""
+        """Eq. (2) by semi-implicit Euler and eq. (4) of each step, in C (csrc/icpg.c; its Python
+        statement from the per-term functions above is the tests' oracle, tests/oracle/icpg.py)."""
         p = self.params
         if self._native_for is not p:  # the parameter vector, in the order of icpg.c's enum
             self._native_p = np.array([p.dt, p.omega_ss, p.amplitude_ss, p.gamma_omega, p.gamma_rho, p.psi_omega,
@@ -289,46 +283,6 @@ class ICPG:
         if references:
             out["references"] = refs[:n].copy()
         return out
-
-    def _rollout_python(self, e_eff: float, n: int) -> dict[str, np.ndarray]:
-        """The reference rollout. Scalar float arithmetic: on 4 phases, Python floats beat numpy's
-        per-call overhead several times over, and the agent holds E_eff for a whole period anyway."""
-        p, s, dt = self.params, self.state, self.params.dt
-        w_up, r_up = p.omega_max - p.guard_margin, p.rho_max - p.guard_margin
-        eta, pairs, sin, log = p.coupling, self._pairs, math.sin, math.log
-        # eq. (2) spelled out (frequency_acceleration / amplitude_acceleration / barrier, inlined)
-        gw, gr, gw4, gr4 = p.gamma_omega, p.gamma_rho, 0.25 * p.gamma_omega, 0.25 * p.gamma_rho
-        w_target, r_target = p.omega_ss + p.psi_omega * e_eff, p.amplitude_ss + p.psi_rho * e_eff
-        w_th, r_th, w_span, r_span = p.omega_threshold, p.rho_threshold, p.omega_max - p.omega_threshold, \
-            p.rho_max - p.rho_threshold
-        phase = [float(x) for x in s.phase]
-        omega, omega_dot, rho, rho_dot, w_dd = s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot
-        out_w, out_wdd, out_r, out_phase = np.empty(n), np.empty(n), np.empty(n), np.empty((n, len(JOINTS)))
-        for k in range(n):
-            w_dd = gw * (gw4 * (w_target - omega) - omega_dot)
-            if omega > w_th:
-                w_dd += p.k_omega * log(max((p.omega_max - omega) / w_span, LOG_ARG_FLOOR))
-            r_dd = gr * (gr4 * (r_target - rho) - rho_dot)
-            if rho > r_th:
-                r_dd += p.k_rho * log(max((p.rho_max - rho) / r_span, LOG_ARG_FLOOR))
-            omega_dot += dt * w_dd
-            rho_dot += dt * r_dd
-            omega += dt * omega_dot
-            rho += dt * rho_dot
-            if omega > w_up or omega < 0.0:
-                omega, omega_dot = _project(omega, omega_dot, w_up)
-            if rho > r_up or rho < 0.0:
-                rho, rho_dot = _project(rho, rho_dot, r_up)
-            rate = [omega] * len(phase)
-            for i, j, off in pairs:
-                c = eta * sin(phase[i] - phase[j] - off)
-                rate[i] += c
-                rate[j] -= c  # sin is odd: the partner's term is the same with the opposite sign
-            phase = [x + dt * v for x, v in zip(phase, rate, strict=True)]
-            out_w[k], out_wdd[k], out_r[k], out_phase[k] = omega, w_dd, rho, phase
-        s.phase = np.array(phase)
-        s.omega, s.omega_dot, s.rho, s.rho_dot, s.omega_ddot = omega, omega_dot, rho, rho_dot, w_dd
-        return {"omega": out_w, "omega_ddot": out_wdd, "rho": out_r, "phase": out_phase}
 
     def advance(self, e_eff: float, duration: float) -> None:
         """Hold ``e_eff`` for ``duration`` seconds (rounded to whole steps)."""
@@ -370,11 +324,3 @@ def harmonics(phi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         cos_h[..., h] = cos_h[..., h - 1] * c1 - sin_h[..., h - 1] * s1
         sin_h[..., h] = sin_h[..., h - 1] * c1 + cos_h[..., h - 1] * s1
     return cos_h, sin_h
-
-
-def _project(x: float, x_dot: float, upper: float) -> tuple[float, float]:
-    if x > upper:
-        return upper, min(x_dot, 0.0)
-    if x < 0.0:
-        return 0.0, max(x_dot, 0.0)
-    return x, x_dot
