@@ -272,18 +272,21 @@ def test_compiled_block_energy_equals_numpy_bit_for_bit():
 
 
 def test_compiled_sensor_readings_equal_numpy_bit_for_bit():
-    """csrc/sensors.c against SensorModel.measure's numpy lines: noise, gain error, quantization."""
-    import os
+    """csrc/sensors.c against the numpy oracle (tests/oracle/sensors.py): noise, gain error,
+    quantization; and a noise-free model draws nothing and reads the truth (quantized)."""
+    from oracle import sensors as oracle
 
-    from exo_hri_bench import native
     from exo_hri_bench.estimation.sensors import SensorModel
 
-    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
-        pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")
-    assert native.available(), native.WHY_NOT
+    true = np.random.default_rng(6).normal(size=(40, 12)) * 3.0
     for cfg in (SensorConfig.realistic(), SensorConfig(torque_gain_error=0.03, encoder_bits=10)):
-        fast, ref = SensorModel(cfg, np.random.default_rng(5)), SensorModel(cfg, np.random.default_rng(5))
-        ref.use_native = False
-        true = np.random.default_rng(6).normal(size=(40, 12)) * 3.0
+        model, rng = SensorModel(cfg, np.random.default_rng(5)), np.random.default_rng(5)
         for width in (12, 8):
-            np.testing.assert_array_equal(fast.measure(true[:, :width]), ref.measure(true[:, :width]))
+            z = rng.standard_normal((40, width))
+            np.testing.assert_array_equal(model.measure(true[:, :width]), oracle.measure(cfg, true[:, :width], z))
+    quiet = SensorConfig.noise_free()
+    rng = np.random.default_rng(1)
+    model = SensorModel(quiet, rng)
+    state = rng.bit_generator.state
+    np.testing.assert_array_equal(model.measure(true), oracle.measure(quiet, true, np.zeros_like(true)))
+    assert rng.bit_generator.state == state

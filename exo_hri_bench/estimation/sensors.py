@@ -105,8 +105,6 @@ class SensorModel:
         self._noisy = [bool(self._sigma[:w].any()) for w in range(len(self._sigma) + 1)]  # per row width
         self._step = float(c.encoder_step_rad)
         self._gain, self._sigma_ref = float(c.torque_gain_error), native.ref(self._sigma)  # the C call's, made once
-        #: Readings from the normals in C (csrc/sensors.c, the same numbers bit for bit) when it was built.
-        self.use_native = native.available()
 
     def sample(self, t: float, q: np.ndarray, motor_torque: np.ndarray, base: np.ndarray | None = None
                ) -> SensorSample:
@@ -119,24 +117,10 @@ class SensorModel:
         """Readings for true values of shape (n, 8) or (n, 12) — rows (q[4], motor torque[4], IMU[4]?),
         the layout of :attr:`SensorSample.values`. One draw of (n, width) normals per call, so a block
         of samples and the same samples one by one see the same noise."""
-        c, n, width = self.config, true_values.shape[0], true_values.shape[1]
-        if self._noisy[width] and self.use_native:
-            z = self.rng.standard_normal((n, width))
-            ref = native.ref
-            native.LIB.exo_measure(n, width, ref(np.ascontiguousarray(true_values, float)), self._sigma_ref,
-                                   self._gain, self._step, ref(z))
-            return z
-        if self._noisy[width]:  # true + sigma·z, in place on the draw (the same operations, fewer copies)
-            out = self.rng.standard_normal((n, width))
-            out *= self._sigma[:width]
-            out += true_values
-        else:
-            out = true_values.copy()
-        if c.torque_gain_error:
-            out[:, 4:8] += c.torque_gain_error * true_values[:, 4:8]
-        if self._step:  # round(x / step) · step, half to even as np.round
-            q, step = out[:, :4], self._step
-            np.divide(q, step, out=q)
-            np.rint(q, out=q)
-            np.multiply(q, step, out=q)
-        return out
+        n, width = true_values.shape
+        # a noise-free column reads true + 0·0: no draw, and the same C call (csrc/sensors.c)
+        z = self.rng.standard_normal((n, width)) if self._noisy[width] else np.zeros((n, width))
+        ref = native.ref
+        native.LIB.exo_measure(n, width, ref(np.ascontiguousarray(true_values, float)), self._sigma_ref,
+                               self._gain, self._step, ref(z))
+        return z
