@@ -259,23 +259,21 @@ def _task_option(default: str):
 @_task_option("weak_muscle")
 @click.option("--episodes", type=click.IntRange(1, 10_000), default=3, show_default=True)
 @click.option("--steps", type=click.IntRange(1, 10**6), default=None, help="Agent steps per episode (default: all).")
-@click.option("--plant", type=click.Choice(["auto", "compiled", "python"]), default="auto", show_default=True,
-              help="Where the plant's inner loop runs (python: the reference, for comparison).")
 @click.option("--breakdown", is_flag=True, help="Instead: where an agent period goes (one episode, µs per part).")
 @_seed_option
 @_json_flag
-def bench_env_cmd(task, episodes, steps, plant, breakdown, seed, as_json) -> None:
+def bench_env_cmd(task, episodes, steps, breakdown, seed, as_json) -> None:
     """Cost of a physics task, everything included, against raw mj_step of the same model (one core)."""
     from exo_hri_bench.perf.env import bench_env, period_breakdown
 
     if breakdown:
-        res = period_breakdown(task, seed=seed, plant=plant)
+        res = period_breakdown(task, seed=seed)
         if not _printed_json(res, as_json):
-            click.echo(f"{task} ({res['plant']} plant): {res['us_per_period']:.0f} µs per agent period")
+            click.echo(f"{task}: {res['us_per_period']:.0f} µs per agent period")
             for name, us in res["parts_us"].items():
                 click.echo(f"  {name:22s} {us:7.0f} µs")
         return
-    res = bench_env(task, episodes=episodes, seed=seed, steps=steps, plant=plant)
+    res = bench_env(task, episodes=episodes, seed=seed, steps=steps)
     if _printed_json(res, as_json):
         return
     click.echo(f"{task}: {res['realtime_factor']:.1f}x real time (env), {res['raw_physics_realtime_factor']:.1f}x "

@@ -2,9 +2,9 @@
 references, the period's scoring, the estimator's checks, filters, torque and energy, the sensor readings),
 loaded with ctypes from the extension ``exo_hri_bench._native`` that ``setup.py`` builds at install.
 
-Each has a Python reference that gives the same numbers bit for bit (the tests compare them); the
-C versions only make them cheaper. :func:`available` says whether the library was built and loads.
-Setting the environment variable ``EXO_HRI_BENCH_PURE_PYTHON=1`` ignores it (the references run).
+Each is the one implementation of its algorithm; the Python statements the tests hold them to live
+in ``tests/oracle/``. The install builds the library (``setup.py``); importing the package without it
+raises an ImportError that says so.
 """
 
 from __future__ import annotations
@@ -21,8 +21,6 @@ DOUBLES, INTS = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
 
 def _load() -> tuple[ctypes.CDLL | None, str | None]:
-    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
-        return None, "EXO_HRI_BENCH_PURE_PYTHON is set"
     spec = importlib.util.find_spec("exo_hri_bench._native")
     if spec is None or spec.origin is None:
         return None, "the C extension exo_hri_bench._native was not built (no C compiler at install?)"
@@ -53,6 +51,9 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
 
 
 LIB, WHY_NOT = _load()
+if LIB is None:
+    raise ImportError(f"exo_hri_bench's compiled core did not load: {WHY_NOT}. Reinstall with a C compiler "
+                      "(gcc or clang) present: pip install -e .")
 
 
 def available() -> bool:

@@ -34,17 +34,15 @@ def test_bench_env_prints_the_contract_keys():
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     assert d["realtime_factor"] > 0 and d["ratio_to_raw_physics"] > 1.0  # the env does more than mj_step
-    from exo_hri_bench import native
-
-    assert d["simulated_s_per_episode"] == 2.0 and d["plant"] == ("compiled" if native.available() else "python")
+    assert d["simulated_s_per_episode"] == 2.0
     # the machine yardstick: the env's wall time per 5 ms physics step (20 per agent step) in walker steps
     assert d["walker_mj_step_us"] > 0
     assert d["cost_in_walker_steps"] * d["walker_mj_step_us"] == pytest.approx(1e3 * d["env_step_ms"] / 20, rel=1e-9)
     ref = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "3", "--steps", "5",
-                                    "--plant", "python", "--json"])
+                                    "--json"])
     assert ref.exit_code == 0, ref.output
     r = json.loads(ref.output)
-    assert r["plant"] == "python" and r["ratio_to_raw_physics"] > 1.0
+    assert r["ratio_to_raw_physics"] > 1.0
     # the ratio is paired per episode: the median of the three episodes' own ratios
     assert len(r["ratio_per_episode"]) == 3 and r["ratio_to_raw_physics"] == sorted(r["ratio_per_episode"])[1]
 

@@ -117,15 +117,12 @@ def test_a_weak_user_delivers_far_less_interaction_energy_than_a_strong_one():
     assert energy["strong"] > 3.0 * energy["weak"] > 0.0
 
 
-@pytest.mark.parametrize("plant", ["auto", "python"])
-def test_a_diverging_simulation_truncates_with_physics_error(plant):
+def test_a_diverging_simulation_truncates_with_physics_error():
     """A NaN state raises MuJoCo's warning inside the period; the compiled plant reports it from C."""
-    from exo_hri_bench import native
     from exo_hri_bench.envs.indego import IndegoEnv
 
-    env = IndegoEnv("weak_muscle", loop=LoopConfig(plant=plant))
+    env = IndegoEnv("weak_muscle")
     env.reset(seed=0)
-    assert (env.task.loop.device.plant is None) == (plant == "python" or not native.available())
     env.physics.data.qvel[:] = np.nan
     obs, r, term, trunc, info = env.step(np.zeros(1, np.float32))
     assert trunc and not term

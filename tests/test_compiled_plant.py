@@ -1,10 +1,12 @@
 """The compiled plant loop (csrc/plant.c) and the period's compiled scoring (csrc/score.c) against
-their Python references: whole episodes, bit for bit."""
+their Python statement, the oracle of tests/oracle/plant.py: whole episodes, bit for bit (the
+tolerance is 0: the oracle performs C's operations in C's order)."""
 
-import os
+import contextlib
 
 import numpy as np
 import pytest
+from oracle.plant import PythonPlant, PythonScore, python_plant
 
 from exo_hri_bench import native
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
@@ -12,11 +14,6 @@ from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
 from exo_hri_bench.specs.taskspec import load_task
 from exo_hri_bench.validation import ConfigError
-
-# Asked for on purpose (EXO_HRI_BENCH_PURE_PYTHON=1), the Python references run alone: skip. Otherwise a
-# missing build fails here rather than passing unnoticed.
-pytestmark = pytest.mark.skipif(os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"),
-                                reason="EXO_HRI_BENCH_PURE_PYTHON is set")
 
 
 def test_the_compiled_plant_is_built():
@@ -27,9 +24,11 @@ def test_the_compiled_plant_is_built():
 def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, sensor_rate_hz=200.0):
     spec = load_task(task)
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
-    loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
-                      LoopConfig(plant=plant, warmup_s=0.5, sensor_rate_hz=sensor_rate_hz), spec.reward_config())
-    assert (loop.device.plant is not None) == (loop._score is not None) == (plant == "compiled")
+    with python_plant() if plant == "python" else contextlib.nullcontext():
+        loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
+                          LoopConfig(warmup_s=0.5, sensor_rate_hz=sensor_rate_hz), spec.reward_config())
+    oracle = isinstance(loop.device.plant, PythonPlant) and isinstance(loop._score, PythonScore)
+    assert oracle == (plant == "python")
     if max_rounds is not None:
         loop.device.user._solver.max_rounds = max_rounds
     loop.reset(schedule, segment_s, np.random.default_rng(7))
@@ -48,11 +47,12 @@ def test_compiled_and_python_plants_give_identical_episodes(task):
     for name in a:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     assert ref.user_pushing == fast.user_pushing and fast.device.plant.fallbacks == 0
+    assert not np.array_equal(a["energy"], fast.record()["energy_true"])  # (the channels are not all alike)
     # what the scoring carries between periods, and what the agent sees
     for name in ("_e_est_raw", "_e_true_raw", "_p_true_last", "energy", "energy_true", "jump"):
         assert getattr(ref, name) == getattr(fast, name), name
     np.testing.assert_array_equal(ref.tau_est, fast.tau_est)
-    if task == "fatigue":  # C integrated MuscleFatigue's own state
+    if task == "fatigue":  # C integrated MuscleFatigue's own state, the oracle too
         np.testing.assert_array_equal(ref.device.user.fatigue.active, fast.device.user.fatigue.active)
         assert fast.device.user.fatigue.capacity.min() < 1.0
 
@@ -76,20 +76,32 @@ def test_the_scipy_fallback_runs_from_c_and_agrees():
 def test_plant_choice_is_validated():
     with pytest.raises(ConfigError, match="plant"):
         LoopConfig(plant="fortran")
+    with pytest.raises(ConfigError, match="plant"):  # the Python twin left the shipped path
+        LoopConfig(plant="python")
+
+
+def test_the_oracle_comparison_can_fail():
+    """A one-ulp change to the oracle user's torque shape is seen in the episode record."""
+    import math
+
+    ref = _episode("strong_muscle", "compiled")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("oracle.plant.math.tanh", lambda x, tanh=math.tanh: tanh(x) * (1.0 + 2.0**-52))
+        off = _episode("strong_muscle", "python")
+    assert any(not np.array_equal(v, off.record()[k]) for k, v in ref.record().items())
 
 
 def test_a_rebuilt_physics_is_refused_not_written_into():
     """The C loop holds MjData's addresses; after a rebuild they are freed, so running must raise."""
     spec = load_task("weak_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
-    loop = ClosedLoop(physics, spec.user, LoopConfig(plant="compiled", warmup_s=0.1), spec.reward_config())
+    loop = ClosedLoop(physics, spec.user, LoopConfig(warmup_s=0.1), spec.reward_config())
     loop.reset((1.6,), 0.5, np.random.default_rng(0))
     physics.rebuild(SceneConfig(user=spec.user.body))
     with pytest.raises(RuntimeError, match="rebuilt"):
         loop.run_agent_period(0.0)
 
 
-@pytest.mark.skipif(not native.available(), reason=native.WHY_NOT or "")
 def test_the_struct_mirror_is_checked_field_by_field():
     """The ctypes mirror of the C plant struct agrees with C by name, offset and size; a mirror with two
     fields of one type swapped — which a size check cannot see — is caught."""

@@ -5,7 +5,10 @@ one-sample device satisfies the protocol's block call."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
+from oracle.plant import python_plant
 
 from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
@@ -19,7 +22,7 @@ from exo_hri_bench.specs.taskspec import load_task
 from exo_hri_bench.user.interacting import InteractingUser
 
 PROTOCOL = {"rate_hz", "now", "read", "write", "exchange", "has_sample"}
-SIMULATION_ONLY = {"drive", "truth", "reset", "record_probes", "time_physics", "physics_wall_s"}
+SIMULATION_ONLY = {"drive", "truth", "reset", "time_physics", "physics_wall_s"}
 
 
 class Recorder:
@@ -41,8 +44,9 @@ class Recorder:
 def test_the_loop_uses_only_the_protocol_and_the_named_simulation_handles():
     spec = load_task("weak_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
-    for plant in ("python", "compiled"):
-        loop = ClosedLoop(physics, spec.user, LoopConfig(plant=plant, warmup_s=0.2), RewardConfig())
+    for oracle in (True, False):
+        with python_plant() if oracle else contextlib.nullcontext():
+            loop = ClosedLoop(physics, spec.user, LoopConfig(warmup_s=0.2), RewardConfig())
         loop.device = Recorder(loop.device)
         loop.reset((2.0,), 1.0, np.random.default_rng(0))
         for _ in range(3):
@@ -59,7 +63,7 @@ def test_the_controller_uses_only_the_protocol():
     physics = make_physics(SceneConfig(user=spec.user.body))
     sensors = SensorConfig.noise_free()
     noise = SensorModel(sensors, np.random.default_rng(0))
-    device = SimulatedDevice(physics, InteractingUser(physics, spec.user), noise, 20, compiled=True)
+    device = SimulatedDevice(physics, InteractingUser(physics, spec.user), noise, 20)
     floating = physics.scene_config.mode == "treadmill"
     controller = IcpgController(spec.user.body, sensors, LoopConfig().icpg, floating)
     q, v = controller.reset()
@@ -76,7 +80,7 @@ def test_the_controller_uses_only_the_protocol():
 
 def _device(spec, physics):
     sensors = SensorModel(SensorConfig.noise_free(), np.random.default_rng(0))
-    dev = SimulatedDevice(physics, InteractingUser(physics, spec.user), sensors, 20, compiled=False)
+    dev = SimulatedDevice(physics, InteractingUser(physics, spec.user), sensors, 20)
     q = np.array([0.3, -0.2, 0.4, 0.1])
     dev.reset(q, np.zeros(4), 1.8, np.random.default_rng(1))
     return dev, q

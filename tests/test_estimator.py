@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from exo_hri_bench.estimation.exo_dynamics import ExoDynamics, ModelMismatch
-from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator, SensorFault
+from exo_hri_bench.estimation.inverse_dynamics import Estimate, InverseDynamicsEstimator, SensorFault
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorSample
 from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.physics import make_physics
@@ -216,24 +216,30 @@ def test_batched_rnea_equals_a_loop_of_rnea():
     wide = np.random.default_rng(1).normal(size=(21, 3 * nv + 8))  # strided views, as the block path passes
     q, v, a = wide[:, :nv], wide[:, nv:2 * nv], wide[:, 2 * nv:3 * nv]
     loop = np.array([est._pin.rnea(est._model, est._data, *row) for row in zip(q, v, a, strict=True)])
-    np.testing.assert_array_equal(est._rnea_block(q, v, a), loop)
-    np.testing.assert_array_equal(est._rnea_block(q[:3], v[:3], a[:3]), loop[:3])  # another block length
+    for n in (21, 3):  # two block lengths
+        out = est._rnea_buffer(n)
+        est._pin.rneaInParallel(1, est._pool, q[:n].T, v[:n].T, a[:n].T, out)
+        np.testing.assert_array_equal(out.T, loop[:n])
 
 
 def test_compiled_block_energy_equals_numpy_bit_for_bit():
-    """csrc/estimator.c (checks, filters, torque, velocity and energy of a block) against the Python lines,
-    over blocks of 1 to 30 samples, mixed with one-sample updates, on noisy sensor values."""
-    import os
+    """csrc/estimator.c (checks, filters, torque, velocity and energy of a block) against the numpy
+    oracle (tests/oracle/estimator.py), over blocks of 1 to 30 samples from a first sample on, mixed
+    with one-sample updates, on noisy sensor values; and the same complaint about faulty blocks."""
+    from oracle import estimator as oracle
 
-    from exo_hri_bench import native
+    fast, state = (InverseDynamicsEstimator(ExoDynamics(UserConfig(), floating=True), SensorConfig.realistic())
+                   for _ in range(2))
 
-    if os.environ.get("EXO_HRI_BENCH_PURE_PYTHON", "") not in ("", "0"):
-        pytest.skip("EXO_HRI_BENCH_PURE_PYTHON is set")
-    assert native.available(), native.WHY_NOT
-    fast, ref = (InverseDynamicsEstimator(ExoDynamics(UserConfig(), floating=True), SensorConfig.realistic())
-                 for _ in range(2))
-    ref.use_native = False
-    assert fast.use_native
+    class Ref:  # the oracle on its own estimator's state, behind the estimator's two calls
+        def update_block(self, t, values):
+            return oracle.update_block(state, t, values)
+
+        def update(self, s):
+            tau, vel, energy = oracle.update_block(state, np.array([s.t]), s.values[None])
+            return Estimate(s.t, tau[0], vel[0], energy[0])
+
+    ref = Ref()
     rng = np.random.default_rng(3)
     t0 = 0.0
     for k in range(120):
@@ -251,8 +257,8 @@ def test_compiled_block_energy_equals_numpy_bit_for_bit():
         for x, y in zip(fast.update_block(t, values), ref.update_block(t, values), strict=True):
             np.testing.assert_array_equal(x, y)
         t0 += 0.005 * n
-    assert len(fast._native_blocks) > 10 and not ref._native_blocks  # many block lengths went through C
-    np.testing.assert_array_equal(fast._energy, ref._energy)
+    assert len(fast._native_blocks) > 10  # many block lengths went through C
+    np.testing.assert_array_equal(fast._energy, state._energy)
     # faults: the same complaint from the C checks and the numpy ones, and nothing lost
     t = t0 + 0.005 * (np.arange(5) + 1)
     good = rng.normal(size=(5, 12))

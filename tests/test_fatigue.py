@@ -1,7 +1,9 @@
-"""3CC-r muscle fatigue."""
+"""3CC-r muscle fatigue: the model's equations (tests/oracle/fatigue.py, which the compiled plant is
+held to in tests/test_compiled_plant.py) behave as the model says."""
 
 import numpy as np
 import pytest
+from oracle import fatigue as fatigue_oracle
 
 from exo_hri_bench.user.fatigue import FatigueConfig, MuscleFatigue
 
@@ -9,7 +11,7 @@ from exo_hri_bench.user.fatigue import FatigueConfig, MuscleFatigue
 def _run(model, target, seconds, dt=0.005):
     out = None
     for _ in range(round(seconds / dt)):
-        out = model.step(target, dt)
+        out = fatigue_oracle.step(model, target, dt)
     return out
 
 
@@ -55,4 +57,4 @@ def test_invalid_settings():
     with pytest.raises(ValueError, match="fatigue_rate"):
         FatigueConfig(fatigue_rate=0.0)
     with pytest.raises(ValueError, match="too long"):
-        MuscleFatigue(1).step(np.ones(1), 0.2)
+        fatigue_oracle.step(MuscleFatigue(1), np.ones(1), 0.2)

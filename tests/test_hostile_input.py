@@ -62,8 +62,6 @@ def test_the_compiled_plant_checks_its_step_counts_as_python_does():
         from exo_hri_bench.envs.indego import IndegoEnv
         from exo_hri_bench.device.compiled_plant import CompiledPlant
         from exo_hri_bench.validation import ConfigError
-        if not native.available():
-            print("no native"); raise SystemExit(0)
         env = IndegoEnv("weak_muscle"); env.reset(seed=0)
         loop = env.task.loop
         loop.device.user._every = 0

@@ -1,15 +1,19 @@
-"""Simulated users act through their muscles: pulses assist, resist or relax, limited by strength."""
+"""Simulated users act through their muscles: pulses assist, resist or relax, limited by strength.
+
+Step by step, with the user's Python statement (tests/oracle/plant.py, which the compiled plant is
+held to bit for bit in tests/test_compiled_plant.py)."""
 
 import mujoco
 import numpy as np
 import pytest
+from oracle.plant import PythonUser, gait_motion, python_plant
 
 from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
 from exo_hri_bench.icpg.targets import fourier_to_exo_targets
 from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
-from exo_hri_bench.user.interacting import InteractingUser, InteractionConfig, gait_motion
+from exo_hri_bench.user.interacting import InteractingUser, InteractionConfig
 
 
 def _interaction_energy(strength: float, desired: float, torque: float = 25.0, seconds: float = 6.0):
@@ -17,8 +21,9 @@ def _interaction_energy(strength: float, desired: float, torque: float = 25.0, s
     physics = make_physics(SceneConfig(user=UserConfig(strength=strength), mode="suspended"))
     m, d = physics.model.ptr, physics.data.ptr
     cpg = ICPG(ICPGParams(dt=m.opt.timestep))
-    user = InteractingUser(physics, InteractionConfig(effort_nm=torque, band_rad_s=0.1))
-    user.reset(cpg.state.omega, np.random.default_rng(0))
+    shipped = InteractingUser(physics, InteractionConfig(effort_nm=torque, band_rad_s=0.1))
+    shipped.reset(cpg.state.omega, np.random.default_rng(0))
+    user = PythonUser(shipped, physics)
     energy, pushes = 0.0, set()
     ref = fourier_to_exo_targets(cpg.joint_references())
     for _ in range(round(seconds / m.opt.timestep)):
@@ -60,8 +65,9 @@ def test_a_fatiguing_user_delivers_less_and_less():
         cpg = ICPG(ICPGParams(dt=m.opt.timestep))
         cfg = InteractionConfig(effort_nm=200.0, band_rad_s=0.1, pulse_period_s=0.5, pulse_duration_s=0.5,
                                 fatigue=fatigue)
-        user = InteractingUser(physics, cfg)
-        user.reset(cpg.state.omega, np.random.default_rng(0))
+        shipped = InteractingUser(physics, cfg)
+        shipped.reset(cpg.state.omega, np.random.default_rng(0))
+        user = PythonUser(shipped, physics)
         activation = np.zeros(6)
         ref = fourier_to_exo_targets(cpg.joint_references())
         for k in range(round(60.0 / m.opt.timestep)):
@@ -71,7 +77,7 @@ def test_a_fatiguing_user_delivers_less_and_less():
             user.control(cpg.state.omega, 2.5, gait_motion((ref - before) / m.opt.timestep))
             mujoco.mj_step(m, d)
             activation[int(k * m.opt.timestep // 10.0)] += physics.muscle_activations().mean()
-        return activation, user
+        return activation, shipped
 
     (tired, user), (fresh, _) = windows(FatigueConfig()), windows(None)
     assert tired[-1] < tired[0] and tired[-1] < 0.93 * fresh[-1] and user.fatigue.capacity.min() < 0.8
@@ -116,8 +122,9 @@ def test_a_push_produces_the_torque_the_user_asks_for(wanted):
 
     spec = load_task("strong_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
-    # the Python plant: its solver is the one spied on (the compiled loop gives the same numbers)
-    loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free", plant="python"), spec.reward_config())
+    # the oracle plant: its solver is the one spied on (the compiled loop gives the same numbers)
+    with python_plant():
+        loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free"), spec.reward_config())
     solver, asked, produced = loop.device.user._solver, [], []
     solve = solver.solve
 

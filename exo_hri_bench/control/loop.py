@@ -18,8 +18,8 @@ reaches the device only through :class:`~exo_hri_bench.device.protocol.ExoDevice
 owns the simulated device and runs the simulated world through the two handles the device names as
 simulation-only — ``drive`` (the cadence the user perceives, their hidden desired frequency, the
 treadmill), given to the controller as its ``world`` hook, and ``truth`` (ground truth, read only to
-score). The plant's period runs in C (:mod:`exo_hri_bench.device.compiled_plant`) when the extension
-is built; ``LoopConfig(plant="python")`` runs the Python reference with the same numbers bit for bit.
+score). The plant's period and its scoring run in C (:mod:`exo_hri_bench.device.compiled_plant`,
+:mod:`exo_hri_bench.device.compiled_score`); their Python statements are the tests' oracle.
 
 A *warm-up* walk (the relaxed user at Ω, ``warmup_s``) precedes every episode, so t = 0 finds a
 steady gait; E and the energy baseline restart at 0 there.
@@ -40,7 +40,7 @@ from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg import metrics
 from exo_hri_bench.icpg.agent import AGENT_DT_S
 from exo_hri_bench.icpg.cpg import ICPGParams
-from exo_hri_bench.icpg.energy import StepDetector, continue_energy
+from exo_hri_bench.icpg.energy import StepDetector
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.icpg.targets import walking_speed
 from exo_hri_bench.user.interacting import InteractingUser
@@ -49,9 +49,10 @@ from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
 SENSOR_MODELS = ("realistic", "noise_free")
-#: Where the plant's inner loop (the user's steps and MuJoCo's) runs: ``compiled`` (C, csrc/plant.c),
-#: ``python`` (the reference), or ``auto`` (compiled when built). Both give the same numbers bit for bit.
-PLANTS = ("auto", "compiled", "python")
+#: Where the plant's inner loop (the user's steps and MuJoCo's) runs: in C (csrc/plant.c), the one
+#: implementation; ``auto`` and ``compiled`` both name it (``auto`` kept for configurations written
+#: before the Python twin moved to the tests' oracle, tests/oracle/plant.py).
+PLANTS = ("auto", "compiled")
 #: MjData arrays copied at every sample for scoring: muscle activations, actuator generalized forces.
 _PROBES = ("act", "qfrc_actuator")
 
@@ -80,21 +81,12 @@ class LoopConfig:
         require_choice(self, "energy_source", ENERGY_SOURCES)
         check_bounds(self)
         require_choice(self, "plant", PLANTS)
-        if self.plant == "compiled" and not native.available():
-            raise ConfigError(f"LoopConfig.plant='compiled' but {native.WHY_NOT}")
         if not isinstance(self.icpg, ICPGParams):
             raise ConfigError("LoopConfig.icpg must be an ICPGParams")
 
     def sensor_config(self) -> SensorConfig:
         make = SensorConfig.realistic if self.sensors == "realistic" else SensorConfig.noise_free
         return make(rate_hz=self.sensor_rate_hz)
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A contiguous ascending index as a slice (a view, and a cheaper copy); any other as it is."""
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
 
 
 class ClosedLoop:
@@ -109,22 +101,16 @@ class ClosedLoop:
         self.controller = IcpgController(profile.body, sens, config.icpg, floating)
         self.dt, self.ticks_per_agent_step = self.controller.dt, self.controller.ticks_per_agent_step
         self._sensor_model = SensorModel(sens, np.random.default_rng(0))
-        # the simulated device and its wearer; its plant loop compiled when built and not declined (the
-        # compiled loop then holds the user's per-step state — pulse clock, delay queues, active sets —
-        # and the user object only its configuration). "auto" falls back to Python where the C loop
-        # cannot run (no build, or a dense-Jacobian MuJoCo); "compiled" asked for explicitly raises there.
-        compiled = config.plant == "compiled" or (config.plant == "auto" and native.available()
-                                                  and physics.indices.cuff_jac is not None)
+        # the simulated device and its wearer, the plant loop in C (which holds the user's per-step
+        # state — pulse clock, delay queues, active sets — and the user object only its configuration)
+        if not native.available():
+            raise ConfigError(f"the simulated device needs the compiled plant: {native.WHY_NOT}")
         self.device = SimulatedDevice(physics, InteractingUser(physics, profile), self._sensor_model,
-                                      self.ticks_per_agent_step, _PROBES, compiled=compiled)
-        self._score = None
-        if compiled:  # and the period's end (energies, scoring record) from the plant's buffers, in C too
-            self._score = CompiledScore(self.device.plant, self.dt, physics.indices.muscle_act,
-                                        physics.indices.human_dof)
+                                      self.ticks_per_agent_step, _PROBES)
+        # and the period's end (energies, scoring record) from the plant's buffers, in C too
+        self._score = CompiledScore(self.device.plant, self.dt, physics.indices.muscle_act, physics.indices.human_dof)
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt, reward.jump_delay_cycles)
-        idx = physics.indices
-        self._human_dof, self._muscle_act = _as_slice(idx.human_dof), idx.muscle_act
         self._leg_length = profile.body.hip_height_m
 
     # ------------------------------------------------------------------------------- episode
@@ -144,21 +130,18 @@ class ClosedLoop:
         self._e_est_raw = self._e_true_raw = 0.0
         self._p_true_last = 0.0
         self._rec = None
-        if self._score is not None:
-            self._score.reset()
+        self._score.reset()
         for _ in range(round(self.config.warmup_s / AGENT_DT_S)):
             self._period(0.0, None)  # relaxed: the user wants what they get
         self._e_base, self._e_true_base = self._e_est_raw, self._e_true_raw
-        if self._score is not None:
-            self._score.set_baselines(self._e_base, self._e_true_base)
+        self._score.set_baselines(self._e_base, self._e_true_base)
         self.energy, self.energy_true = 0.0, 0.0
         self._jump.reset(0.0)
         self.tau_est = np.zeros(4)
         self._omega0 = self.cpg.state.omega
         self._rec = {k: np.zeros((self.n_ticks, w)) for k, w in RECORD_CHANNELS.items()}
         self._rec["t"][:, 0] = (np.arange(self.n_ticks) + 1) * self.dt  # the time after each tick
-        if self._score is not None:
-            self._score.bind_record(self._rec)
+        self._score.bind_record(self._rec)
 
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""
@@ -197,49 +180,18 @@ class ClosedLoop:
 
         def world(plan) -> None:  # the simulated world: the user perceives the gait the controller commands
             device.drive(plan.omega, omega_d, belt)
-            device.record_probes = self._rec is not None
 
         try:
             period = self.controller.step(device, e_eff, n, world)
         except PhysicsDiverged as exc:
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s ({exc})") from None
         self.user_pushing = float(device.truth.pushing[-1])
-        roll, q_ref, tau_est, energy = period.plan.roll, period.plan.q_ref, period.tau_est, period.energy
-        omega = roll["omega"]
-        if self._score is not None:  # the lines below, in C (csrc/score.c)
-            self._score_in_c(n, e_eff, omega_d, roll, q_ref, tau_est, energy)
-            return
-        truth = device.truth
-        tau_true, v_true = truth.interaction_block()
-        p_true = np.add.reduce(tau_true * v_true, axis=1)  # np.sum's reduction, without its wrappers
-        e_true = continue_energy(p_true, self._p_true_last, self._e_true_raw, self.dt)
-        e_est = np.add.reduce(energy, axis=1)
-        self._p_true_last = p_true[-1]
-        self._e_est_raw, self._e_true_raw = float(e_est[-1]), float(e_true[-1])
-        if self._rec is None:
-            return
-        e_est, e_true = e_est - self._e_base, e_true - self._e_true_base
-        used = e_est if self.config.energy_source == "estimator" else e_true
-        self._jump.update_block(used)
-        self.energy, self.energy_true, self.tau_est = float(e_est[-1]), float(e_true[-1]), tau_est[-1]
-        k, r, hd = slice(self.tick, self.tick + n), self._rec, self._human_dof
-        r["omega"][k, 0], r["omega_desired"][k, 0] = omega, omega_d
-        r["rho"][k, 0], r["omega_ddot"][k, 0] = roll["rho"], roll["omega_ddot"]
-        r["energy"][k, 0], r["energy_true"][k, 0], r["e_eff"][k, 0] = e_est, e_true, e_eff
-        r["user_pushing"][k, 0] = truth.pushing
-        # (the fancy index lays the copy out column by column, so this sum runs sequentially per row:
-        # keep the expression, or the record changes in the last bits)
-        r["activation_sq"][k, 0] = np.sum(truth.probe_block("act")[:, self._muscle_act] ** 2, axis=1)
-        r["human_power"][k] = truth.probe_block("qfrc_actuator")[:, hd] * truth.probe_block("qvel")[:, hd]
-        r["exo_q"][k] = truth.joint_angles_block()
-        r["exo_q_ref"][k] = q_ref
-        r["tau_hri_true"][k], r["tau_hri_est"][k] = tau_true, tau_est
-        self.tick += n
+        self._score_period(n, e_eff, omega_d, period)
 
-    def _score_in_c(self, n: int, e_eff: float, omega_d: float | None, roll: dict, q_ref: np.ndarray,
-                    tau_est: np.ndarray, energy: np.ndarray) -> None:
+    def _score_period(self, n: int, e_eff: float, omega_d: float | None, period) -> None:
+        """The period's energies and scoring record from the device's ground truth (csrc/score.c)."""
         sc = self._score
-        sc.run(self.tick, e_eff, omega_d, roll, q_ref, tau_est, energy)
+        sc.run(self.tick, e_eff, omega_d, period.plan.roll, period.plan.q_ref, period.tau_est, period.energy)
         e_est_raw, e_true_raw, p_true_last, _, _, e_rel, e_true_rel = sc.carried()  # compiled_score.ENERGIES
         self._e_est_raw, self._e_true_raw, self._p_true_last = e_est_raw, e_true_raw, p_true_last
         if self._rec is None:
@@ -247,7 +199,7 @@ class ClosedLoop:
         k = slice(self.tick, self.tick + n)
         used = self._rec["energy" if self.config.energy_source == "estimator" else "energy_true"][k, 0]
         self._jump.update_block(used)
-        self.energy, self.energy_true, self.tau_est = e_rel, e_true_rel, tau_est[-1]
+        self.energy, self.energy_true, self.tau_est = e_rel, e_true_rel, period.tau_est[-1]
         self.tick += n
 
     @property

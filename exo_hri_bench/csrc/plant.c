@@ -39,7 +39,7 @@ typedef struct {
   int steps_per_sample;
   int motors[EXO_MOTORS];
   int human_dof[EXO_JOINTS];
-  /* ---- what a sample reads (SimulatedExo.finish_block): exo joints, the servo law, the IMU's
+  /* ---- what a sample reads (SimulatedExo.block_samples): exo joints, the servo law, the IMU's
    * root joints (pitch qpos, pitch dof, x dof, z dof; has_root 0 for a fixed hip module), cuffs */
   int exo_qpos[EXO_MOTORS], exo_dof[EXO_MOTORS];
   double servo_gain[EXO_MOTORS], servo_bias[EXO_MOTORS][3], servo_limit[EXO_MOTORS][2], ctrl_range[EXO_MOTORS][2];
@@ -426,7 +426,7 @@ static double servo(const exo_plant* p, int j, double q, double v, double ctrl) 
   return fmin(fmax(tau, p->servo_limit[j][0]), p->servo_limit[j][1]);
 }
 
-/* SimulatedExo.advance_block + finish_block with the user in the plant: n sensor periods toward the
+/* SimulatedExo.step_block + block_samples with the user in the plant: n sensor periods toward the
  * desired cadence omega_desired; relaxed: the warm-up user, who wants the cadence they get. */
 int exo_plant_run(exo_plant* p, int n, int relaxed, double omega_desired) {
   int width = p->has_root ? 12 : 8;

@@ -1,10 +1,12 @@
-"""The plant's inner loop compiled (``csrc/plant.c``): the simulated user and MuJoCo for one agent period
-per call, the same arithmetic as the Python reference (:class:`~exo_hri_bench.user.interacting.InteractingUser`
-driven by :meth:`~exo_hri_bench.device.simulated.SimulatedExo.advance_block`), bit for bit.
+"""The plant's inner loop compiled (``csrc/plant.c``): the simulated user (configured by
+:class:`~exo_hri_bench.user.interacting.InteractingUser`, which documents the behaviour) and MuJoCo for
+one agent period per call. This is the one implementation; its Python statement, the tests' oracle
+(tests/oracle/plant.py), drives :meth:`~exo_hri_bench.device.simulated.SimulatedExo.step_block` and
+agrees with it bit for bit.
 
 The library (:mod:`exo_hri_bench.native`) calls MuJoCo through the function addresses of the
 ``libmujoco`` the bindings loaded, so it needs no MuJoCo headers and cannot pick up another MuJoCo
-version. :func:`available` says whether it was built; without it the loop runs in Python.
+version.
 """
 
 from __future__ import annotations
@@ -150,7 +152,7 @@ class CompiledPlant:
         self.diverged = False
         p.motors[:] = [int(a) for a in idx.motors]
         p.human_dof[:] = [int(j) for j in idx.human_dof]
-        # what each sample reads: the same quantities as SimulatedExo.finish_block
+        # what each sample reads: the same quantities as SimulatedExo.block_samples
         p.exo_qpos[:], p.exo_dof[:] = idx.exo_qpos.tolist(), idx.exo_dof.tolist()
         servo = exo.servo_law
         for j in range(MOTORS):
@@ -216,8 +218,8 @@ class CompiledPlant:
         from the episode's generator), the solver's capacity and the joint targets in force."""
         u, p = self.user, self._p
         p.prev_target[:] = [float(x) for x in last_targets]
-        p.k, p.next_pulse, p.pulse_left, p.direction = u._k, u._next_pulse, u._pulse_left, u.direction
-        self._seen[:] = u._seen[0]
+        p.k, p.next_pulse, p.pulse_left, p.direction = 0, u.first_pulse_step, 0, 0.0
+        self._seen[:] = u.omega0
         self._queue[:] = 0.0
         p.seen_head = p.queue_head = 0
         p.excitation[:] = [0.0] * MAX_MUSCLES

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -12,7 +11,6 @@ import numpy as np
 from exo_hri_bench.device.compiled_plant import CompiledPlant
 from exo_hri_bench.estimation.sensors import SensorModel, SensorSample
 from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
-from exo_hri_bench.user.interacting import gait_motion
 
 
 class SimulatedExo:
@@ -112,6 +110,12 @@ class SimulatedExo:
         computed for the whole block afterwards, with the same formulas as for one sample. ``probes``
         names further ``MjData`` arrays to copy at each sample (simulation only, for scoring), read
         back with :meth:`probe_block`."""
+        self.take_samples(*self.block_samples(*self.step_block(n, each_physics_step, targets, probes)))
+
+    def step_block(self, n: int, each_physics_step: Callable[[int], None] | None = None,
+                   targets: np.ndarray | None = None, probes: tuple[str, ...] = ()) -> tuple[dict, np.ndarray | None]:
+        """:meth:`advance_block`'s stepping: the raw MuJoCo copies of each sample (and, on a
+        dense-Jacobian MuJoCo, the cuffs' torques), without delivering them."""
         m, d = self.physics.model.ptr, self.physics.data.ptr
         idx = self.physics.indices
         motors = self._motors
@@ -157,12 +161,13 @@ class SimulatedExo:
                 if each_physics_step is not None:
                     each_physics_step(i)
                 mj_step(m, d)
-        self.finish_block(raw, dense_truth)
+        return raw, dense_truth
 
-    def finish_block(self, raw: dict, dense_truth: np.ndarray | None = None) -> None:
-        """Turn a block's raw MuJoCo copies (``qpos``, ``qvel``, ``ctrl``, ``qacc``, ``ten_length``,
-        ``ten_velocity``, ``ten_J`` and ``probes``, one row per sample, as :meth:`advance_block` or the
-        compiled plant loop take them) into the block's samples and ground truth."""
+    def block_samples(self, raw: dict, dense_truth: np.ndarray | None = None) -> tuple:
+        """A block's raw MuJoCo copies (``qpos``, ``qvel``, ``ctrl``, ``qacc``, ``ten_length``,
+        ``ten_velocity``, ``ten_J`` and ``probes``, one row per sample, as :meth:`step_block` takes
+        them) as :meth:`take_samples`'s arguments: true readings, cuff torques, exo joint velocities,
+        ``qvel``, probes."""
         idx, motors = self.physics.indices, self._motors
         qpos, qvel, qacc = raw["qpos"], raw["qvel"], raw["qacc"]
         q, v = qpos[:, idx.exo_qpos], qvel[:, idx.exo_dof]
@@ -181,7 +186,7 @@ class SimulatedExo:
                 truth = truth + tension[:, c, None] * jac[:, c]
         else:
             truth = dense_truth
-        self.take_samples(true, truth, v, qvel, raw["probes"])
+        return true, truth, v, qvel, raw["probes"]
 
     def take_samples(self, true: np.ndarray, truth: np.ndarray, v: np.ndarray, qvel: np.ndarray,
                      probes: dict[str, np.ndarray]) -> None:
@@ -236,9 +241,10 @@ class PhysicsDiverged(RuntimeError):
 
 class SimulatedDevice:
     """The simulated Indego with its wearer: an :class:`~exo_hri_bench.device.protocol.ExoDevice` whose
-    :meth:`exchange` runs the whole plant — the user's muscles (an
+    :meth:`exchange` runs the whole plant — the user's muscles (configured by an
     :class:`~exo_hri_bench.user.interacting.InteractingUser`), MuJoCo's steps with the drives' PD
-    servos, the sensors — in C when the compiled plant is given, else in Python with the same numbers.
+    servos, the sensors — in C (:class:`~exo_hri_bench.device.compiled_plant.CompiledPlant`, the one
+    implementation; its Python statement is the tests' oracle, tests/oracle/plant.py).
 
     Two things only a simulation has are kept off the protocol and named so:
 
@@ -250,22 +256,18 @@ class SimulatedDevice:
       noise-free joint angles, the user's action), which no device can read.
     """
 
-    def __init__(self, physics, user, sensors: SensorModel, n_max: int, probes: tuple[str, ...] = (),
-                 compiled: bool = False) -> None:
+    def __init__(self, physics, user, sensors: SensorModel, n_max: int, probes: tuple[str, ...] = ()) -> None:
         self.physics, self.user = physics, user
         self.exo = SimulatedExo(physics, sensors)  # checks the sensor period against the physics step
         self.dt = sensors.config.dt
         self._probes = tuple(probes)
-        self.plant = CompiledPlant(physics, self.exo, user, n_max, self._probes) if compiled else None
+        self.plant = CompiledPlant(physics, self.exo, user, n_max, self._probes)
         self.truth = SimulationTruth(self)
         d = physics.data.ptr
         idx = physics.indices
         self._belt_ctrl = (d.ctrl, idx.belt) if idx.belt >= 0 else None  # a live view, as set_belt_speed
-        self._warnings = d.warning.number  # a live view of MuJoCo's warning counters
         self._d = d
         self._drive: tuple[np.ndarray, float | None] | None = None
-        self._q_ref_last = np.zeros(4)
-        self.record_probes = True
 
     # ------------------------------------------------------------------------- ExoDevice
     @property
@@ -293,35 +295,12 @@ class SimulatedDevice:
             raise RuntimeError("SimulatedDevice.exchange before drive(): the simulated user has no cadence")
         omega, omega_d = self._drive
         self._drive = None
-        n = len(joint_targets)
+        out = self.plant.run(joint_targets, omega, omega_d)  # the gait's motion and the checks below included
+        pushing = out["pushing"]
+        self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
         d = self._d
-        if self.plant is not None:  # the same steps in C, the gait's motion and the checks below included
-            out = self.plant.run(joint_targets, omega, omega_d)
-            pushing = out["pushing"]
-            self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
-            warned = self.plant.diverged
-        else:
-            user = self.user
-            warnings_before = int(np.add.reduce(self._warnings))
-            # the gait's motion as the user feels it at their hips and knees (HUMAN_JOINT_ORDER): the
-            # reference's velocity, whose direction a push follows (a reflex on the limb's own velocity,
-            # through the 20 ms neural delay and activation, chatters against the cuffs)
-            motion = gait_motion(np.diff(np.vstack([self._q_ref_last[None], joint_targets]), axis=0) / self.dt)
-            pushing = np.empty(n)
-
-            def plant_step(i: int) -> None:
-                w = float(omega[i])
-                user.control(w, w if omega_d is None else omega_d, motion[i])
-                pushing[i] = user.pushing
-
-            self.exo.advance_block(n, plant_step, joint_targets,
-                                   probes=self._probes if self.record_probes else ())
-            # (a sum of finite terms is finite but for a rare overflow, which the second check clears)
-            warned = int(np.add.reduce(self._warnings)) > warnings_before or (
-                not math.isfinite(float(np.add.reduce(d.qacc))) and not np.isfinite(d.qacc).all())
-        self._q_ref_last = joint_targets[-1].copy()
         self.truth.pushing = pushing
-        if warned:
+        if self.plant.diverged:
             bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
             raise PhysicsDiverged(f"MuJoCo warnings: {bad}")
         return self.exo.read_block()
@@ -348,24 +327,20 @@ class SimulatedDevice:
         d.qpos[idx.human_qpos[HUMAN_SPANNED]] = q[EXO_OF_SPANNED]
         d.qvel[idx.human_dof[HUMAN_SPANNED]] = v[EXO_OF_SPANNED]
         ph.set_exo_targets(q)
-        self._q_ref_last = q.copy()
         mujoco.mj_forward(m, d)
         self.exo.reset()
         self.user.reset(omega, rng)
-        if self.plant is not None:
-            self.plant.reset(self._q_ref_last)
+        self.plant.reset(q)
         self._drive = None
         self.truth.pushing = np.zeros(0)
 
     def time_physics(self, on: bool) -> None:
         """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""
-        if self.plant is not None:
-            self.plant.time_physics(on)
-        self.exo.physics_wall_s = 0.0 if on else None
+        self.plant.time_physics(on)
 
     @property
     def physics_wall_s(self) -> float:
-        return self.plant.physics_wall_s if self.plant is not None else self.exo.physics_wall_s
+        return self.plant.physics_wall_s
 
 
 class SimulationTruth:

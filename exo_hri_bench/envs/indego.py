@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from exo_hri_bench.control.loop import LoopConfig
-from exo_hri_bench.icpg.agent import E_EFF_MAX_J, GAIN_MAX
+from exo_hri_bench.icpg.agent import E_EFF_MAX_J, GAIN_MAX, ActionMapped
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.suite.indego import OBSERVATION_KEYS, IndegoTask, checked_user_index
 from exo_hri_bench.validation import checked_action
@@ -28,7 +28,7 @@ def _parameters(fn) -> tuple[str, ...]:
     return tuple(n for n in inspect.signature(fn).parameters if n != "self")
 
 
-class IndegoEnv(gym.Env):
+class IndegoEnv(ActionMapped, gym.Env):
     """iCPG personalization on physics: a muscle-driven user walks in an Indego on a treadmill.
 
     **Description.** The user (:class:`~exo_hri_bench.user.profile.UserProfile`) has a hidden desired gait
@@ -87,8 +87,7 @@ class IndegoEnv(gym.Env):
 
     **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``
     (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.control.loop.LoopConfig`: sensors,
-    energy source ``"estimator"``/``"ground_truth"``, ``plant`` ``"auto"``/``"compiled"``/``"python"``
-    — where the inner loop runs, the same numbers either way), ``reward`` (:class:`RewardConfig`),
+    energy source ``"estimator"``/``"ground_truth"``), ``reward`` (:class:`RewardConfig`),
     ``e_eff_max_j``, ``gain_max``, ``user_index`` (a held-out cohort user), ``render_mode``
     (``"rgb_array"``), ``camera`` (``"side"``/``"front"``).
 
@@ -153,16 +152,9 @@ class IndegoEnv(gym.Env):
         return self._env.physics
 
     @property
-    def action_mode(self) -> str:
-        return self.task.action_mode
-
-    @property
-    def e_eff_max_j(self) -> float:
-        return self.task.e_eff_max_j
-
-    @property
-    def gain_max(self) -> float:
-        return self.task.gain_max
+    def action_map(self):
+        """The task's :class:`~exo_hri_bench.icpg.agent.ActionMap` (action ↔ E_eff)."""
+        return self.task.action_map
 
     def action_for_energy(self, e_eff_j: float) -> np.ndarray:
         """The ``energy``-mode action for E_eff = ``e_eff_j`` J (clipped to the box)."""

@@ -10,7 +10,15 @@ import numpy as np
 from gymnasium import spaces
 
 from exo_hri_bench.icpg import metrics
-from exo_hri_bench.icpg.agent import ACTION_MODES, AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMap, PaperState
+from exo_hri_bench.icpg.agent import (
+    ACTION_MODES,
+    AGENT_DT_S,
+    E_EFF_MAX_J,
+    GAIN_MAX,
+    ActionMap,
+    ActionMapped,
+    PaperState,
+)
 from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
 from exo_hri_bench.icpg.energy import DelayLine, StepDetector
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
@@ -19,7 +27,7 @@ from exo_hri_bench.user.interacting import pulse_direction
 from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
 
 
-class PaperEnv(gym.Env):
+class PaperEnv(ActionMapped, gym.Env):
     """Reduced iCPG benchmark reproducing the paper's simplified simulation (Sec. IV-A).
 
     **Description.** An iCPG (eq. 2) sets the gait frequency ω of an exoskeleton. A simulated user with
@@ -135,18 +143,6 @@ class PaperEnv(gym.Env):
         self._history: dict[str, list[float]] = {}
 
     # ----------------------------------------------------------------------------------- helpers
-    @property
-    def action_mode(self) -> str:
-        return self.action_map.mode
-
-    @property
-    def e_eff_max_j(self) -> float:
-        return self.action_map.e_eff_max_j
-
-    @property
-    def gain_max(self) -> float:
-        return self.action_map.gain_max
-
     def action_for_energy(self, e_eff_j: float) -> np.ndarray:
         """The action that yields E_eff = ``e_eff_j`` in ``energy`` mode (clipped to the box)."""
         return self.action_map.energy_action(e_eff_j)

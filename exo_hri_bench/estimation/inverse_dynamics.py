@@ -32,7 +32,6 @@ from exo_hri_bench import native
 from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
 from exo_hri_bench.estimation.filters import ConstantAccelerationFilter
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorSample
-from exo_hri_bench.icpg.energy import continue_energy
 from exo_hri_bench.validation import bounded, check_bounds
 
 
@@ -84,10 +83,10 @@ class InverseDynamicsEstimator:
     """Streams τ̂_HRI and E(t) from exo sensor samples, one update per sample or a block at a time.
 
     Each filter channel (four joints, and the hip module's pitch when it floats) is a 3-state Kalman
-    differentiator; all channels advance together, one sample after another, with elementwise
-    products over the channels (:meth:`_advance`) — the order csrc/estimator.c repeats, so the
-    compiled block and this reference round alike, and a block and a stream of the same samples
-    give the same numbers bit for bit. Pinocchio's inverse dynamics then runs once per block.
+    differentiator; all channels advance together, one sample after another, in C
+    (csrc/estimator.c, with the checks, the torque and the energy), so a block and a stream of the
+    same samples give the same numbers bit for bit. Pinocchio's batched inverse dynamics runs once
+    per block. The numpy statement of the block is the tests' oracle (tests/oracle/estimator.py).
     """
 
     name = "inverse_dynamics"
@@ -112,7 +111,7 @@ class InverseDynamicsEstimator:
         self._coef = np.ascontiguousarray(np.vstack([
             np.array([filt.transition.ravel() for filt, _, _ in channels]).T,
             np.array([filt.gain for filt, _, _ in channels]).T]))
-        self._rows = tuple(self._coef)  # the same numbers, as row views for _advance
+        self._rows = tuple(self._coef)  # the same numbers, as row views (the oracle's)
         self._meas = np.array([meas for _, meas, _ in channels], np.int32)
         self._dof = np.array([dof for _, _, dof in channels], np.int32)
         self._jd = dynamics.joint_dofs
@@ -120,9 +119,9 @@ class InverseDynamicsEstimator:
         self._width = 3 * self._nv + 8  # an output row: [q | q̇ | q̈ | damping·q̇ − τ_motor | q̇ joints]
         self._pin, self._model, self._data = dynamics._pin, dynamics.model, dynamics.data
         self._timeout = float(sensors.timeout_s)
-        #: The block's checks and filter, and its torque and energy, in C (csrc/estimator.c, the same
-        #: numbers bit for bit) when it was built and Pinocchio has its batched RNEA.
-        self.use_native = native.available() and hasattr(self._pin, "rneaInParallel")
+        if not hasattr(self._pin, "rneaInParallel"):
+            raise ImportError(f"the estimator needs Pinocchio's batched RNEA (rneaInParallel, Pinocchio >= 3); "
+                              f"this Pinocchio is {getattr(self._pin, '__version__', '?')}")
         self._native_blocks: dict[int, dict] = {}
         self._one = (np.empty(1), np.empty((1, self.n_values)))  # update()'s block of one sample
         self.reset()
@@ -162,25 +161,6 @@ class InverseDynamicsEstimator:
         return SensorFault(f"sensor gap of {(t - before) * 1e3:.1f} ms exceeds the "
                            f"{self.sensors.timeout_s * 1e3:.0f} ms timeout")
 
-    def _advance(self, z: np.ndarray, first: bool, row: np.ndarray) -> None:
-        """One sample ``z`` through every channel's filter (the state in place) and its output ``row``."""
-        x, nv, zc = self._x, self._nv, z[self._meas]
-        if first:  # positions = measurements, rates 0
-            x[0], x[1], x[2] = zc, 0.0, 0.0
-        else:
-            t00, t01, t02, t10, t11, t12, t20, t21, t22, g0, g1, g2 = self._rows
-            x0, x1, x2 = x[0].copy(), x[1].copy(), x[2].copy()
-            x[0] = t00 * x0 + t01 * x1 + t02 * x2 + g0 * zc
-            x[1] = t10 * x0 + t11 * x1 + t12 * x2 + g1 * zc
-            x[2] = t20 * x0 + t21 * x1 + t22 * x2 + g2 * zc
-        row[:3 * nv] = 0.0
-        for i in range(3):
-            row[i * nv + self._dof] = x[i]
-        if self.n_values == 12:
-            row[2 * nv:2 * nv + 2] = z[10:12]
-        row[3 * nv:3 * nv + 4] = self._damping * x[1, :4] - z[4:8]
-        row[3 * nv + 4:] = x[1, :4]
-
     def update(self, s: SensorSample) -> Estimate:
         """One sample: :meth:`update_block` of a block of one (the same numbers)."""
         vals = s.values
@@ -206,16 +186,6 @@ class InverseDynamicsEstimator:
             k = int(np.argmax((gaps <= 0.0) | (gaps > self._timeout)))
             raise self._time_fault(times[k], times[k + 1])
         return np.concatenate([[0.0], gaps]) if first else gaps
-
-    def _rnea_block(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Inverse dynamics of every sample, (n, nv) each: one call to Pinocchio's batched RNEA (one
-        thread, the same numbers as a loop of ``rnea`` bit for bit, half the cost) where it has it."""
-        pin = self._pin
-        if not hasattr(pin, "rneaInParallel"):
-            return np.array([pin.rnea(self._model, self._data, *row) for row in zip(q, v, a, strict=True)])
-        out = self._rnea_buffer(len(q))
-        pin.rneaInParallel(1, self._pool, q.T, v.T, a.T, out)
-        return out.T
 
     def _rnea_buffer(self, n: int) -> np.ndarray:
         """The batched RNEA's (nv, n) output for blocks of ``n`` (one model copy for its one thread)."""
@@ -258,40 +228,21 @@ class InverseDynamicsEstimator:
         if n == 0:
             return np.empty((0, 4)), np.empty((0, 4)), np.empty((0, 4))
         first = self._t is None
-        if self.use_native and not first and t.flags.c_contiguous and values.flags.c_contiguous:
-            nb = self._native_block(n)
-            args = nb["args"]
-            if t is not nb["inputs"][0] or values is not nb["inputs"][1]:  # (the sensors reuse their buffers)
-                try:  # (both float64 and C-contiguous, checked above)
-                    args.t, args.values = _address(_over(t)), _address(_over(values))
-                except TypeError:  # a read-only buffer
-                    args.t, args.values = t.ctypes.data, values.ctypes.data
-                nb["inputs"] = (t, values)  # held, so that their addresses stay theirs
-            args.t_last = self._t
-            if native.LIB.exo_estimator_filter(nb["ref"]):
-                self._checked_gaps(t, values, first)  # finds and names the fault
-                raise SensorFault("sensor block rejected")  # (not reached: the line above names it)
-            self._pin.rneaInParallel(*nb["rnea"])  # _rnea_block(y_q, y_v, y_a), its arguments made once
-            native.LIB.exo_estimator_energy(nb["ref"])  # carries self._energy and self._last_power in place
-            self._t = float(t[-1])
-            self._last_row = nb["y"][-1]  # (a view: last_state copies it, the next block overwrites it)
-            return nb["tau"].copy(), nb["vel"].copy(), nb["energy"].copy()
-        gaps = self._checked_gaps(t, values, first)  # the sample is accepted: from here on the state changes
-        nv = self._nv
-        out = np.empty((n, self._width))
-        for k in range(n):
-            self._advance(values[k], first and k == 0, out[k])
-        tau = self._rnea_block(out[:, :nv], out[:, nv:2 * nv], out[:, 2 * nv:3 * nv])[:, self._jd] \
-            + out[:, 3 * nv:3 * nv + 4]
-        vel = out[:, 3 * nv + 4:]
-        power = tau * vel
-        if first:  # a first sample integrates nothing: the energy starts after it
-            energy = np.empty_like(power)
-            energy[0] = self._energy
-            energy[1:] = continue_energy(power[1:], power[0], self._energy, gaps[1:])
-        else:
-            energy = continue_energy(power, self._last_power, self._energy, gaps)
+        t, values = np.ascontiguousarray(t), np.ascontiguousarray(values)  # (copies only if strided)
+        nb = self._native_block(n)
+        args = nb["args"]
+        if t is not nb["inputs"][0] or values is not nb["inputs"][1]:  # (the sensors reuse their buffers)
+            try:  # (both float64 and C-contiguous)
+                args.t, args.values = _address(_over(t)), _address(_over(values))
+            except TypeError:  # a read-only buffer
+                args.t, args.values = t.ctypes.data, values.ctypes.data
+            nb["inputs"] = (t, values)  # held, so that their addresses stay theirs
+        args.first, args.t_last = int(first), 0.0 if first else self._t
+        if native.LIB.exo_estimator_filter(nb["ref"]):
+            self._checked_gaps(t, values, first)  # finds and names the fault
+            raise SensorFault("sensor block rejected")  # (not reached: the line above names it)
+        self._pin.rneaInParallel(*nb["rnea"])  # Pinocchio's batched RNEA, its arguments made once
+        native.LIB.exo_estimator_energy(nb["ref"])  # carries self._energy and self._last_power in place
         self._t = float(t[-1])
-        self._last_power[:], self._energy[:] = power[-1], energy[-1]
-        self._last_row = out[-1]
-        return tau, vel, energy
+        self._last_row = nb["y"][-1]  # (a view: last_state copies it, the next block overwrites it)
+        return nb["tau"].copy(), nb["vel"].copy(), nb["energy"].copy()

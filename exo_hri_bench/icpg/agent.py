@@ -90,6 +90,25 @@ class ActionMap:
         return {"mode": self.mode, "e_eff_max_j": self.e_eff_max_j, "gain_max": self.gain_max}
 
 
+class ActionMapped:
+    """The action semantics of an env or task that holds an :class:`ActionMap` as ``action_map``,
+    as the attributes users and :meth:`ActionMap.of` read."""
+
+    action_map: ActionMap
+
+    @property
+    def action_mode(self) -> str:
+        return self.action_map.mode
+
+    @property
+    def e_eff_max_j(self) -> float:
+        return self.action_map.e_eff_max_j
+
+    @property
+    def gain_max(self) -> float:
+        return self.action_map.gain_max
+
+
 class PaperState:
     """The moving averages of the paper's state, E_avg and ω_avg over :data:`AVERAGE_WINDOW_S`, updated
     once per agent step."""

@@ -5,7 +5,7 @@
 ACPG acting (E_eff = E). ``ratio_to_raw_physics`` divides that cost by the wall time of the
 episode's own ``mj_step`` calls (each timed where it is made — in C, by the compiled plant loop —
 so the same model, states and simulated time), per episode, the median over the episodes printed.
-``plant`` says which loop ran (``--plant python`` times the Python reference for comparison).
+
 ``mj_step_us_held_controls`` is plain ``mj_step``
 from the final state with the controls held, for comparison (legs settling under held commands step
 faster than walking). Both are medians over repeats, on one core (the process is pinned where the
@@ -37,17 +37,15 @@ def _pin_one_core() -> int | None:
         return None
 
 
-def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps: int | None = None,
-              plant: str = "auto") -> dict:
+def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps: int | None = None) -> dict:
     """Time ``episodes`` ACPG episodes of ``task`` (``steps`` agent steps each, default the whole
-    episode) and the raw physics of the same model; ``plant`` as :attr:`LoopConfig.plant`."""
+    episode) and the raw physics of the same model."""
     from baselines.acpg import ACPGAgent
-    from exo_hri_bench.control.loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
     from exo_hri_bench.perf.model_info import walker_step_us
 
     cpu = _pin_one_core()
-    env = IndegoEnv(task, split="test", loop=LoopConfig(plant=plant))
+    env = IndegoEnv(task, split="test")
     agent = ACPGAgent(env)
     walker_before = walker_step_us()
     n_steps = steps or env.max_episode_steps
@@ -80,7 +78,6 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     n_phys = max(1, round(sim_s / env.physics.model.opt.timestep))
     return {
         "task": task,
-        "plant": "compiled" if env.task.loop.device.plant is not None else "python",
         "episodes": episodes,
         "simulated_s_per_episode": sim_s,
         "realtime_factor": sim_s / env_med,
@@ -99,7 +96,7 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     }
 
 
-def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "auto") -> dict:
+def period_breakdown(task: str = "weak_muscle", seed: int = 0) -> dict:
     """Where an agent period goes: one ACPG episode of ``task`` with a wall clock around each main call
     of the env step (µs per agent period, averaged over the episode's 300 or more periods).
     ``mj_step`` is timed where it is made; ``plant_besides_mj_step`` is the rest of the plant loop (the
@@ -108,11 +105,10 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
     and the task's hooks (the ACPG's own act included). ``icpg_rollout`` includes the joint references
     of the rolled-out phases."""
     from baselines.acpg import ACPGAgent
-    from exo_hri_bench.control.loop import LoopConfig
     from exo_hri_bench.envs.indego import IndegoEnv
 
     cpu = _pin_one_core()
-    env = IndegoEnv(task, split="test", loop=LoopConfig(plant=plant))
+    env = IndegoEnv(task, split="test")
     agent = ACPGAgent(env)
     obs, info = env.reset(seed=seed)
     loop, spent = env.task.loop, {}
@@ -133,7 +129,7 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
                *[(env.task, hook, "task_hooks") for hook in ("before_step", "after_step", "get_observation",
                                                               "get_reward")]]
     dev = loop.device
-    targets.append((dev.plant, "run", "plant") if dev.plant is not None else (dev.exo, "advance_block", "plant"))
+    targets.append((dev.plant, "run", "plant"))
     for obj, name, label in targets:
         clocked(obj, name, label)
     loop.time_physics(True)
@@ -153,7 +149,7 @@ def period_breakdown(task: str = "weak_muscle", seed: int = 0, plant: str = "aut
     parts["other_in_loop"] = us["device_loop"] - us["plant"] - sum(us[k] for k in inner)
     parts["task_hooks"] = us["task_hooks"]
     parts["env_wrapper"] = 1e6 * total / n - us["device_loop"] - us["task_hooks"]
-    return {"task": task, "plant": "compiled" if loop.device.plant is not None else "python", "agent_periods": n,
+    return {"task": task, "agent_periods": n,
             "us_per_period": 1e6 * total / n, "parts_us": parts, "pinned_cpu": cpu}
 
 

@@ -287,14 +287,14 @@ def _config_case(case) -> str:
             d["user"] = UserConfig.from_dict(d["user"], source="fuzz user")
         scene = from_dict(SceneConfig, d, source="fuzz")
     physics = make_physics(scene)
-    if kind == "profile":  # the user acting on the physics: a few redundancy solves
-        from exo_hri_bench.user.interacting import InteractingUser
+    if kind == "profile":  # the user acting on the physics, in the device loop: a few redundancy solves
+        from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+        from exo_hri_bench.icpg.rewards import RewardConfig
 
-        user = InteractingUser(physics, profile)
-        user.reset(1.5, np.random.default_rng(0))
-        for _ in range(20):
-            user.control(1.5, 2.0, np.ones(6))
-            physics.step()
+        loop = ClosedLoop(physics, profile, LoopConfig(warmup_s=0.0), RewardConfig())
+        loop.reset((2.0,), 0.2, np.random.default_rng(0))
+        while not loop.done:
+            loop.run_agent_period(0.0)
     else:
         for _ in range(50):
             physics.step()

@@ -24,7 +24,15 @@ from dm_control.suite import base
 from dm_env import specs
 
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
-from exo_hri_bench.icpg.agent import ACTION_MODES, AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMap, PaperState
+from exo_hri_bench.icpg.agent import (
+    ACTION_MODES,
+    AGENT_DT_S,
+    E_EFF_MAX_J,
+    GAIN_MAX,
+    ActionMap,
+    ActionMapped,
+    PaperState,
+)
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.model.physics import ExoHRIPhysics, make_physics
 from exo_hri_bench.model.scene import SceneConfig
@@ -47,7 +55,7 @@ class Physics(ExoHRIPhysics):
     """The human + Indego scene (named accessors of :class:`ExoHRIPhysics`)."""
 
 
-class IndegoTask(base.Task):
+class IndegoTask(ActionMapped, base.Task):
     """The iCPG personalization task of one :class:`~exo_hri_bench.specs.taskspec.TaskSpec`.
 
     ``split`` picks the training users and schedules or the evaluation ones (held-out users for
@@ -83,18 +91,6 @@ class IndegoTask(base.Task):
         self._state = PaperState()
         self.e_eff = 0.0
         self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
-
-    @property
-    def action_mode(self) -> str:
-        return self.action_map.mode
-
-    @property
-    def e_eff_max_j(self) -> float:
-        return self.action_map.e_eff_max_j
-
-    @property
-    def gain_max(self) -> float:
-        return self.action_map.gain_max
 
     def seed(self, random=None) -> None:
         """Re-seed the task's one generator (all episode randomness flows from it)."""

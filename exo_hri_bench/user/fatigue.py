@@ -25,7 +25,7 @@ from exo_hri_bench.validation import bounded, check_bounds
 
 @dataclass(frozen=True)
 class FatigueConfig:
-    # Rates in 1/s. The gains' bound keeps L·dt < 1 at the 5 ms step (step() refuses more); the rates'
+    # Rates in 1/s. The gains' bound keeps L·dt < 1 at the 5 ms step (the plant refuses more); the rates'
     # bound is far above any fitted value (F ≈ 0.01, R ≈ 1e-4 /s).
     fatigue_rate: float = bounded(0.00912, 0.0, 1.0, "1/s", low_open=True)  # F
     recovery_rate: float = bounded(9.4e-5, 0.0, 1.0, "1/s", low_open=True)  # R
@@ -38,7 +38,8 @@ class FatigueConfig:
 
 
 class MuscleFatigue:
-    """3CC-r state for ``n`` muscles; :meth:`step` turns target loads into delivered activations."""
+    """3CC-r state for ``n`` muscles: the compiled plant (csrc/plant.c) integrates the equations above
+    on these arrays in place, turning each step's target loads into the activations delivered."""
 
     def __init__(self, n: int, config: FatigueConfig | None = None) -> None:
         self.config = config or FatigueConfig()
@@ -49,24 +50,6 @@ class MuscleFatigue:
         self.active = np.zeros(self.n)
         self.resting = np.ones(self.n)
         self.fatigued = np.zeros(self.n)
-
-    def step(self, target: np.ndarray, dt: float) -> np.ndarray:
-        """Advance ``dt`` seconds under target loads in [0, 1]; returns the active fraction M_A."""
-        c = self.config
-        if max(c.develop_gain, c.relax_gain) * dt >= 1.0:
-            raise ValueError(f"MuscleFatigue.step: dt = {dt} s is too long for gains of {c.develop_gain} /s")
-        tl = np.clip(target, 0.0, 1.0)
-        ma, mr, mf = self.active, self.resting, self.fatigued
-        need = tl - ma
-        ctrl = np.where(need > 0, c.develop_gain * np.minimum(need, mr), c.relax_gain * need)
-        rr = np.where(tl <= 0.0, c.rest_recovery_factor * c.recovery_rate, c.recovery_rate)
-        ma = ma + dt * (ctrl - c.fatigue_rate * ma)
-        mr = mr + dt * (-ctrl + rr * mf)
-        mf = mf + dt * (c.fatigue_rate * self.active - rr * mf)
-        ma, mr, mf = np.clip(ma, 0, 1), np.clip(mr, 0, 1), np.clip(mf, 0, 1)
-        total = ma + mr + mf
-        self.active, self.resting, self.fatigued = ma / total, mr / total, mf / total
-        return self.active.copy()
 
     @property
     def capacity(self) -> np.ndarray:

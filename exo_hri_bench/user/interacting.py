@@ -11,7 +11,6 @@ one can. Excitations reach the muscles after a neural delay.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -216,58 +215,12 @@ class InteractingUser:
                 "perception": self._perception, "neural": self._neural}
 
     def reset(self, omega0: float, rng: np.random.Generator) -> None:
-        self._k = 0
-        self._next_pulse = int(rng.integers(0, self._period))
-        self._pulse_left = 0
-        self.direction = 0.0
-        self._seen = deque([omega0] * (self._perception + 1), maxlen=self._perception + 1)
-        n = len(self._solver.capacity)
+        """A new episode: the cadence the user last perceived is ``omega0``, their first pulse decision
+        falls at a step drawn from ``rng`` within the first pulse period, their muscles are rested. The
+        per-step behaviour (the class docstring's) runs in the compiled plant (csrc/plant.c), which
+        starts from this state."""
+        self.omega0 = float(omega0)
+        self.first_pulse_step = int(rng.integers(0, self._period))
         self._solver.reset()
+        n = len(self._solver.capacity)
         self.fatigue = MuscleFatigue(n, self.config.fatigue) if self.config.fatigue is not None else None
-        self._zeros, self._zero_torque = np.zeros(n), np.zeros(len(HUMAN_JOINT_ORDER))
-        self._excitation, self.desired_torque = self._zeros, self._zero_torque
-        self._queue = deque([self._zeros] * (self._neural + 1), maxlen=self._neural + 1)
-        self._last_drive = None
-
-    def control(self, omega: float, omega_desired: float, motion: np.ndarray) -> None:
-        """One physics step: see the exo's cadence ``omega``, decide, and drive the muscles.
-
-        ``motion`` is the gait's joint velocity as the user feels it (rad/s, HUMAN_JOINT_ORDER; see
-        :func:`gait_motion`), the direction a push follows. Not the limb's own velocity: a push that
-        reflexively follows it, through the neural delay and the muscles' activation, chatters
-        against the cuffs (measured: a resisting user's muscles then did positive work)."""
-        self._seen.append(omega)
-        if self._k == self._next_pulse:
-            self._next_pulse += self._period
-            seen = self._seen[0]
-            self.direction = pulse_direction(seen, omega_desired, self.band)
-            self._pulse_left = self._pulse if self.direction else 0
-        pushing = self._pulse_left > 0
-        if self._k % self._every == 0:
-            if pushing:
-                v = motion
-                c = self.config
-                # math.tanh (the C library's), not np.tanh (SIMD, differs in the last bit): the
-                # compiled plant loop calls the same function and stays bit-identical
-                self.desired_torque = (self.direction * c.effort_nm * self._acting
-                                       * np.array([math.tanh(x) for x in (v / c.velocity_scale_rad_s).tolist()]))
-                self._excitation = self._solver.solve(self.desired_torque)
-            elif self._excitation is not self._zeros:  # relaxing: shared zero arrays, nothing to solve
-                self.desired_torque = self._zero_torque
-                self._excitation = self._zeros
-        self._queue.append(self._excitation)
-        drive = self._queue[0]
-        if self.fatigue is not None:  # the excitation asked for is the target load; M_A is what arrives
-            drive = self.fatigue.step(drive, self._dt)
-            self._phys.set_muscle_excitations(drive)
-        elif drive is not self._last_drive:  # excitations are held between solves: write on change only
-            self._phys.set_muscle_excitations(drive)
-            self._last_drive = drive
-        if pushing:
-            self._pulse_left -= 1
-        self._k += 1
-
-    @property
-    def pushing(self) -> float:
-        """+1 assisting, −1 resisting, 0 relaxed (at this step)."""
-        return self.direction if self._pulse_left > 0 else 0.0
