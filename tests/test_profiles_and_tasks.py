@@ -10,11 +10,14 @@ from scipy.optimize import lsq_linear
 
 from exo_hri_bench.specs.taskspec import TASK_FILES, RandomSchedule, load_heldout, load_task, parse_task
 from exo_hri_bench.user.profile import UserDistribution, UserProfile
-from exo_hri_bench.user.redundancy import bounded_least_squares
 from exo_hri_bench.validation import ConfigError
 
 
 def test_bounded_least_squares_matches_scipy_bvls():
+    """The compiled loop's active set (its Python statement, tests/oracle/redundancy.py) finds scipy's
+    optimum, cold and warm-started."""
+    from oracle.redundancy import bounded_least_squares
+
     rng = np.random.default_rng(0)
     hit_top = 0
     warm = [0] * 9  # one warm-started sequence through all problems: the start never changes the optimum

@@ -125,15 +125,22 @@ def test_a_push_produces_the_torque_the_user_asks_for(wanted):
     # the oracle plant: its solver is the one spied on (the compiled loop gives the same numbers)
     with python_plant():
         loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free"), spec.reward_config())
-    solver, asked, produced = loop.device.user._solver, [], []
-    solve = solver.solve
+    asked, produced = [], []
+    plant = loop.device.plant
 
-    def spy(tau, arms=None, flv=None):
+    def spy(tau, solve):
         asked.append(tau.copy())
         produced.append(physics.data.qfrc_actuator[physics.indices.human_dof].copy())
-        return solve(tau, arms, flv)
+        return solve(tau)
 
-    solver.solve = spy
+    reset = plant.reset
+
+    def reset_and_spy(targets):  # each episode's oracle user gets the spied solve
+        reset(targets)
+        solve = plant._user.solve
+        plant._user.solve = lambda tau: spy(tau, solve)
+
+    plant.reset = reset_and_spy
     loop.reset((wanted,), 4.0, np.random.default_rng(0))
     while not loop.done:
         loop.run_agent_period(0.0)

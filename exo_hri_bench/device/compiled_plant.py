@@ -73,11 +73,11 @@ class _Plant(ctypes.Structure):
 
 @_FALLBACK
 def _scipy_fallback(a_ptr, b_ptr, reg, n, out_ptr):
-    """The active set ran out of rounds: the same exact solve as the Python reference."""
+    """The active set ran out of rounds: scipy's bvls solves the problem."""
     A = np.ctypeslib.as_array(a_ptr, shape=(3 * n,)).reshape(3, n).copy()
     b = np.ctypeslib.as_array(b_ptr, shape=(3,)).copy()
     out = np.ctypeslib.as_array(out_ptr, shape=(n,))
-    out[:] = bounded_least_squares(A, b, reg, max_rounds=0)
+    out[:] = bounded_least_squares(A, b, reg)
     return 0
 
 

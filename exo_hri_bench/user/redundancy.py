@@ -11,10 +11,13 @@ scale-free) and ``u`` the excitations. The bounds are what make a weak user weak
 ``R F`` at full excitation is simply not produced. Passive muscle forces are not compensated: the
 solve sets the active torque the user adds to their body's passive dynamics.
 
-The solver is a small active set on the bounds that only ever solves 3 × 3 systems (one per joint
-of the leg); scipy's ``lsq_linear(method="bvls")`` solves the same problem (the tests compare them)
-at ~20× the cost, which matters at 100 Hz. The problem is strictly convex (λ > 0): the point where
-no muscle changes set is the unique optimum.
+In the device loop the solve runs in C (csrc/plant.c), as a small active set on the bounds that
+only ever solves 3 × 3 systems (one per joint of the leg), warm-started from the last solve's set:
+at 100 Hz, scipy's ``lsq_linear(method="bvls")`` costs ~20× more. This module's :meth:`solve` is
+scipy's, for the users that act outside the compiled loop (the estimation probes' gait-following
+user) and for the compiled loop when its active set runs out of rounds. The problem is strictly
+convex (λ > 0), so both find the one optimum; the tests compare the active set's Python statement
+(tests/oracle/redundancy.py) with scipy.
 """
 
 from __future__ import annotations
@@ -24,89 +27,10 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 
-def _solve3(M: list[list[float]], r: list[float]) -> list[float]:
-    """Solve a symmetric positive-definite 3 × 3 system by Cramer's rule."""
-    (a, b, c), (_, e, f), (_, _, i) = M
-    co0, co1, co2 = e * i - f * f, c * f - b * i, b * f - c * e
-    det = a * co0 + b * co1 + c * co2
-    x0 = (co0 * r[0] + co1 * r[1] + co2 * r[2]) / det
-    x1 = (co1 * r[0] + (a * i - c * c) * r[1] + (b * c - a * f) * r[2]) / det
-    x2 = (co2 * r[0] + (b * c - a * f) * r[1] + (a * e - b * b) * r[2]) / det
-    return [x0, x1, x2]
-
-
-def bounded_least_squares(A: np.ndarray, b: np.ndarray, reg: float, max_rounds: int = 40,
-                          warm: list[int] | None = None) -> np.ndarray:
-    """``argmin ‖A u − b‖² + reg·‖u‖²`` over ``0 ≤ u ≤ 1`` (``reg > 0``) for a 3 × n ``A``.
-
-    Active set on the bounds: with the bounded muscles fixed at 0 or 1, the free ones solve
-    ``u_F = A_Fᵀ (A_F A_Fᵀ + reg·I)⁻¹ r``, a 3 × 3 system (3 joints, not n = 9 muscles). Free
-    muscles past a bound join the bound set; then the bound muscle whose gradient points furthest
-    into the box leaves it, one at a time. If the rounds run out (not seen in the tests, which
-    compare with scipy's bvls), scipy's ``lsq_linear`` solves the problem exactly.
-
-    Written with Python floats on purpose: for 3 × 9 numbers every numpy call costs more than the
-    arithmetic, and this runs 200 times per simulated second.
-
-    ``warm`` is a list of per-muscle states (0 free, −1 at the lower bound, +1 at the upper) to start
-    from, updated in place: at 100 Hz the active set rarely changes between solves, so one round is
-    the usual cost. The start changes the path, never the optimum (the problem is strictly convex).
-    """
-    if A.shape[0] != 3:
-        raise ValueError(f"bounded_least_squares needs 3 rows (joints), got {A.shape}")
+def bounded_least_squares(A: np.ndarray, b: np.ndarray, reg: float) -> np.ndarray:
+    """``argmin ‖A u − b‖² + reg·‖u‖²`` over ``0 ≤ u ≤ 1`` (``reg > 0``): scipy's bounded-variable
+    least squares on the problem augmented with ``√reg · I``."""
     n = A.shape[1]
-    cols = A.T.tolist()
-    bb = [float(x) for x in b]
-    state = [0] * n if warm is None else warm
-    for _ in range(max_rounds):
-        M = [[reg, 0.0, 0.0], [0.0, reg, 0.0], [0.0, 0.0, reg]]
-        r = list(bb)
-        for k in range(n):
-            c0, c1, c2 = cols[k]
-            if state[k] == 0:
-                M[0][0] += c0 * c0
-                M[0][1] += c0 * c1
-                M[0][2] += c0 * c2
-                M[1][1] += c1 * c1
-                M[1][2] += c1 * c2
-                M[2][2] += c2 * c2
-            elif state[k] > 0:
-                r[0] -= c0
-                r[1] -= c1
-                r[2] -= c2
-        y = _solve3(M, r)
-        u = [0.0] * n
-        moved = False
-        for k in range(n):
-            if state[k] == 0:
-                c0, c1, c2 = cols[k]
-                uk = c0 * y[0] + c1 * y[1] + c2 * y[2]
-                if uk < 0.0:
-                    state[k], uk, moved = -1, 0.0, True
-                elif uk > 1.0:
-                    state[k], uk, moved = 1, 1.0, True
-                u[k] = uk
-            elif state[k] > 0:
-                u[k] = 1.0
-        if moved:
-            continue
-        res = list(-x for x in bb)  # A u − b
-        for k in range(n):
-            if u[k]:
-                c0, c1, c2 = cols[k]
-                res[0] += c0 * u[k]
-                res[1] += c1 * u[k]
-                res[2] += c2 * u[k]
-        worst, worst_k = 0.0, -1
-        for k in range(n):
-            if state[k]:
-                c0, c1, c2 = cols[k]
-                g = c0 * res[0] + c1 * res[1] + c2 * res[2] + reg * u[k]
-                if (state[k] < 0 < -g or state[k] > 0 < g) and abs(g) > worst:
-                    worst, worst_k = abs(g), k
-        if worst_k < 0:
-            return np.array(u)
-        state[worst_k] = 0
     aug = np.vstack([A, np.sqrt(reg) * np.eye(n)])
     return lsq_linear(aug, np.concatenate([b, np.zeros(n)]), bounds=(0.0, 1.0), method="bvls").x
 
@@ -125,7 +49,7 @@ class MuscleRedundancySolver:
         left = np.array([n.startswith("left_") for n in physics.muscle_names])
         self._legs = (np.flatnonzero(left), np.flatnonzero(~left))
         self.effort_weight = float(effort_weight)
-        #: Active-set rounds before scipy's bvls takes over (never reached in the tests' episodes).
+        #: Active-set rounds of the compiled solve before scipy's bvls takes over.
         self.max_rounds = 40
         self.reset()
 
@@ -141,8 +65,7 @@ class MuscleRedundancySolver:
         return self._legs
 
     def reset(self) -> None:
-        """Forget the warm-start active sets (a new episode starts from the same solver state)."""
-        self._warm = tuple([0] * len(legs) for legs in self._legs)
+        """A new episode (the compiled solve's warm-start sets restart with the plant)."""
 
     def set_capacity(self, capacity: np.ndarray) -> None:
         """Force capacity per muscle (N), e.g. after fatigue or a strength change."""
@@ -162,8 +85,7 @@ class MuscleRedundancySolver:
         """Excitations (order ``physics.muscle_names``) for torques ``tau`` (order HUMAN_JOINT_ORDER).
 
         ``arms`` are the moment arms (n_muscles × human joints, m) and ``flv`` the force–length–velocity
-        factors; by default the current ones. Each leg's solve is warm-started from its previous
-        active set."""
+        factors; by default the current ones."""
         arms = self._phys.muscle_moment_arms() if arms is None else arms
         capacity = self.capacity * (self.force_length_velocity() if flv is None else flv)
         out = np.zeros(len(self.capacity))
@@ -175,6 +97,5 @@ class MuscleRedundancySolver:
             scale = float(np.abs(A).max())
             if scale == 0.0:  # no muscle of this leg can pull right now
                 continue
-            out[legs] = bounded_least_squares(A, t, self.effort_weight * (scale * scale), self.max_rounds,
-                                              warm=self._warm[side])
+            out[legs] = bounded_least_squares(A, t, self.effort_weight * (scale * scale))
         return out

@@ -26,6 +26,7 @@ from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_JOINT_ORDER, HUMAN
 from exo_hri_bench.user.interacting import pulse_direction
 
 from . import fatigue as fatigue_oracle
+from .redundancy import ActiveSetSolve
 
 
 def gait_motion(exo_velocity: np.ndarray) -> np.ndarray:
@@ -51,6 +52,8 @@ class PythonUser:
         self._excitation, self.desired_torque = self._zeros, self._zero_torque
         self._queue = deque([self._zeros] * (c["neural"] + 1), maxlen=c["neural"] + 1)
         self._last_drive = None
+        #: The solve the compiled loop runs (an attribute, so a test can spy on it).
+        self.solve = ActiveSetSolve(user.solver)
 
     @property
     def pushing(self) -> float:
@@ -71,7 +74,7 @@ class PythonUser:
                 # math.tanh: the C library's, which csrc/plant.c calls (numpy's SIMD tanh differs in the last bit)
                 shape = np.array([math.tanh(x) for x in (motion / c.velocity_scale_rad_s).tolist()])
                 self.desired_torque = self.direction * c.effort_nm * u.acting_joints * shape
-                self._excitation = u.solver.solve(self.desired_torque)
+                self._excitation = self.solve(self.desired_torque)
             elif self._excitation is not self._zeros:
                 self.desired_torque, self._excitation = self._zero_torque, self._zeros
         self._queue.append(self._excitation)
