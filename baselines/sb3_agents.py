@@ -5,16 +5,80 @@ Observations are standardized with SB3's ``VecNormalize`` running statistics, fr
 or loads, on one thread by default: on this 2-core class of machine a small MLP trains fastest
 single-threaded. Hyperparameters are SB3's defaults unless a subclass says otherwise (TD3: the
 paper's, ``baselines/td3.py``).
+
+**A residual around the ACPG** (``residual_j``, the registered learners' default): the policy's
+action a ∈ [−1, 1] is a correction to the ACPG, E_eff = E + a · ``residual_j`` (J), with E the
+energy the agent observes (``obs[0]``), mapped to whatever action mode the env has; the policy's
+output layer starts at zero, so the untrained policy *is* the ACPG, and learning moves it only as
+far as the correction's scale. This is residual policy learning (Silver et al. 2018, arXiv
+1812.06298; Johannink et al. 2019, ICRA) applied to the paper's own controller: the paper's agent
+learns E_eff whole (``residual_j=None``), and at this benchmark's budgets that policy starts far
+from any good one and rarely reaches one (docs/leaderboard.md, "Learners").
 """
 
 from __future__ import annotations
 
 import json
+import math
 import pickle
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+
+from exo_hri_bench.icpg.agent import ActionMap
+
+#: Default scale of the residual correction (J): ±25 J moves the iCPG's steady cadence by ±0.18 rad/s
+#: (ψ_ω = 0.0072 rad/s per J), a few of the users' bands (±0.05 rad/s), not the whole safe range.
+RESIDUAL_J = 25.0
+
+
+class ResidualAction(gym.ActionWrapper):
+    """The env seen through the residual action: a ∈ [−1, 1] ↦ E_eff = E + a · ``scale_j``, E being
+    the observed energy (``obs[0]``), in the env's own action mode."""
+
+    def __init__(self, env, scale_j: float) -> None:
+        super().__init__(env)
+        self.scale_j, self.actions, self._energy = float(scale_j), ActionMap.of(env), 0.0
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._energy = float(obs[0])
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(self.action(action))
+        self._energy = float(obs[0])
+        return obs, reward, terminated, truncated, info
+
+    def action(self, action):
+        return residual_to_env(self.actions, self.scale_j, self._energy, action)
+
+
+def residual_to_env(actions: ActionMap, scale_j: float, energy: float, action) -> np.ndarray:
+    """The env action for residual action ``action`` when the observed energy is ``energy`` (J)."""
+    a = float(np.asarray(action, float).reshape(-1)[0])
+    if not math.isfinite(a):
+        raise FloatingPointError(f"residual action is not finite ({action!r})")
+    return actions.for_effective_energy(energy + min(max(a, -1.0), 1.0) * scale_j, energy)
+
+
+def _zero_output_layer(model) -> None:
+    """Make the policy's action (mean) layer output 0 everywhere: the untrained policy is the ACPG."""
+    import torch
+
+    policy = model.policy
+    layers = [getattr(policy, "action_net", None)]  # PPO
+    for actor in (getattr(policy, "actor", None), getattr(policy, "actor_target", None)):
+        if actor is not None:  # TD3 / DDPG: a Sequential ending in Linear, Tanh; SAC: a ``mu`` Linear
+            layers.append(actor.mu if isinstance(actor.mu, torch.nn.Linear)
+                          else [m for m in actor.mu if isinstance(m, torch.nn.Linear)][-1])
+    with torch.no_grad():
+        for layer in layers:
+            if layer is not None:
+                layer.weight.zero_()
+                layer.bias.zero_()
 
 
 class SB3Agent:
@@ -24,12 +88,19 @@ class SB3Agent:
     privileged = False
     algorithm = ""  # attribute of stable_baselines3
 
-    def __init__(self, normalize_observations: bool = True, torch_threads: int = 1, **hyperparameters: Any) -> None:
+    def __init__(self, normalize_observations: bool = True, torch_threads: int = 1,
+                 residual_j: float | None = RESIDUAL_J, **hyperparameters: Any) -> None:
         self.normalize_observations = bool(normalize_observations)
         self.torch_threads = int(torch_threads)
+        if residual_j is not None and not (isinstance(residual_j, int | float) and 0 < residual_j <= 1000):
+            from exo_hri_bench.validation import ConfigError
+
+            raise ConfigError(f"{type(self).__name__}.residual_j must be None or in (0, 1000] J (got {residual_j!r})")
+        self.residual_j = None if residual_j is None else float(residual_j)
         self.hyperparameters = dict(hyperparameters)
         self._model = None
         self._obs_rms = None
+        self.actions: ActionMap | None = None
 
     def _algorithm_kwargs(self, venv, seed: int) -> dict[str, Any]:
         return dict(self.hyperparameters)
@@ -40,13 +111,25 @@ class SB3Agent:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         torch.set_num_threads(self.torch_threads)
-        venv = DummyVecEnv([env_factory])
+        if self.residual_j is not None:
+            probe = env_factory()
+            self.actions = ActionMap.of(probe)
+            probe.close()
+            scale = self.residual_j
+
+            def make():
+                return ResidualAction(env_factory(), scale)
+        else:
+            make = env_factory
+        venv = DummyVecEnv([make])
         if self.normalize_observations:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
         venv.seed(seed)
         algo = getattr(stable_baselines3, self.algorithm)
         self._model = algo("MlpPolicy", venv, seed=seed, verbose=0, device="cpu",
                            **self._algorithm_kwargs(venv, seed))
+        if self.residual_j is not None:
+            _zero_output_layer(self._model)
         self._model.learn(total_timesteps=int(budget_steps), progress_bar=progress)
         if self.normalize_observations:
             self._obs_rms = venv.obs_rms
@@ -61,20 +144,24 @@ class SB3Agent:
     def act(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
         if self._model is None:
             raise RuntimeError(f"{type(self).__name__}.act called before train() or load()")
-        action, _ = self._model.predict(self._normalize(np.asarray(obs, np.float32)), deterministic=True)
+        obs = np.asarray(obs, np.float32)
+        action, _ = self._model.predict(self._normalize(obs), deterministic=True)
         if not np.all(np.isfinite(action)):
             raise FloatingPointError(f"{self.name} policy returned a non-finite action {action!r}")
+        if self.residual_j is not None:
+            return residual_to_env(self.actions, self.residual_j, float(obs[0]), action)
         return np.asarray(action, np.float32).reshape(-1)
 
     def _config(self) -> dict[str, Any]:
         return {"normalize_observations": self.normalize_observations, "torch_threads": self.torch_threads,
-                **self.hyperparameters}
+                "residual_j": self.residual_j, **self.hyperparameters}
 
     def save(self, path: str | Path) -> None:
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
         self._model.save(path / f"{self.name}.zip")
         (path / "config.json").write_text(json.dumps(self._config(), indent=2))
+        (path / "actions.json").write_text(json.dumps(self.actions.to_dict() if self.actions else None))
         with open(path / "obs_rms.pkl", "wb") as f:
             pickle.dump(self._obs_rms, f)
 
@@ -87,6 +174,8 @@ class SB3Agent:
         agent._model = getattr(stable_baselines3, cls.algorithm).load(path / f"{cls.name}.zip", device="cpu")
         with open(path / "obs_rms.pkl", "rb") as f:
             agent._obs_rms = pickle.load(f)
+        actions = json.loads((path / "actions.json").read_text()) if (path / "actions.json").exists() else None
+        agent.actions = ActionMap(**actions) if actions else None
         return agent
 
 

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from baselines.sb3_agents import SB3Agent
+from baselines.sb3_agents import RESIDUAL_J, SB3Agent
 from exo_hri_bench.validation import require_in_range, require_nonnegative, require_positive
 
 
@@ -38,6 +38,9 @@ class TD3Config:
     torch_threads: int = 1
     #: Hidden layer widths of the actor and of each critic (not in the paper; see the module docstring).
     net_arch: tuple[int, ...] = (64, 64)
+    #: The action as a correction around the ACPG, E_eff = E + a · residual_j (J), from a policy that
+    #: starts at the ACPG (:mod:`baselines.sb3_agents`); ``None``: the action is E_eff itself.
+    residual_j: float | None = RESIDUAL_J
 
     def __post_init__(self) -> None:
         if not (isinstance(self.net_arch, tuple | list) and 1 <= len(self.net_arch) <= 8
@@ -60,7 +63,7 @@ class TD3Agent(SB3Agent):
     def __init__(self, config: TD3Config | None = None, **overrides) -> None:
         names = {f.name for f in fields(TD3Config)}
         self.config = config or TD3Config(**{k: v for k, v in overrides.items() if k in names})
-        super().__init__(self.config.normalize_observations, self.config.torch_threads)
+        super().__init__(self.config.normalize_observations, self.config.torch_threads, self.config.residual_j)
 
     def _algorithm_kwargs(self, venv, seed):
         from stable_baselines3.common.noise import NormalActionNoise

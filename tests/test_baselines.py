@@ -24,6 +24,31 @@ def test_td3_save_load_gives_identical_actions(tmp_path):
         TD3Config(gamma=1.5)
 
 
+@pytest.mark.parametrize("mode", ["energy", "gain"])
+def test_an_untrained_residual_learner_is_the_acpg_and_its_correction_is_bounded(mode):
+    """The residual learners' output layer starts at 0, so before any gradient step the policy acts
+    as the ACPG does, in either action mode; and a trained policy's E_eff stays within ±residual_j
+    of the observed E (energy mode)."""
+    from baselines.sb3_agents import PPOAgent, SACAgent
+
+    obs = np.array([[0.0, 0.0, 1.5, 1.5], [80.0, 40.0, 2.1, 1.8], [-30.0, 5.0, 1.2, 1.3]], np.float32)
+    acpg = ACPGAgent(PaperEnv("strong", action_mode=mode))
+    for agent in (TD3Agent(TD3Config(seed=1, learning_starts=1000)), SACAgent(learning_starts=1000),
+                  PPOAgent(n_steps=64, n_epochs=1)):
+        untrained = agent.train(lambda: PaperEnv("strong", action_mode=mode), 10 if agent.name != "ppo" else 0)
+        for o in obs:
+            np.testing.assert_allclose(untrained.act(o), acpg.act(o), rtol=0, atol=1e-6, err_msg=agent.name)
+    if mode == "energy":
+        trained = TD3Agent(TD3Config(seed=3, learning_starts=20, batch_size=16, residual_j=10.0)).train(
+            lambda: PaperEnv("strong"), 200)
+        env = PaperEnv("strong")
+        for o in obs:
+            assert abs(float(trained.act(o)[0]) * env.e_eff_max_j - float(o[0])) <= 10.0 + 1e-4
+        assert any(abs(float(trained.act(o)[0]) * env.e_eff_max_j - float(o[0])) > 1e-3 for o in obs)  # it moved
+    with pytest.raises(ConfigError, match="residual_j"):
+        SACAgent(residual_j=-1.0)
+
+
 def test_fixed_gain_picks_the_best_return_on_training_episodes():
     agent = FixedGainAgent().train(lambda: PaperEnv("weak"), episodes=1, gains=(1.0, 30.0))
     assert agent.gain == max(agent.tuning, key=agent.tuning.get) == 30.0
