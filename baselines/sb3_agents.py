@@ -179,8 +179,19 @@ class SB3Agent:
         return agent
 
 
+#: Hidden layers of the SAC and DDPG networks, as TD3's (baselines/td3.py): sized for a 4-number
+#: observation and one action (SB3's defaults, [256, 256] and [400, 300], were sized for MuJoCo
+#: locomotion and make the learner, not the physics, bound a leaderboard's time).
+SMALL_NET = [64, 64]
+
+
 class SACAgent(SB3Agent):
+    """SAC with SB3's defaults but the network (:data:`SMALL_NET`)."""
+
     name, algorithm = "sac", "SAC"
+
+    def _algorithm_kwargs(self, venv, seed):
+        return {"policy_kwargs": {"net_arch": SMALL_NET}, **self.hyperparameters}
 
 
 class PPOAgent(SB3Agent):
@@ -199,7 +210,7 @@ class PPOAgent(SB3Agent):
 
 
 class DDPGAgent(SB3Agent):
-    """DDPG with Gaussian exploration noise σ = 0.1 (SB3 adds none by default)."""
+    """DDPG with Gaussian exploration noise σ = 0.1 (SB3 adds none by default) and :data:`SMALL_NET`."""
 
     name, algorithm = "ddpg", "DDPG"
 
@@ -207,4 +218,5 @@ class DDPGAgent(SB3Agent):
         from stable_baselines3.common.noise import NormalActionNoise
 
         n = venv.action_space.shape[0]
-        return {"action_noise": NormalActionNoise(np.zeros(n), 0.1 * np.ones(n)), **self.hyperparameters}
+        return {"action_noise": NormalActionNoise(np.zeros(n), 0.1 * np.ones(n)),
+                "policy_kwargs": {"net_arch": SMALL_NET}, **self.hyperparameters}

@@ -449,6 +449,8 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
               help="Comma-separated agent names (or module:Class).")
 @click.option("--tasks", required=True, callback=_names("task"), help="Comma-separated task names.")
 @click.option("--seeds", type=click.IntRange(1, 1000), default=3, show_default=True)
+@click.option("--learner-seeds", type=click.IntRange(1, 1000), default=5, show_default=True,
+              help="Training seeds of the learners (td3, sac, ppo, ddpg) at least: one training run is luck.")
 @click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=3000, show_default=True,
               help="Training env steps per cell.")
 @click.option("--budgets", callback=lambda ctx, p, v: _budgets(v), default=None,
@@ -462,8 +464,8 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray instance).")
 @click.option("--no-progress", is_flag=True)
 @click.option("--no-plots", is_flag=True)
-def leaderboard_cmd(agents, tasks, seeds, budget_steps, budgets, eval_episodes, out_dir, backend, workers, address,
-                    no_progress, no_plots) -> None:
+def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, eval_episodes, out_dir, backend,
+                    workers, address, no_progress, no_plots) -> None:
     """Train every agent on every task's training users, score on held-out users, write the tables."""
     from exo_hri_bench.leaderboard import run_leaderboard
 
@@ -471,7 +473,7 @@ def leaderboard_cmd(agents, tasks, seeds, budget_steps, budgets, eval_episodes, 
         board = run_leaderboard(agents, tasks, seeds, out_dir,
                                 budget_steps=budget_steps, backend=backend, workers=workers,
                                 eval_episodes=eval_episodes, address=address, progress=not no_progress,
-                                plots=not no_plots, budgets=budgets)
+                                plots=not no_plots, budgets=budgets, learner_seeds=learner_seeds)
     except ValueError as exc:
         _fail(str(exc))
     for r in board["rows"]:

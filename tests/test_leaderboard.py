@@ -14,7 +14,7 @@ from exo_hri_bench.leaderboard import execution
 from exo_hri_bench.leaderboard.report import markdown
 from exo_hri_bench.stats import mean_ci
 
-TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False)
+TINY = dict(tasks=["weak_muscle"], seeds=1, learner_seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False)
 
 
 class NaNAgent(BaseAgent):
@@ -100,6 +100,12 @@ def test_local_pool_and_ray_give_identical_numbers(tmp_path):
     ray_board = lb.run_leaderboard(agents, out_dir=tmp_path / "ray", backend="ray", **{**kw, "budget_steps": 100})
     assert ray_board["rows"] == local["rows"]
     assert all(r["failed_cells"] == 0 for r in local["rows"])
+
+
+def test_learners_get_their_own_seed_count(tmp_path):
+    board = lb.run_leaderboard(["acpg", "ppo"], out_dir=tmp_path, **{**TINY, "learner_seeds": 2, "plots": False})
+    cells = {r["agent"]: r["cells"] for r in board["rows"]}
+    assert cells == {"acpg": 1, "ppo": 2}
 
 
 def test_a_physics_change_invalidates_stored_cells(monkeypatch):

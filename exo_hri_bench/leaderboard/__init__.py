@@ -28,6 +28,7 @@ from exo_hri_bench.leaderboard.cells import (
                                              BACKENDS,
                                              DEFAULT_BUDGET,
                                              EVAL_EPISODES,
+                                             LEARNER_SEEDS,
                                              ROW_METRICS,
                                              Cell,
                                              content_digest,
@@ -40,6 +41,6 @@ from exo_hri_bench.leaderboard.cells import (
 from exo_hri_bench.leaderboard.execution import RAY_CONNECT_TIMEOUT_S, check_ray_address, run_leaderboard
 from exo_hri_bench.leaderboard.report import aggregate, provenance, write_outputs
 
-__all__ = ["BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "RAY_CONNECT_TIMEOUT_S", "ROW_METRICS", "Cell", "aggregate",
-           "check_ray_address", "content_digest", "episode_score", "load_cell", "model_digest", "provenance",
-           "run_cell", "run_leaderboard", "validate_names", "with_digest", "write_outputs"]
+__all__ = ["BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "LEARNER_SEEDS", "RAY_CONNECT_TIMEOUT_S", "ROW_METRICS",
+           "Cell", "aggregate", "check_ray_address", "content_digest", "episode_score", "load_cell", "model_digest",
+           "provenance", "run_cell", "run_leaderboard", "validate_names", "with_digest", "write_outputs"]

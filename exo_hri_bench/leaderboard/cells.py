@@ -26,6 +26,8 @@ log = logging.getLogger(__name__)
 
 DEFAULT_BUDGET = 3000
 EVAL_EPISODES = 3
+#: Training seeds of a learner's cells by default (at least; ``--seeds`` may ask for more).
+LEARNER_SEEDS = 5
 BACKENDS = ("local", "ray")
 #: Per-episode metrics aggregated in every row (name -> how to read it from an episode).
 ROW_METRICS = ("score", "success", "reached_fraction", "steady_iae", "mean_time_to_band_s", "return",

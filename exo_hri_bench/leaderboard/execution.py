@@ -14,6 +14,7 @@ from exo_hri_bench.leaderboard.cells import (
     BACKENDS,
     DEFAULT_BUDGET,
     EVAL_EPISODES,
+    LEARNER_SEEDS,
     Cell,
     load_cell,
     run_cell,
@@ -145,19 +146,28 @@ class _sigterm_exits:
 def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: str | Path,
                     budget_steps: int = DEFAULT_BUDGET, backend: str = "local", workers: int | None = None,
                     eval_episodes: int = EVAL_EPISODES, address: str | None = None, progress: bool = True,
-                    plots: bool = True, budgets: list[int] | None = None) -> dict[str, Any]:
+                    plots: bool = True, budgets: list[int] | None = None,
+                    learner_seeds: int = LEARNER_SEEDS) -> dict[str, Any]:
     """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``. With
     ``budgets`` (training steps, several), every cell is run at each budget: the rows gain a budget and
-    the outputs a sample-efficiency table and a score-vs-budget plot per task."""
+    the outputs a sample-efficiency table and a score-vs-budget plot per task. Agents that learn
+    (:data:`baselines.registry.LEARNERS`) run on ``max(seeds, learner_seeds)`` seeds: one training
+    run of a learner is luck, while the fixed agents' seeds only vary the evaluation episodes."""
     budgets = sorted(set(budgets)) if budgets else [budget_steps]
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
-    if seeds < 1 or min(budgets) < 0 or eval_episodes < 1:
-        raise ValueError("seeds and eval_episodes must be >= 1 and budgets >= 0")
+    if seeds < 1 or learner_seeds < 1 or min(budgets) < 0 or eval_episodes < 1:
+        raise ValueError("seeds, learner_seeds and eval_episodes must be >= 1 and budgets >= 0")
     validate_names(agents, tasks)
+    from baselines.registry import LEARNERS
+
+    def seeds_of(agent: str) -> int:
+        return max(seeds, learner_seeds) if agent in LEARNERS else seeds
+
     out = Path(out_dir)
     (out / "cells").mkdir(parents=True, exist_ok=True)
-    cells = [Cell(a, t, s, b, eval_episodes) for b in budgets for t in tasks for a in agents for s in range(seeds)]
+    cells = [Cell(a, t, s, b, eval_episodes)
+             for b in budgets for t in tasks for a in agents for s in range(seeds_of(a))]
     results: dict[str, dict] = {}
     todo = []
     for c in cells:
