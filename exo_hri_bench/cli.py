@@ -91,20 +91,23 @@ def main(verbose: bool) -> None:
 @click.option("--train-steps", type=click.IntRange(1, 10**8), default=None,
               help="Exact TD3 training steps (overrides --train-episodes), e.g. for a smoke run.")
 @click.option("--action-mode", type=click.Choice(["energy", "gain", "residual"]), default="energy", show_default=True,
-              help="TD3's action: E_eff in joules (the paper) or a log gain on E.")
+              help="The env's action mode: E_eff in joules (the paper), a log gain on E, or E plus joules.")
 @click.option("--td3-seeds", type=click.IntRange(1, 100), default=5, show_default=True,
               help="TD3 training seeds (--seed, --seed + 1, …): the spread of a learner's result.")
+@click.option("--residual-j", type=click.FloatRange(0.0, 1000.0, min_open=True), default=None,
+              help="TD3 as the leaderboard's learners: a correction of at most this many joules around the "
+                   "ACPG (default: the paper's TD3, whose action is E_eff).")
 @click.option("--no-progress", is_flag=True, help="Hide progress bars.")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
-def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, no_progress,
-              no_plots) -> None:
+def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, residual_j,
+              no_progress, no_plots) -> None:
     """Reproduce the paper: ACPG, a fixed gain and TD3 on the reduced scenario's test schedule."""
     from exo_hri_bench.reproduce import format_summary
     from exo_hri_bench.reproduce import reproduce as run
 
     results = run(scenario, out_dir, trials=trials, seed=seed, train_steps=train_steps,
                   train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
-                  plots=not no_plots, td3_seeds=td3_seeds)
+                  plots=not no_plots, td3_seeds=td3_seeds, residual_j=residual_j)
     click.echo(format_summary(results))
     click.echo(f"wrote {Path(out_dir) / 'results.json'}")
 

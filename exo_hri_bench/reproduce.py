@@ -92,8 +92,11 @@ def reproduce(
     action_mode: str = "energy",
     train_episodes: int = TRAIN_EPISODES,
     td3_seeds: int = TD3_SEEDS,
+    residual_j: float | None = None,
 ) -> dict[str, Any]:
-    """Run the reproduction and write ``results.json`` (and plots) into ``out_dir``."""
+    """Run the reproduction and write ``results.json`` (and plots) into ``out_dir``. TD3 acts as the
+    paper's does, E_eff itself (``residual_j=None``), or as the leaderboard's learners do, a
+    correction of ``residual_j`` joules at most around the ACPG (:mod:`baselines.sb3_agents`)."""
     from baselines.acpg import ACPGAgent
     from baselines.fixed_gain import FixedGainAgent
     from baselines.td3 import TD3Agent, TD3Config
@@ -113,7 +116,7 @@ def reproduce(
     td3_runs = {}
     for s in range(seed, seed + td3_seeds):
         log.info("training TD3 (seed %d) on %s for %d steps", s, scenario, steps)
-        td3_runs[s] = TD3Agent(TD3Config(seed=s)).train(train_env, steps, progress=progress)
+        td3_runs[s] = TD3Agent(TD3Config(seed=s, residual_j=residual_j)).train(train_env, steps, progress=progress)
     fixed = FixedGainAgent().train(lambda: PaperEnv(scenario, "train"), seed=seed)
 
     seeds = trial_seeds(seed, trials)
@@ -123,6 +126,7 @@ def reproduce(
         "package_version": __version__,
         "train_steps": steps,
         "action_mode": action_mode,
+        "td3_residual_j": residual_j,
         "fixed_gain": None,
         "trials": trials,
         "trial_seeds": seeds,
@@ -203,8 +207,10 @@ def format_summary(results: dict[str, Any]) -> str:
     lines.append(f"iae_reduction (1 - median IAE td3 / acpg): {'-' if red is None else f'{red:.3f}'}")
     lines.append(f"iae_reduction_fixed_gain (gain {results['fixed_gain']['gain']:.3g}): "
                  f"{'-' if red_fixed is None else f'{red_fixed:.3f}'}")
-    lines.append(f"td3: {results['train_steps']} training steps, action mode {results['action_mode']}; the rows above "
-                 f"are seed {results['seed']}")
+    rj = results.get("td3_residual_j")
+    how = "E_eff as the action (the paper)" if rj is None else f"a correction of at most {rj:g} J around the ACPG"
+    lines.append(f"td3: {results['train_steps']} training steps, env action mode {results['action_mode']}, {how}; "
+                 f"the rows above are seed {results['seed']}")
     for s, r in results["td3_seeds_summary"].items():
         ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in r["median_time_to_band_s"])
         red = "-" if r["iae_reduction"] is None else f"{r['iae_reduction']:.3f}"

@@ -50,6 +50,18 @@ def test_reproduce_is_deterministic(tmp_path):
     assert runs[0] == runs[1]
 
 
+def test_reproduce_can_train_the_residual_learner(tmp_path):
+    """--residual-j trains TD3 as the leaderboard's learners: before a gradient step it is the ACPG."""
+    out = tmp_path / "r"
+    res = CliRunner().invoke(main, ["reproduce", "--scenario", "strong", "--trials", "1", "--train-steps", "40",
+                                    "--td3-seeds", "1", "--residual-j", "25", "--out", str(out), "--no-progress",
+                                    "--no-plots"])
+    assert res.exit_code == 0, res.output
+    d = json.loads((out / "results.json").read_text())
+    assert d["td3_residual_j"] == 25.0 and "at most 25 J around the ACPG" in res.output
+    assert d["td3"]["steady_iae"] == d["acpg"]["steady_iae"]  # 40 steps < learning_starts: no update yet
+
+
 def test_import_is_light_and_silent():
     import subprocess
 
