@@ -454,8 +454,8 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--seeds", type=click.IntRange(1, 1000), default=3, show_default=True)
 @click.option("--learner-seeds", type=click.IntRange(1, 1000), default=5, show_default=True,
               help="Training seeds of the learners (td3, sac, ppo, ddpg) at least: one training run is luck.")
-@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=3000, show_default=True,
-              help="Training env steps per cell.")
+@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=1500, show_default=True,
+              help="Training env steps per cell (1500: the paper's 5 episodes of 30 s).")
 @click.option("--budgets", callback=lambda ctx, p, v: _budgets(v), default=None,
               help="Several budgets, comma-separated (e.g. 1500,6000,30000): every cell at each, with a "
                    "sample-efficiency table and a score-vs-budget plot per task. Overrides --budget.")

@@ -24,7 +24,7 @@ from exo_hri_bench.io import jsonable
 log = logging.getLogger(__name__)
 
 
-DEFAULT_BUDGET = 3000
+DEFAULT_BUDGET = 1500
 EVAL_EPISODES = 3
 #: Training seeds of a learner's cells by default (at least; ``--seeds`` may ask for more).
 LEARNER_SEEDS = 5
