@@ -81,11 +81,13 @@ class MuscleRedundancySolver:
         return np.array([-gain(ln, v, lr, acc0, prm) / f0
                          for ln, v, (lr, acc0, prm, f0) in zip(lengths, speeds, self._curves, strict=True)])
 
-    def solve(self, tau: np.ndarray, arms: np.ndarray | None = None, flv: np.ndarray | None = None) -> np.ndarray:
+    def solve(self, tau: np.ndarray, arms: np.ndarray | None = None, flv: np.ndarray | None = None,
+              lsq=None) -> np.ndarray:
         """Excitations (order ``physics.muscle_names``) for torques ``tau`` (order HUMAN_JOINT_ORDER).
 
         ``arms`` are the moment arms (n_muscles × human joints, m) and ``flv`` the force–length–velocity
-        factors; by default the current ones."""
+        factors; by default the current ones. ``lsq(side, A, t, reg)`` solves one leg's bounded problem
+        (default: scipy's bvls; the tests pass the compiled loop's active set)."""
         arms = self._phys.muscle_moment_arms() if arms is None else arms
         capacity = self.capacity * (self.force_length_velocity() if flv is None else flv)
         out = np.zeros(len(self.capacity))
@@ -97,5 +99,6 @@ class MuscleRedundancySolver:
             scale = float(np.abs(A).max())
             if scale == 0.0:  # no muscle of this leg can pull right now
                 continue
-            out[legs] = bounded_least_squares(A, t, self.effort_weight * (scale * scale))
+            reg = self.effort_weight * (scale * scale)
+            out[legs] = bounded_least_squares(A, t, reg) if lsq is None else lsq(side, A, t, reg)
         return out

@@ -101,17 +101,5 @@ class ActiveSetSolve:
 
     def __call__(self, tau: np.ndarray) -> np.ndarray:
         sv = self.solver
-        arms = sv._phys.muscle_moment_arms()
-        capacity = sv.capacity * sv.force_length_velocity()
-        out = np.zeros(len(sv.capacity))
-        for side, legs in enumerate(sv.legs):
-            t = tau[3 * side: 3 * side + 3]
-            if not t.any():
-                continue
-            A = arms[legs, 3 * side: 3 * side + 3].T * capacity[legs]
-            scale = float(np.abs(A).max())
-            if scale == 0.0:  # no muscle of this leg can pull right now
-                continue
-            out[legs] = bounded_least_squares(A, t, sv.effort_weight * (scale * scale), sv.max_rounds,
-                                              warm=self.warm[side])
-        return out
+        return sv.solve(tau, lsq=lambda side, A, t, reg: bounded_least_squares(A, t, reg, sv.max_rounds,
+                                                                               warm=self.warm[side]))
