@@ -20,6 +20,12 @@ from exo_hri_bench.stats import mean_ci
 log = logging.getLogger(__name__)
 
 
+def _learner_seeds(p: dict) -> str:
+    """`` (learners: 5)`` where some agents ran on more seeds than the board's."""
+    more = {n for a, n in p.get("seeds_per_agent", {}).items() if n > len(p["seeds"])}
+    return f" (learners: {', '.join(map(str, sorted(more)))})" if more else ""
+
+
 def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
     import mujoco
 
@@ -28,6 +34,8 @@ def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
     tasks = sorted({c.task for c in cells})
     return {"package_version": __version__, "git_commit": _git_commit(), "mujoco_version": mujoco.__version__,
             "task_versions": {t: load_task(t).version for t in tasks}, "seeds": list(range(seeds)),
+            "seeds_per_agent": {a: len({c.seed for c in cells if c.agent == a})
+                                for a in sorted({c.agent for c in cells})},
             "budget_steps": cells[0].budget_steps if cells else None,
             "budgets": sorted({c.budget_steps for c in cells}),
             "config_hash": hashlib.sha256("".join(c.config_hash() for c in cells).encode()).hexdigest()[:16]}
@@ -88,7 +96,8 @@ def markdown(board: dict) -> str:
     budgets = sorted({r.get("budget_steps", p["budget_steps"]) for r in board["rows"]})  # the rows' own
     lines = ["# exo-hri-bench leaderboard", "",
              f"package {p['package_version']} · commit {p['git_commit'][:12]} · mujoco {p['mujoco_version']} · "
-             f"seeds {p['seeds']} · budget{'s' if len(budgets) > 1 else ''} {', '.join(map(str, budgets))} steps · "
+             f"seeds {p['seeds']}{_learner_seeds(p)} · budget{'s' if len(budgets) > 1 else ''} "
+             f"{', '.join(map(str, budgets))} steps · "
              f"config {p['config_hash']}", "",
              f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked.", ""]
     for task in dict.fromkeys(r["task"] for r in board["rows"]):
