@@ -30,7 +30,7 @@ def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, s
     oracle = isinstance(loop.device.plant, PythonPlant) and isinstance(loop._score, PythonScore)
     assert oracle == (plant == "python")
     if max_rounds is not None:
-        loop.device.user._solver.max_rounds = max_rounds
+        loop.device.user.solver.max_rounds = max_rounds
     loop.reset(schedule, segment_s, np.random.default_rng(7))
     k = 0
     while not loop.done:  # an agent that amplifies, then reverses: assists, resists and relaxes all occur

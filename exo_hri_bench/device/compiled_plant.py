@@ -225,8 +225,8 @@ class CompiledPlant:
         p.excitation[:] = [0.0] * MAX_MUSCLES
         p.desired_torque[:] = [0.0] * JOINTS
         p.warm[:] = [0] * MAX_MUSCLES
-        p.capacity[: len(u._solver.capacity)] = u._solver.capacity.tolist()
-        p.max_rounds = u._solver.max_rounds
+        p.capacity[: len(u.solver.capacity)] = u.solver.capacity.tolist()
+        p.max_rounds = u.solver.max_rounds
         if u.fatigue is not None:  # C integrates MuscleFatigue's own (fresh) arrays in place
             f = u.fatigue
             p.fat_active, p.fat_resting, p.fat_fatigued = _ptr(f.active), _ptr(f.resting), _ptr(f.fatigued)
