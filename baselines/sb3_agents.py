@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -157,25 +156,54 @@ class SB3Agent:
                 "residual_j": self.residual_j, **self.hyperparameters}
 
     def save(self, path: str | Path) -> None:
+        """Write the policy (SB3's zip), the configuration, the action map and the frozen observation
+        statistics (JSON: no pickle, so loading a folder cannot run code)."""
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
         self._model.save(path / f"{self.name}.zip")
         (path / "config.json").write_text(json.dumps(self._config(), indent=2))
         (path / "actions.json").write_text(json.dumps(self.actions.to_dict() if self.actions else None))
-        with open(path / "obs_rms.pkl", "wb") as f:
-            pickle.dump(self._obs_rms, f)
+        rms = self._obs_rms
+        stats = None if rms is None else {"mean": rms.mean.tolist(), "var": rms.var.tolist(), "count": float(rms.count)}
+        (path / "obs_rms.json").write_text(json.dumps(stats))
 
     @classmethod
     def load(cls, path: str | Path):
+        """The agent :meth:`save` wrote in ``path``; a missing or damaged file is a ValueError naming it."""
         import stable_baselines3
+        from stable_baselines3.common.running_mean_std import RunningMeanStd
 
         path = Path(path)
-        agent = cls(**json.loads((path / "config.json").read_text()))
-        agent._model = getattr(stable_baselines3, cls.algorithm).load(path / f"{cls.name}.zip", device="cpu")
-        with open(path / "obs_rms.pkl", "rb") as f:
-            agent._obs_rms = pickle.load(f)
-        actions = json.loads((path / "actions.json").read_text()) if (path / "actions.json").exists() else None
-        agent.actions = ActionMap(**actions) if actions else None
+
+        def doc(name: str):
+            try:
+                return json.loads((path / name).read_text())
+            except (OSError, UnicodeDecodeError, ValueError) as exc:
+                raise ValueError(f"{path / name}: not part of a saved {cls.name} agent ({exc})") from None
+
+        def built(name: str, make):
+            try:
+                return make(doc(name))
+            except (TypeError, KeyError, ValueError, AttributeError) as exc:
+                raise ValueError(f"{path / name}: a damaged saved {cls.name} agent ({exc})") from None
+
+        def statistics(stats):
+            if stats is None:
+                return None
+            rms = RunningMeanStd(shape=(len(stats["mean"]),))
+            rms.mean, rms.var = np.asarray(stats["mean"], float), np.asarray(stats["var"], float)
+            rms.count = float(stats["count"])
+            if rms.mean.shape != rms.var.shape or not (np.all(np.isfinite(rms.mean)) and np.all(rms.var >= 0)):
+                raise ValueError("observation statistics are not finite means and non-negative variances")
+            return rms
+
+        agent = built("config.json", lambda config: cls(**config))
+        agent.actions = built("actions.json", lambda a: ActionMap(**a) if a else None)
+        agent._obs_rms = built("obs_rms.json", statistics)
+        try:
+            agent._model = getattr(stable_baselines3, cls.algorithm).load(path / f"{cls.name}.zip", device="cpu")
+        except Exception as exc:  # SB3 raises whatever its zip reader meets
+            raise ValueError(f"{path / (cls.name + '.zip')}: not a saved {cls.algorithm} policy ({exc})") from None
         return agent
 
 

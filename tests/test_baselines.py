@@ -49,6 +49,28 @@ def test_an_untrained_residual_learner_is_the_acpg_and_its_correction_is_bounded
         SACAgent(residual_j=-1.0)
 
 
+def test_a_damaged_saved_learner_is_refused_by_name(tmp_path):
+    """Each file of a saved learner missing or damaged: a ValueError naming it, and no pickle anywhere."""
+    import shutil
+
+    agent = TD3Agent(TD3Config(seed=3, learning_starts=20, batch_size=16)).train(lambda: PaperEnv("strong"), 40)
+    agent.save(tmp_path / "good")
+    assert not list((tmp_path / "good").glob("*.pkl"))
+    damages = {"config.json": b"{not json", "obs_rms.json": b'{"mean": [1, 2], "var": [-1, 0], "count": 3}',
+               "actions.json": b'{"mode": "energy", "bogus": 1}', "td3.zip": b"PK\x03\x04 garbage"}
+    for i, (name, content) in enumerate(damages.items()):
+        bad = tmp_path / f"bad{i}"
+        shutil.copytree(tmp_path / "good", bad)
+        (bad / name).write_bytes(content)
+        with pytest.raises(ValueError, match=name.replace(".", r"\.")):
+            TD3Agent.load(bad)
+    gone = tmp_path / "gone"
+    shutil.copytree(tmp_path / "good", gone)
+    (gone / "obs_rms.json").unlink()
+    with pytest.raises(ValueError, match="obs_rms.json"):
+        TD3Agent.load(gone)
+
+
 def test_fixed_gain_picks_the_best_return_on_training_episodes():
     agent = FixedGainAgent().train(lambda: PaperEnv("weak"), episodes=1, gains=(1.0, 30.0))
     assert agent.gain == max(agent.tuning, key=agent.tuning.get) == 30.0
