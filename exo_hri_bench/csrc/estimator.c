@@ -1,9 +1,9 @@
 /* InverseDynamicsEstimator.update_block in C (exo_hri_bench/estimator.py): the block's checks and
  * Kalman differentiators (exo_estimator_filter), and, from Pinocchio's batched RNEA, the interaction
- * torque, the joint velocity and the streamed energy per joint (exo_estimator_energy). The Python
- * lines are the reference: the same operations in the same order (elementwise products and sums,
- * the sequential trapezoid), compiled without fused multiply-add, so both give the same numbers bit
- * for bit (tests/test_estimator.py). */
+ * torque, the joint velocity and the streamed energy per joint (exo_estimator_energy). The one
+ * implementation; its numpy statement is the tests' oracle (tests/oracle/estimator.py: the same
+ * operations in the same order, compiled without fused multiply-add, compared bit for bit in
+ * tests/test_estimator.py). */
 
 #include <math.h>
 
@@ -43,7 +43,7 @@ void exo_estimator_energy(const EstimatorBlock* b) {
   }
 }
 
-/* One sample of the Kalman differentiators (InverseDynamicsEstimator._advance is the reference: the
+/* One sample of the Kalman differentiators (the oracle's _advance, tests/oracle/estimator.py: the
  * same products and sums in the same order, so both round alike). ``coef`` is (12, channels) row-major:
  * rows 0..8 the transition T[i][j] (i*3 + j), rows 9..11 the gain; ``x`` the (3, channels) state;
  * ``meas``/``dof`` each channel's measurement column and model DOF; ``y`` one output row

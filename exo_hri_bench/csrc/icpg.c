@@ -1,8 +1,8 @@
 /* ICPG.rollout in C: eq. (2) of the paper for n steps with E_eff held (exo_hri_bench/cpg.py).
  *
- * The Python rollout is the reference; this is the same arithmetic in the same order (sin and log
- * from the same C library Python's math module calls, no fused multiply-add), so both give the same
- * numbers bit for bit (tests/test_cpg.py). It costs ~1 us per agent period instead of ~90.
+ * The one implementation of the rollout; its Python statement from eq. (2)'s per-term functions is
+ * the tests' oracle (tests/oracle/icpg.py, compared at 1e-9 in tests/test_cpg.py). sin and log come
+ * from the C library, no fused multiply-add.
  */
 #include <math.h>
 

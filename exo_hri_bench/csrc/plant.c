@@ -1,10 +1,10 @@
 /* The plant's inner loop in C: the simulated user and MuJoCo, one agent period per call.
  *
  * Why: per 5 ms physics step the Python loop (the user's pulse logic, the 100 Hz muscle-redundancy
- * solve, the sample copies) cost about twice MuJoCo's own mj_step (`bench env`, issue #5). This file
- * is the same loop, operation for operation, so both give the same numbers bit for bit (a test
- * compares whole episodes): exo_hri_bench.user.InteractingUser.control and
- * exo_hri_bench.redundancy.bounded_least_squares are the reference, in Python.
+ * solve, the sample copies) cost about twice MuJoCo's own mj_step (`bench env`, issue #5). This is
+ * the one implementation; its Python statement is the tests' oracle (tests/oracle/plant.py and
+ * redundancy.py, operation for operation, so whole episodes compare bit for bit in
+ * tests/test_compiled_plant.py).
  *
  * No MuJoCo header and no link against libmujoco: Python hands over the mjModel/mjData addresses,
  * the mjData arrays this loop touches (MuJoCo never moves them) and the two MuJoCo functions it
@@ -299,7 +299,7 @@ static void bounded_least_squares(exo_plant* p, double cols[][3], const double b
     if (worst_k < 0) return;
     state[worst_k] = 0;
   }
-  /* rounds ran out (never seen): scipy solves it exactly, as in the Python reference */
+  /* rounds ran out (never seen in the tests' episodes): scipy's bvls solves it, called back in Python */
   double A[3 * EXO_MAX_MUSCLES];
   for (int k = 0; k < n; k++)
     for (int j = 0; j < 3; j++) A[j * n + k] = cols[k][j];

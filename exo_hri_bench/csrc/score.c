@@ -1,7 +1,8 @@
-/* The end of ClosedLoop._period in C (exo_hri_bench/closed_loop.py): the true interaction energy,
+/* The end of ClosedLoop._period in C (exo_hri_bench/control/loop.py): the true interaction energy,
  * the estimated energy's total, and the episode's scoring record for one agent period.
  *
- * The Python lines are the reference, and this is the same arithmetic in the same order (numpy's
+ * The one implementation; its Python statement (tests/oracle/plant.py: PythonScore) is the same
+ * arithmetic in the same order (numpy's
  * summation orders: a row sum of a C-ordered block is numpy_row_sum; the muscles' activation sum is
  * sequential, the order numpy reduces a fancy-indexed copy in; no fused multiply-add), so both give
  * the same numbers bit for bit (tests/test_compiled_plant.py compares whole episodes). */

@@ -1,8 +1,8 @@
 /* SensorModel.measure in C (exo_hri_bench/sensors.py), on the block's standard normals drawn in Python
  * from the episode's generator: reading = true + sigma * z (written over z), the torque gain error,
  * then encoder quantization round(x / step) * step on the four angles (rint: half to even, as numpy's
- * round). The numpy lines are the reference, the same operations in the same order, so both give the
- * same numbers bit for bit (tests/test_estimator.py). */
+ * round). The numpy statement is the tests' oracle (tests/oracle/sensors.py: the same operations in
+ * the same order, compared bit for bit in tests/test_estimator.py). */
 #include <math.h>
 
 /* true_values, z: (n, width); sigma: (width); z becomes the readings */

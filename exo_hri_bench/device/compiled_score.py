@@ -1,8 +1,8 @@
 """The end of an agent period compiled (``csrc/score.c``): the true interaction energy, the estimated
 energy's total and the episode's scoring record, written straight from the compiled plant's sample
-buffers — about twenty numpy calls fewer per period than the Python lines of
-:meth:`~exo_hri_bench.control.loop.ClosedLoop._period`, which stay the reference (the same numbers bit
-for bit; the plant's Python-vs-compiled episode tests compare every record channel).
+buffers, about twenty numpy calls fewer per period than numpy would take. The one implementation; its
+Python statement is the tests' oracle (tests/oracle/plant.py: ``PythonScore``; the whole-episode
+tests compare every record channel bit for bit).
 """
 
 from __future__ import annotations
