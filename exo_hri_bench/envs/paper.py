@@ -10,21 +10,13 @@ import numpy as np
 from gymnasium import spaces
 
 from exo_hri_bench.icpg import metrics
-from exo_hri_bench.icpg.agent import (
-    ACTION_MODES,
-    AGENT_DT_S,
-    E_EFF_MAX_J,
-    GAIN_MAX,
-    ActionMap,
-    ActionMapped,
-    PaperState,
-)
+from exo_hri_bench.icpg.agent import AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMap, ActionMapped, PaperState
 from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
 from exo_hri_bench.icpg.energy import DelayLine, StepDetector
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.specs.scenarios import PaperScenario, load_paper_scenario
 from exo_hri_bench.user.interacting import pulse_direction
-from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
+from exo_hri_bench.validation import ConfigError, checked_action, require_instance
 
 
 class PaperEnv(ActionMapped, gym.Env):
@@ -110,10 +102,7 @@ class PaperEnv(ActionMapped, gym.Env):
         self.scenario = load_paper_scenario(scenario) if isinstance(scenario, str) else scenario
         self.schedule_name = schedule
         self.omega_schedule = self.scenario.schedule(schedule)
-        if action_mode not in ACTION_MODES:
-            raise ConfigError(f"PaperEnv.action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
-        require_action_scales("PaperEnv", e_eff_max_j, gain_max)
-        self.action_map = ActionMap(action_mode, float(e_eff_max_j), float(gain_max))
+        self.action_map = ActionMap.checked("PaperEnv", action_mode, e_eff_max_j, gain_max)
         self.icpg_params = icpg or ICPGParams()
         self.reward_config = reward or RewardConfig()
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exo_hri_bench.icpg.energy import MovingAverage
+from exo_hri_bench.validation import ConfigError, require_action_scales
 
 #: Agent period (s): the paper's 10 Hz.
 AGENT_DT_S = 0.1
@@ -42,6 +43,14 @@ class ActionMap:
     mode: str = "energy"
     e_eff_max_j: float = E_EFF_MAX_J
     gain_max: float = GAIN_MAX
+
+    @classmethod
+    def checked(cls, owner: str, mode: str, e_eff_max_j: float, gain_max: float) -> ActionMap:
+        """An env's action map from its arguments, each validated (a ConfigError naming ``owner``)."""
+        if mode not in ACTION_MODES:
+            raise ConfigError(f"{owner}.action_mode must be one of {ACTION_MODES} (got {mode!r})")
+        require_action_scales(owner, e_eff_max_j, gain_max)
+        return cls(mode, float(e_eff_max_j), float(gain_max))
 
     @classmethod
     def of(cls, env) -> ActionMap:

@@ -24,21 +24,13 @@ from dm_control.suite import base
 from dm_env import specs
 
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
-from exo_hri_bench.icpg.agent import (
-    ACTION_MODES,
-    AGENT_DT_S,
-    E_EFF_MAX_J,
-    GAIN_MAX,
-    ActionMap,
-    ActionMapped,
-    PaperState,
-)
+from exo_hri_bench.icpg.agent import AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMap, ActionMapped, PaperState
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.model.physics import ExoHRIPhysics, make_physics
 from exo_hri_bench.model.scene import SceneConfig
 from exo_hri_bench.specs.taskspec import SPLITS, TaskSpec, load_task
 from exo_hri_bench.user.profile import UserProfile
-from exo_hri_bench.validation import ConfigError, checked_action, require_action_scales, require_instance
+from exo_hri_bench.validation import ConfigError, checked_action, require_instance
 
 OBSERVATION_MODES = ("paper", "extended")
 
@@ -69,11 +61,9 @@ class IndegoTask(ActionMapped, base.Task):
                  user_index: int | None = None, random=None) -> None:
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
-        if action_mode not in ACTION_MODES:
-            raise ConfigError(f"action_mode must be one of {ACTION_MODES} (got {action_mode!r})")
+        action_map = ActionMap.checked("IndegoTask", action_mode, e_eff_max_j, gain_max)
         if observation_mode not in OBSERVATION_MODES:
             raise ConfigError(f"observation_mode must be one of {OBSERVATION_MODES} (got {observation_mode!r})")
-        require_action_scales("IndegoTask", e_eff_max_j, gain_max)
         require_instance(spec, TaskSpec, "IndegoTask.spec", optional=False)
         require_instance(loop, LoopConfig, "IndegoTask.loop")
         require_instance(reward, RewardConfig, "IndegoTask.reward")
@@ -87,7 +77,7 @@ class IndegoTask(ActionMapped, base.Task):
         self.seed(random)
         self._loops: dict[UserProfile, ClosedLoop] = {}
         self.loop: ClosedLoop | None = None
-        self.action_map = ActionMap(action_mode, float(e_eff_max_j), float(gain_max))
+        self.action_map = action_map
         self._state = PaperState()
         self.e_eff = 0.0
         self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
