@@ -91,7 +91,8 @@ class SB3Agent:
                  residual_j: float | None = RESIDUAL_J, **hyperparameters: Any) -> None:
         self.normalize_observations = bool(normalize_observations)
         self.torch_threads = int(torch_threads)
-        if residual_j is not None and not (isinstance(residual_j, int | float) and 0 < residual_j <= 1000):
+        if residual_j is not None and (isinstance(residual_j, bool) or not (isinstance(residual_j, int | float)
+                                                                        and 0 < residual_j <= 1000)):
             from exo_hri_bench.validation import ConfigError
 
             raise ConfigError(f"{type(self).__name__}.residual_j must be None or in (0, 1000] J (got {residual_j!r})")

@@ -45,8 +45,9 @@ def test_an_untrained_residual_learner_is_the_acpg_and_its_correction_is_bounded
         for o in obs:
             assert abs(float(trained.act(o)[0]) * env.e_eff_max_j - float(o[0])) <= 10.0 + 1e-4
         assert any(abs(float(trained.act(o)[0]) * env.e_eff_max_j - float(o[0])) > 1e-3 for o in obs)  # it moved
-    with pytest.raises(ConfigError, match="residual_j"):
-        SACAgent(residual_j=-1.0)
+    for bad in (-1.0, float("nan"), True, "25"):
+        with pytest.raises(ConfigError, match="residual_j"):
+            SACAgent(residual_j=bad)
 
 
 def test_a_damaged_saved_learner_is_refused_by_name(tmp_path):
