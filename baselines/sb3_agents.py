@@ -60,7 +60,8 @@ def residual_to_env(actions: ActionMap, scale_j: float, energy: float, action) -
     a = float(np.asarray(action, float).reshape(-1)[0])
     if not math.isfinite(a):
         raise FloatingPointError(f"residual action is not finite ({action!r})")
-    return actions.for_effective_energy(energy + min(max(a, -1.0), 1.0) * scale_j, energy)
+    e_eff = ActionMap("residual", scale_j).effective_energy(min(max(a, -1.0), 1.0), energy)
+    return actions.for_effective_energy(e_eff, energy)
 
 
 def _zero_output_layer(model) -> None:

@@ -32,9 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exo_hri_bench import native
 from exo_hri_bench.control.controller import IcpgController
-from exo_hri_bench.device.compiled_score import CompiledScore
+from exo_hri_bench.device.compiled_score import ENERGIES, CompiledScore
 from exo_hri_bench.device.simulated import PhysicsDiverged, SimulatedDevice
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg import metrics
@@ -103,8 +102,6 @@ class ClosedLoop:
         self._sensor_model = SensorModel(sens, np.random.default_rng(0))
         # the simulated device and its wearer, the plant loop in C (which holds the user's per-step
         # state — pulse clock, delay queues, active sets — and the user object only its configuration)
-        if not native.available():
-            raise ConfigError(f"the simulated device needs the compiled plant: {native.WHY_NOT}")
         self.device = SimulatedDevice(physics, InteractingUser(physics, profile), self._sensor_model,
                                       self.ticks_per_agent_step, _PROBES)
         # and the period's end (energies, scoring record) from the plant's buffers, in C too
@@ -127,14 +124,11 @@ class ClosedLoop:
         self.user_pushing = 0.0
         self.physics_error: str | None = None
         self.tick = 0
-        self._e_est_raw = self._e_true_raw = 0.0
-        self._p_true_last = 0.0
         self._rec = None
         self._score.reset()
         for _ in range(round(self.config.warmup_s / AGENT_DT_S)):
             self._period(0.0, None)  # relaxed: the user wants what they get
-        self._e_base, self._e_true_base = self._e_est_raw, self._e_true_raw
-        self._score.set_baselines(self._e_base, self._e_true_base)
+        self._score.set_baselines(self._e_est_raw, self._e_true_raw)
         self.energy, self.energy_true = 0.0, 0.0
         self._jump.reset(0.0)
         self.tau_est = np.zeros(4)
@@ -192,15 +186,24 @@ class ClosedLoop:
         """The period's energies and scoring record from the device's ground truth (csrc/score.c)."""
         sc = self._score
         sc.run(self.tick, e_eff, omega_d, period.plan.roll, period.plan.q_ref, period.tau_est, period.energy)
-        e_est_raw, e_true_raw, p_true_last, _, _, e_rel, e_true_rel = sc.carried()  # compiled_score.ENERGIES
-        self._e_est_raw, self._e_true_raw, self._p_true_last = e_est_raw, e_true_raw, p_true_last
         if self._rec is None:
             return
         k = slice(self.tick, self.tick + n)
         used = self._rec["energy" if self.config.energy_source == "estimator" else "energy_true"][k, 0]
         self._jump.update_block(used)
-        self.energy, self.energy_true, self.tau_est = e_rel, e_true_rel, period.tau_est[-1]
+        self.energy, self.energy_true = self._carried("energy"), self._carried("energy_true")
+        self.tau_est = period.tau_est[-1]
         self.tick += n
+
+    def _carried(self, name: str) -> float:
+        """One of the energies the scoring carries between periods (compiled_score.ENERGIES)."""
+        return self._score.carried()[ENERGIES.index(name)]
+
+    _e_est_raw = property(lambda self: self._carried("e_est_raw"))  # E and true E since the episode began
+    _e_true_raw = property(lambda self: self._carried("e_true_raw"))
+    _p_true_last = property(lambda self: self._carried("p_true_last"))
+    _e_base = property(lambda self: self._carried("e_base"))  # their values at the end of the warm-up
+    _e_true_base = property(lambda self: self._carried("e_true_base"))
 
     @property
     def cpg(self):
