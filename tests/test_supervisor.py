@@ -114,8 +114,9 @@ def test_any_command_stream_stays_inside_the_limits(limits, commands):
         out = sup.step(k * DT, last, np.zeros(4), np.array(c))
         assert np.all(np.isfinite(out)) and np.all(out >= low) and np.all(out <= high)
         assert np.all(np.abs(out - last) <= step_max + 1e-12) or sup.state in (State.FAULT, State.HOLD)
-        # the drive's predicted PD torque (q = last, at rest) stays within the motor limit
-        assert np.all(np.abs(np.array(limits.gain) * (out - last)) <= np.array(limits.torque_limit) + 1e-9)
+        # the drive's predicted PD demand (q = last, at rest) stays within the margin over the motor limit
+        assert np.all(np.abs(np.array(limits.gain) * (out - last))
+                      <= np.array(limits.torque_limit) * limits.torque_margin + 1e-9)
         if not np.all(np.isfinite(c)):
             assert sup.state is State.FAULT
             break
@@ -124,9 +125,11 @@ def test_any_command_stream_stays_inside_the_limits(limits, commands):
 
 def test_torque_limit_holds_a_far_target(limits):
     sup = _active(limits, np.array([0.2, 0.2, 0.3, 0.3]))
-    q, v = np.array([0.2, 0.2, 0.3, 0.3]), np.array([0.0, 0.0, 0.0, 0.0])
-    # within the rate limit each period, but 0.3 rad from the joint: 90 N·m asked of a 50 N·m drive
-    sup._applied = q + 0.29  # a target already in force (as after a fast approach)
-    out = sup.step(0.0, q, v, q + 0.3)
+    q, v = np.array([0.2, 0.2, 0.3, 0.3]), np.array([-12.0, -12.0, -12.0, -12.0])
+    # within the rate and tracking limits, but 0.4 rad ahead of a joint moving back at 12 rad/s:
+    # 300 · 0.4 + 10 · 12 = 240 N·m asked, above 4 × 50 N·m
+    sup._applied = q + 0.39  # a target already in force (as after a fast approach)
+    out = sup.step(0.0, q, v, q + 0.4)
     tau = np.array(limits.gain) * (out - q) - np.array(limits.damping) * v
-    assert np.all(np.abs(tau) <= np.array(limits.torque_limit) + 1e-9) and sup.counts["torque_clip"] == 1
+    assert np.all(np.abs(tau) <= np.array(limits.torque_limit) * limits.torque_margin + 1e-9)
+    assert sup.counts["torque_clip"] == 1 and np.all(out < q + 0.4)

@@ -34,15 +34,16 @@ import numpy as np
 
 from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.device.compiled_score import ENERGIES, CompiledScore
-from exo_hri_bench.device.simulated import PhysicsDiverged, SimulatedDevice
-from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
+from exo_hri_bench.device.network import DeviceError
+from exo_hri_bench.device.simulated import PhysicsDiverged, simulated_device
+from exo_hri_bench.estimation.inverse_dynamics import SensorFault
+from exo_hri_bench.estimation.sensors import SensorConfig
 from exo_hri_bench.icpg import metrics
 from exo_hri_bench.icpg.agent import AGENT_DT_S
 from exo_hri_bench.icpg.cpg import ICPGParams
 from exo_hri_bench.icpg.energy import StepDetector
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.icpg.targets import walking_speed
-from exo_hri_bench.user.interacting import InteractingUser
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 
@@ -52,8 +53,6 @@ SENSOR_MODELS = ("realistic", "noise_free")
 #: implementation; ``auto`` and ``compiled`` both name it (``auto`` kept for configurations written
 #: before the Python twin moved to the tests' oracle, tests/oracle/plant.py).
 PLANTS = ("auto", "compiled")
-#: MjData arrays copied at every sample for scoring: muscle activations, actuator generalized forces.
-_PROBES = ("act", "qfrc_actuator")
 
 #: Per-sample channels of the episode record (:meth:`ClosedLoop.record`); arrays are (n, width).
 RECORD_CHANNELS: dict[str, int] = {
@@ -99,13 +98,15 @@ class ClosedLoop:
         #: The exo's controller (iCPG + estimator); it sees the device only through ExoDevice.
         self.controller = IcpgController(profile.body, sens, config.icpg, floating)
         self.dt, self.ticks_per_agent_step = self.controller.dt, self.controller.ticks_per_agent_step
-        self._sensor_model = SensorModel(sens, np.random.default_rng(0))
         # the simulated device and its wearer, the plant loop in C (which holds the user's per-step
         # state — pulse clock, delay queues, active sets — and the user object only its configuration)
-        self.device = SimulatedDevice(physics, InteractingUser(physics, profile), self._sensor_model,
-                                      self.ticks_per_agent_step, _PROBES)
+        self.device = simulated_device(physics, profile, sens)
         # and the period's end (energies, scoring record) from the plant's buffers, in C too
         self._score = CompiledScore(self.device.plant, self.dt, physics.indices.muscle_act, physics.indices.human_dof)
+        #: The device the controller talks to: the simulated device itself, or a link to it (a
+        #: :class:`~exo_hri_bench.device.network.NetworkExo` whose endpoint wraps :attr:`device`).
+        self.link = None
+        self.controller_error: str | None = None
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt, reward.jump_delay_cycles)
         self._leg_length = profile.body.hip_height_m
@@ -118,9 +119,12 @@ class ClosedLoop:
             raise ConfigError(f"segment_s ({segment_s}) must be a whole number of agent periods ({AGENT_DT_S} s)")
         self.schedule, self.segment_s = tuple(schedule), float(segment_s)
         self.n_ticks = round(segment_s * len(schedule) / self.dt)
-        self._sensor_model.rng = np.random.default_rng(rng.integers(2**63))
         q, v = self.controller.reset()
-        self.device.reset(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
+        self.device.begin_episode(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
+        if self.link is not None:
+            self.link.arm()  # the networked device: to ACTIVE at the pose, last episode's samples forgotten
+        self.controller_error = None
+        self._last_estimate = (np.zeros(4), np.zeros(4))  # τ̂ and per-joint E before the first sample
         self.user_pushing = 0.0
         self.physics_error: str | None = None
         self.tick = 0
@@ -149,7 +153,7 @@ class ClosedLoop:
 
     @property
     def done(self) -> bool:
-        return self.tick >= self.n_ticks or self.physics_error is not None
+        return self.tick >= self.n_ticks or self.physics_error is not None or self.controller_error is not None
 
     def run_agent_period(self, e_eff: float) -> None:
         """Hold ``e_eff`` (J) for one agent period; stops early if the physics diverges."""
@@ -161,6 +165,11 @@ class ClosedLoop:
             self._period(e_eff, self.desired_frequency())
         except PhysicsDiverged as exc:
             self.physics_error = str(exc)
+        except (SensorFault, DeviceError) as exc:  # over a link: the samples stopped, or the device did
+            if self.device.plant.diverged:
+                self.physics_error = f"simulation diverged on the device near t = {self.time_s:.2f} s"
+            else:
+                self.controller_error = str(exc)
 
     # ----------------------------------------------------------------------------- one period
     def _period(self, e_eff: float, omega_d: float | None) -> None:
@@ -168,19 +177,37 @@ class ClosedLoop:
         n = self.ticks_per_agent_step
         if self._rec is not None:
             n = min(n, self.n_ticks - self.tick)
-        device = self.device
+        device = self.device if self.link is None else self.link
         s = self.cpg.state
         belt = walking_speed(self._leg_length, s.omega, s.rho)  # the treadmill matches the gait at its start
 
         def world(plan) -> None:  # the simulated world: the user perceives the gait the controller commands
-            device.drive(plan.omega, omega_d, belt)
+            device.drive(plan.omega, omega_d, belt)  # (over a link: the emulator's WORLD packet)
 
+        start = device.now()
         try:
             period = self.controller.step(device, e_eff, n, world)
         except PhysicsDiverged as exc:
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s ({exc})") from None
-        self.user_pushing = float(device.truth.pushing[-1])
+        if len(period.t) != n:
+            period = self._hold_missing(period, n, start)
+        self._last_estimate = (period.tau_est[-1], period.energy[-1])
+        self.user_pushing = float(self.device.truth.pushing[-1])
         self._score_period(n, e_eff, omega_d, period)
+
+    def _hold_missing(self, period, n: int, start: float):
+        """A period in which samples were lost on a link: the estimate at each of its ``n`` sensor
+        periods is the newest one the controller had by then (its last sample's, held)."""
+        tau, energy = np.empty((n, 4)), np.empty((n, 4))
+        rows = np.rint((period.t - start) / self.dt).astype(int)
+        last_tau, last_energy = self._last_estimate
+        j = 0
+        for i in range(n):
+            while j < len(rows) and rows[j] <= i:  # (a late sample of the last period counts at once)
+                last_tau, last_energy = period.tau_est[j], period.energy[j]
+                j += 1
+            tau[i], energy[i] = last_tau, last_energy
+        return type(period)(period.plan, period.t, period.values, tau, energy)
 
     def _score_period(self, n: int, e_eff: float, omega_d: float | None, period) -> None:
         """The period's energies and scoring record from the device's ground truth (csrc/score.c)."""

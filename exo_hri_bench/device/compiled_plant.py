@@ -207,11 +207,21 @@ class CompiledPlant:
             setattr(p, "out_" + name, _ptr(arr))
         self.probe_out = {}
         self._views: dict[int, dict] = {}
+        self._row = 0
         p.n_probes = len(self.probes)
         for q, name in enumerate(self.probes):
             src = getattr(d, name)
             self.probe_out[name] = np.empty((n_max, src.size))
             p.probe_src[q], p.probe_size[q], p.probe_out[q] = _ptr(src), src.size, _ptr(self.probe_out[name])
+
+    def _point_outputs(self, row: int) -> None:
+        """Point C's output pointers at row ``row`` of every output buffer."""
+        p = self._p
+        for name, arr in self.out.items():
+            setattr(p, "out_" + name, _ptr(arr[row:]))
+        for q, name in enumerate(self.probes):
+            p.probe_out[q] = _ptr(self.probe_out[name][row:])
+        self._row = row
 
     def reset(self, last_targets: np.ndarray) -> None:
         """Take the user's state right after :meth:`InteractingUser.reset` (which drew its pulse clock
@@ -251,17 +261,24 @@ class CompiledPlant:
         """Wall time inside ``mj_step`` since :meth:`time_physics` started it (s)."""
         return float(self._p.physics_wall_s)
 
-    def run(self, targets: np.ndarray, omega: np.ndarray, omega_desired: float | None) -> dict:
+    def run(self, targets: np.ndarray, omega: np.ndarray, omega_desired: float | None, row: int = 0) -> dict:
         """``len(omega)`` sensor periods with joint ``targets`` (n, 4) and the cadence ``omega`` the
-        user perceives; ``omega_desired`` ``None`` for the relaxed warm-up user."""
+        user perceives; ``omega_desired`` ``None`` for the relaxed warm-up user. The samples go to the
+        output buffers' rows ``row`` … ``row + n − 1``: a period run one sample at a time (``row`` 0, 1,
+        …; a networked device's lockstep) leaves the same buffers as the period in one call."""
         n = len(omega)
-        if n > self.n_max:
-            raise ValueError(f"block of {n} samples exceeds the compiled plant's {self.n_max}")
+        if not (0 <= row and row + n <= self.n_max):
+            raise ValueError(f"rows {row}..{row + n - 1} exceed the compiled plant's {self.n_max}")
+        if row != self._row:
+            self._point_outputs(row)
         if self.physics.data.ptr._address != self._p.d:  # C would write into freed memory
             raise RuntimeError("the physics was rebuilt after this plant was made: make a new ClosedLoop")
         self.targets[:n], self.omega[:n] = targets, omega
         relaxed = omega_desired is None
         self.diverged = bool(self._run(self._ref, n, int(relaxed), 0.0 if relaxed else float(omega_desired)))
+        if row:
+            return {name: arr[row:row + n] for name, arr in self.out.items()} | {
+                "probes": {name: arr[row:row + n] for name, arr in self.probe_out.items()}}
         if n not in self._views:  # the buffers' first n rows, made once per block length
             self._views[n] = {name: arr[:n] for name, arr in self.out.items()} | {
                 "probes": {name: arr[:n] for name, arr in self.probe_out.items()}}

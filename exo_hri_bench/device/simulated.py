@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from exo_hri_bench.device.compiled_plant import CompiledPlant
-from exo_hri_bench.estimation.sensors import SensorModel, SensorSample
+from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel, SensorSample
 from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
 
 
@@ -189,13 +189,15 @@ class SimulatedExo:
         return true, truth, v, qvel, raw["probes"]
 
     def take_samples(self, true: np.ndarray, truth: np.ndarray, v: np.ndarray, qvel: np.ndarray,
-                     probes: dict[str, np.ndarray]) -> None:
+                     probes: dict[str, np.ndarray], origin: float | None = None, first: int = 0) -> None:
         """Deliver a block of samples: true sensor values (n, 8 or 12), the cuffs' torque on the exo
-        joints (n, 4), exo joint velocities (n, 4), the whole ``qvel`` and the probed arrays."""
+        joints (n, 4), exo joint velocities (n, 4), the whole ``qvel`` and the probed arrays. Their
+        times are ``origin`` (the clock now, by default) + dt · (``first`` + k): a block delivered in
+        pieces is stamped as the whole block would be."""
         n, dt = len(true), self.sensors.config.dt
-        if len(self._offsets) < n:  # dt · k for k < n, kept
-            self._offsets = dt * np.arange(n)
-        t = self._t + self._offsets[:n]
+        if len(self._offsets) < first + n:  # dt · k, kept
+            self._offsets = dt * np.arange(first + n)
+        t = (self._t if origin is None else origin) + self._offsets[first:first + n]
         self._t = float(t[-1]) + dt
         self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probes}
         self._measured = None
@@ -268,6 +270,7 @@ class SimulatedDevice:
         self._belt_ctrl = (d.ctrl, idx.belt) if idx.belt >= 0 else None  # a live view, as set_belt_speed
         self._d = d
         self._drive: tuple[np.ndarray, float | None] | None = None
+        self._row = 0  # the next period step_sample runs
 
     # ------------------------------------------------------------------------- ExoDevice
     @property
@@ -296,24 +299,58 @@ class SimulatedDevice:
         omega, omega_d = self._drive
         self._drive = None
         out = self.plant.run(joint_targets, omega, omega_d)  # the gait's motion and the checks below included
-        pushing = out["pushing"]
         self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
-        d = self._d
-        self.truth.pushing = pushing
-        if self.plant.diverged:
-            bad = [mujoco.mjtWarning(i).name for i, k in enumerate(d.warning.number) if k]
-            raise PhysicsDiverged(f"MuJoCo warnings: {bad}")
+        self.truth.pushing = out["pushing"]
+        self._check_diverged()
         return self.exo.read_block()
+
+    def step_sample(self, joint_target: np.ndarray) -> tuple[float, np.ndarray]:
+        """The next sensor period of the world the last :meth:`drive` described, for a device that
+        takes one command per period (the networked emulator, :mod:`exo_hri_bench.device.endpoint`):
+        the same plant, user and sensor noise as :meth:`exchange` of the whole period, one sample at a
+        time, bit for bit — and the plant's buffers hold the period's samples so far, as after
+        :meth:`exchange`, for scoring. Returns the sample's time and readings."""
+        if self._drive is None:
+            raise RuntimeError("SimulatedDevice.step_sample before drive(): the simulated user has no cadence")
+        omega, omega_d = self._drive
+        row = self._row
+        if row >= len(omega):
+            raise RuntimeError(f"step_sample beyond the {len(omega)} periods the last drive() described")
+        if row == 0:
+            self._origin = self.exo.now()
+        out = self.plant.run(np.asarray(joint_target, float)[None], omega[row:row + 1], omega_d, row=row)
+        self._row = row + 1
+        self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"], self._origin, row)
+        self.truth.pushing = self.plant.out["pushing"][: row + 1]
+        self._check_diverged()
+        t, values = self.exo.read_block()  # one (1, width) noise draw: the block's draws, in turn
+        return float(t[0]), values[0]
+
+    @property
+    def periods_left(self) -> int:
+        """Sensor periods of the last :meth:`drive` that :meth:`step_sample` has not run yet."""
+        return 0 if self._drive is None else len(self._drive[0]) - self._row
+
+    def _check_diverged(self) -> None:
+        if self.plant.diverged:
+            bad = [mujoco.mjtWarning(i).name for i, k in enumerate(self._d.warning.number) if k]
+            raise PhysicsDiverged(f"MuJoCo warnings: {bad}")
 
     # ------------------------------------------------------------------ simulation only
     def drive(self, omega: np.ndarray, omega_desired: float | None, belt_speed_m_s: float) -> None:
         """The world for the next :meth:`exchange` (simulation only): the cadence the user perceives at
         each of its periods (rad/s), their desired frequency (``None``: the relaxed user, who wants
         what they get) and the treadmill's speed."""
-        self._drive = (omega, omega_desired)
+        self._drive, self._row = (np.asarray(omega, float), omega_desired), 0
         if self._belt_ctrl is not None:  # physics.set_belt_speed, without the accessor's lookups
             ctrl, belt = self._belt_ctrl
             ctrl[belt] = -belt_speed_m_s
+
+    def begin_episode(self, q: np.ndarray, v: np.ndarray, omega: float, rng: np.random.Generator) -> None:
+        """A new episode from ``rng`` (simulation only): the sensor noise's generator seeded from it,
+        then :meth:`reset` with it — the draws an episode's world makes, in their order."""
+        self.exo.sensors.rng = np.random.default_rng(rng.integers(2**63))
+        self.reset(q, v, omega, rng)
 
     def reset(self, q: np.ndarray, v: np.ndarray, omega: float, rng: np.random.Generator) -> None:
         """A new episode (simulation only): MuJoCo's state reset, the exo posed at joint angles ``q``
@@ -363,3 +400,18 @@ class SimulationTruth:
     def joint_angles_block(self) -> np.ndarray:
         """The exo joint angles before sensor noise at each sample (rad)."""
         return self._exo.true_joint_angles_block()
+
+
+#: MjData arrays copied at every sample for scoring: muscle activations, actuator generalized forces.
+SCORING_PROBES = ("act", "qfrc_actuator")
+
+
+def simulated_device(physics, profile, sensors: SensorConfig) -> SimulatedDevice:
+    """The simulated Indego worn by ``profile``'s user, sampled as ``sensors`` says, with the probes
+    scoring reads; blocks of up to one agent period."""
+    from exo_hri_bench.icpg.agent import AGENT_DT_S
+    from exo_hri_bench.user.interacting import InteractingUser
+
+    model = SensorModel(sensors, np.random.default_rng(0))  # reseeded by every begin_episode
+    return SimulatedDevice(physics, InteractingUser(physics, profile), model, round(AGENT_DT_S / sensors.dt),
+                           SCORING_PROBES)

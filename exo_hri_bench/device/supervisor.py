@@ -14,8 +14,9 @@ unless ACTIVE. Two states latch until ``clear_fault()`` and then ``activate()``:
 
 Every finite command in ACTIVE is made safe before it is applied, in this order: clipped to the
 joints' position range; its change from the last applied target limited to ``max_speed`` · dt per
-period; and held so that the drive's predicted PD torque, gain · (target − q) − damping · q̇, stays
-within the motor limit. Each clip is an :class:`Event` (time, cause, joint values), counted in
+period; and held so that the drive's predicted PD demand, gain · (target − q) − damping · q̇, stays
+within ``torque_margin`` × the motor limit (the drive saturates at the limit itself). Each clip is
+an :class:`Event` (time, cause, joint values), counted in
 :meth:`status`.
 """
 
@@ -57,8 +58,14 @@ class SafetyLimits:
     gain: tuple[float, ...]
     damping: tuple[float, ...]
     torque_limit: tuple[float, ...]
-    #: Largest |target − q| before FAULT (rad).
+    #: Largest |target − q| before FAULT (rad): a wearer (or an obstacle) holding the exo 29° off its
+    #: command stops it.
     max_tracking_error: float = 0.5
+    #: The predicted PD demand may exceed the motor limit up to this factor before the target is held:
+    #: the drive saturates at its limit by itself, and the benchmark's nominal gaits ask up to 2.05×
+    #: (weak_muscle, ACPG, measured) — 4× is about what the tracking limit allows (gain 300 N·m/rad ×
+    #: 0.5 rad = 3× a 50 N·m drive, plus damping); beyond it a command is a jump, not a gait.
+    torque_margin: float = 4.0
     #: Periods without a valid command or a fresh sample before HOLD.
     watchdog_periods: int = 10
 
@@ -75,6 +82,8 @@ class SafetyLimits:
             raise ConfigError("SafetyLimits: max_speed, torque_limit and gain must be positive")
         if not (self.max_tracking_error > 0 and isinstance(self.watchdog_periods, int) and self.watchdog_periods >= 1):
             raise ConfigError("SafetyLimits: max_tracking_error > 0 and watchdog_periods >= 1 required")
+        if not (math.isfinite(self.torque_margin) and self.torque_margin >= 1.0):
+            raise ConfigError("SafetyLimits: torque_margin must be a finite factor >= 1")
 
     @classmethod
     def from_servo_law(cls, servo_law: dict[str, np.ndarray], max_speed: np.ndarray, **kwargs) -> SafetyLimits:
@@ -117,7 +126,7 @@ class SafetySupervisor:
         self._low, self._high = np.array(limits.position_low), np.array(limits.position_high)
         self._step_max = np.array(limits.max_speed) * self.dt
         self._gain, self._damping = np.array(limits.gain), np.array(limits.damping)
-        self._tau_max = np.array(limits.torque_limit)
+        self._tau_max = np.array(limits.torque_limit) * limits.torque_margin  # the demand allowed
         self.state = State.UNCONFIGURED
         self.events: list[Event] = []
         self.counts = dict.fromkeys(CAUSES, 0)
@@ -188,9 +197,10 @@ class SafetySupervisor:
         if not np.array_equal(clipped, target):
             self._event(t, "position_clip", target)
         step = np.clip(clipped - self._applied, -self._step_max, self._step_max)
+        target = clipped  # (applied + (clipped − applied) is not always clipped in floating point)
         if not np.array_equal(step, clipped - self._applied):
             self._event(t, "rate_clip", clipped)
-        target = self._applied + step
+            target = self._applied + step
         if q is not None and v is not None:
             q, v = np.asarray(q, float), np.asarray(v, float)
             error = np.abs(target - q)

@@ -10,6 +10,18 @@ exactly. Every packet is a header, a body and an HMAC-SHA256 tag over both:
             lost commands u32 | q (4 f64) | motor torque (4 f64) | IMU (4 f64)
     COMMAND answers sample sequence u64 | mode u8 | pad (7) | four joint targets (f64), or E_eff in the
             first in the "split" mode (the 200 Hz loop then runs on the device)
+    CONTROL operation u8 | pad (7) | argument u64                     host → device: the lifecycle
+            (configure, activate, deactivate, stop, clear fault), a status request, and in lockstep
+            ADVANCE — "run one period now"
+    STATUS  as SENSOR, answering a CONTROL (the state after it; the readings are the last sample's)
+    WORLD   periods u32 | pad (4) | desired frequency f64 (NaN: relaxed) | belt speed f64 |
+            cadence (32 f64)                                          host → emulator only
+    EPISODE seed u64 | cadence f64 | q (4 f64) | q̇ (4 f64)           host → emulator only
+
+WORLD and EPISODE exist only for the emulator (``exo-hri-bench device serve``): they carry what a
+simulation needs and a real device has in the world instead — the cadence the simulated wearer feels,
+their hidden desired frequency, the treadmill, the pose an episode starts from. A real Indego
+answers neither.
 
 The session key is HMAC-SHA256(pre-shared key, "exo-hri-bench session" | client nonce | server nonce |
 session id): packets of one session cannot be replayed into another. :class:`Receiver` accepts a
@@ -21,6 +33,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import math
 import struct
 from dataclasses import dataclass
 
@@ -28,8 +41,14 @@ import numpy as np
 
 MAGIC = b"EXOH"
 VERSION = 1
-HELLO, WELCOME, SENSOR, COMMAND = 1, 2, 3, 4
+HELLO, WELCOME, SENSOR, COMMAND, CONTROL, STATUS, WORLD, EPISODE = 1, 2, 3, 4, 5, 6, 7, 8
 MODE_POSITION, MODE_SPLIT = 0, 1
+#: CONTROL operations.
+CONFIGURE, ACTIVATE, DEACTIVATE, STOP, CLEAR_FAULT, ADVANCE, STATUS_REQUEST = 1, 2, 3, 4, 5, 6, 7
+OPERATIONS = {CONFIGURE: "configure", ACTIVATE: "activate", DEACTIVATE: "deactivate", STOP: "stop",
+              CLEAR_FAULT: "clear_fault", ADVANCE: "advance", STATUS_REQUEST: "status"}
+#: Cadence samples a WORLD packet carries (an agent period of sensor periods fits).
+WORLD_PERIODS = 32
 NONCE_BYTES = 16
 KEY_BYTES = 32
 TAG_BYTES = 32
@@ -40,12 +59,16 @@ _BODIES = {
     WELCOME: struct.Struct("<16s16s"),
     SENSOR: struct.Struct("<dQBBxxI4d4d4d"),
     COMMAND: struct.Struct("<QB7x4d"),
+    CONTROL: struct.Struct("<B7xQ"),
+    STATUS: struct.Struct("<dQBBxxI4d4d4d"),
+    WORLD: struct.Struct(f"<I4xdd{WORLD_PERIODS}d"),
+    EPISODE: struct.Struct("<Qd4d4d"),
 }
 #: Total packet size per type (header + body + tag).
 SIZES = {kind: _HEADER.size + body.size + TAG_BYTES for kind, body in _BODIES.items()}
 #: Reasons a packet is rejected (the :class:`Receiver`'s counters).
 REJECTIONS = ("truncated", "bad_magic", "wrong_version", "bad_type", "bad_tag", "old_session", "replayed",
-              "unexpected_type")
+              "unexpected_type", "malformed")
 
 
 @dataclass(frozen=True)
@@ -102,8 +125,47 @@ def command_body(p: CommandPacket) -> tuple:
     return (p.answers, p.mode, *p.targets)
 
 
+@dataclass(frozen=True)
+class ControlPacket:
+    operation: int
+    argument: int
+
+
+@dataclass(frozen=True)
+class WorldPacket:
+    omega_desired: float | None
+    belt_speed: float
+    omega: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class EpisodePacket:
+    seed: int
+    omega: float
+    q: tuple[float, ...]
+    v: tuple[float, ...]
+
+
+def world_body(omega, omega_desired: float | None, belt_speed: float) -> tuple:
+    """WORLD's fields for a period of ``len(omega)`` (≤ :data:`WORLD_PERIODS`) cadence samples."""
+    omega = [float(x) for x in omega]
+    if not 1 <= len(omega) <= WORLD_PERIODS:
+        raise ValueError(f"a WORLD packet carries 1 to {WORLD_PERIODS} cadence samples (got {len(omega)})")
+    return (len(omega), math.nan if omega_desired is None else float(omega_desired), float(belt_speed),
+            *omega, *[0.0] * (WORLD_PERIODS - len(omega)))
+
+
 def _parse_body(kind: int, fields: tuple):
-    if kind == SENSOR:
+    if kind == CONTROL:
+        return ControlPacket(fields[0], fields[1])
+    if kind == WORLD:
+        n = fields[0]
+        if not 1 <= n <= WORLD_PERIODS:
+            return None
+        return WorldPacket(None if math.isnan(fields[1]) else fields[1], fields[2], tuple(fields[3:3 + n]))
+    if kind == EPISODE:
+        return EpisodePacket(fields[0], fields[1], tuple(fields[2:6]), tuple(fields[6:10]))
+    if kind in (SENSOR, STATUS):
         return SensorPacket(fields[0], fields[1], fields[2], fields[3], fields[4], tuple(fields[5:9]),
                             tuple(fields[9:13]), tuple(fields[13:17]))
     if kind == COMMAND:
@@ -113,9 +175,10 @@ def _parse_body(kind: int, fields: tuple):
 
 class Receiver:
     """Checks incoming packets of one session; counts every rejection by reason. ``key`` is the
-    session key (or the pre-shared key for the handshake's packets, ``session`` 0)."""
+    session key (or the pre-shared key for the handshake's packets, ``session`` 0; ``None`` accepts
+    the session a WELCOME names)."""
 
-    def __init__(self, key: bytes, session: int, accept: tuple[int, ...]) -> None:
+    def __init__(self, key: bytes, session: int | None, accept: tuple[int, ...]) -> None:
         self.key, self.session, self.accept = key, session, accept
         self.last_sequence = -1
         self.rejected = dict.fromkeys(REJECTIONS, 0)
@@ -144,7 +207,7 @@ class Receiver:
         raw, tag = bytes(data[:-TAG_BYTES]), bytes(data[-TAG_BYTES:])
         if not hmac.compare_digest(hmac.new(self.key, raw, hashlib.sha256).digest(), tag):
             return "bad_tag"  # forged, corrupted, or another key
-        if session != self.session:
+        if self.session is not None and session != self.session:
             return "old_session"
         if kind not in self.accept:
             return "unexpected_type"
@@ -152,7 +215,21 @@ class Receiver:
             return "replayed"
         if not np.isfinite(send_time):
             return "bad_tag"  # an authenticated sender never stamps a non-finite time
+        fields = _BODIES[kind].unpack_from(data, _HEADER.size)
+        body = _parse_body(kind, fields)
+        if body is None or not _finite(body):
+            return "malformed"  # authenticated, yet not a packet this protocol sends
         self.last_sequence = sequence
         self.accepted += 1
-        fields = _BODIES[kind].unpack_from(data, _HEADER.size)
-        return Header(kind, session, sequence, send_time), _parse_body(kind, fields)
+        return Header(kind, session, sequence, send_time), body
+
+
+def _finite(body) -> bool:
+    """Whether a body's numbers are finite where the protocol needs them to be (a sensor reading or
+    a command may be NaN on purpose — the supervisor decides about commands — so those pass)."""
+    if isinstance(body, WorldPacket):
+        return math.isfinite(body.belt_speed) and all(math.isfinite(x) for x in body.omega) and (
+            body.omega_desired is None or math.isfinite(body.omega_desired))
+    if isinstance(body, EpisodePacket):
+        return all(math.isfinite(x) for x in (body.omega, *body.q, *body.v))
+    return True
