@@ -489,6 +489,18 @@ def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, 
     click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")
 
 
+def _add_device_commands() -> None:
+    """``validate``, ``device …`` and ``bench device`` (exo_hri_bench/deploy/cli.py)."""
+    from exo_hri_bench.deploy.cli import bench_device_cmd, device, validate_cmd
+
+    main.add_command(validate_cmd)
+    main.add_command(device)
+    bench.add_command(bench_device_cmd)
+
+
+_add_device_commands()
+
+
 def parse_command(argv: list[str]) -> click.Context:
     """Parse ``argv`` as the CLI would, down to its command, running every option's check (callbacks
     included: output folders are created), without running the command. Raises click's usage errors."""

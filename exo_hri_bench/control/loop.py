@@ -27,6 +27,7 @@ steady gait; E and the energy baseline restart at 0 there.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -73,6 +74,11 @@ class LoopConfig:
     warmup_s: float = bounded(2.0, 0.0, 60.0, "s")
     icpg: ICPGParams = field(default_factory=ICPGParams)
     plant: str = "auto"
+    #: Robustness checks (``exo-hri-bench validate``): every sensor noise σ times this factor, the
+    #: motor-current torque reading's gain error, and the drives' PD gains (kp and kv) times a factor.
+    sensor_noise_scale: float = bounded(1.0, 0.0, 100.0)
+    torque_gain_error: float = bounded(0.0, -0.5, 0.5)
+    servo_gain_scale: float = bounded(1.0, 0.1, 10.0)
 
     def __post_init__(self) -> None:
         require_choice(self, "sensors", SENSOR_MODELS)
@@ -84,7 +90,24 @@ class LoopConfig:
 
     def sensor_config(self) -> SensorConfig:
         make = SensorConfig.realistic if self.sensors == "realistic" else SensorConfig.noise_free
-        return make(rate_hz=self.sensor_rate_hz)
+        base = make(rate_hz=self.sensor_rate_hz)
+        k = self.sensor_noise_scale
+        if k == 1.0 and self.torque_gain_error == 0.0:
+            return base
+        return dataclasses.replace(base, **{name: getattr(base, name) * k for name in NOISE_FIELDS},
+                                   torque_gain_error=self.torque_gain_error)
+
+
+#: SensorConfig's noise standard deviations (what ``sensor_noise_scale`` multiplies).
+NOISE_FIELDS = ("encoder_noise_rad", "torque_noise_nm", "tilt_noise_rad", "gyro_noise_rad_s", "accel_noise_m_s2")
+
+
+def scale_servo_gains(physics, factor: float) -> None:
+    """Multiply the exo drives' position-servo gains (kp in gain and bias, kv in bias) by ``factor``."""
+    m, motors = physics.model, physics.indices.motors
+    m.actuator_gainprm[motors, 0] *= factor
+    m.actuator_biasprm[motors, 1] *= factor
+    m.actuator_biasprm[motors, 2] *= factor
 
 
 class ClosedLoop:
@@ -93,6 +116,8 @@ class ClosedLoop:
 
     def __init__(self, physics, profile: UserProfile, config: LoopConfig, reward: RewardConfig) -> None:
         self.physics, self.profile, self.config = physics, profile, config
+        if config.servo_gain_scale != 1.0:  # the drives' kp and kv, before the device reads its servo law
+            scale_servo_gains(physics, config.servo_gain_scale)
         sens = config.sensor_config()
         floating = physics.scene_config.mode == "treadmill"
         #: The exo's controller (iCPG + estimator); it sees the device only through ExoDevice.

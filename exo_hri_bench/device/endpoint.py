@@ -130,7 +130,7 @@ class DeviceEndpoint:
             return
         if self._pending is None or cmd.answers >= self._pending.answers:
             self._pending = cmd
-        self.last_command_seen = self._rx.last_sequence
+        self.last_command_seen = self._rx.last_sequence[wire.COMMAND]
 
     def _control(self, body: wire.ControlPacket) -> list[bytes]:
         op, sup = body.operation, self.supervisor

@@ -148,7 +148,10 @@ class NetworkExo:
         self._operate(wire.STOP, State.UNCONFIGURED)
 
     def clear_fault(self) -> None:
-        self._operate(wire.CLEAR_FAULT, State.INACTIVE)
+        """HOLD or FAULT → INACTIVE (then :meth:`activate`); nothing in another state."""
+        self._operate(wire.CLEAR_FAULT, None)
+        if self._state[0] in (State.HOLD, State.FAULT):
+            raise DeviceError(f"the device refused clear_fault (state {self._state[0].value})")
 
     def status(self) -> dict:
         """The device's state, fault, lost-command count (from a fresh STATUS), the newest sample's
@@ -210,13 +213,27 @@ class NetworkExo:
         values = np.array([self._values(p) for p in got]).reshape(len(got), self.n_values)
         return t, values
 
+    def idle(self, periods: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lockstep only: let ``periods`` periods pass without sending a command (a host that stopped
+        — the fault drills); the samples that arrived."""
+        if not self.lockstep:
+            raise RuntimeError("idle() is for lockstep devices (a realtime device runs on its own clock)")
+        got: list[wire.SensorPacket] = []
+        for _ in range(int(periods)):
+            self._lockstep_period(None, got)
+        t = np.array([p.sample_time for p in got])
+        return t, np.array([self._values(p) for p in got]).reshape(len(got), self.n_values)
+
     # ------------------------------------------------------------------------------ inside
-    def _lockstep_period(self, command: bytes, got: list) -> None:
+    def _lockstep_period(self, command: bytes | None, got: list) -> None:
         start = self._device_time  # the period this command is meant for begins now
-        if self._up is None:
+        if command is None:
+            pass
+        elif self._up is None:
             self._send(command)
         else:
             self._up.send(start, command)
+        if self._up is not None:
             for _, data in self._up.deliver(start):
                 self._send(data)
         self._send_session(wire.CONTROL, (wire.ADVANCE, 0))

@@ -10,7 +10,8 @@ unless ACTIVE. Two states latch until ``clear_fault()`` and then ``activate()``:
   Entered when the watchdog sees no valid command, or no fresh sample, for ``watchdog_periods``
   periods (10 = 50 ms at 200 Hz).
 * FAULT — a command that is not finite (NaN or ±inf: never clamped into range, since a controller
-  that emits one is broken), or a tracking error beyond its limit; the posture is held as in HOLD.
+  that emits one is broken) or lies far outside the joints' range (``range_tolerance``), or a
+  tracking error beyond its limit; the posture is held as in HOLD.
 
 Every finite command in ACTIVE is made safe before it is applied, in this order: clipped to the
 joints' position range; its change from the last applied target limited to ``max_speed`` · dt per
@@ -42,8 +43,8 @@ class State(enum.Enum):
 
 
 #: Event causes, the keys of :meth:`SafetySupervisor.status`'s ``interventions``.
-CAUSES = ("position_clip", "rate_clip", "torque_clip", "non_finite_command", "tracking_error",
-          "watchdog_command", "watchdog_sample", "refused_inactive")
+CAUSES = ("position_clip", "rate_clip", "torque_clip", "non_finite_command", "out_of_range_command",
+          "tracking_error", "watchdog_command", "watchdog_sample", "refused_inactive")
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,10 @@ class SafetyLimits:
     #: (weak_muscle, ACPG, measured) — 4× is about what the tracking limit allows (gain 300 N·m/rad ×
     #: 0.5 rad = 3× a 50 N·m drive, plus damping); beyond it a command is a jump, not a gait.
     torque_margin: float = 4.0
+    #: A command beyond the position range by more than this (rad) is a FAULT, not a clip: the iCPG's
+    #: references overshoot a joint's range by a little at the gait's extremes (clipped, as the drive
+    #: would), a controller that asks for a pose 11° past a joint's end is broken.
+    range_tolerance: float = 0.2
     #: Periods without a valid command or a fresh sample before HOLD.
     watchdog_periods: int = 10
 
@@ -84,6 +89,8 @@ class SafetyLimits:
             raise ConfigError("SafetyLimits: max_tracking_error > 0 and watchdog_periods >= 1 required")
         if not (math.isfinite(self.torque_margin) and self.torque_margin >= 1.0):
             raise ConfigError("SafetyLimits: torque_margin must be a finite factor >= 1")
+        if not (math.isfinite(self.range_tolerance) and self.range_tolerance >= 0.0):
+            raise ConfigError("SafetyLimits: range_tolerance must be finite and >= 0")
 
     @classmethod
     def from_servo_law(cls, servo_law: dict[str, np.ndarray], max_speed: np.ndarray, **kwargs) -> SafetyLimits:
@@ -182,6 +189,9 @@ class SafetySupervisor:
             command = np.asarray(command, float)
             if command.shape != self._low.shape or not np.all(np.isfinite(command)):
                 return self._latch(t, State.FAULT, "non_finite_command", command, q)
+            tol = self.limits.range_tolerance
+            if np.any(command < self._low - tol) or np.any(command > self._high + tol):
+                return self._latch(t, State.FAULT, "out_of_range_command", command, q)
             self._since_command = 0
         else:
             self._since_command += 1

@@ -26,7 +26,7 @@ answers neither.
 The session key is HMAC-SHA256(pre-shared key, "exo-hri-bench session" | client nonce | server nonce |
 session id): packets of one session cannot be replayed into another. :class:`Receiver` accepts a
 packet only if its length, magic, version, type, session and tag are right and its sequence number
-is above the last one accepted; anything else is counted by reason and dropped — never raised.
+is above the last one accepted of its type; anything else is counted by reason and dropped — never raised.
 """
 
 from __future__ import annotations
@@ -180,7 +180,9 @@ class Receiver:
 
     def __init__(self, key: bytes, session: int | None, accept: tuple[int, ...]) -> None:
         self.key, self.session, self.accept = key, session, accept
-        self.last_sequence = -1
+        #: The last sequence number accepted, per packet type: each type's stream must increase (a
+        #: packet type may travel another path — the emulator's WORLD is not network traffic).
+        self.last_sequence = dict.fromkeys(accept, -1)
         self.rejected = dict.fromkeys(REJECTIONS, 0)
         self.accepted = 0
 
@@ -211,7 +213,7 @@ class Receiver:
             return "old_session"
         if kind not in self.accept:
             return "unexpected_type"
-        if sequence <= self.last_sequence:
+        if sequence <= self.last_sequence[kind]:
             return "replayed"
         if not np.isfinite(send_time):
             return "bad_tag"  # an authenticated sender never stamps a non-finite time
@@ -219,7 +221,7 @@ class Receiver:
         body = _parse_body(kind, fields)
         if body is None or not _finite(body):
             return "malformed"  # authenticated, yet not a packet this protocol sends
-        self.last_sequence = sequence
+        self.last_sequence[kind] = sequence
         self.accepted += 1
         return Header(kind, session, sequence, send_time), body
 

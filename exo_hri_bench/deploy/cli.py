@@ -1,0 +1,170 @@
+"""The command line of the device path: ``validate``, ``device serve | connect | keygen``, ``bench device``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from exo_hri_bench.deploy.validate import GROUPS
+
+PORT = click.IntRange(1, 65535)
+
+
+def _key(ctx, param, value):
+    from exo_hri_bench.deploy.keys import read_key
+
+    try:
+        return read_key(value)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+
+
+def _groups(ctx, param, value):
+    if value is None:
+        return GROUPS
+    names = tuple(v.strip() for v in value.split(","))
+    bad = [n for n in names if n not in GROUPS]
+    if bad or not names:
+        raise click.BadParameter(f"unknown check groups {bad}; valid: {', '.join(GROUPS)}")
+    return names
+
+
+def _task_names() -> list[str]:
+    from exo_hri_bench.specs.taskspec import TASK_FILES
+
+    return sorted(TASK_FILES)
+
+
+@click.command("validate")
+@click.option("--agent", required=True, help="A registered agent, module:Class, or a saved agent's folder.")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--out", "out_dir", required=True, help="Folder for report.md, report.json and failing runs' MCAP.")
+@click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=0, show_default=True)
+@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=1500, show_default=True,
+              help="Training env steps when --agent names an agent to train (not a saved folder).")
+@click.option("--cohort-users", type=click.IntRange(0, 100), default=3, show_default=True)
+@click.option("--checks", "groups", default=None, callback=_groups,
+              help=f"Comma-separated check groups (default all): {', '.join(GROUPS)}.")
+def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups) -> None:
+    """The pre-hardware report of a policy on the emulated networked Indego (an engineering aid, not a
+    certification). Exits 1 if any check fails."""
+    from exo_hri_bench.cli import _out_dir
+    from exo_hri_bench.deploy.validate import validate
+
+    out = _out_dir(None, None, out_dir)
+    try:
+        report = validate(agent, task, out, seed=seed, budget_steps=budget_steps, cohort_users=cohort_users,
+                          groups=groups, progress=lambda m: click.echo(f"  {m}", err=True))
+    except ValueError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    for c in report["checks"]:
+        click.echo(f"{'PASS' if c['passed'] else 'FAIL'}  {c['group']}: {c['name']}: {c['value']}")
+    click.echo(f"{'passed' if report['passed'] else 'FAILED'}: {len(report['checks']) - report['failed']}/"
+               f"{len(report['checks'])} checks; wrote {Path(out) / 'report.md'}, report.json")
+    sys.exit(0 if report["passed"] else 1)
+
+
+@click.group("device")
+def device() -> None:
+    """The emulated networked Indego: serve it, connect to it, make its key."""
+
+
+@device.command("keygen")
+@click.option("--out", required=True, help="New key file (refused if it exists).")
+def keygen_cmd(out) -> None:
+    """Write a fresh 32-byte pre-shared key (hex, mode 0600)."""
+    from exo_hri_bench.deploy.keys import write_key
+
+    try:
+        click.echo(f"wrote {write_key(out)}")
+    except OSError as exc:
+        click.echo(f"error: cannot write {out}: {exc.strerror or exc}", err=True)
+        sys.exit(2)
+
+
+@device.command("serve")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--port", type=PORT, required=True)
+@click.option("--key-file", "key", required=True, callback=_key)
+@click.option("--lockstep/--realtime", default=True, show_default=True,
+              help="Lockstep: a period per ADVANCE (deterministic). Realtime: 200 Hz by the clock.")
+@click.option("--duration", type=click.FloatRange(0.1, 86_400.0), default=600.0, show_default=True,
+              help="Wall seconds before the server stops by itself.")
+def serve_cmd(task, port, key, lockstep, duration) -> None:
+    """Run the fake Indego on 127.0.0.1:PORT: the task's test user in the simulator behind the wire
+    protocol, the safety supervisor and watchdog on the device side."""
+    from exo_hri_bench.control.loop import LoopConfig
+    from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
+    from exo_hri_bench.device.network import serve
+    from exo_hri_bench.device.simulated import simulated_device
+    from exo_hri_bench.model.physics import make_physics
+    from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.specs.taskspec import load_task
+
+    spec = load_task(task)
+    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    device_ = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, LoopConfig().sensor_config())
+    endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep)
+    try:
+        result = serve(endpoint, port, duration_s=duration,
+                       on_bound=lambda p: click.echo(f"serving {task} ({'lockstep' if lockstep else 'realtime'}) "
+                                                     f"on 127.0.0.1:{p} for {duration:g} s", err=True))
+    except OSError as exc:
+        click.echo(f"error: cannot serve on port {port}: {exc.strerror or exc}", err=True)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        result = endpoint.status()
+    result.pop("lateness_s", None)
+    click.echo(json.dumps(result, indent=2, default=str))
+
+
+@device.command("connect")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--port", type=PORT, required=True)
+@click.option("--key-file", "key", required=True, callback=_key)
+@click.option("--lockstep/--realtime", default=True, show_default=True, help="Must match the server.")
+@click.option("--seconds", type=click.FloatRange(0.1, 3600.0), default=10.0, show_default=True)
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True)
+@click.option("--e-eff", type=click.FloatRange(-1000.0, 1000.0), default=None,
+              help="A constant E_eff (J); default the ACPG (E_eff = E).")
+def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff) -> None:
+    """Walk the served Indego with the iCPG controller over the network and print what the host saw."""
+    from exo_hri_bench.deploy.host import run_host
+    from exo_hri_bench.device.network import DeviceError, NetworkExo, UdpTransport
+
+    exo = NetworkExo(UdpTransport(port), key, lockstep=lockstep, reply_timeout_s=2.0)
+    try:
+        exo.connect()
+        res = run_host(exo, task, seconds, seed, e_eff)
+    except DeviceError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    finally:
+        exo.close()
+    wall = sorted(res["period_wall_s"])
+    st = res["status"]
+    click.echo(f"session {exo.session}: {len(res['omega'])} agent periods; final ω {res['omega'][-1]:.3f} rad/s, "
+               f"E {res['energy'][-1]:.2f} J; device {st['state']} (fault {st['fault']}), "
+               f"samples {st['samples_received']} received / {st['samples_missed']} missed, lost commands "
+               f"{st['lost_commands']}; period wall time p50 {wall[len(wall) // 2] * 1e3:.1f} ms")
+
+
+@click.command("device")
+@click.option("--runs", type=click.IntRange(1, 10_000), default=100, show_default=True,
+              help="Realtime watchdog runs.")
+@click.option("--json", "as_json", is_flag=True)
+def bench_device_cmd(runs, as_json) -> None:
+    """The device path's numbers: round trips over loopback UDP, the periods a realtime server sustains
+    with the full plant, the HMAC's and the supervisor's cost, the watchdog's trip latency."""
+    from exo_hri_bench.deploy.bench import bench_device
+
+    res = bench_device(watchdog_runs=runs)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    for k, v in res.items():
+        click.echo(f"{k}: {v}")

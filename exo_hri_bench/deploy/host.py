@@ -1,0 +1,57 @@
+"""A host session against a standalone emulated Indego (``exo-hri-bench device connect``): the
+controller over :class:`~exo_hri_bench.device.network.NetworkExo`, the ACPG (E_eff = E) or a constant
+E_eff, and the emulator's world (the task's hidden schedule, the treadmill) sent as WORLD packets."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from exo_hri_bench.control.controller import IcpgController
+from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.icpg.agent import AGENT_DT_S
+from exo_hri_bench.icpg.targets import walking_speed
+
+
+def run_host(exo, task: str, seconds: float, seed: int = 0, e_eff: float | None = None,
+             warmup_s: float = 2.0) -> dict:
+    """Walk ``seconds`` after a relaxed ``warmup_s`` on ``task``'s test user and schedule; E_eff = the
+    estimated E (ACPG) unless ``e_eff`` (J) is given. Returns the gait frequency at the end of each
+    agent period, E, the device's status and the wall time per period."""
+    from exo_hri_bench.specs.taskspec import load_task
+
+    spec = load_task(task)
+    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    config = LoopConfig()
+    controller = IcpgController(profile.body, config.sensor_config(), config.icpg, floating=exo.n_values == 12)
+    n = controller.ticks_per_agent_step
+    q, v = controller.reset()
+    exo.begin_episode(q, v, controller.cpg.state.omega, seed)
+    exo.arm()
+    schedule = spec.test_schedule or (config.icpg.omega_ss,)
+    segment = spec.segment_s
+    warm = round(warmup_s / AGENT_DT_S)
+    e_raw = e_base = 0.0
+    omega, energy, wall = [], [], []
+    for k in range(warm + round(seconds / AGENT_DT_S)):
+        t0 = time.perf_counter()
+        walking = k >= warm
+        if k == warm:
+            e_base = e_raw
+        e = e_raw - e_base
+        s = controller.cpg.state
+        belt = walking_speed(profile.body.hip_height_m, s.omega, s.rho)
+        plan = controller.plan((e if e_eff is None else e_eff) if walking else 0.0, n)
+        t_walk = (k - warm) * AGENT_DT_S
+        desired = float(schedule[min(int(t_walk / segment + 1e-9), len(schedule) - 1)]) if walking else None
+        exo.drive(plan.omega, desired, belt)
+        period = controller.execute(exo, plan)
+        if len(period.t):
+            e_raw = float(np.sum(period.energy[-1]))
+        wall.append(time.perf_counter() - t0)
+        if walking:
+            omega.append(float(plan.omega[-1]))
+            energy.append(e_raw - e_base)
+    return {"omega": omega, "energy": energy, "schedule": list(schedule), "segment_s": segment,
+            "status": exo.status(), "period_wall_s": wall}

@@ -1,0 +1,41 @@
+"""Pre-shared key files: 32 random bytes written as 64 hex digits, readable by their owner only."""
+
+from __future__ import annotations
+
+import os
+import secrets
+import stat
+from pathlib import Path
+
+from exo_hri_bench.device.wire import KEY_BYTES
+
+
+def write_key(path: str | Path) -> Path:
+    """A fresh key in a new file ``path`` (mode 0600); an existing file is never overwritten."""
+    path = Path(path)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(secrets.token_hex(KEY_BYTES) + "\n")
+    return path
+
+
+def read_key(path: str | Path) -> bytes:
+    """The key in ``path``: 64 hex digits (whitespace around them ignored). Raises ValueError naming
+    the file if it is missing, unreadable, not hex, the wrong length, or readable by others."""
+    path = Path(path)
+    try:
+        if path.stat().st_size > 1024:
+            raise ValueError(f"{path}: too large for a key file (a key is {2 * KEY_BYTES} hex digits)")
+        text = path.read_text("ascii").strip()
+        mode = path.stat().st_mode
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the key file ({exc})") from None
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise ValueError(f"{path}: a key file must be readable by its owner only (chmod 600 {path})")
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise ValueError(f"{path}: a key file holds {2 * KEY_BYTES} hex digits") from None
+    if len(key) != KEY_BYTES:
+        raise ValueError(f"{path}: a key is {KEY_BYTES} bytes ({2 * KEY_BYTES} hex digits); this one has {len(key)}")
+    return key

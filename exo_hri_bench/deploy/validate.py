@@ -1,0 +1,421 @@
+"""The pre-hardware report for a trained policy (``exo-hri-bench validate``): the policy runs on the
+emulated networked Indego — the wire protocol, the device-side safety supervisor, the simulated
+wearer — through the same controller a device would get, under nominal conditions, a degraded link,
+wrong sensors and drives, new users, and fault drills. Each check states its number, its threshold
+and whether it passed.
+
+An engineering aid before a first session, not a certification: it can show that a policy breaks
+here, never that it is safe on a person.
+
+Every run is in lockstep (deterministic: a failing run is run again with a recorder and written to
+MCAP) and, but for the parity check's loopback UDP, over the in-process transport.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.device.endpoint import STALE_S
+from exo_hri_bench.device.faults import LinkFaults
+from exo_hri_bench.device.network import LoopLink
+from exo_hri_bench.device.supervisor import State
+
+#: The pre-shared key of the validation's own loopback sessions (never a device's).
+_PSK = bytes(range(32))
+DELAYS_MS = (0, 5, 10, 20, 30)
+JITTERS_MS = (10, 30)
+LOSSES = (0.01, 0.05, 0.10, 0.20)
+NOISE_SCALES = (0.0, 1.0, 2.0, 4.0)
+TORQUE_GAIN_ERRORS = (-0.10, -0.05, -0.02, 0.02, 0.05, 0.10)
+SERVO_SCALES = (0.8, 1.2)
+#: A fault drill must end in a held posture within this (s) and stay there until re-armed.
+HOLD_WITHIN_S = 0.060
+DRILL_AT_S = 2.0  # into the episode (after the warm-up)
+
+
+@dataclasses.dataclass
+class Check:
+    """One line of the report."""
+
+    group: str
+    name: str
+    value: Any
+    threshold: str
+    passed: bool
+    detail: dict = dataclasses.field(default_factory=dict)
+
+
+def load_policy(agent: str, task: str, budget_steps: int, seed: int):
+    """A saved agent's folder (agent.json, or an SB3 learner's <name>.zip), or a registered name /
+    ``module:Class`` trained here on the task's training split for ``budget_steps``."""
+    import json
+
+    from baselines.registry import LEARNERS, agent_class
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    path = Path(agent)
+    if path.is_dir():
+        if (path / "agent.json").is_file():
+            try:
+                name = json.loads((path / "agent.json").read_text())["name"]
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                raise ValueError(f"{path / 'agent.json'}: not a saved agent ({exc})") from None
+            return agent_class(name).load(path), f"{name} (saved: {path})"
+        for name in LEARNERS:
+            if (path / f"{name}.zip").is_file():
+                return agent_class(name).load(path), f"{name} (saved: {path})"
+        raise ValueError(f"{path}: no saved agent here (agent.json, or a learner's <name>.zip)")
+    policy = agent_class(agent)()
+    policy.train(lambda: IndegoEnv(task, split="train"), budget_steps, seed)
+    return policy, agent
+
+
+class _Monitor:
+    """Watches every period the device applies, independently of the supervisor's own bookkeeping:
+    targets inside the position range, steps within the rate limit while ACTIVE (a latch may jump
+    the target to the measured posture), and the age of each applied command."""
+
+    def __init__(self, endpoint) -> None:
+        self.endpoint = endpoint
+        lim = endpoint.supervisor.limits
+        self.low, self.high = np.array(lim.position_low), np.array(lim.position_high)
+        self.step_max = np.array(lim.max_speed) * endpoint.device.dt
+        self.over_limit = self.stale_applied = 0
+        self.max_age_s = 0.0
+        self.states: list[tuple[float, str]] = []
+        self._last = None
+        self._previous_state = None
+        endpoint.on_tick = self
+
+    def __call__(self, t, cmd, target, values) -> None:
+        ep = self.endpoint
+        state = ep.supervisor.state
+        if state is not self._previous_state:
+            self.states.append((t, state.value))
+        held = state in (State.HOLD, State.FAULT)
+        latched_now = held and self._previous_state is not state
+        if not held and self._last is not None and state is State.ACTIVE:
+            bad = (np.any(target < self.low - 1e-12) or np.any(target > self.high + 1e-12)
+                   or np.any(np.abs(target - self._last) > self.step_max + 1e-12))
+            if bad:
+                self.over_limit += 1
+        if cmd is not None:
+            taken = ep._sample_times.get(cmd.answers)  # noqa: SLF001
+            age = None if taken is None else t - taken
+            if age is None or age > STALE_S + 1e-12:
+                self.stale_applied += 1
+            else:
+                self.max_age_s = max(self.max_age_s, age)
+        self._last = None if latched_now else np.array(target)
+        self._previous_state = state
+
+
+def _metrics(m: dict) -> dict:
+    ttb = m.get("time_to_band_s")
+    return {"time_to_band_s": ttb, "steady_iae": m.get("steady_iae"), "safety_violations": m.get("safety_violations"),
+            "physics_error": m.get("physics_error")}
+
+
+def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", faults: LinkFaults | None = None,
+                loop: LoopConfig | None = None, split: str = "test", user_index: int | None = None,
+                record: str | Path | None = None, timing: bool = False) -> dict:
+    """One test episode of ``policy``; over a lockstep link unless ``link`` is None (in-process)."""
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    env = IndegoEnv(task, split=split, loop=loop, user_index=user_index)
+    obs, info = env.reset(seed=seed)
+    out: dict[str, Any] = {}
+    link_obj = monitor = recorder = None
+    if link is not None:
+        lp = env.task.loop
+        link_obj = LoopLink(lp, _PSK, transport=link, faults=faults, fault_seed=seed)
+        monitor = _Monitor(link_obj.endpoint)
+        if record is not None:
+            from exo_hri_bench.device.recording import RecordingDevice, SessionRecorder
+
+            recorder = SessionRecorder(record, {"task": task, "seed": str(seed), "faults": repr(faults),
+                                                "loop": repr(loop)})
+            lp.link = RecordingDevice(link_obj.exo, recorder)
+        _watch_estimator_time(lp, out)
+        obs, info = env.reset(seed=seed)  # the same episode, now through the link
+    actions, agent_s = [], []
+    controller_s = _time_controller(env.task.loop) if timing else None
+    done, total = False, 0.0
+    try:
+        while not done:
+            t0 = time.perf_counter()
+            a = policy.act(obs, info)
+            agent_s.append(time.perf_counter() - t0)
+            actions.append(np.asarray(a, float).copy())
+            obs, r, term, trunc, info = env.step(a)
+            total += r
+            done = term or trunc
+    finally:
+        if recorder is not None:
+            for e in link_obj.endpoint.supervisor.events:
+                recorder.write("/safety/events", e.t, {"cause": e.cause, "values": e.values})
+            recorder.write("/exo/status", env.task.loop.device.now(), _jsonable(link_obj.endpoint.status()))
+            recorder.close()
+    lp = env.task.loop
+    out.update({"return": total, "record": lp.record(), "actions": np.array(actions),
+                "metrics": _metrics(info["episode_metrics"]), "controller_error": lp.controller_error,
+                "agent_s": agent_s})
+    if controller_s is not None:
+        out["controller_s"] = controller_s
+    if link_obj is not None:
+        out["device"] = link_obj.endpoint.status()
+        out["host"] = link_obj.exo.status()
+        out["monitor"] = {"over_limit": monitor.over_limit, "stale_applied": monitor.stale_applied,
+                          "max_command_age_s": monitor.max_age_s, "states": monitor.states}
+        link_obj.close()
+    env.close()
+    return out
+
+
+def _watch_estimator_time(loop, out: dict) -> None:
+    """Count the blocks in which the estimator would see time repeat or go backwards."""
+    est = loop.controller.estimator
+    original = est.update_block
+    out["time_backwards"] = 0
+    last = [-np.inf]
+
+    def checked(t, values):
+        t = np.asarray(t, float)
+        if len(t):
+            if not (t[0] > last[0] and np.all(np.diff(t) > 0)):
+                out["time_backwards"] += 1
+            last[0] = float(t[-1])
+        return original(t, values)
+
+    est.update_block = checked
+
+
+def _time_controller(loop) -> dict:
+    """Wall time of the controller's own work per period (plan and estimator), appended to lists."""
+    ctl, times = loop.controller, {"plan": [], "estimate": []}
+    plan, est = ctl.plan, ctl.estimator.update_block
+
+    def timed_plan(e_eff, n):
+        t0 = time.perf_counter()
+        p = plan(e_eff, n)
+        times["plan"].append(time.perf_counter() - t0)
+        return p
+
+    def timed_estimate(t, values):
+        t0 = time.perf_counter()
+        r = est(t, values)
+        times["estimate"].append(time.perf_counter() - t0)
+        return r
+
+    ctl.plan, ctl.estimator.update_block = timed_plan, timed_estimate
+    return times
+
+
+def _jsonable(x):
+    from exo_hri_bench.io import jsonable
+
+    return jsonable(x)
+
+
+def _degradation(nominal: dict, run: dict) -> dict:
+    a, b = nominal["metrics"], run["metrics"]
+    change = None if a["steady_iae"] is None or b["steady_iae"] is None else b["steady_iae"] - a["steady_iae"]
+    return {"time_to_band_s": b["time_to_band_s"], "nominal_time_to_band_s": a["time_to_band_s"],
+            "steady_iae": b["steady_iae"], "steady_iae_change": change}
+
+
+def _seconds(ttb) -> str:
+    return "[" + ", ".join("–" if x is None else f"{x:.1f}" for x in ttb) + "] s" if ttb else "–"
+
+
+def _link_check(group: str, name: str, run: dict, nominal: dict) -> Check:
+    mon, dev = run["monitor"], run["device"]
+    diverged = run["metrics"]["physics_error"] is not None
+    ok = (not diverged and mon["over_limit"] == 0 and mon["stale_applied"] == 0 and run.get("time_backwards", 0) == 0)
+    detail = {"diverged": diverged, "over_limit_commands": mon["over_limit"], "stale_applied": mon["stale_applied"],
+              "time_backwards": run.get("time_backwards", 0), "final_state": dev["state"], "fault": dev["fault"],
+              "watchdog_trips": dev["interventions"]["watchdog_command"] + dev["interventions"]["watchdog_sample"],
+              "stale_dropped": dev["stale"], "rejected": sum(dev["rejected"].values()),
+              "controller_error": run["controller_error"], **_degradation(nominal, run)}
+    held = next((t for t, st in mon["states"] if st in ("hold", "fault")), None)
+    ending = dev["state"].upper() + ("" if held is None else f" ({dev['fault']}) from t = {held:.2f} s")
+    iae = detail["steady_iae"]
+    value = (f"over-limit {mon['over_limit']}, stale applied {mon['stale_applied']}, watchdog trips "
+             f"{detail['watchdog_trips']}; ends {ending}; time to band {_seconds(detail['time_to_band_s'])}, "
+             f"steady IAE {'–' if iae is None else f'{iae:.2f}'}")
+    return Check(group, name, value, "no divergence, 0 over-limit and 0 stale commands applied, time never backwards",
+                 ok, detail)
+
+
+#: Check groups beyond the nominal episode's (parity, bounded commands, timing), which always run.
+GROUPS = ("latency", "jitter", "loss", "sensor noise", "motor torque gain", "servo gains", "held-out cohort",
+          "fault drill")
+
+
+def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budget_steps: int = 1500,
+             cohort_users: int = 3, groups: tuple[str, ...] = GROUPS, progress=None) -> dict:
+    """Run every check (of ``groups``); write ``report.json``, ``report.md`` and an MCAP of each
+    failing run into ``out_dir``. Returns the report (``passed``: every check passed)."""
+    unknown = set(groups) - set(GROUPS)
+    if unknown:
+        raise ValueError(f"unknown check groups {sorted(unknown)}; valid: {GROUPS}")
+    from exo_hri_bench.deploy.report import write_report
+
+    say = progress or (lambda msg: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    policy, described = load_policy(agent, task, budget_steps, seed)
+    checks: list[Check] = []
+    reruns: dict[str, dict] = {}
+
+    say("nominal episode, in process and over loopback UDP (parity)")
+    nominal = run_episode(policy, task, seed, link=None, timing=True)
+    udp = run_episode(policy, task, seed, link="udp")
+    diffs = {k: float(np.max(np.abs(nominal["record"][k] - udp["record"][k]))) if len(nominal["record"][k]) else 0.0
+             for k in nominal["record"]}
+    same = all(np.array_equal(nominal["record"][k], udp["record"][k]) for k in nominal["record"]) and \
+        np.array_equal(nominal["actions"], udp["actions"])
+    checks.append(Check("parity", "loopback UDP lockstep == in-process episode", "bit for bit" if same else
+                        f"max difference {max(diffs.values()):.3g}", "every record channel and action identical",
+                        same, {"max_abs_difference": diffs, "channels": len(diffs)}))
+    if not same:
+        reruns["parity"] = {"link": "direct"}
+
+    dev, mon = udp["device"], udp["monitor"]
+    iv = dev["interventions"]
+    sv = nominal["metrics"]["safety_violations"]
+    bounded = iv["position_clip"] + iv["rate_clip"] + iv["torque_clip"] == 0 and sv == 0 and mon["over_limit"] == 0 \
+        and dev["state"] == "active"
+    say(f"nominal: time to band {_seconds(nominal['metrics']['time_to_band_s'])}, steady IAE "
+        f"{nominal['metrics']['steady_iae']}")
+    checks.append(Check("bounded commands", "nominal episode", f"clips {iv['position_clip']}/{iv['rate_clip']}/"
+                        f"{iv['torque_clip']} (position/rate/torque), torque faults {iv['tracking_error']}, "
+                        f"safety violations {sv}", "0 clips, 0 faults, 0 safety violations, still ACTIVE", bounded,
+                        {"interventions": iv, "safety_violations": sv, "final_state": dev["state"]}))
+
+    sweeps = [("latency", f"{d} ms one-way", LinkFaults(delay_s=d / 1e3)) for d in DELAYS_MS]
+    sweeps += [("jitter", f"0–{j} ms jitter", LinkFaults(jitter_s=j / 1e3)) for j in JITTERS_MS]
+    sweeps += [("loss", f"{p:.0%} random loss", LinkFaults(loss=p)) for p in LOSSES]
+    sweeps += [("loss", "bursts (1 % chance of 5 lost)", LinkFaults(burst=0.01, burst_length=5))]
+    for group, name, faults in [x for x in sweeps if x[0] in groups]:
+        say(f"{group}: {name}")
+        run = run_episode(policy, task, seed, faults=faults)
+        checks.append(_link_check(group, name, run, nominal))
+        if not checks[-1].passed:
+            reruns[f"{group} {name}"] = {"faults": faults}
+
+    variants = [("sensor noise", f"noise × {k:g}", LoopConfig(sensor_noise_scale=k)) for k in NOISE_SCALES]
+    variants += [("motor torque gain", f"{e:+.0%}", LoopConfig(torque_gain_error=e)) for e in TORQUE_GAIN_ERRORS]
+    variants += [("servo gains", f"kp, kv × {k:g}", LoopConfig(servo_gain_scale=k)) for k in SERVO_SCALES]
+    for group, name, loop in [x for x in variants if x[0] in groups]:
+        say(f"{group}: {name}")
+        run = run_episode(policy, task, seed, loop=loop)
+        checks.append(_link_check(group, name, run, nominal))
+        if not checks[-1].passed:
+            reruns[f"{group} {name}"] = {"loop": loop}
+    for i in range(cohort_users if "held-out cohort" in groups else 0):
+        say(f"held-out cohort: user {i}")
+        run = run_episode(policy, "cohort", seed, user_index=i)
+        checks.append(_link_check("held-out cohort", f"cohort test user {i}", run, nominal))
+
+    for name, drill in _DRILLS.items() if "fault drill" in groups else ():
+        say(f"fault drill: {name}")
+        checks.append(_drill(policy, task, seed, name, drill))
+
+    agent_s = np.array(nominal["agent_s"])
+    per_tick = (np.array(nominal["controller_s"]["plan"]) + np.array(nominal["controller_s"]["estimate"])) / 20.0
+    n = min(len(agent_s), len(per_tick) - _warmup_periods(task))
+    period_s = per_tick[-n:] * 20.0 + agent_s[:n]
+    overruns = int(np.sum(period_s > 0.1))
+    timing = (f"controller p50 {np.median(per_tick) * 1e6:.0f} µs, p99 {np.percentile(per_tick, 99) * 1e6:.0f} µs "
+              f"per tick; agent p50 {np.median(agent_s) * 1e3:.2f} ms, p99 {np.percentile(agent_s, 99) * 1e3:.2f} ms "
+              f"per decision; {overruns} overruns")
+    checks.append(Check("timing", "controller and agent compute", timing,
+                        "0 periods whose compute exceeds the 100 ms agent period", overruns == 0,
+                        {"controller_tick_p50_s": float(np.median(per_tick)),
+                         "controller_tick_p99_s": float(np.percentile(per_tick, 99)),
+                         "agent_p50_s": float(np.median(agent_s)), "agent_p99_s": float(np.percentile(agent_s, 99)),
+                         "overruns": overruns}))
+
+    recordings = []
+    for label, kwargs in reruns.items():
+        path = out / ("failing-" + "".join(c if c.isalnum() else "_" for c in label).strip("_") + ".mcap")
+        run_episode(policy, task, seed, record=path, **kwargs)
+        recordings.append(path.name)
+    report = write_report(out, checks, {"agent": described, "task": task, "seed": seed, "budget_steps": budget_steps,
+                                        "nominal": nominal["metrics"], "recordings": recordings})
+    return report
+
+
+def _warmup_periods(task: str) -> int:
+    return round(LoopConfig().warmup_s / 0.1)
+
+
+# ------------------------------------------------------------------------------------ fault drills
+def _drill_killed(exo, ep) -> None:
+    exo.idle(30)  # the policy's process is gone: no command arrives
+
+
+def _drill_link_cut(exo, ep) -> None:
+    exo.idle(20)  # 100 ms without a packet either way (lockstep: the device runs on its own timeout)
+
+
+def _drill_nan(exo, ep) -> None:
+    exo.exchange(np.full((1, 4), np.nan))
+    exo.idle(11)
+
+
+def _drill_out_of_range(exo, ep) -> None:
+    q = ep.device.physics.exo_joint_angles()
+    exo.exchange((q + np.array([2.0, 0.0, 0.0, 0.0]))[None])
+    exo.idle(11)
+
+
+_DRILLS = {"policy process killed": _drill_killed, "link cut for 100 ms": _drill_link_cut,
+           "NaN command": _drill_nan, "out-of-range command": _drill_out_of_range}
+
+
+def _drill(policy, task: str, seed: int, name: str, drill) -> Check:
+    """Run the episode to :data:`DRILL_AT_S`, do the drill, then keep commanding: the device must be
+    held within :data:`HOLD_WITHIN_S`, refuse commands until ``clear_fault`` + ``activate``, and take
+    them again after."""
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    env = IndegoEnv(task, split="test")
+    obs, info = env.reset(seed=seed)
+    lp = env.task.loop
+    with LoopLink(lp, _PSK) as link:
+        obs, info = env.reset(seed=seed)
+        for _ in range(round(DRILL_AT_S / 0.1)):
+            obs, *_ = env.step(policy.act(obs, info))
+        ep, exo = link.endpoint, link.exo
+        times = {}
+        start = ep.device.now()
+        ep.on_tick = lambda t, cmd, target, values: times.setdefault(
+            "held", t) if ep.supervisor.state in (State.HOLD, State.FAULT) else None
+        drill(exo, ep)
+        held_at = times.get("held")
+        latency = None if held_at is None else held_at - start + ep.device.dt  # held from the end of that period
+        state_after, code = ep.supervisor.state, ep.supervisor.fault_code
+        refused_before = ep.supervisor.counts["refused_inactive"]
+        q = ep.device.physics.exo_joint_angles()
+        exo.exchange(np.repeat(q[None], 20, axis=0))  # the controller is back: still held (latched)
+        stayed = ep.supervisor.state is state_after and ep.supervisor.counts["refused_inactive"] > refused_before
+        exo.clear_fault()
+        exo.activate()
+        exo.exchange(np.repeat(ep.device.physics.exo_joint_angles()[None], 5, axis=0))
+        rearmed = ep.supervisor.state is State.ACTIVE
+    env.close()
+    ok = (latency is not None and latency <= HOLD_WITHIN_S + 1e-9 and state_after in (State.HOLD, State.FAULT)
+          and stayed and rearmed)
+    value = "never held" if latency is None else f"{state_after.value.upper()} after {latency * 1e3:.0f} ms " \
+        f"({code}), latched: {stayed}, re-armed: {rearmed}"
+    return Check("fault drill", name, value, f"held within {HOLD_WITHIN_S * 1e3:.0f} ms, latched until re-armed",
+                 ok, {"hold_latency_s": latency, "state": state_after.value, "fault": code, "latched": stayed,
+                      "rearmed": rearmed})
