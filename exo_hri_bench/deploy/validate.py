@@ -51,14 +51,19 @@ class Check:
     detail: dict = dataclasses.field(default_factory=dict)
 
 
-def load_policy(agent: str, task: str, budget_steps: int, seed: int):
-    """A saved agent's folder (agent.json, or an SB3 learner's <name>.zip), or a registered name /
-    ``module:Class`` trained here on the task's training split for ``budget_steps``."""
+def load_policy(agent, task: str, budget_steps: int, seed: int):
+    """An agent object with ``act``; a saved agent's folder (agent.json, or an SB3 learner's
+    <name>.zip); or a registered name / ``module:Class`` trained here on the task's training split
+    for ``budget_steps``."""
     import json
 
     from baselines.registry import LEARNERS, agent_class
     from exo_hri_bench.envs.indego import IndegoEnv
 
+    if not isinstance(agent, str):  # an agent object, already trained (the Python API)
+        if not callable(getattr(agent, "act", None)):
+            raise ValueError(f"an agent needs an act(obs, info) method (got {type(agent).__name__})")
+        return agent, getattr(agent, "name", type(agent).__name__)
     path = Path(agent)
     if path.is_dir():
         if (path / "agent.json").is_file():

@@ -155,7 +155,8 @@ class DeviceEndpoint:
             elif op != wire.STATUS_REQUEST:
                 raise RuntimeError(f"unknown operation {op}")
         except (RuntimeError, ValueError):
-            self.counts["refused_operation"] += 1  # the STATUS that follows shows the state unchanged
+            self.counts["refused_operation"] += 1
+            return [self._status(refused=True)]
         return [self._status()]
 
     # -------------------------------------------------------------------------------- periods
@@ -191,12 +192,12 @@ class DeviceEndpoint:
             self.on_tick(t_s, cmd, target, values)
         return self._packet(wire.SENSOR)
 
-    def _status(self) -> bytes:
-        """A STATUS: the state now. A command may answer it as it answers a sample (the first command
-        after ACTIVATE has no sample to answer)."""
+    def _status(self, refused: bool = False) -> bytes:
+        """A STATUS: the state now (and whether the operation it answers was refused). A command may
+        answer it as it answers a sample (the first command after ACTIVATE has no sample to answer)."""
         self._sequence += 1
         self._remember(self._sequence, self.device.now())
-        return self._packet(wire.STATUS)
+        return self._packet(wire.STATUS, refused)
 
     def _remember(self, sequence: int, t: float) -> None:
         self._sample_times[sequence] = t
@@ -213,13 +214,14 @@ class DeviceEndpoint:
         """Whether a WORLD has told the simulated wearer a cadence yet."""
         return self._world is not None or self.device.periods_left > 0
 
-    def _packet(self, kind: int) -> bytes:
+    def _packet(self, kind: int, refused: bool = False) -> bytes:
         t_s, v = self._last_sample
         imu = tuple(v[8:12]) if len(v) >= 12 else (math.nan,) * 4
         body = wire.SensorPacket(t_s, self.last_command_seen, STATES.index(self.supervisor.state),
                                  fault_byte(self.supervisor.fault_code), self.counts["periods_without_command"],
                                  tuple(v[:4]), tuple(v[4:8]), imu)
-        return wire.encode(kind, self.session, self._sequence, self.device.now(), wire.sensor_body(body), self._key)
+        fields = wire.sensor_body(body) if kind == wire.SENSOR else wire.status_body(body, refused)
+        return wire.encode(kind, self.session, self._sequence, self.device.now(), fields, self._key)
 
     def status(self) -> dict:
         """The supervisor's status, the wire's rejections and the endpoint's counters."""

@@ -110,6 +110,7 @@ class NetworkExo:
         self._newest: tuple[int, wire.SensorPacket] | None = None
         self._state = (State.UNCONFIGURED, None, 0)
         self._answerable = 0
+        self._refused = False
         #: Samples the host received (fresh) and missed (lost, late or rejected) so far.
         self.samples_received = self.samples_missed = 0
 
@@ -274,6 +275,7 @@ class NetworkExo:
         state = STATES[p.state] if p.state < len(STATES) else State.FAULT
         self._state = (state, fault_name(p.fault), p.lost_commands)
         self._answerable = header.sequence  # a command answers the newest packet that showed the device's state
+        self._refused = header.kind == wire.STATUS and p.refused
         if header.kind == wire.SENSOR:
             previous = self._newest[0] if self._newest is not None else None
             if previous is not None and header.sequence > previous + 1:
@@ -294,7 +296,7 @@ class NetworkExo:
 
     def _operate(self, op: int, expect: State | None) -> None:
         self._await_status(self._send_session(wire.CONTROL, (op, 0)))
-        if expect is not None and self._state[0] is not expect:
+        if self._refused or (expect is not None and self._state[0] is not expect):
             raise DeviceError(f"the device refused {wire.OPERATIONS[op]} (state {self._state[0].value}, "
                               f"fault {self._state[1]})")
 
@@ -342,17 +344,21 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     lateness: list[float] = []
     peer = None
     k = 0
+    heard = time.monotonic()  # (lockstep) when the last packet came
     try:
         while (end is None or time.monotonic() < end) and not (stop is not None and stop()):
             if endpoint.lockstep:
-                sock.settimeout(min(lockstep_timeout_s, 0.2 if stop is not None else lockstep_timeout_s))
+                sock.settimeout(min(lockstep_timeout_s, 0.1))  # (and look at stop() ten times a second)
                 try:
                     data, addr = sock.recvfrom(MAX_DATAGRAM)
+                    heard = time.monotonic()
                 except TimeoutError:
-                    if peer is not None and endpoint.supervisor.state is State.ACTIVE:
-                        packet = endpoint.tick()
-                        if packet is not None:
-                            sock.sendto(packet, peer)
+                    if time.monotonic() - heard >= lockstep_timeout_s:
+                        heard = time.monotonic()
+                        if peer is not None and endpoint.supervisor.state is State.ACTIVE:
+                            packet = endpoint.tick()  # the host is silent: time goes on for the device
+                            if packet is not None:
+                                sock.sendto(packet, peer)
                     continue
                 before = endpoint.accepted
                 for reply in endpoint.handle(data):

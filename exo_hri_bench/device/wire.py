@@ -13,7 +13,8 @@ exactly. Every packet is a header, a body and an HMAC-SHA256 tag over both:
     CONTROL operation u8 | pad (7) | argument u64                     host → device: the lifecycle
             (configure, activate, deactivate, stop, clear fault), a status request, and in lockstep
             ADVANCE — "run one period now"
-    STATUS  as SENSOR, answering a CONTROL (the state after it; the readings are the last sample's)
+    STATUS  as SENSOR, answering a CONTROL (the state after it; the readings are the last sample's),
+            its first pad byte 1 if the operation was refused
     WORLD   periods u32 | pad (4) | desired frequency f64 (NaN: relaxed) | belt speed f64 |
             cadence (32 f64)                                          host → emulator only
     EPISODE seed u64 | cadence f64 | q (4 f64) | q̇ (4 f64)           host → emulator only
@@ -60,7 +61,7 @@ _BODIES = {
     SENSOR: struct.Struct("<dQBBxxI4d4d4d"),
     COMMAND: struct.Struct("<QB7x4d"),
     CONTROL: struct.Struct("<B7xQ"),
-    STATUS: struct.Struct("<dQBBxxI4d4d4d"),
+    STATUS: struct.Struct("<dQBBBxI4d4d4d"),
     WORLD: struct.Struct(f"<I4xdd{WORLD_PERIODS}d"),
     EPISODE: struct.Struct("<Qd4d4d"),
 }
@@ -89,6 +90,18 @@ class SensorPacket:
     q: tuple[float, ...]
     motor_torque: tuple[float, ...]
     imu: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class StatusPacket(SensorPacket):
+    """A SENSOR's fields and whether the CONTROL it answers was refused."""
+
+    refused: bool = False
+
+
+def status_body(p: SensorPacket, refused: bool) -> tuple:
+    return (p.sample_time, p.last_command_seen, p.state, p.fault, int(refused), p.lost_commands, *p.q,
+            *p.motor_torque, *p.imu)
 
 
 @dataclass(frozen=True)
@@ -165,9 +178,14 @@ def _parse_body(kind: int, fields: tuple):
         return WorldPacket(None if math.isnan(fields[1]) else fields[1], fields[2], tuple(fields[3:3 + n]))
     if kind == EPISODE:
         return EpisodePacket(fields[0], fields[1], tuple(fields[2:6]), tuple(fields[6:10]))
-    if kind in (SENSOR, STATUS):
+    if kind == SENSOR:
         return SensorPacket(fields[0], fields[1], fields[2], fields[3], fields[4], tuple(fields[5:9]),
                             tuple(fields[9:13]), tuple(fields[13:17]))
+    if kind == STATUS:
+        if fields[4] not in (0, 1):
+            return None
+        return StatusPacket(fields[0], fields[1], fields[2], fields[3], fields[5], tuple(fields[6:10]),
+                            tuple(fields[10:14]), tuple(fields[14:18]), bool(fields[4]))
     if kind == COMMAND:
         return CommandPacket(fields[0], fields[1], tuple(fields[2:6]))
     return fields

@@ -1,0 +1,85 @@
+"""``exo-hri-bench validate`` (issue 19): the report passes for the ACPG, fails for a policy that
+drives the gait out of its safe range (with an MCAP of the failing run), and its files say so."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from exo_hri_bench.cli import main
+from exo_hri_bench.deploy.keys import read_key, write_key
+from exo_hri_bench.deploy.validate import validate
+from exo_hri_bench.device.recording import read_topic
+
+
+class FullThrottle:
+    """E_eff at the top of its range all the time: ω pinned at the barrier, references past the joints."""
+
+    name, privileged = "full_throttle", False
+
+    def act(self, obs, info):
+        return np.array([1.0], np.float32)
+
+
+def test_the_acpg_passes_parity_bounds_drills_and_timing(tmp_path):
+    report = validate("acpg", "weak_muscle", tmp_path, groups=("fault drill",), cohort_users=0)
+    assert report["passed"], [c for c in report["checks"] if not c["passed"]]
+    by = {(c["group"], c["name"]): c for c in report["checks"]}
+    assert by[("parity", "loopback UDP lockstep == in-process episode")]["value"] == "bit for bit"
+    for name in ("policy process killed", "link cut for 100 ms", "NaN command", "out-of-range command"):
+        drill = by[("fault drill", name)]["detail"]
+        assert drill["hold_latency_s"] <= 0.060 and drill["latched"] and drill["rearmed"]
+    assert by[("fault drill", "policy process killed")]["detail"]["hold_latency_s"] == pytest.approx(0.050)
+    md = (tmp_path / "report.md").read_text()
+    assert "**PASSED**" in md and "not a certification" in md
+    doc = json.loads((tmp_path / "report.json").read_text())
+    assert doc["versions"]["exo_hri_bench"] and doc["seed"] == 0 and not doc["recordings"]
+
+
+def test_a_policy_that_leaves_the_safe_range_fails_and_its_run_is_recorded(tmp_path):
+    report = validate(FullThrottle(), "weak_muscle", tmp_path, groups=())
+    assert not report["passed"]
+    failed = {c["group"] for c in report["checks"] if not c["passed"]}
+    assert "bounded commands" in failed  # references past the joints: clipped; ω outside the safe range
+    assert "parity" in failed  # the supervisor changed the commands, so the device episode differs
+    assert report["recordings"] and all((tmp_path / r).is_file() for r in report["recordings"])
+    samples = read_topic(tmp_path / report["recordings"][0], "/exo/samples")
+    assert len(samples) > 100 and read_topic(tmp_path / report["recordings"][0], "/safety/events")
+    assert "**FAILED**" in (tmp_path / "report.md").read_text()
+
+
+def test_the_command_exits_by_its_verdict_and_refuses_unknown_groups(tmp_path):
+    runner = CliRunner()
+    res = runner.invoke(main, ["validate", "--agent", "acpg", "--out", str(tmp_path), "--checks", "fault drill",
+                               "--cohort-users", "0"])
+    assert res.exit_code == 0, res.output
+    assert "PASS  fault drill: NaN command" in res.output
+    res = runner.invoke(main, ["validate", "--agent", "acpg", "--out", str(tmp_path), "--checks", "vibes"])
+    assert res.exit_code == 2 and "unknown check groups" in res.output
+    res = runner.invoke(main, ["validate", "--agent", str(tmp_path), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "no saved agent here" in res.output
+
+
+def test_key_files_are_checked(tmp_path):
+    key = read_key(write_key(tmp_path / "k"))
+    assert len(key) == 32
+    with pytest.raises(FileExistsError):
+        write_key(tmp_path / "k")
+    cases = {"short": "ab" * 31, "not hex": "zz" * 32}
+    for name, text in cases.items():
+        p = tmp_path / name
+        p.write_text(text)
+        p.chmod(0o600)
+        with pytest.raises(ValueError, match=str(p)):
+            read_key(p)
+    loose = tmp_path / "loose"
+    loose.write_text("ab" * 32)
+    os.chmod(loose, 0o644)
+    with pytest.raises(ValueError, match="owner only"):
+        read_key(loose)
+    res = CliRunner().invoke(main, ["device", "serve", "--port", "9", "--key-file", str(loose)])
+    assert res.exit_code == 2 and "owner only" in res.output
