@@ -430,21 +430,23 @@ def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
               help="Training steps for learning agents.")
 @click.option("--action-mode", type=click.Choice(["energy", "gain", "residual"]), default="energy", show_default=True)
 @click.option("--video/--no-video", default=True, show_default=True)
-def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, action_mode, video) -> None:
+@click.option("--save-agent", callback=_out_dir, default=None,
+              help="Also save the trained agent in this folder (for validate --agent FOLDER).")
+def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, action_mode, video, save_agent) -> None:
     """Run one episode and write its time series (CSV), metrics (JSON), plots and an MP4."""
     from exo_hri_bench.rollout import rollout
     from exo_hri_bench.validation import ConfigError
 
     try:
         m = rollout(task, agent, out_dir, seed=seed, split=split, user_index=user_index,
-                    budget_steps=budget_steps, action_mode=action_mode, video=video)
+                    budget_steps=budget_steps, action_mode=action_mode, video=video, save_agent=save_agent)
     except (ConfigError, ValueError) as exc:
         _fail(str(exc))
     ttb = ", ".join("never" if v is None else f"{v:.1f} s" for v in m["time_to_band_s"])
     click.echo(f"{task} / {agent}: time to band {ttb}; steady IAE {m['steady_iae']:.3f}; "
                f"return {m['return']:.1f}; success {m['success']}")
     click.echo(f"wrote {Path(out_dir) / 'timeseries.csv'}, metrics.json, omega.png, energy.png, joints.png"
-               + (", rollout.mp4" if video else ""))
+               + (", rollout.mp4" if video else "") + (f"; the agent in {save_agent}" if save_agent else ""))
 
 
 @main.command("leaderboard")

@@ -33,9 +33,10 @@ def write_timeseries(path: Path, record: dict[str, np.ndarray]) -> None:
 
 def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: str = "test",
             user_index: int | None = None, budget_steps: int = 0, action_mode: str = "energy",
-            video: bool = True, fps: int = 5) -> dict[str, Any]:
+            video: bool = True, fps: int = 5, save_agent: str | Path | None = None) -> dict[str, Any]:
     """Train ``agent`` (``budget_steps`` on the training split), run one ``split`` episode and write
-    ``timeseries.csv``, ``metrics.json``, ``omega.png``, ``energy.png``, ``joints.png`` and ``rollout.mp4``."""
+    ``timeseries.csv``, ``metrics.json``, ``omega.png``, ``energy.png``, ``joints.png`` and ``rollout.mp4``;
+    the trained agent into folder ``save_agent`` when given (``validate --agent FOLDER`` reads it)."""
     from baselines.registry import make_agent
     from exo_hri_bench.envs.indego import IndegoEnv
 
@@ -43,6 +44,8 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
     out.mkdir(parents=True, exist_ok=True)
     policy = make_agent(agent)
     policy.train(lambda: IndegoEnv(task, split="train", action_mode=action_mode), budget_steps, seed)
+    if save_agent is not None:
+        policy.save(save_agent)
     env = IndegoEnv(task, split=split, action_mode=action_mode, user_index=user_index,
                     render_mode="rgb_array" if video else None)
     obs, info = env.reset(seed=seed)

@@ -41,9 +41,18 @@ def write_report(out: Path, checks: list, run: dict) -> dict:
              f"{report['versions']['git_commit'][:12]}.", "", f"> {DISCLAIMER}", "",
              f"Nominal episode (in process): time to band {_seconds(run['nominal']['time_to_band_s'])} per segment, "
              f"steady IAE {run['nominal']['steady_iae']:.3f}.", "",
-             "| group | check | result | threshold | pass |", "|---|---|---|---|---|"]
+             "| group | check | result | session | threshold | pass |", "|---|---|---|---|---|---|"]
     for c in checks:
-        lines.append(f"| {c.group} | {c.name} | {c.value} | {c.threshold} | {'yes' if c.passed else '**no**'} |")
+        lines.append(f"| {c.group} | {c.name} | {c.value} | {c.session or ''} | {c.threshold} | "
+                     f"{'yes' if c.passed else '**no**'} |")
+    stopped = [c for c in checks if c.session and c.session != "completed"]
+    if stopped:
+        lines += ["", f"The supervisor stopped {len(stopped)} of {sum(bool(c.session) for c in checks)} sessions "
+                  "(a controlled stop holding posture — what it is for, and a limit of the setting checked): "
+                  + "; ".join(f"{c.group} {c.name}: {c.session}" for c in stopped) + "."]
+    if run.get("latency_budget_ms") is not None:
+        lines += ["", f"Largest one-way latency checked at which every session completed: "
+                  f"{run['latency_budget_ms']} ms (commands answer samples at most 20 ms old)."]
     if run.get("recordings"):
         lines += ["", "Recordings of the failing runs (MCAP): " + ", ".join(run["recordings"])]
     atomic_write(out / "report.md", "\n".join(lines) + "\n")

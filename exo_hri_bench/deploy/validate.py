@@ -49,6 +49,9 @@ class Check:
     threshold: str
     passed: bool
     detail: dict = dataclasses.field(default_factory=dict)
+    #: For an episode: "completed", or how the supervisor stopped it (a stop is a finding, not a
+    #: failure: holding the posture is what it is for).
+    session: str = ""
 
 
 def load_policy(agent, task: str, budget_steps: int, seed: int):
@@ -249,13 +252,16 @@ def _link_check(group: str, name: str, run: dict, nominal: dict) -> Check:
               "stale_dropped": dev["stale"], "rejected": sum(dev["rejected"].values()),
               "controller_error": run["controller_error"], **_degradation(nominal, run)}
     held = next((t for t, st in mon["states"] if st in ("hold", "fault")), None)
-    ending = dev["state"].upper() + ("" if held is None else f" ({dev['fault']}) from t = {held:.2f} s")
+    detail["held_from_s"] = held  # device time (the warm-up included)
     iae = detail["steady_iae"]
     value = (f"over-limit {mon['over_limit']}, stale applied {mon['stale_applied']}, watchdog trips "
-             f"{detail['watchdog_trips']}; ends {ending}; time to band {_seconds(detail['time_to_band_s'])}, "
-             f"steady IAE {'–' if iae is None else f'{iae:.2f}'}")
+             f"{detail['watchdog_trips']}")
+    if held is None:  # (while the exo is held, the controller's gait frequency is not the wearer's)
+        iae_text = "–" if iae is None else f"{iae:.2f}"
+        value += f"; time to band {_seconds(detail['time_to_band_s'])}, steady IAE {iae_text}"
+    session = "completed" if held is None else f"{dev['state'].upper()} from t = {held:.2f} s ({dev['fault']})"
     return Check(group, name, value, "no divergence, 0 over-limit and 0 stale commands applied, time never backwards",
-                 ok, detail)
+                 ok, detail, session)
 
 
 #: Check groups beyond the nominal episode's (parity, bounded commands, timing), which always run.
@@ -348,13 +354,19 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                          "agent_p50_s": float(np.median(agent_s)), "agent_p99_s": float(np.percentile(agent_s, 99)),
                          "overruns": overruns}))
 
+    budget = None  # the largest delay up to which every latency session completed
+    for d, c in zip(DELAYS_MS, [c for c in checks if c.group == "latency"], strict=False):
+        if c.session != "completed":
+            break
+        budget = d
     recordings = []
     for label, kwargs in reruns.items():
         path = out / ("failing-" + "".join(c if c.isalnum() else "_" for c in label).strip("_") + ".mcap")
         run_episode(policy, task, seed, record=path, **kwargs)
         recordings.append(path.name)
     report = write_report(out, checks, {"agent": described, "task": task, "seed": seed, "budget_steps": budget_steps,
-                                        "nominal": nominal["metrics"], "recordings": recordings})
+                                        "nominal": nominal["metrics"], "recordings": recordings,
+                                        "latency_budget_ms": budget})
     return report
 
 
