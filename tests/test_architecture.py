@@ -23,6 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("envs",),  # Gymnasium ids
     ("leaderboard",),
     ("perf",),  # probes and diagnostics
+    ("deploy",),  # toward a device: the pre-hardware validation, host sessions, key files
     ("cli", "reproduce", "rollout"),  # the applications
 )
 LAYER_OF = {unit: i for i, units in enumerate(LAYERS) for unit in units}

@@ -52,7 +52,7 @@ def test_set_up_and_main_job_are_run_by_ci_verbatim():
     """The README's set-up, test and main-job lines are lines of .ci/run, as written."""
     ci = _ci_lines()
     readme = _commands(README)
-    by_ci = [c for c in readme if not c.startswith("exo-hri-bench rollout")]
+    by_ci = [c for c in readme if not c.startswith(("exo-hri-bench rollout", "exo-hri-bench validate"))]
     assert by_ci, "the README has no set-up commands"
     missing = [c for c in by_ci if c not in ci]
     assert not missing, f"README commands that .ci/run does not run verbatim: {missing}"
@@ -93,6 +93,10 @@ def test_docs_commands_parse(doc, command, tmp_path, monkeypatch):
     values it accepts (parsed in a scratch folder, where ``--out`` folders are made; not run)."""
     monkeypatch.chdir(tmp_path)
     args = shlex.split(command)[1:]
+    if "--key-file" in args:  # the key the docs' `device keygen` line makes first
+        from exo_hri_bench.deploy.keys import write_key
+
+        write_key(args[args.index("--key-file") + 1])
     check_parses(args, f"{doc}: {command!r}")
 
 

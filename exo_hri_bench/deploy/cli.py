@@ -51,10 +51,14 @@ def _task_names() -> list[str]:
 def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups) -> None:
     """The pre-hardware report of a policy on the emulated networked Indego (an engineering aid, not a
     certification). Exits 1 if any check fails."""
-    from exo_hri_bench.cli import _out_dir
     from exo_hri_bench.deploy.validate import validate
 
-    out = _out_dir(None, None, out_dir)
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise click.BadParameter(f"cannot create folder {out_dir!r}: {exc.strerror or exc}",
+                                 param_hint="--out") from None
     try:
         report = validate(agent, task, out, seed=seed, budget_steps=budget_steps, cohort_users=cohort_users,
                           groups=groups, progress=lambda m: click.echo(f"  {m}", err=True))
