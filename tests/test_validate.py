@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from exo_hri_bench.cli import main
 from exo_hri_bench.deploy.keys import read_key, write_key
 from exo_hri_bench.deploy.validate import validate
-from exo_hri_bench.device.recording import read_topic
+from exo_hri_bench.device.recording import read_metadata, read_topic
 
 
 class FullThrottle:
@@ -47,8 +47,14 @@ def test_a_policy_that_leaves_the_safe_range_fails_and_its_run_is_recorded(tmp_p
     assert "bounded commands" in failed  # references past the joints: clipped; ω outside the safe range
     assert "parity" in failed  # the supervisor changed the commands, so the device episode differs
     assert report["recordings"] and all((tmp_path / r).is_file() for r in report["recordings"])
-    samples = read_topic(tmp_path / report["recordings"][0], "/exo/samples")
-    assert len(samples) > 100 and read_topic(tmp_path / report["recordings"][0], "/safety/events")
+    mcap = tmp_path / report["recordings"][0]
+    samples = read_topic(mcap, "/exo/samples")
+    assert len(samples) > 100 and read_topic(mcap, "/safety/events")
+    actions = read_topic(mcap, "/agent/action")
+    assert len(actions) == 300 and actions[0][1]["action"] == [1.0]
+    assert len(read_topic(mcap, "/controller/estimate")) == 300 and read_topic(mcap, "/exo/status")
+    meta = read_metadata(mcap)
+    assert meta["task"] == "weak_muscle" and meta["git_commit"] and not any("key" in k for k in meta)
     assert "**FAILED**" in (tmp_path / "report.md").read_text()
 
 

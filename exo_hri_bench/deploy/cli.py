@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import click
+import numpy as np
 
 from exo_hri_bench.deploy.validate import GROUPS
 
@@ -122,7 +123,9 @@ def serve_cmd(task, port, key, lockstep, duration) -> None:
         sys.exit(2)
     except KeyboardInterrupt:
         result = endpoint.status()
-    result.pop("lateness_s", None)
+    late = result.pop("lateness_s", None)
+    if late:  # realtime: how late each period started against its deadline
+        result["lateness_p50_s"], result["lateness_p99_s"] = float(np.median(late)), float(np.percentile(late, 99))
     click.echo(json.dumps(result, indent=2, default=str))
 
 

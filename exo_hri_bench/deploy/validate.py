@@ -145,10 +145,11 @@ def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", fa
         link_obj = LoopLink(lp, _PSK, transport=link, faults=faults, fault_seed=seed)
         monitor = _Monitor(link_obj.endpoint)
         if record is not None:
+            from exo_hri_bench.deploy.report import versions
             from exo_hri_bench.device.recording import RecordingDevice, SessionRecorder
 
             recorder = SessionRecorder(record, {"task": task, "seed": str(seed), "faults": repr(faults),
-                                                "loop": repr(loop)})
+                                                "loop": repr(loop), **versions()})
             lp.link = RecordingDevice(link_obj.exo, recorder)
         _watch_estimator_time(lp, out)
         obs, info = env.reset(seed=seed)  # the same episode, now through the link
@@ -162,6 +163,11 @@ def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", fa
             agent_s.append(time.perf_counter() - t0)
             actions.append(np.asarray(a, float).copy())
             obs, r, term, trunc, info = env.step(a)
+            if recorder is not None:  # what the agent did and what the controller estimated, per period
+                lp, t_now = env.task.loop, env.task.loop.link.now()
+                recorder.write("/agent/action", t_now, {"action": actions[-1].tolist(), "e_eff": env.task.e_eff})
+                recorder.write("/controller/estimate", t_now,
+                               {"tau_hri": lp.tau_est.tolist(), "energy": lp.energy_used})
             total += r
             done = term or trunc
     finally:
