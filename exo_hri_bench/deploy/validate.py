@@ -114,7 +114,7 @@ class _Monitor:
             if bad:
                 self.over_limit += 1
         if cmd is not None:
-            taken = ep._sample_times.get(cmd.answers)  # noqa: SLF001
+            taken = ep.sample_time(cmd.answers)
             age = None if taken is None else t - taken
             if age is None or age > STALE_S + 1e-12:
                 self.stale_applied += 1
@@ -316,26 +316,19 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                         f"safety violations {sv}", "0 clips, 0 faults, 0 safety violations, still ACTIVE", bounded,
                         {"interventions": iv, "safety_violations": sv, "final_state": dev["state"]}))
 
-    sweeps = [("latency", f"{d} ms one-way", LinkFaults(delay_s=d / 1e3)) for d in DELAYS_MS]
-    sweeps += [("jitter", f"0–{j} ms jitter", LinkFaults(jitter_s=j / 1e3)) for j in JITTERS_MS]
-    sweeps += [("loss", f"{p:.0%} random loss", LinkFaults(loss=p)) for p in LOSSES]
-    sweeps += [("loss", "bursts (1 % chance of 5 lost)", LinkFaults(burst=0.01, burst_length=5))]
-    for group, name, faults in [x for x in sweeps if x[0] in groups]:
+    # (group, name, run_episode's arguments): the link's faults, then the sensors' and the drives' errors
+    runs = [("latency", f"{d} ms one-way", {"faults": LinkFaults(delay_s=d / 1e3)}) for d in DELAYS_MS]
+    runs += [("jitter", f"0–{j} ms jitter", {"faults": LinkFaults(jitter_s=j / 1e3)}) for j in JITTERS_MS]
+    runs += [("loss", f"{p:.0%} random loss", {"faults": LinkFaults(loss=p)}) for p in LOSSES]
+    runs += [("loss", "bursts (1 % chance of 5 lost)", {"faults": LinkFaults(burst=0.01, burst_length=5)})]
+    runs += [("sensor noise", f"noise × {k:g}", {"loop": LoopConfig(sensor_noise_scale=k)}) for k in NOISE_SCALES]
+    runs += [("motor torque gain", f"{e:+.0%}", {"loop": LoopConfig(torque_gain_error=e)}) for e in TORQUE_GAIN_ERRORS]
+    runs += [("servo gains", f"kp, kv × {k:g}", {"loop": LoopConfig(servo_gain_scale=k)}) for k in SERVO_SCALES]
+    for group, name, kwargs in [x for x in runs if x[0] in groups]:
         say(f"{group}: {name}")
-        run = run_episode(policy, task, seed, faults=faults)
-        checks.append(_link_check(group, name, run, nominal))
+        checks.append(_link_check(group, name, run_episode(policy, task, seed, **kwargs), nominal))
         if not checks[-1].passed:
-            reruns[f"{group} {name}"] = {"faults": faults}
-
-    variants = [("sensor noise", f"noise × {k:g}", LoopConfig(sensor_noise_scale=k)) for k in NOISE_SCALES]
-    variants += [("motor torque gain", f"{e:+.0%}", LoopConfig(torque_gain_error=e)) for e in TORQUE_GAIN_ERRORS]
-    variants += [("servo gains", f"kp, kv × {k:g}", LoopConfig(servo_gain_scale=k)) for k in SERVO_SCALES]
-    for group, name, loop in [x for x in variants if x[0] in groups]:
-        say(f"{group}: {name}")
-        run = run_episode(policy, task, seed, loop=loop)
-        checks.append(_link_check(group, name, run, nominal))
-        if not checks[-1].passed:
-            reruns[f"{group} {name}"] = {"loop": loop}
+            reruns[f"{group} {name}"] = kwargs
     for i in range(cohort_users if "held-out cohort" in groups else 0):
         say(f"held-out cohort: user {i}")
         run = run_episode(policy, "cohort", seed, user_index=i)

@@ -124,7 +124,7 @@ class DeviceEndpoint:
         if cmd.mode != wire.MODE_POSITION:
             self.counts["unsupported_mode"] += 1  # the split mode's 200 Hz loop is not on this device
             return
-        taken = self._sample_times.get(cmd.answers)
+        taken = self.sample_time(cmd.answers)
         if taken is None or self.device.now() - taken > self.stale_s + 1e-12:
             self.counts["stale"] += 1
             return
@@ -203,6 +203,10 @@ class DeviceEndpoint:
         self._sample_times[sequence] = t
         if len(self._sample_times) > _REMEMBERED_SAMPLES:
             self._sample_times.popitem(last=False)
+
+    def sample_time(self, sequence: int) -> float | None:
+        """The device time of the sample (or STATUS) sent with ``sequence``, while remembered."""
+        return self._sample_times.get(sequence)
 
     @property
     def accepted(self) -> int:

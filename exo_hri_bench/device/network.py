@@ -360,11 +360,7 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
                             if packet is not None:
                                 sock.sendto(packet, peer)
                     continue
-                before = endpoint.accepted
-                for reply in endpoint.handle(data):
-                    sock.sendto(reply, addr)
-                if endpoint.accepted > before:
-                    peer = addr
+                peer = _answer(sock, endpoint, data, addr, peer)
                 continue
             due = start + (k + 1) * dt
             while (now := time.monotonic()) < due:
@@ -373,11 +369,7 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
                     data, addr = sock.recvfrom(MAX_DATAGRAM)
                 except TimeoutError:
                     break
-                before = endpoint.accepted
-                for reply in endpoint.handle(data):
-                    sock.sendto(reply, addr)
-                if endpoint.accepted > before:
-                    peer = addr
+                peer = _answer(sock, endpoint, data, addr, peer)
             lateness.append(time.monotonic() - due)
             k += 1
             if not endpoint.has_world:
@@ -388,6 +380,14 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     finally:
         sock.close()
     return {"periods": k, "lateness_s": lateness, **endpoint.status()}
+
+
+def _answer(sock, endpoint: DeviceEndpoint, data: bytes, addr, peer):
+    """Handle one datagram, send its replies back; the host's address if it authenticated, else ``peer``."""
+    before = endpoint.accepted
+    for reply in endpoint.handle(data):
+        sock.sendto(reply, addr)
+    return addr if endpoint.accepted > before else peer
 
 
 class LoopLink:
