@@ -469,8 +469,10 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray instance).")
 @click.option("--no-progress", is_flag=True)
 @click.option("--no-plots", is_flag=True)
+@click.option("--save-agents", is_flag=True,
+              help="Save each trained agent in OUT/agents/<cell>/ (for validate --agent FOLDER).")
 def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, eval_episodes, out_dir, backend,
-                    workers, address, no_progress, no_plots) -> None:
+                    workers, address, no_progress, no_plots, save_agents) -> None:
     """Train every agent on every task's training users, score on held-out users, write the tables."""
     from exo_hri_bench.leaderboard import run_leaderboard
 
@@ -478,7 +480,8 @@ def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, 
         board = run_leaderboard(agents, tasks, seeds, out_dir,
                                 budget_steps=budget_steps, backend=backend, workers=workers,
                                 eval_episodes=eval_episodes, address=address, progress=not no_progress,
-                                plots=not no_plots, budgets=budgets, learner_seeds=learner_seeds)
+                                plots=not no_plots, budgets=budgets, learner_seeds=learner_seeds,
+                                save_agents=save_agents)
     except ValueError as exc:
         _fail(str(exc))
     for r in board["rows"]:

@@ -89,3 +89,14 @@ def test_key_files_are_checked(tmp_path):
         read_key(loose)
     res = CliRunner().invoke(main, ["device", "serve", "--port", "9", "--key-file", str(loose)])
     assert res.exit_code == 2 and "owner only" in res.output
+
+
+def test_a_leaderboard_saved_agent_is_validated_from_its_folder(tmp_path):
+    from exo_hri_bench.leaderboard import run_leaderboard
+
+    run_leaderboard(["acpg"], ["weak_muscle"], 1, tmp_path / "board", eval_episodes=1, progress=False, plots=False,
+                    workers=1, save_agents=True)
+    folder = tmp_path / "board" / "agents" / "acpg__weak_muscle__b1500__seed0"
+    assert (folder / "agent.json").is_file()
+    report = validate(str(folder), "weak_muscle", tmp_path / "v", groups=("fault drill",), cohort_users=0)
+    assert report["passed"] and report["agent"].startswith("acpg (saved")

@@ -107,8 +107,10 @@ def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, 
     return row, {"omega": omega, "omega_desired": omega_d}
 
 
-def run_cell(cell: Cell) -> dict[str, Any]:
-    """Train and evaluate one cell; never raises (a failure is recorded in the result)."""
+def run_cell(cell: Cell, agents_dir: str | None = None) -> dict[str, Any]:
+    """Train and evaluate one cell; never raises (a failure is recorded in the result). With
+    ``agents_dir``, the trained agent is saved in ``agents_dir/<cell key>/`` (``validate --agent``
+    reads such a folder)."""
     import time
 
     from baselines.registry import agent_class
@@ -126,6 +128,9 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         agent.train(lambda: IndegoEnv(cell.task, split="train", action_mode=cell.action_mode),
                     cell.budget_steps, cell.seed)
         out["train_s"] = time.perf_counter() - t0
+        if agents_dir is not None and callable(getattr(agent, "save", None)):
+            agent.save(Path(agents_dir) / cell.key)
+            out["saved_agent"] = str(Path(agents_dir) / cell.key)
         env = IndegoEnv(cell.task, split="test", action_mode=cell.action_mode)
         if spec.users is not None:  # every held-out user once
             runs = [(s, {"user_index": i}) for i, s in

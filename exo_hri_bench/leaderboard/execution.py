@@ -3,6 +3,7 @@ from the cells already stored."""
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import os
@@ -26,7 +27,8 @@ from exo_hri_bench.leaderboard.report import aggregate, provenance, write_output
 log = logging.getLogger(__name__)
 
 
-def _execute(cells: list[Cell], backend: str, workers: int, address: str | None, on_result, progress: bool):
+def _execute(cells: list[Cell], backend: str, workers: int, address: str | None, on_result, progress: bool,
+             agents_dir: str | None = None):
     bar = None
     if progress:
         from tqdm import tqdm
@@ -35,7 +37,7 @@ def _execute(cells: list[Cell], backend: str, workers: int, address: str | None,
     if backend == "local":
         if workers <= 1:
             for c in cells:
-                on_result(run_cell(c))
+                on_result(run_cell(c, agents_dir))
                 bar and bar.update(1)
         else:
             import multiprocessing
@@ -46,7 +48,7 @@ def _execute(cells: list[Cell], backend: str, workers: int, address: str | None,
             ctx = multiprocessing.get_context("spawn")
             with _sigterm_exits(), ctx.Pool(workers, initializer=_die_with_parent, initargs=(os.getpid(),)) as pool:
                 try:
-                    for res in pool.imap_unordered(run_cell, cells):
+                    for res in pool.imap_unordered(functools.partial(run_cell, agents_dir=agents_dir), cells):
                         on_result(res)
                         bar and bar.update(1)
                 except BaseException:
@@ -66,7 +68,7 @@ def _execute(cells: list[Cell], backend: str, workers: int, address: str | None,
                      **({} if address else {"num_cpus": workers}))
         try:
             remote = ray.remote(num_cpus=1)(run_cell)
-            pending = [remote.remote(c) for c in cells]
+            pending = [remote.remote(c, agents_dir) for c in cells]
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 on_result(ray.get(done[0]))
@@ -147,12 +149,13 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
                     budget_steps: int = DEFAULT_BUDGET, backend: str = "local", workers: int | None = None,
                     eval_episodes: int = EVAL_EPISODES, address: str | None = None, progress: bool = True,
                     plots: bool = True, budgets: list[int] | None = None,
-                    learner_seeds: int = LEARNER_SEEDS) -> dict[str, Any]:
+                    learner_seeds: int = LEARNER_SEEDS, save_agents: bool = False) -> dict[str, Any]:
     """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``. With
     ``budgets`` (training steps, several), every cell is run at each budget: the rows gain a budget and
     the outputs a sample-efficiency table and a score-vs-budget plot per task. Agents that learn
     (:data:`baselines.registry.LEARNERS`) run on ``max(seeds, learner_seeds)`` seeds: one training
-    run of a learner is luck, while the fixed agents' seeds only vary the evaluation episodes."""
+    run of a learner is luck, while the fixed agents' seeds only vary the evaluation episodes.
+    ``save_agents``: every cell run now saves its trained agent in ``out_dir/agents/<cell key>/``."""
     budgets = sorted(set(budgets)) if budgets else [budget_steps]
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
@@ -183,7 +186,8 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
         atomic_write(out / "cells" / f"{res['key']}.json", json.dumps(with_digest(res), indent=1))
 
     workers = workers or min(2, os.cpu_count() or 1)
-    _execute(todo, backend, workers, address, on_result, progress)
+    _execute(todo, backend, workers, address, on_result, progress,
+             str(out / "agents") if save_agents else None)
     board = aggregate([results[c.key] for c in cells], agents, tasks)
     board["provenance"] = provenance(cells, seeds)
     # the commits the cells were computed at (a resumed leaderboard may span several)
