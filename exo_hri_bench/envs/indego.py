@@ -117,6 +117,9 @@ class IndegoEnv(ActionMapped, gym.Env):
     **v1** (package 0.8.0): the reward's interaction detector spans one gait cycle with ε_E calibrated
     per task, so returns (not scores) change; the physics and the users are 0.7.0's. The ``-v0`` ids
     are gone (Gymnasium names the version to use).
+    **StrongMuscle v2** (package 0.10.0): strong_muscle's reward constants K_E = 1e-4 1/J² and
+    P_E = 8 (were 1e-5 and 2), under which the reward ranks the alignment sweep like the score
+    (docs/calibration.md); returns change, not the physics, the user, the observations or scores.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
