@@ -259,3 +259,13 @@ def test_a_realtime_server_paces_the_host_at_the_sensor_rate():
     thread.join(5)
     assert len(res["omega"]) == 5 and res["status"]["samples_received"] > 0
     assert result["periods"] > 0 and len(result["lateness_s"]) == result["periods"]
+
+
+def test_the_device_benchmark_runs_against_a_server_process():
+    from exo_hri_bench.deploy.bench import bench_device
+
+    res = bench_device(watchdog_runs=3, round_trips=50)
+    assert res["watchdog_runs_held"] == "3/3" and res["rtt_period_s"]["n"] == 50
+    # the watchdog's 10 periods, counted in packets after the last command's answer (+1: a STATUS)
+    assert res["watchdog_trip_packets_after_last_command"]["p50"] == 11
+    assert 0 < res["hmac_share_of_packet"] < 1 and res["supervisor_step_s"] > 0

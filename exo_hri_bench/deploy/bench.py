@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from exo_hri_bench.device import wire
+from exo_hri_bench.device.supervisor import State
 
 
 def _percentiles(x) -> dict:
@@ -123,20 +124,14 @@ def bench_device(watchdog_runs: int = 100, round_trips: int = 2000) -> dict:
             trips_periods, trips_wall = [], []
             for _ in range(watchdog_runs):
                 exo.arm()
-                for i in range(20):
-                    exo.drive([omega] * 20, None, 0.0) if i == 0 else None
+                exo.drive([omega] * 20, None, 0.0)
+                for _ in range(20):
                     exo.exchange(q[None])
                 last_cmd_seq = exo.status()["sample_sequence"]
-                stopped = time.perf_counter()
-                held = None
-                while time.perf_counter() - stopped < 0.5:
-                    exo._collect([], 0.01, until_sample=True)  # noqa: SLF001 (listening only)
-                    if exo._state[0].value == "hold":  # noqa: SLF001
-                        held = time.perf_counter()
-                        break
+                held = exo.wait_for(State.HOLD, 0.5)  # the host stops commanding now
                 if held is not None:
-                    trips_wall.append(held - stopped)
-                    trips_periods.append(exo._newest[0] - last_cmd_seq)  # noqa: SLF001
+                    trips_wall.append(held[0])
+                    trips_periods.append(held[1] - last_cmd_seq)
             out["watchdog_trip_wall_s"] = _percentiles(trips_wall) if trips_wall else None
             out["watchdog_trip_packets_after_last_command"] = _percentiles(trips_periods) if trips_periods else None
             out["watchdog_runs_held"] = f"{len(trips_wall)}/{watchdog_runs}"

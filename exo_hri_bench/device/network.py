@@ -225,6 +225,16 @@ class NetworkExo:
         t = np.array([p.sample_time for p in got])
         return t, np.array([self._values(p) for p in got]).reshape(len(got), self.n_values)
 
+    def wait_for(self, state: State, timeout_s: float) -> tuple[float, int] | None:
+        """Listen (sending nothing) until a packet reports ``state``: the wall time it took and that
+        packet's sequence number, or ``None`` after ``timeout_s`` (the watchdog benchmark)."""
+        start = time.perf_counter()
+        while time.perf_counter() - start < timeout_s:
+            data = self.transport.recv(min(0.01, timeout_s))
+            if data is not None and self._accept(data, []) is not None and self._state[0] is state:
+                return time.perf_counter() - start, self._answerable
+        return None
+
     # ------------------------------------------------------------------------------ inside
     def _lockstep_period(self, command: bytes | None, got: list) -> None:
         start = self._device_time  # the period this command is meant for begins now
