@@ -97,17 +97,24 @@ def main(verbose: bool) -> None:
 @click.option("--residual-j", type=click.FloatRange(0.0, 1000.0, min_open=True), default=None,
               help="TD3 as the leaderboard's learners: a correction of at most this many joules around the "
                    "ACPG (default: the paper's TD3, whose action is E_eff).")
+@click.option("--also", default="", show_default=False,
+              help="Further learners beside TD3, comma-separated (sac, ppo, ddpg): same seeds and budget, a "
+                   "residual around the ACPG.")
 @click.option("--no-progress", is_flag=True, help="Hide progress bars.")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
 def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, residual_j,
-              no_progress, no_plots) -> None:
+              also, no_progress, no_plots) -> None:
     """Reproduce the paper: ACPG, a fixed gain and TD3 on the reduced scenario's test schedule."""
     from exo_hri_bench.reproduce import format_summary
     from exo_hri_bench.reproduce import reproduce as run
 
-    results = run(scenario, out_dir, trials=trials, seed=seed, train_steps=train_steps,
-                  train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
-                  plots=not no_plots, td3_seeds=td3_seeds, residual_j=residual_j)
+    try:
+        results = run(scenario, out_dir, trials=trials, seed=seed, train_steps=train_steps,
+                      train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
+                      plots=not no_plots, td3_seeds=td3_seeds, residual_j=residual_j,
+                      also=tuple(a.strip() for a in also.split(",") if a.strip()))
+    except ValueError as exc:
+        _fail(str(exc))
     click.echo(format_summary(results))
     click.echo(f"wrote {Path(out_dir) / 'results.json'}")
 

@@ -28,6 +28,8 @@ METHODS = ("acpg", "fixed_gain", "td3")
 TRAIN_EPISODES = 5
 #: TD3 training seeds by default: one result of a learner is luck (the paper reports one, seed 10).
 TD3_SEEDS = 5
+#: Learners ``reproduce(also=...)`` can train beside TD3.
+OTHER_LEARNERS = ("sac", "ppo", "ddpg")
 
 
 def trial_seeds(seed: int, trials: int) -> list[int]:
@@ -93,10 +95,14 @@ def reproduce(
     train_episodes: int = TRAIN_EPISODES,
     td3_seeds: int = TD3_SEEDS,
     residual_j: float | None = None,
+    also: tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """Run the reproduction and write ``results.json`` (and plots) into ``out_dir``. TD3 acts as the
     paper's does, E_eff itself (``residual_j=None``), or as the leaderboard's learners do, a
-    correction of ``residual_j`` joules at most around the ACPG (:mod:`baselines.sb3_agents`)."""
+    correction of ``residual_j`` joules at most around the ACPG (:mod:`baselines.sb3_agents`).
+    ``also`` names further learners (:data:`OTHER_LEARNERS`) trained beside TD3 on the same seeds and
+    budget, as the leaderboard sets them up (a residual around the ACPG); ``results["learners"]``
+    keeps each seed's summary and the median over seeds."""
     from baselines.acpg import ACPGAgent
     from baselines.fixed_gain import FixedGainAgent
     from baselines.td3 import TD3Agent, TD3Config
@@ -105,6 +111,9 @@ def reproduce(
         raise ValueError(f"unknown scenario {scenario!r}; valid: {list(PAPER_SCENARIOS)}")
     if trials < 1 or td3_seeds < 1:
         raise ValueError(f"trials and td3_seeds must be >= 1 (got {trials}, {td3_seeds})")
+    unknown = [a for a in also if a not in OTHER_LEARNERS]
+    if unknown or len(set(also)) != len(also):
+        raise ValueError(f"also: learners among {OTHER_LEARNERS}, each once (got {list(also)})")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     probe = PaperEnv(scenario, "test", action_mode=action_mode)
@@ -118,6 +127,13 @@ def reproduce(
         log.info("training TD3 (seed %d) on %s for %d steps", s, scenario, steps)
         td3_runs[s] = TD3Agent(TD3Config(seed=s, residual_j=residual_j)).train(train_env, steps, progress=progress)
     fixed = FixedGainAgent().train(lambda: PaperEnv(scenario, "train"), seed=seed)
+    from baselines.registry import make_agent
+
+    others = {}  # (name, seed) -> agent
+    for name in also:
+        for s in range(seed, seed + td3_seeds):
+            log.info("training %s (seed %d) on %s for %d steps", name, s, scenario, steps)
+            others[(name, s)] = make_agent(name).train(train_env, steps, s, progress=progress)
 
     seeds = trial_seeds(seed, trials)
     results: dict[str, Any] = {
@@ -132,13 +148,15 @@ def reproduce(
         "trial_seeds": seeds,
     }
     examples: dict[str, dict[str, np.ndarray]] = {}
-    runs = [("acpg", None), ("fixed_gain", None), *[("td3", s) for s in td3_runs]]
+    runs = [("acpg", None), ("fixed_gain", None), *[("td3", s) for s in td3_runs], *others]
     bar = _progress(total=len(runs) * trials, enabled=progress, desc=f"test trials ({scenario})")
     for method, td3_seed in runs:
         rec: dict[str, list] = {"time_to_band_s": [], "steady_iae": [], "amplification": []}
-        env = PaperEnv(scenario, "test", action_mode=action_mode if method == "td3" else "energy")
+        env = PaperEnv(scenario, "test", action_mode="energy" if method in ("acpg", "fixed_gain") else action_mode)
         if method == "acpg":
             act = ACPGAgent(env).act
+        elif method in also:
+            act = others[(method, td3_seed)].act
         else:
             act = fixed.act_on(env) if method == "fixed_gain" else td3_runs[td3_seed].act
         for i, s in enumerate(seeds):
@@ -148,7 +166,9 @@ def reproduce(
             if i == 0 and td3_seed in (None, seed):
                 examples[method] = traj
             bar.update(1)
-        if method != "td3":
+        if method in also:
+            results.setdefault("learners", {}).setdefault(method, {"seeds": {}})["seeds"][str(td3_seed)] = rec
+        elif method != "td3":
             results[method] = rec
         else:
             results.setdefault("td3_seeds", {})[str(td3_seed)] = rec
@@ -168,6 +188,11 @@ def reproduce(
     results["td3_seeds_summary"] = {s: {**summarize({"td3": rec}, ("td3",))["td3"], "iae_reduction": reduction(rec)}
                                     for s, rec in results["td3_seeds"].items()}
     results["td3_median_over_seeds"] = _median_over_seeds(results["td3_seeds_summary"])
+    for name, learner in results.get("learners", {}).items():
+        per_seed = {s: {**summarize({name: rec}, (name,))[name], "iae_reduction": reduction(rec)}
+                    for s, rec in learner["seeds"].items()}
+        results["learners"][name] = {"seeds": learner["seeds"], "seeds_summary": per_seed,
+                                     "median_over_seeds": _median_over_seeds(per_seed)}
     atomic_write(out / "results.json", json.dumps(results, indent=2))
     if plots:
         from exo_hri_bench.plots import plot_paper_figures
@@ -223,4 +248,10 @@ def format_summary(results: dict[str, Any]) -> str:
                                                          f"{m['iae_reduction_range'][1]:.3f})")
     lines.append(f"  td3 median over {len(m['seeds'])} seeds: time to band {ttb}; steady IAE "
                  f"{m['median_steady_iae']:.3f}; iae_reduction {red}")
+    for name, learner in results.get("learners", {}).items():
+        m = learner["median_over_seeds"]
+        ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in m["median_time_to_band_s"])
+        red = "-" if m["median_iae_reduction"] is None else f"{m['median_iae_reduction']:.3f}"
+        lines.append(f"{name} (residual around the ACPG) median over {len(m['seeds'])} seeds: time to band {ttb}; "
+                     f"steady IAE {m['median_steady_iae']:.3f}; iae_reduction {red}")
     return "\n".join(lines)

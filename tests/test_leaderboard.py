@@ -58,7 +58,7 @@ def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
     # the same command again: identical numbers, and nothing recomputed
     calls = []
     real = lb.run_cell
-    monkeypatch.setattr(execution, "run_cell", lambda c: calls.append(c.key) or real(c))
+    monkeypatch.setattr(execution, "run_cell", lambda c, *a: calls.append(c.key) or real(c, *a))
     again = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
     assert calls == [] and again["rows"] == board["rows"]
     # simulated interruption: one cell lost, one half-written; only those two are recomputed

@@ -77,3 +77,19 @@ def test_assets_and_tasks_ship_as_package_data():
     from importlib import resources
 
     assert resources.files("exo_hri_bench.tasks").joinpath("paper", "weak.json").is_file()
+
+
+def test_reproduce_trains_other_learners_beside_td3(tmp_path):
+    """--also sac,ppo: the same seeds and budget; each seed's summary and the median kept."""
+    out = tmp_path / "r"
+    res = CliRunner().invoke(main, ["reproduce", "--scenario", "weak", "--trials", "1", "--train-steps", "40",
+                                    "--td3-seeds", "2", "--also", "sac,ppo", "--out", str(out), "--no-progress",
+                                    "--no-plots"])
+    assert res.exit_code == 0, res.output
+    d = json.loads((out / "results.json").read_text())
+    assert set(d["learners"]) == {"sac", "ppo"} and set(d["learners"]["ppo"]["seeds"]) == {"10", "11"}
+    assert d["learners"]["sac"]["median_over_seeds"]["seeds"] == [10, 11]
+    assert all(len(r["steady_iae"]) == 1 for r in d["learners"]["sac"]["seeds"].values())
+    assert "ppo (residual around the ACPG) median over 2 seeds" in res.output
+    bad = CliRunner().invoke(main, ["reproduce", "--scenario", "weak", "--out", str(out), "--also", "sac,sac"])
+    assert bad.exit_code == 2 and "each once" in bad.output
