@@ -197,3 +197,15 @@ def test_the_physics_tasks_pass_the_desired_frequency_only_to_the_tracking_rewar
     _, r, _, _, info = env.step(np.array([0.1], np.float32))
     assert r == pytest.approx(-(info["omega"] - info["omega_desired"]) ** 2 + info["reward_safety"])
     assert info["reward_interaction_jump"] == 0.0 and info["reward_tracking"] < 0.0
+
+
+def test_the_graded_interaction_term_weighs_each_interaction_by_its_size():
+    from exo_hri_bench.validation import ConfigError
+
+    cfg = RewardConfig(jump_detector="graded", jump_threshold_j=2.5, jump_penalty=2.0)
+    term = [reward_terms(1.0, 1.0, 2.0, 2.0, 0.0, 40.0, jump, cfg)["interaction_jump"] for jump in (0.5, -5.0, 10.0)]
+    assert term == [-2.0 * 0.5 / 2.5, -2.0 * 5.0 / 2.5, -2.0 * 10.0 / 2.5]  # resisting counts as pushing does
+    binary = RewardConfig(jump_threshold_j=2.5, jump_penalty=2.0)
+    assert reward_terms(1.0, 1.0, 2.0, 2.0, 0.0, 40.0, 10.0, binary)["interaction_jump"] == -2.0
+    with pytest.raises(ConfigError, match="graded"):
+        RewardConfig(jump_detector="graded", jump_threshold_j=0.0)

@@ -109,7 +109,7 @@ def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(tas
 
 
 def test_pickling_keeps_arguments_and_generator():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v1", observation_mode="extended").unwrapped
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v2", observation_mode="extended").unwrapped
     o1, r1 = _rollout(env, seed=9, n=5)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.observation_space == env.observation_space
@@ -137,7 +137,7 @@ def test_vector_envs(task):
 
 
 def test_rendering_gives_frames():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v1", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v2", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
     frame = env.render()
@@ -155,7 +155,7 @@ def test_invalid_task_arguments_name_the_argument(kwargs, field):
     from exo_hri_bench.validation import ConfigError
 
     with pytest.raises(ConfigError, match=field):
-        gym.make("ExoHRI/Indego-WeakMuscle-v1", **kwargs)
+        gym.make("ExoHRI/Indego-WeakMuscle-v2", **kwargs)
 
 
 def test_held_out_users_by_index_and_bad_indices():

@@ -120,6 +120,8 @@ class IndegoEnv(ActionMapped, gym.Env):
     **StrongMuscle v2** (package 0.10.0): strong_muscle's reward constants K_E = 1e-4 1/J² and
     P_E = 8 (were 1e-5 and 2), under which the reward ranks the alignment sweep like the score
     (docs/calibration.md); returns change, not the physics, the user, the observations or scores.
+    **WeakMuscle v2** (package 0.10.0): weak_muscle's interaction term is graded, P_E·|ΔE|/ε_E,
+    instead of P_E per detection (docs/calibration.md); returns change, nothing else.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -8,7 +8,7 @@ import gymnasium as gym
 ENV_IDS: dict[str, tuple[str, dict]] = {
     "ExoHRI/PaperWeak-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak"}),
     "ExoHRI/PaperStrong-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "strong"}),
-    "ExoHRI/Indego-WeakMuscle-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "weak_muscle"}),
+    "ExoHRI/Indego-WeakMuscle-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "weak_muscle"}),
     "ExoHRI/Indego-StrongMuscle-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "strong_muscle"}),
     "ExoHRI/Indego-ChangingIntent-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "changing_intent"}),
     "ExoHRI/Indego-Fatigue-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "fatigue"}),

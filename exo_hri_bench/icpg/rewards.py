@@ -4,6 +4,7 @@
     R_P = P_P  if ω ∉ [ω_min, ω_max] or ρ ∉ [ρ_min, ρ_max], else 0
     R_E = P_E  if E(t) − E(t − τ_E) > ε_E, else 0          (``jump_detector="signed"``, eq. 13 as printed)
     R_E = P_E  if |E(t) − E(t − τ_E)| > ε_E, else 0        (``jump_detector="absolute"``, the default)
+    R_E = P_E · |E(t) − E(t − τ_E)| / ε_E                    (``jump_detector="graded"``: weak_muscle)
     τ_E = 0.05 s (paper Sec. IV), or one gait cycle 2π/ω(t) (``jump_delay_cycles=1``, the physics tasks)
 
 Why the default departs from eq. (13) as printed: the paper's text says R_E "penalizes based on the
@@ -11,7 +12,9 @@ number of interactions that a user has applied", and a user who *resists* intera
 who pushes. The signed form is also exploitable: on the weak scenario TD3 learned to hold E_eff near
 its ceiling so the gait ran above every desired frequency — the user then only resists, which the
 signed detector never penalizes (see docs/paper.md). The signed form stays
-available for faithful comparisons.
+available for faithful comparisons. The graded form weighs each interaction by its size in units of
+ε_E instead of counting it: for the weak user, whose pushes are small, the count ranks policies
+unlike the score and the size ranks them like it (docs/calibration.md, "Alignment").
 
 The paper publishes none of the constants; the defaults below are **assumptions** chosen so each
 term is of order one in the scenarios of this benchmark. Terms are returned as signed contributions
@@ -28,7 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from exo_hri_bench.icpg.gait import NOMINAL_HIP_AMPLITUDE_DEG
-from exo_hri_bench.validation import bounded, check_bounds, require_choice, require_less
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice, require_less
 
 #: Stable names of the reward terms (keys of :func:`reward_terms`).
 TERM_NAMES: tuple[str, ...] = (
@@ -39,6 +42,8 @@ TERM_NAMES: tuple[str, ...] = (
     "interaction_jump",
     "tracking",
 )
+#: ``RewardConfig.jump_detector``: how eq. (13)'s interaction term reads E(t) − E(t − τ_E).
+JUMP_DETECTORS = ("absolute", "signed", "graded")
 #: ``RewardConfig.kind``: the iCPG reward of eqs. (11)–(13), or the privileged tracking reward.
 REWARD_KINDS = ("icpg", "tracking")
 
@@ -70,7 +75,8 @@ class RewardConfig:
     #: tasks use one cycle, over which the energy a relaxed user's limbs trade with the exo cancels
     #: (energy.StepDetector, docs/calibration.md).
     jump_delay_cycles: float = bounded(0.0, 0.0, 3.0, "cycles")
-    #: ``"absolute"`` counts pushes and resistance; ``"signed"`` is eq. (13) as printed (pushes only).
+    #: ``"absolute"`` counts pushes and resistance; ``"signed"`` is eq. (13) as printed (pushes only);
+    #: ``"graded"`` weighs each by |ΔE| / ε_E.
     jump_detector: str = "absolute"
     #: Safe gait-frequency range [ω_min, ω_max] (rad/s).
     omega_min: float = bounded(1.0, 0.0, 10.0, "rad/s", low_open=True)
@@ -87,7 +93,9 @@ class RewardConfig:
         check_bounds(self)
         require_less(self, "omega_min", "omega_max")
         require_less(self, "rho_min", "rho_max")
-        require_choice(self, "jump_detector", ("absolute", "signed"))
+        require_choice(self, "jump_detector", JUMP_DETECTORS)
+        if self.jump_detector == "graded" and not self.jump_threshold_j > 0:
+            raise ConfigError("RewardConfig: the graded detector divides by jump_threshold_j, which must be > 0")
         require_choice(self, "kind", REWARD_KINDS)
 
     @property
@@ -125,13 +133,17 @@ def reward_terms(
             raise ValueError("the tracking reward needs omega_desired")
         return {**dict.fromkeys(TERM_NAMES, 0.0), "safety": safety,
                 "tracking": -cfg.k_tracking * (omega - omega_desired) ** 2}
-    jump = abs(energy_jump) if cfg.jump_detector == "absolute" else energy_jump
+    jump = energy_jump if cfg.jump_detector == "signed" else abs(energy_jump)
+    if cfg.jump_detector == "graded":
+        interaction = -cfg.jump_penalty * jump / cfg.jump_threshold_j
+    else:
+        interaction = -cfg.jump_penalty if jump > cfg.jump_threshold_j else 0.0
     return {
         "energy_deviation": -cfg.k_energy * (energy - energy_avg) ** 2,
         "frequency_deviation": -cfg.k_omega * (omega - omega_avg) ** 2,
         "frequency_acceleration": -cfg.k_omega_ddot * omega_ddot**2,
         "safety": safety,
-        "interaction_jump": -cfg.jump_penalty if jump > cfg.jump_threshold_j else 0.0,
+        "interaction_jump": interaction,
         "tracking": 0.0,
     }
 
