@@ -238,11 +238,9 @@ class NetworkExo:
     # ------------------------------------------------------------------------------ inside
     def _lockstep_period(self, command: bytes | None, got: list) -> None:
         start = self._device_time  # the period this command is meant for begins now
-        if command is None:
-            pass
-        elif self._up is None:
+        if command is not None and self._up is None:
             self._send(command)
-        else:
+        elif command is not None:
             self._up.send(start, command)
         if self._up is not None:
             for _, data in self._up.deliver(start):
