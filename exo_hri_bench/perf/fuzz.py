@@ -123,10 +123,14 @@ _CLI_WORDS = ["reproduce", "rollout", "leaderboard", "model", "info", "render", 
               "physics", "integrator", "estimator", "--seed", "-1", "--out", "", "x.txt", "--agents", "acpg,acpg",
               "--tasks", "weak_muscle", "--scenario", "weak", "--height", "--mass", "--strength", "--episodes",
               "--steps", "--duration", "--json", "--task", "--trials", "0", "1e309", "nan", "--budget",
-              "--address", "127.0.0.1:1", "--backend", "ray", "--workers", "--camera"]
+              "--address", "127.0.0.1:1", "--backend", "ray", "--workers", "--camera", "validate", "device",
+              "serve", "connect", "keygen", "--port", "70000", "--key-file", "--checks", "--agent", "--lockstep",
+              "--realtime", "--save-agents"]
 
 
 _CLI_COMMANDS = [["model", "info"], ["leaderboard", "--agents", "acpg", "--tasks", "weak_muscle", "--out", "o"],
+                 ["device", "serve", "--port", "9870", "--key-file", "k"],
+                 ["validate", "--agent", "acpg", "--out", "o"],
                  ["reproduce", "--scenario", "weak", "--out", "o"], ["bench", "env"], ["rollout", "--task", "cohort",
                                                                                         "--out", "o"]]
 
