@@ -50,14 +50,17 @@ def test_reproduce_is_deterministic(tmp_path):
     assert runs[0] == runs[1]
 
 
+def _tiny_reproduce(out, scenario: str, *options: str):
+    """A one-trial reproduction with 40 training steps; its CLI output and results.json."""
+    res = CliRunner().invoke(main, ["reproduce", "--scenario", scenario, "--trials", "1", "--train-steps", "40",
+                                    *options, "--out", str(out), "--no-progress", "--no-plots"])
+    assert res.exit_code == 0, res.output
+    return res, json.loads((out / "results.json").read_text())
+
+
 def test_reproduce_can_train_the_residual_learner(tmp_path):
     """--residual-j trains TD3 as the leaderboard's learners: before a gradient step it is the ACPG."""
-    out = tmp_path / "r"
-    res = CliRunner().invoke(main, ["reproduce", "--scenario", "strong", "--trials", "1", "--train-steps", "40",
-                                    "--td3-seeds", "1", "--residual-j", "25", "--out", str(out), "--no-progress",
-                                    "--no-plots"])
-    assert res.exit_code == 0, res.output
-    d = json.loads((out / "results.json").read_text())
+    res, d = _tiny_reproduce(tmp_path / "r", "strong", "--td3-seeds", "1", "--residual-j", "25")
     assert d["td3_residual_j"] == 25.0 and "at most 25 J around the ACPG" in res.output
     assert d["td3"]["steady_iae"] == d["acpg"]["steady_iae"]  # 40 steps < learning_starts: no update yet
 
@@ -82,11 +85,7 @@ def test_assets_and_tasks_ship_as_package_data():
 def test_reproduce_trains_other_learners_beside_td3(tmp_path):
     """--also sac,ppo: the same seeds and budget; each seed's summary and the median kept."""
     out = tmp_path / "r"
-    res = CliRunner().invoke(main, ["reproduce", "--scenario", "weak", "--trials", "1", "--train-steps", "40",
-                                    "--td3-seeds", "2", "--also", "sac,ppo", "--out", str(out), "--no-progress",
-                                    "--no-plots"])
-    assert res.exit_code == 0, res.output
-    d = json.loads((out / "results.json").read_text())
+    res, d = _tiny_reproduce(out, "weak", "--td3-seeds", "2", "--also", "sac,ppo")
     assert set(d["learners"]) == {"sac", "ppo"} and set(d["learners"]["ppo"]["seeds"]) == {"10", "11"}
     assert d["learners"]["sac"]["median_over_seeds"]["seeds"] == [10, 11]
     assert all(len(r["steady_iae"]) == 1 for r in d["learners"]["sac"]["seeds"].values())
