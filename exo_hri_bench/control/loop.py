@@ -102,6 +102,12 @@ class LoopConfig:
 NOISE_FIELDS = ("encoder_noise_rad", "torque_noise_nm", "tilt_noise_rad", "gyro_noise_rad_s", "accel_noise_m_s2")
 
 
+def scheduled_frequency(schedule, segment_s: float, t_s: float) -> float:
+    """The desired frequency a schedule of ``segment_s``-long segments asks for at time ``t_s`` (the
+    last segment's after the schedule ends)."""
+    return float(schedule[min(int(t_s / segment_s + 1e-9), len(schedule) - 1)])
+
+
 def scale_servo_gains(physics, factor: float) -> None:
     """Multiply the exo drives' position-servo gains (kp in gain and bias, kv in bias) by ``factor``."""
     m, motors = physics.model, physics.indices.motors
@@ -169,8 +175,7 @@ class ClosedLoop:
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""
         k = self.tick if tick is None else tick
-        seg = min(int(k * self.dt / self.segment_s + 1e-9), len(self.schedule) - 1)
-        return float(self.schedule[seg])
+        return scheduled_frequency(self.schedule, self.segment_s, k * self.dt)
 
     @property
     def time_s(self) -> float:

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from exo_hri_bench.control.controller import IcpgController
-from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.control.loop import LoopConfig, scheduled_frequency
 from exo_hri_bench.icpg.agent import AGENT_DT_S
 from exo_hri_bench.icpg.targets import walking_speed
 
@@ -43,8 +43,7 @@ def run_host(exo, task: str, seconds: float, seed: int = 0, e_eff: float | None 
         s = controller.cpg.state
         belt = walking_speed(profile.body.hip_height_m, s.omega, s.rho)
         plan = controller.plan((e if e_eff is None else e_eff) if walking else 0.0, n)
-        t_walk = (k - warm) * AGENT_DT_S
-        desired = float(schedule[min(int(t_walk / segment + 1e-9), len(schedule) - 1)]) if walking else None
+        desired = scheduled_frequency(schedule, segment, (k - warm) * AGENT_DT_S) if walking else None
         exo.drive(plan.omega, desired, belt)
         period = controller.execute(exo, plan)
         if len(period.t):

@@ -25,6 +25,7 @@ from exo_hri_bench.device.endpoint import STALE_S
 from exo_hri_bench.device.faults import LinkFaults
 from exo_hri_bench.device.network import LoopLink
 from exo_hri_bench.device.supervisor import State
+from exo_hri_bench.icpg.agent import AGENT_DT_S
 
 #: The pre-shared key of the validation's own loopback sessions (never a device's).
 _PSK = bytes(range(32))
@@ -180,8 +181,9 @@ def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", fa
     out.update({"return": total, "record": lp.record(), "actions": np.array(actions),
                 "metrics": _metrics(info["episode_metrics"]), "controller_error": lp.controller_error,
                 "agent_s": agent_s})
-    if controller_s is not None:
+    if controller_s is not None:  # the warm-up's periods first, then one per agent decision
         out["controller_s"] = controller_s
+        out["ticks_per_period"] = lp.ticks_per_agent_step
     if link_obj is not None:
         out["device"] = link_obj.endpoint.status()
         out["host"] = link_obj.exo.status()
@@ -339,15 +341,16 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
         checks.append(_drill(policy, task, seed, name, drill))
 
     agent_s = np.array(nominal["agent_s"])
-    per_tick = (np.array(nominal["controller_s"]["plan"]) + np.array(nominal["controller_s"]["estimate"])) / 20.0
-    n = min(len(agent_s), len(per_tick) - _warmup_periods(task))
-    period_s = per_tick[-n:] * 20.0 + agent_s[:n]
-    overruns = int(np.sum(period_s > 0.1))
+    controller_period = np.array(nominal["controller_s"]["plan"]) + np.array(nominal["controller_s"]["estimate"])
+    per_tick = controller_period / nominal["ticks_per_period"]
+    # each decision's period: the agent's act and the controller's plan and estimate after it
+    period_s = controller_period[-len(agent_s):] + agent_s
+    overruns = int(np.sum(period_s > AGENT_DT_S))
     timing = (f"controller p50 {np.median(per_tick) * 1e6:.0f} µs, p99 {np.percentile(per_tick, 99) * 1e6:.0f} µs "
               f"per tick; agent p50 {np.median(agent_s) * 1e3:.2f} ms, p99 {np.percentile(agent_s, 99) * 1e3:.2f} ms "
               f"per decision; {overruns} overruns")
     checks.append(Check("timing", "controller and agent compute", timing,
-                        "0 periods whose compute exceeds the 100 ms agent period", overruns == 0,
+                        f"0 periods whose compute exceeds the {AGENT_DT_S * 1e3:.0f} ms agent period", overruns == 0,
                         {"controller_tick_p50_s": float(np.median(per_tick)),
                          "controller_tick_p99_s": float(np.percentile(per_tick, 99)),
                          "agent_p50_s": float(np.median(agent_s)), "agent_p99_s": float(np.percentile(agent_s, 99)),
@@ -367,10 +370,6 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                                         "nominal": nominal["metrics"], "recordings": recordings,
                                         "latency_budget_ms": budget})
     return report
-
-
-def _warmup_periods(task: str) -> int:
-    return round(LoopConfig().warmup_s / 0.1)
 
 
 # ------------------------------------------------------------------------------------ fault drills
