@@ -176,7 +176,8 @@ class NetworkExo:
     def begin_episode(self, q, v, omega: float, seed: int) -> None:
         """Emulator only: a new episode of the simulated world from ``seed``, posed at ``q``, ``v``."""
         body = (int(seed), float(omega), *np.asarray(q, float).tolist(), *np.asarray(v, float).tolist())
-        self._await_status(self._send_session(wire.EPISODE, body))
+        self._send_session(wire.EPISODE, body)
+        self._await_status()
         self._newest = None
 
     def drive(self, omega, omega_desired: float | None, belt_speed_m_s: float) -> None:
@@ -303,12 +304,13 @@ class NetworkExo:
                 return
 
     def _operate(self, op: int, expect: State | None) -> None:
-        self._await_status(self._send_session(wire.CONTROL, (op, 0)))
+        self._send_session(wire.CONTROL, (op, 0))
+        self._await_status()
         if self._refused or (expect is not None and self._state[0] is not expect):
             raise DeviceError(f"the device refused {wire.OPERATIONS[op]} (state {self._state[0].value}, "
                               f"fault {self._state[1]})")
 
-    def _await_status(self, _sent) -> None:
+    def _await_status(self) -> None:
         deadline = time.monotonic() + self.reply_timeout_s
         while time.monotonic() < deadline:
             data = self.transport.recv(deadline - time.monotonic())
