@@ -109,6 +109,7 @@ class SB3Agent:
     def train(self, env_factory, budget_steps: int, seed: int = 0, progress: bool = False):
         import stable_baselines3
         import torch
+        from stable_baselines3.common.logger import Logger
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         torch.set_num_threads(self.torch_threads)
@@ -131,6 +132,9 @@ class SB3Agent:
                            **self._algorithm_kwargs(venv, seed))
         if self.residual_j is not None:
             _zero_output_layer(self._model)
+        # SB3's default logger at verbose=0 still creates an empty tempdir/SB3-<time> folder per
+        # learn(): a leaderboard left thousands of them. A logger with no outputs writes nothing.
+        self._model.set_logger(Logger(folder=None, output_formats=[]))
         self._model.learn(total_timesteps=int(budget_steps), progress_bar=progress)
         if self.normalize_observations:
             self._obs_rms = venv.obs_rms

@@ -118,3 +118,17 @@ def test_the_score_tuned_yardsticks_pick_by_the_leaderboards_score():
         ConstantAgent().train(lambda: PaperEnv("weak", action_mode="gain"), budget_steps=900)
     with pytest.raises(ValueError, match="objective"):
         ConstantAgent(objective="vibes")
+
+
+def test_training_leaves_no_log_folders_behind(tmp_path, monkeypatch):
+    """SB3's default logger makes an empty tempdir/SB3-<time> folder per learn(), even at verbose=0;
+    every learner trains through one path, which gives SB3 a logger that writes nothing."""
+    import tempfile
+
+    from baselines.sb3_agents import PPOAgent
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    TD3Agent(TD3Config(seed=1, learning_starts=10, batch_size=8)).train(lambda: PaperEnv("strong"), 20)
+    PPOAgent(n_steps=16, n_epochs=1, batch_size=16).train(lambda: PaperEnv("strong"), 16)
+    assert tempfile.gettempdir() == str(tmp_path)  # the check would see a folder made there
+    assert list(tmp_path.iterdir()) == []
