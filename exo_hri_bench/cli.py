@@ -381,15 +381,18 @@ def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -
 
 @bench.command("alignment")
 @_diagnostic_options
-def bench_alignment_cmd(task, episodes, seed, as_json) -> None:
-    """Whether the reward ranks a fixed sweep of 27 policies as the score does (Spearman, per split)."""
+@click.option("--family", type=click.Choice(["sweep", "residual"]), default="sweep", show_default=True,
+              help="The 27-policy sweep (gains and constants), or offsets of at most ±25 J around the "
+                   "ACPG (where the residual learners search).")
+def bench_alignment_cmd(task, episodes, seed, as_json, family) -> None:
+    """Whether the reward ranks a fixed family of policies as the score does (Spearman, per split)."""
     from exo_hri_bench.perf.diagnostics import reward_alignment
 
-    res = reward_alignment(task, episodes=episodes, seed=seed)
+    res = reward_alignment(task, episodes=episodes, seed=seed, family=family)
     if _printed_json(res, as_json):
         return
     for split, r in res["splits"].items():
-        click.echo(f"{task} {split}: Spearman(return, score) {_opt(r['spearman'])}; best by return "
+        click.echo(f"{task} {split} ({family}): Spearman(return, score) {_opt(r['spearman'])}; best by return "
                    f"{r['best_by_return']} (score {r['score_of_best_by_return']:.1f}), best by score "
                    f"{r['best_by_score']} (score {r['best_score']:.1f})")
 

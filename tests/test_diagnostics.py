@@ -43,6 +43,18 @@ def test_alignment_sweeps_27_policies_on_both_splits():
         assert r["best_score"] == max(scores.values()) and scores[r["best_by_score"]] == r["best_score"]
 
 
+def test_the_residual_family_is_the_acpg_and_offsets_around_it():
+    res = dg.reward_alignment("paper_strong", episodes=1, seed=0, family="residual")
+    rows = {p["policy"]: p for p in res["splits"]["test"]["policies"]}
+    assert len(rows) == 11 and {"acpg-25J", "acpg+0J", "acpg+25J"} <= set(rows)
+    env = dg.make_env("paper_strong", "test")
+    acpg = dg._episode(env, dg._gain_policy(env, 1.0), dg._seeds(0, 1)[0])
+    assert rows["acpg+0J"]["return"] == acpg["return"] and rows["acpg+0J"]["score"] == acpg["score"]
+    assert rows["acpg+25J"]["return"] != acpg["return"]
+    with pytest.raises(ValueError, match="family"):
+        dg.reward_alignment("paper_strong", family="gains")
+
+
 def test_onset_windows_start_at_each_pulse_and_relax_only_where_quiet():
     pushing = np.array([0] + [0] * 12 + [1, 1] + [0] * 12 + [-1] + [0] * 20, float)
     energy = np.cumsum(np.where(pushing > 0, 1.0, np.where(pushing < 0, -1.0, 0.0)))

@@ -135,6 +135,12 @@ def test_steady_iae_and_amplification():
     w = np.full_like(t, 2.0)
     wd = np.full_like(t, 1.9)
     assert metrics.integral_abs_error(t, w, wd) == pytest.approx(0.1 * (3 + 2 + 3))
+    # the error beyond a band: 0.1 rad/s off with a 0.04 band leaves 0.06 rad/s, none with a 0.2 band
+    assert metrics.integral_abs_error(t, w, wd, dead_zone=0.04) == pytest.approx(0.06 * (3 + 2 + 3))
+    assert metrics.integral_abs_error(t, w, wd, dead_zone=0.2) == 0.0
+    m = metrics.frequency_metrics(t, np.where(t < 10.05, 2.2, 1.9), [2.0, 2.0, 2.0], 10.0, band=0.15)
+    assert m["steady_iae"] == pytest.approx(0.2 * 3 + 0.1 * 5)
+    assert m["steady_iae_outside_band"] == pytest.approx(0.05 * 3)  # only the first window's 0.2 exceeds 0.15
     assert metrics.amplification(np.array([0.0, 2.0, 4.0]), np.array([5.0, 8.0, 16.0])) == pytest.approx(4.0)
     assert metrics.amplification(np.zeros(3), np.ones(3)) is None
     assert metrics.interaction_jumps(np.array([0, 1, 1, 0, 1, 0, 0, 1])) == 3

@@ -63,10 +63,12 @@ def integral_abs_error(
     omega: np.ndarray,
     omega_d: np.ndarray,
     windows: Sequence[tuple[float, float]] = PAPER_STEADY_WINDOWS_S,
+    dead_zone: float = 0.0,
 ) -> float:
-    """∫|ω − ω_d| dt over the windows (rad), trapezoidal on the samples inside each window."""
+    """∫ max(|ω − ω_d| − ``dead_zone``, 0) dt over the windows (rad), trapezoidal on the samples
+    inside each window; ``dead_zone`` 0 is the IAE itself."""
     t = np.asarray(t, float)
-    err = np.abs(np.asarray(omega, float) - np.asarray(omega_d, float))
+    err = np.maximum(np.abs(np.asarray(omega, float) - np.asarray(omega_d, float)) - dead_zone, 0.0)
     total = 0.0
     for lo, hi in windows:
         m = (t >= lo - 1e-9) & (t <= hi + 1e-9)
@@ -139,7 +141,9 @@ def steady_windows(segment_s: float, n_segments: int) -> tuple[tuple[float, floa
 
 def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float], segment_s: float,
                       band: float, omega0: float | None = None) -> dict:
-    """Time to band per segment, success, steady-state IAE, and per segment the overshoot (how far
+    """Time to band per segment, success, steady-state IAE, the part of it outside the band (the error
+    beyond ``band``, which a user who relaxes inside the band signals; the rest no observation
+    carries), and per segment the overshoot (how far
     ω went past the band on the far side of the change, rad/s) and band exits after first entry
     (oscillation), of a gait-frequency record.
 
@@ -172,8 +176,10 @@ def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float
         first = int(np.argmax(inside)) if inside.any() else len(inside)
         after = inside[first:]
         exits.append(int(np.sum(after[:-1] & ~after[1:])))
+    windows = steady_windows(segment_s, len(schedule))
     return {"time_to_band_s": ttb, "success": success(ttb),
-            "steady_iae": integral_abs_error(t, w, wd_old, steady_windows(segment_s, len(schedule))),
+            "steady_iae": integral_abs_error(t, w, wd_old, windows),
+            "steady_iae_outside_band": integral_abs_error(t, w, wd_old, windows, dead_zone=band),
             "overshoot_rad_s": over, "band_exits": exits}
 
 

@@ -33,7 +33,7 @@ BACKENDS = ("local", "ray")
 ROW_METRICS = ("score", "success", "reached_fraction", "steady_iae", "mean_time_to_band_s", "return",
                "user_effort_activation", "user_effort_work_j", "interaction_jumps", "peak_interaction_torque_nm",
                "safety_violations", "smoothness_rms_omega_ddot", "tracking_error_max_deg", "tracking_error_rms_deg",
-               "energy_estimation_error_j")
+               "energy_estimation_error_j", "steady_iae_outside_band")
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,7 @@ def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, 
     row = {
         "score": episode_score(ttb, m["steady_iae"]), "success": float(m["success"]),
         "reached_fraction": float(np.mean([v is not None for v in ttb])), "steady_iae": m["steady_iae"],
+        "steady_iae_outside_band": m["steady_iae_outside_band"],
         "mean_time_to_band_s": float(np.mean(reached)) if reached else None, "return": total,
         "user_effort_activation": m["user_effort_activation"], "user_effort_work_j": m["user_effort_work_j"],
         "interaction_jumps": m["interaction_jumps"], "peak_interaction_torque_nm": m["peak_interaction_torque_nm"],

@@ -58,7 +58,7 @@ def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[
                                    "errors": sorted({r["error"] for r in cells if r["error"]}), "episodes": len(eps),
                                    "config_hashes": [r["config_hash"] for r in cells]}
             for i, name in enumerate(ROW_METRICS):
-                stat = mean_ci([e[name] for e in eps], seed=i)
+                stat = mean_ci([e.get(name) for e in eps], seed=i)  # cells older than a metric lack it
                 row[name] = stat["mean"]
                 row[f"{name}_ci_low"], row[f"{name}_ci_high"] = stat["ci_low"], stat["ci_high"]
             task_rows.append(row)
@@ -99,7 +99,9 @@ def markdown(board: dict) -> str:
              f"seeds {p['seeds']}{_learner_seeds(p)} · budget{'s' if len(budgets) > 1 else ''} "
              f"{', '.join(map(str, budgets))} steps · "
              f"config {p['config_hash']}", "",
-             f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked.", ""]
+             f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked. "
+             "'outside band': the part of the steady IAE beyond the user's band, the only part a user who "
+             "relaxes inside the band signals (the rest no observation or deployable reward carries).", ""]
     for task in dict.fromkeys(r["task"] for r in board["rows"]):
         lines += [f"## {task} (v{p['task_versions'][task]})", ""]
         if len(budgets) > 1:
@@ -125,15 +127,16 @@ def _sample_efficiency(rows: list[dict], task: str, budgets: list[int]) -> list[
 
 
 def _task_table(task_rows: list[dict]) -> list[str]:
-    lines = ["| rank | agent | score [95 % CI] | success | reached | steady IAE | time to band (s) | effort ∫a² "
-             "| jumps | peak τ (N·m) | failed |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| rank | agent | score [95 % CI] | success | reached | steady IAE | outside band | time to band (s) "
+             "| effort ∫a² | jumps | peak τ (N·m) | failed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(task_rows, key=lambda r: (r["rank"] is None, r["rank"] or 0)):
         name = r["agent"] + (" †" if r["privileged"] else "")
         lines.append(
             f"| {r['rank'] or '—'} | {name} | {_fmt(r['score'], 1)} [{_fmt(r['score_ci_low'], 1)}, "
             f"{_fmt(r['score_ci_high'], 1)}] | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
-            f"{_fmt(r['steady_iae'], 3)} | {_fmt(r['mean_time_to_band_s'])} | "
+            f"{_fmt(r['steady_iae'], 3)} | {_fmt(r.get('steady_iae_outside_band'), 3)} | "
+            f"{_fmt(r['mean_time_to_band_s'])} | "
             f"{_fmt(r['user_effort_activation'])} | "
             f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
             f"{r['failed_cells']}/{r['cells']} |")

@@ -14,7 +14,11 @@
 * :func:`reward_alignment` — does the reward rank policies as the leaderboard's score does? A fixed
   sweep of non-learning policies (gains E_eff = k·E on a log grid and constants E_eff = c whose
   steady state spans the schedules' frequencies) is run on each split; the Spearman rank correlation
-  between the policies' mean return and mean score is reported per split.
+  between the policies' mean return and mean score is reported per split. ``family="residual"``
+  sweeps the neighbourhood the residual learners search instead: E_eff = E + c for offsets c of
+  at most the learners' correction (±25 J), the ACPG at c = 0. A reward that ranks the wide sweep
+  like the score can still point the wrong way here, which is what a learner starting at the ACPG
+  follows.
 
 Both use only the tasks' public envs and fixed, documented policies; every episode seed derives
 from one seed.
@@ -34,6 +38,10 @@ PAPER_TASKS = {"paper_weak": "weak", "paper_strong": "strong"}
 #: The alignment sweep: 14 gains on a log grid and 13 constants 0.133 rad/s apart (27 policies).
 SWEEP_GAINS = tuple(float(k) for k in np.geomspace(0.01, 100.0, 14))
 SWEEP_FREQUENCIES_RAD_S = tuple(float(w) for w in np.linspace(1.0, 2.6, 13))
+#: The residual family: offsets (J) around the ACPG, E_eff = E + c, within the learners' ±25 J.
+RESIDUAL_OFFSETS_J = tuple(float(c) for c in np.linspace(-25.0, 25.0, 11))
+#: Sweep families of :func:`reward_alignment`.
+ALIGNMENT_FAMILIES = ("sweep", "residual")
 #: The intent sweep: the ACPG (E_eff = E), constants holding the gait at three frequencies, and a
 #: policy that holds it at the hidden ω_d (so every user, the weakest too, relaxes in its band).
 INTENT_FREQUENCIES_RAD_S = (1.5, 1.9, 2.3)
@@ -55,6 +63,13 @@ def _gain_policy(env, k: float):
 
     amap = ActionMap.of(env)
     return lambda obs, info: amap.for_gain(k, float(obs[0]))
+
+
+def _offset_policy(env, offset_j: float):
+    from baselines.base import ActionMap
+
+    amap = ActionMap.of(env)
+    return lambda obs, info: amap.for_energy(float(obs[0]) + offset_j)
 
 
 def _constant_policy(env, omega: float):
@@ -258,14 +273,23 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: st
     return out
 
 
-def reward_alignment(task: str, episodes: int = 2, seed: int = 0) -> dict[str, Any]:
-    """Per split: the sweep's mean return and score per policy, and Spearman(return, score)."""
-    out: dict[str, Any] = {"task": task, "episodes_per_policy": episodes, "seed": seed, "splits": {}}
-    names = [f"gain@{k:.3g}" for k in SWEEP_GAINS] + [f"constant@{w:.3g}rad/s" for w in SWEEP_FREQUENCIES_RAD_S]
+def reward_alignment(task: str, episodes: int = 2, seed: int = 0, family: str = "sweep") -> dict[str, Any]:
+    """Per split: the family's mean return and score per policy, and Spearman(return, score)."""
+    if family not in ALIGNMENT_FAMILIES:
+        raise ValueError(f"family must be one of {ALIGNMENT_FAMILIES} (got {family!r})")
+    out: dict[str, Any] = {"task": task, "family": family, "episodes_per_policy": episodes, "seed": seed,
+                           "splits": {}}
+    if family == "residual":
+        names = [f"acpg{c:+.0f}J" for c in RESIDUAL_OFFSETS_J]
+    else:
+        names = [f"gain@{k:.3g}" for k in SWEEP_GAINS] + [f"constant@{w:.3g}rad/s" for w in SWEEP_FREQUENCIES_RAD_S]
     for split in ("train", "test"):
         env = make_env(task, split)
-        policies = [_gain_policy(env, k) for k in SWEEP_GAINS] + [_constant_policy(env, w)
-                                                                   for w in SWEEP_FREQUENCIES_RAD_S]
+        if family == "residual":
+            policies = [_offset_policy(env, c) for c in RESIDUAL_OFFSETS_J]
+        else:
+            policies = [_gain_policy(env, k) for k in SWEEP_GAINS] + [_constant_policy(env, w)
+                                                                       for w in SWEEP_FREQUENCIES_RAD_S]
         seeds = _seeds(seed, episodes)  # every policy meets the same episodes
         rows = []
         for name, policy in zip(names, policies, strict=True):
