@@ -157,3 +157,29 @@ def test_several_budgets_give_sample_efficiency_columns_and_plots(tmp_path):
     assert "Score by training budget" in md and "### budget 600 steps" in md and "budgets 0, 600 steps" in md
     assert (tmp_path / "budget_weak_muscle.png").stat().st_size > 5000
     assert len(list((tmp_path / "cells").glob("*.json"))) == 4
+
+
+def test_the_paired_difference_sees_what_overlapping_intervals_hide():
+    """Same held-out episodes: an agent 2 points above the ACPG on every one is above it (paired),
+    though their unpaired intervals overlap; one that wins some and loses others is not; an agent
+    whose episodes the ACPG never met has no pairs."""
+    def cell(agent, scores, seeds=(11, 12, 13, 14)):
+        return {"cell": {"agent": agent, "task": "t"}, "status": "ok", "error": None, "config_hash": "h",
+                "episodes": [{**{m: 0.0 for m in lb.ROW_METRICS}, "score": s, "eval_seed": k, "user_index": None}
+                             for s, k in zip(scores, seeds, strict=True)]}
+
+    results = [cell("acpg", [10.0, 50.0, 90.0, 30.0]), cell("steady", [12.0, 52.0, 92.0, 32.0]),
+               cell("mixed", [30.0, 30.0, 100.0, 20.0]), cell("elsewhere", [99.0, 99.0, 99.0, 99.0], (1, 2, 3, 4))]
+    rows = {r["agent"]: r for r in lb.aggregate(results, ["acpg", "steady", "mixed", "elsewhere"], ["t"])["rows"]}
+    assert rows["steady"]["score_ci_low"] < rows["acpg"]["score_ci_high"]  # unpaired: overlapping
+    assert rows["steady"]["delta_acpg"] == pytest.approx(2.0) and rows["steady"]["delta_acpg_pairs"] == 4
+    assert rows["steady"]["beats_acpg_paired"] is True
+    assert rows["mixed"]["delta_acpg"] == pytest.approx(0.0) and rows["mixed"]["beats_acpg_paired"] is False
+    assert rows["elsewhere"]["delta_acpg_pairs"] == 0 and rows["elsewhere"]["beats_acpg_paired"] is None
+    assert rows["acpg"]["delta_acpg"] is None
+    board = {"rows": list(rows.values()), "score": "s", "provenance": {
+        "package_version": "x", "git_commit": "c" * 12, "mujoco_version": "m", "seeds": [0], "budget_steps": 0,
+        "config_hash": "h", "task_versions": {"t": 0}}}
+    text = markdown(board)
+    assert "+2.0 [+2.0, +2.0] (4)" in text
+    assert "paired 95 % interval of the difference above 0): steady" in text

@@ -82,7 +82,8 @@ class IndegoEnv(ActionMapped, gym.Env):
     **Episode end.** Never terminates (the harness keeps the user up); truncated after the task's
     duration (30 s = 300 steps; fatigue 120 s; changing_intent 40 s) or when the simulation diverges
     (``info["physics_error"]``). At the last step ``info["episode_metrics"]`` holds the metrics of
-    :mod:`exo_hri_bench.icpg.metrics`: time to band per segment, success, steady-state IAE, user effort (∫a²,
+    :mod:`exo_hri_bench.icpg.metrics`: time to band per segment, success, steady-state IAE (and its part
+    outside the user's band, the only part the user signals), user effort (∫a²,
     ∫|P|), interaction jumps, peak interaction torque, safety violations, smoothness, tracking error.
 
     **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``

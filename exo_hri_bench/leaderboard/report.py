@@ -69,9 +69,35 @@ def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[
         for r in task_rows:
             r.setdefault("rank", None)
         _mark_yardstick_beaters(task_rows)
+        _pair_with_acpg(task_rows, [r for r in results if r["cell"]["task"] == task
+                                    and r["cell"].get("budget_steps", DEFAULT_BUDGET) == budget])
         rows += task_rows
     return {"rows": rows, "score": "100·(0.5·reached + 0.5·exp(−IAE / 0.5 rad)), per episode; mean over "
             "seeds and held-out users; 95 % percentile-bootstrap CI"}
+
+
+def _episode_scores(results: list[dict], agent: str) -> dict[tuple, float]:
+    """An agent's score per held-out episode, keyed by what defines the episode (its seed and user)."""
+    return {(e.get("eval_seed"), e.get("user_index")): e["score"] for r in results
+            if r["cell"]["agent"] == agent and r["status"] == "ok" for e in r["episodes"]
+            if e.get("eval_seed") is not None and e.get("score") is not None}
+
+
+def _pair_with_acpg(task_rows: list[dict], results: list[dict]) -> None:
+    """``delta_acpg`` on each row: the mean of (score − the ACPG's score) over the held-out episodes
+    both met (same seed, user, schedule and noise), with a paired 95 % bootstrap interval, and
+    ``beats_acpg_paired`` when that interval lies above 0. Pairing removes the episodes' own spread,
+    which dominates the unpaired intervals; episodes the ACPG did not run (a learner's extra seeds)
+    are left out and ``delta_acpg_pairs`` counts the rest. None without an ACPG row."""
+    acpg = _episode_scores(results, "acpg")
+    for r in task_rows:
+        mine = _episode_scores(results, r["agent"]) if acpg and r["agent"] != "acpg" else {}
+        diffs = [mine[k] - acpg[k] for k in sorted(mine.keys() & acpg.keys(), key=repr)]
+        stat = mean_ci(diffs, seed=len(ROW_METRICS))
+        r["delta_acpg"], r["delta_acpg_pairs"] = stat["mean"], stat["n"]
+        r["delta_acpg_ci_low"], r["delta_acpg_ci_high"] = stat["ci_low"], stat["ci_high"]
+        r["beats_acpg_paired"] = (None if stat["mean"] is None or r["privileged"] or stat["n"] < 2
+                                  else bool(stat["ci_low"] > 0))
 
 
 def _mark_yardstick_beaters(task_rows: list[dict]) -> None:
@@ -126,20 +152,31 @@ def _sample_efficiency(rows: list[dict], task: str, budgets: list[int]) -> list[
     return out + [""]
 
 
+def _delta(r: dict) -> str:
+    if r.get("delta_acpg") is None:
+        return "—"
+    return (f"{r['delta_acpg']:+.1f} [{r['delta_acpg_ci_low']:+.1f}, {r['delta_acpg_ci_high']:+.1f}] "
+            f"({r['delta_acpg_pairs']})")
+
+
 def _task_table(task_rows: list[dict]) -> list[str]:
-    lines = ["| rank | agent | score [95 % CI] | success | reached | steady IAE | outside band | time to band (s) "
-             "| effort ∫a² | jumps | peak τ (N·m) | failed |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| rank | agent | score [95 % CI] | Δ ACPG [paired CI] | success | reached | steady IAE | outside band "
+             "| time to band (s) | effort ∫a² | jumps | peak τ (N·m) | failed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(task_rows, key=lambda r: (r["rank"] is None, r["rank"] or 0)):
         name = r["agent"] + (" †" if r["privileged"] else "")
         lines.append(
             f"| {r['rank'] or '—'} | {name} | {_fmt(r['score'], 1)} [{_fmt(r['score_ci_low'], 1)}, "
-            f"{_fmt(r['score_ci_high'], 1)}] | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
+            f"{_fmt(r['score_ci_high'], 1)}] | {_delta(r)} | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
             f"{_fmt(r['steady_iae'], 3)} | {_fmt(r.get('steady_iae_outside_band'), 3)} | "
             f"{_fmt(r['mean_time_to_band_s'])} | "
             f"{_fmt(r['user_effort_activation'])} | "
             f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
             f"{r['failed_cells']}/{r['cells']} |")
+    if any(r.get("beats_acpg_paired") is not None for r in task_rows):
+        beaters = [r["agent"] for r in task_rows if r.get("beats_acpg_paired")]
+        lines += ["", "Above the ACPG on the same held-out episodes (paired 95 % interval of the difference above 0): "
+                  + (", ".join(beaters) if beaters else "none")]
     if any(r.get("beats_yardsticks") is not None for r in task_rows):
         beaters = [r["agent"] for r in task_rows if r.get("beats_yardsticks")]
         lines += ["", "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): "
