@@ -38,8 +38,9 @@ PAPER_TASKS = {"paper_weak": "weak", "paper_strong": "strong"}
 #: The alignment sweep: 14 gains on a log grid and 13 constants 0.133 rad/s apart (27 policies).
 SWEEP_GAINS = tuple(float(k) for k in np.geomspace(0.01, 100.0, 14))
 SWEEP_FREQUENCIES_RAD_S = tuple(float(w) for w in np.linspace(1.0, 2.6, 13))
-#: The residual family: offsets (J) around the ACPG, E_eff = E + c, within the learners' ±25 J.
-RESIDUAL_OFFSETS_J = tuple(float(c) for c in np.linspace(-25.0, 25.0, 11))
+#: The residual family: this many offsets E_eff = E + c around the ACPG, evenly over the learners'
+#: correction (±``baselines.sb3_agents.RESIDUAL_J``).
+RESIDUAL_OFFSETS = 11
 #: Sweep families of :func:`reward_alignment`.
 ALIGNMENT_FAMILIES = ("sweep", "residual")
 #: The intent sweep: the ACPG (E_eff = E), constants holding the gait at three frequencies, and a
@@ -273,26 +274,28 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: st
     return out
 
 
+def _alignment_policies(env, family: str) -> list[tuple[str, Any]]:
+    """(name, policy) of an alignment family on ``env``."""
+    if family == "residual":
+        from baselines.sb3_agents import RESIDUAL_J
+
+        return [(f"acpg{c:+.0f}J", _offset_policy(env, float(c)))
+                for c in np.linspace(-RESIDUAL_J, RESIDUAL_J, RESIDUAL_OFFSETS)]
+    return ([(f"gain@{k:.3g}", _gain_policy(env, k)) for k in SWEEP_GAINS]
+            + [(f"constant@{w:.3g}rad/s", _constant_policy(env, w)) for w in SWEEP_FREQUENCIES_RAD_S])
+
+
 def reward_alignment(task: str, episodes: int = 2, seed: int = 0, family: str = "sweep") -> dict[str, Any]:
     """Per split: the family's mean return and score per policy, and Spearman(return, score)."""
     if family not in ALIGNMENT_FAMILIES:
         raise ValueError(f"family must be one of {ALIGNMENT_FAMILIES} (got {family!r})")
     out: dict[str, Any] = {"task": task, "family": family, "episodes_per_policy": episodes, "seed": seed,
                            "splits": {}}
-    if family == "residual":
-        names = [f"acpg{c:+.0f}J" for c in RESIDUAL_OFFSETS_J]
-    else:
-        names = [f"gain@{k:.3g}" for k in SWEEP_GAINS] + [f"constant@{w:.3g}rad/s" for w in SWEEP_FREQUENCIES_RAD_S]
     for split in ("train", "test"):
         env = make_env(task, split)
-        if family == "residual":
-            policies = [_offset_policy(env, c) for c in RESIDUAL_OFFSETS_J]
-        else:
-            policies = [_gain_policy(env, k) for k in SWEEP_GAINS] + [_constant_policy(env, w)
-                                                                       for w in SWEEP_FREQUENCIES_RAD_S]
         seeds = _seeds(seed, episodes)  # every policy meets the same episodes
         rows = []
-        for name, policy in zip(names, policies, strict=True):
+        for name, policy in _alignment_policies(env, family):
             eps = [_episode(env, policy, s) for s in seeds]
             rows.append({"policy": name, "return": float(np.mean([e["return"] for e in eps])),
                          "score": float(np.mean([e["score"] for e in eps]))})
