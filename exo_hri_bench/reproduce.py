@@ -185,14 +185,17 @@ def reproduce(
     results["iae_reduction"] = reduction(results["td3"])
     results["iae_reduction_fixed_gain"] = reduction(results["fixed_gain"])
     results["summary"] = summarize(results)
-    results["td3_seeds_summary"] = {s: {**summarize({"td3": rec}, ("td3",))["td3"], "iae_reduction": reduction(rec)}
-                                    for s, rec in results["td3_seeds"].items()}
+
+    def per_seed(name: str, recs: dict) -> dict:
+        return {s: {**summarize({name: rec}, (name,))[name], "iae_reduction": reduction(rec)}
+                for s, rec in recs.items()}
+
+    results["td3_seeds_summary"] = per_seed("td3", results["td3_seeds"])
     results["td3_median_over_seeds"] = _median_over_seeds(results["td3_seeds_summary"])
     for name, learner in results.get("learners", {}).items():
-        per_seed = {s: {**summarize({name: rec}, (name,))[name], "iae_reduction": reduction(rec)}
-                    for s, rec in learner["seeds"].items()}
-        results["learners"][name] = {"seeds": learner["seeds"], "seeds_summary": per_seed,
-                                     "median_over_seeds": _median_over_seeds(per_seed)}
+        per_seed_summary = per_seed(name, learner["seeds"])
+        results["learners"][name] = {"seeds": learner["seeds"], "seeds_summary": per_seed_summary,
+                                     "median_over_seeds": _median_over_seeds(per_seed_summary)}
     atomic_write(out / "results.json", json.dumps(results, indent=2))
     if plots:
         from exo_hri_bench.plots import plot_paper_figures
@@ -217,6 +220,11 @@ def _progress(total: int, enabled: bool, desc: str):
     return tqdm(total=total, desc=desc, unit="trial")
 
 
+def _times(values) -> str:
+    """Time to band per segment as the summary prints it."""
+    return ", ".join("never" if v is None else f"{v:.1f}" for v in values)
+
+
 def format_summary(results: dict[str, Any]) -> str:
     """A plain-text table of the summary, one row per method."""
     lines = [f"scenario: {results['scenario']}  trials: {results['trials']}  seed: {results['seed']}"]
@@ -224,7 +232,7 @@ def format_summary(results: dict[str, Any]) -> str:
     lines.append(header)
     for method in METHODS:
         s = results["summary"][method]
-        ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in s["median_time_to_band_s"])
+        ttb = _times(s["median_time_to_band_s"])
         reached = ", ".join(f"{v:.0%}" for v in s["reached_fraction"])
         amp = "-" if s["median_amplification"] is None else f"{s['median_amplification']:.2f}"
         lines.append(f"{method:<10} {ttb:<38} {reached:<18} {s['median_steady_iae']:>10.3f} {amp:>7}")
@@ -237,12 +245,12 @@ def format_summary(results: dict[str, Any]) -> str:
     lines.append(f"td3: {results['train_steps']} training steps, env action mode {results['action_mode']}, {how}; "
                  f"the rows above are seed {results['seed']}")
     for s, r in results["td3_seeds_summary"].items():
-        ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in r["median_time_to_band_s"])
+        ttb = _times(r["median_time_to_band_s"])
         red = "-" if r["iae_reduction"] is None else f"{r['iae_reduction']:.3f}"
         lines.append(f"  td3 seed {s:>4}: time to band {ttb}; steady IAE {r['median_steady_iae']:.3f}; "
                      f"iae_reduction {red}")
     m = results["td3_median_over_seeds"]
-    ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in m["median_time_to_band_s"])
+    ttb = _times(m["median_time_to_band_s"])
     red = "-" if m["median_iae_reduction"] is None else (f"{m['median_iae_reduction']:.3f} (range "
                                                          f"{m['iae_reduction_range'][0]:.3f} to "
                                                          f"{m['iae_reduction_range'][1]:.3f})")
@@ -250,7 +258,7 @@ def format_summary(results: dict[str, Any]) -> str:
                  f"{m['median_steady_iae']:.3f}; iae_reduction {red}")
     for name, learner in results.get("learners", {}).items():
         m = learner["median_over_seeds"]
-        ttb = ", ".join("never" if v is None else f"{v:.1f}" for v in m["median_time_to_band_s"])
+        ttb = _times(m["median_time_to_band_s"])
         red = "-" if m["median_iae_reduction"] is None else f"{m['median_iae_reduction']:.3f}"
         lines.append(f"{name} (residual around the ACPG) median over {len(m['seeds'])} seeds: time to band {ttb}; "
                      f"steady IAE {m['median_steady_iae']:.3f}; iae_reduction {red}")
