@@ -11,6 +11,7 @@ from pathlib import Path
 import click
 
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
+from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES
 
 #: Seeds are what numpy's and torch's generators take: whole numbers in [0, 2^32).
 SEED = click.IntRange(0, 2**32 - 1)
@@ -381,7 +382,7 @@ def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -
 
 @bench.command("alignment")
 @_diagnostic_options
-@click.option("--family", type=click.Choice(["sweep", "residual"]), default="sweep", show_default=True,
+@click.option("--family", type=click.Choice(ALIGNMENT_FAMILIES), default="sweep", show_default=True,
               help="The 27-policy sweep (gains and constants), or offsets of at most ±25 J around the "
                    "ACPG (where the residual learners search).")
 def bench_alignment_cmd(task, episodes, seed, as_json, family) -> None:
