@@ -183,3 +183,5 @@ def test_the_paired_difference_sees_what_overlapping_intervals_hide():
     text = markdown(board)
     assert "+2.0 [+2.0, +2.0] (4)" in text
     assert "paired 95 % interval of the difference above 0): steady" in text
+    rows["mixed"].update(delta_acpg=-0.04, delta_acpg_ci_low=-12.34, delta_acpg_ci_high=0.04)
+    assert "+0.0 [-12.3, +0.0] (4)" in markdown(board)  # a difference that rounds to 0 is never "-0.0"

@@ -152,10 +152,15 @@ def _sample_efficiency(rows: list[dict], task: str, budgets: list[int]) -> list[
     return out + [""]
 
 
+def _signed(x: float) -> str:
+    """``x`` to one decimal with its sign; a value that rounds to zero prints "+0.0", never "-0.0"."""
+    return f"{round(x, 1) + 0.0:+.1f}"
+
+
 def _delta(r: dict) -> str:
     if r.get("delta_acpg") is None:
         return "—"
-    return (f"{r['delta_acpg']:+.1f} [{r['delta_acpg_ci_low']:+.1f}, {r['delta_acpg_ci_high']:+.1f}] "
+    return (f"{_signed(r['delta_acpg'])} [{_signed(r['delta_acpg_ci_low'])}, {_signed(r['delta_acpg_ci_high'])}] "
             f"({r['delta_acpg_pairs']})")
 
 
