@@ -1,7 +1,12 @@
 """Golden short episodes of every task: the same seed and actions give the same observations, rewards
 and hidden state, bit for bit, across refactors (issue 18's migration check). A change of behaviour
 that is meant must say so: regenerate with ``EXO_HRI_BENCH_UPDATE_GOLDEN=1 pytest tests/test_golden.py``
-and bump the task's version (CHANGELOG)."""
+and bump the task's version (CHANGELOG).
+
+The file records the MuJoCo version it was made with. Under that version the check is bit for bit;
+under another one (a fresh install takes the newest MuJoCo in range) it allows rounding-level
+differences only (relative 1e-9): MuJoCo 4.2.0 moved these episodes by at most 3e-13 from 4.1.0's,
+a change of physics would move them by far more."""
 
 from __future__ import annotations
 
@@ -11,6 +16,8 @@ import os
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
+import numpy as np
 import pytest
 
 from exo_hri_bench.envs.registration import ENV_IDS
@@ -18,6 +25,9 @@ from exo_hri_bench.envs.registration import ENV_IDS
 GOLDEN = Path(__file__).parent / "golden" / "episodes.json"
 STEPS = 45  # past one gait cycle, so the one-cycle detector looks back a whole cycle
 INFO_KEYS = ("omega", "omega_desired", "rho", "energy", "e_eff", "user_pushing", "energy_jump")
+VERSION_KEY = "_mujoco_version"
+#: Relative tolerance across MuJoCo versions (rounding, not physics).
+ACROSS_VERSIONS_RTOL = 1e-9
 
 
 def _record(env_id: str) -> dict:
@@ -32,12 +42,30 @@ def _record(env_id: str) -> dict:
     return out
 
 
+def _numbers(episode: dict) -> np.ndarray:
+    return np.array(episode["reset"] + [x for step in episode["steps"] for key in sorted(step)
+                                        for x in (step[key] if isinstance(step[key], list) else [step[key]])])
+
+
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_golden_episode(env_id):
     got = _record(env_id)
     if os.environ.get("EXO_HRI_BENCH_UPDATE_GOLDEN") == "1":
         data = json.loads(GOLDEN.read_text()) if GOLDEN.exists() else {}
-        data[env_id] = got
+        data[env_id], data[VERSION_KEY] = got, mujoco.__version__
         GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    want = json.loads(GOLDEN.read_text())[env_id]
-    assert got == want  # float repr round-trips exactly: bit for bit
+    data = json.loads(GOLDEN.read_text())
+    want = data[env_id]
+    if data[VERSION_KEY] == mujoco.__version__:
+        assert got == want  # float repr round-trips exactly: bit for bit
+    else:
+        np.testing.assert_allclose(_numbers(got), _numbers(want), rtol=ACROSS_VERSIONS_RTOL, atol=1e-12)
+
+
+def test_the_golden_comparison_catches_a_small_change():
+    """Across versions the check still fails on a change far below any physics effect (1e-6)."""
+    want = json.loads(GOLDEN.read_text())["ExoHRI/Indego-WeakMuscle-v2"]
+    nudged = json.loads(json.dumps(want))
+    nudged["steps"][10]["energy"] *= 1 + 1e-6
+    with pytest.raises(AssertionError):
+        np.testing.assert_allclose(_numbers(nudged), _numbers(want), rtol=ACROSS_VERSIONS_RTOL, atol=1e-12)
