@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 
-__version__ = "0.11.0"
+__version__ = "0.12.0"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

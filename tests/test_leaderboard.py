@@ -185,3 +185,24 @@ def test_the_paired_difference_sees_what_overlapping_intervals_hide():
     assert "paired 95 % interval of the difference above 0): steady" in text
     rows["mixed"].update(delta_acpg=-0.04, delta_acpg_ci_low=-12.34, delta_acpg_ci_high=0.04)
     assert "+0.0 [-12.3, +0.0] (4)" in markdown(board)  # a difference that rounds to 0 is never "-0.0"
+
+
+def test_cohort_cells_meet_every_held_out_user_equally_often():
+    """Ten episodes over eight held-out users are two rounds (16 runs), each user twice, and the first
+    round is the one-pass evaluation (same seeds, users in order); the seeds are all different."""
+    from exo_hri_bench.leaderboard.cells import _eval_seeds
+
+    runs = lb.cohort_runs("cohort", 3, 8, 10)
+    users = [options["user_index"] for _, options in runs]
+    assert len(runs) == 16 and all(users.count(u) == 2 for u in range(8))
+    assert [s for s, _ in runs[:8]] == _eval_seeds("cohort", 3, 8) and users[:8] == list(range(8))
+    assert len({s for s, _ in runs}) == 16
+    assert len(lb.cohort_runs("cohort", 3, 8, 1)) == 8  # never fewer than one round
+
+
+def test_the_command_line_defaults_are_the_library_defaults():
+    from exo_hri_bench.cli import leaderboard_cmd
+
+    defaults = {p.name: p.default for p in leaderboard_cmd.params}
+    assert defaults["seeds"] == lb.SEEDS and defaults["learner_seeds"] == lb.LEARNER_SEEDS
+    assert defaults["eval_episodes"] == lb.EVAL_EPISODES and defaults["budget_steps"] == lb.DEFAULT_BUDGET

@@ -116,3 +116,15 @@ def test_a_corrupt_heldout_file_is_refused_by_name():
         load_heldout("users.json", read=lambda _: '{"version": 0, "users": []}')
     with pytest.raises(ConfigError, match=r"users\[0\]"):
         load_heldout("users.json", read=lambda _: '{"users": [{"effort_nm": -3}]}')
+
+
+def test_the_test_split_draws_its_own_random_schedules():
+    """A seed gives the training split the schedule it always had, and the test split another one,
+    also reproducible: changing_intent's one user would otherwise meet the training schedules when
+    evaluated."""
+    spec = load_task("changing_intent")
+    train = [spec.schedule("train", np.random.default_rng(s), 1.5) for s in range(5)]
+    test = [spec.schedule("test", np.random.default_rng(s), 1.5) for s in range(5)]
+    assert train == [spec.random_schedule.draw(np.random.default_rng(s), 1.5) for s in range(5)]
+    assert all(a != b for a, b in zip(train, test, strict=True)) and len(set(test)) == 5
+    assert test == [spec.schedule("test", np.random.default_rng(s), 1.5) for s in range(5)]

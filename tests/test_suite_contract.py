@@ -161,13 +161,13 @@ def test_invalid_task_arguments_name_the_argument(kwargs, field):
 def test_held_out_users_by_index_and_bad_indices():
     from exo_hri_bench.validation import ConfigError
 
-    env = gym.make("ExoHRI/Indego-Cohort-v1", split="test").unwrapped
+    env = gym.make("ExoHRI/Indego-Cohort-v2", split="test").unwrapped
     _, info = env.reset(seed=0, options={"user_index": 5})
     assert info["user"] == env.task.spec.heldout_users[5].to_dict()
     with pytest.raises(ConfigError, match="user_index"):
         env.reset(seed=0, options={"user_index": 8})
     with pytest.raises(ConfigError, match="split='test'"):
-        gym.make("ExoHRI/Indego-Cohort-v1").unwrapped.reset(seed=0, options={"user_index": 0})
+        gym.make("ExoHRI/Indego-Cohort-v2").unwrapped.reset(seed=0, options={"user_index": 0})
 
 
 def test_dm_control_env_refuses_bad_actions_before_anything_changes():

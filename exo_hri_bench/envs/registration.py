@@ -10,9 +10,9 @@ ENV_IDS: dict[str, tuple[str, dict]] = {
     "ExoHRI/PaperStrong-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "strong"}),
     "ExoHRI/Indego-WeakMuscle-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "weak_muscle"}),
     "ExoHRI/Indego-StrongMuscle-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "strong_muscle"}),
-    "ExoHRI/Indego-ChangingIntent-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "changing_intent"}),
+    "ExoHRI/Indego-ChangingIntent-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "changing_intent"}),
     "ExoHRI/Indego-Fatigue-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "fatigue"}),
-    "ExoHRI/Indego-Cohort-v1": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "cohort"}),
+    "ExoHRI/Indego-Cohort-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "cohort"}),
 }
 #: The physics ids (dm_control task name -> Gymnasium id).
 INDEGO_IDS: dict[str, str] = {kw["task"]: env_id for env_id, (ep, kw) in ENV_IDS.items() if "indego" in ep}

@@ -1,8 +1,8 @@
 """Leaderboards: every agent trained on each task's training users, scored on its held-out users.
 
 A *cell* is (agent, task, seed). It trains the agent on the task's training split within the step
-budget, then runs the evaluation episodes: every held-out user once for ``cohort``, and
-``eval_episodes`` test-split episodes for the other tasks. Evaluation seeds depend on (task, seed)
+budget, then runs ``eval_episodes`` evaluation episodes: test-split episodes, or for ``cohort`` the
+held-out users in turn, each equally often (:func:`cohort_runs`). Evaluation seeds depend on (task, seed)
 only, so every agent meets the same users, schedules and sensor noise.
 
 Each finished cell is written at once (atomically) to ``<out>/cells/`` with a digest of its own
@@ -30,7 +30,9 @@ from exo_hri_bench.leaderboard.cells import (
                                              EVAL_EPISODES,
                                              LEARNER_SEEDS,
                                              ROW_METRICS,
+                                             SEEDS,
                                              Cell,
+                                             cohort_runs,
                                              content_digest,
                                              load_cell,
                                              model_digest,
@@ -42,5 +44,6 @@ from exo_hri_bench.leaderboard.execution import RAY_CONNECT_TIMEOUT_S, check_ray
 from exo_hri_bench.leaderboard.report import aggregate, provenance, write_outputs
 
 __all__ = ["BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "LEARNER_SEEDS", "RAY_CONNECT_TIMEOUT_S", "ROW_METRICS",
-           "Cell", "aggregate", "check_ray_address", "content_digest", "episode_score", "load_cell", "model_digest",
-           "provenance", "run_cell", "run_leaderboard", "validate_names", "with_digest", "write_outputs"]
+           "SEEDS", "Cell", "aggregate", "check_ray_address", "cohort_runs", "content_digest", "episode_score",
+           "load_cell", "model_digest", "provenance", "run_cell", "run_leaderboard", "validate_names", "with_digest",
+           "write_outputs"]

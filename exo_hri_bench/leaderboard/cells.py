@@ -7,6 +7,7 @@ import functools
 import hashlib
 import json
 import logging
+import math
 import os
 import subprocess
 import traceback
@@ -25,7 +26,13 @@ log = logging.getLogger(__name__)
 
 
 DEFAULT_BUDGET = 1500
-EVAL_EPISODES = 3
+#: Held-out episodes per cell. Ten, not three: a row's interval and its paired difference with the
+#: ACPG come from these episodes, and at three per seed a real 2-point difference was lost in the
+#: episodes' own spread. The first k of n episodes are the k of a shorter run (same seeds).
+EVAL_EPISODES = 10
+#: Seeds of every agent's cells by default (the fixed agents' seeds vary only their evaluation
+#: episodes; the same count as the learners', so every learner episode has an ACPG twin to pair with).
+SEEDS = 5
 #: Training seeds of a learner's cells by default (at least; ``--seeds`` may ask for more).
 LEARNER_SEEDS = 5
 BACKENDS = ("local", "ray")
@@ -77,6 +84,15 @@ def model_digest() -> str:
 def _eval_seeds(task: str, seed: int, n: int) -> list[int]:
     salt = int(hashlib.sha256(task.encode()).hexdigest()[:8], 16)
     return [int(s) for s in np.random.SeedSequence([seed, salt]).generate_state(n)]
+
+
+def cohort_runs(task: str, seed: int, n_users: int, episodes: int) -> list[tuple[int, dict]]:
+    """(episode seed, reset options) of a cohort cell: the held-out users in turn, each
+    ⌈episodes / n_users⌉ times, so no user counts more than another; the first ``n_users`` runs are
+    every user once with the seeds of a one-pass evaluation."""
+    rounds = max(1, math.ceil(episodes / n_users))
+    seeds = _eval_seeds(task, seed, rounds * n_users)
+    return [(s, {"user_index": i % n_users}) for i, s in enumerate(seeds)]
 
 
 def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, dict]:
@@ -133,9 +149,8 @@ def run_cell(cell: Cell, agents_dir: str | None = None) -> dict[str, Any]:
             agent.save(Path(agents_dir) / cell.key)
             out["saved_agent"] = str(Path(agents_dir) / cell.key)
         env = IndegoEnv(cell.task, split="test", action_mode=cell.action_mode)
-        if spec.users is not None:  # every held-out user once
-            runs = [(s, {"user_index": i}) for i, s in
-                    enumerate(_eval_seeds(cell.task, cell.seed, len(spec.heldout_users)))]
+        if spec.users is not None:  # every held-out user, equally often, at least eval_episodes in all
+            runs = cohort_runs(cell.task, cell.seed, len(spec.heldout_users), cell.eval_episodes)
         else:
             runs = [(s, None) for s in _eval_seeds(cell.task, cell.seed, cell.eval_episodes)]
         for i, (s, options) in enumerate(runs):

@@ -30,6 +30,8 @@ from exo_hri_bench.validation import (
 )
 
 SPLITS = ("train", "test")
+#: Mixed into the test split's schedule generator (any fixed number other than a training seed's).
+TEST_SALT = 0x7E57
 #: Gait frequencies a schedule may ask for (rad/s): inside the reward's safe range (rewards.py).
 FREQUENCY_RANGE = (1.0, 2.6)
 #: Most segments an episode may have, and the longest episode (s): the loop records every 200 Hz
@@ -136,10 +138,17 @@ class TaskSpec:
         return self.segment_s * self.n_segments
 
     def schedule(self, split: str, rng: np.random.Generator, start: float) -> tuple[float, ...]:
-        """ω_d per segment for an episode of ``split`` (random schedules draw from ``rng``)."""
+        """ω_d per segment for an episode of ``split`` (random schedules draw from ``rng``).
+
+        The test split draws its random schedule from a child of ``rng`` salted by the split: with
+        one user for both splits (changing_intent) a generator seeded alike would otherwise give the
+        test split the training split's schedules, and the held-out check would re-run training
+        episodes. The training split draws from ``rng`` itself."""
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
         if self.random_schedule is not None:
+            if split == "test":
+                rng = np.random.default_rng([int(rng.integers(2**63)), TEST_SALT])
             return self.random_schedule.draw(rng, start)
         return self.train_schedule if split == "train" else self.test_schedule
 
