@@ -123,6 +123,11 @@ class IndegoEnv(ActionMapped, gym.Env):
     (docs/calibration.md); returns change, not the physics, the user, the observations or scores.
     **WeakMuscle v2** (package 0.10.0): weak_muscle's interaction term is graded, P_E·|ΔE|/ε_E,
     instead of P_E per detection (docs/calibration.md); returns change, nothing else.
+    **ChangingIntent v2, Cohort v2** (package 0.12.0): the test split draws its random schedules from
+    a generator salted by the split (``TaskSpec.schedule``); before, a seed gave changing_intent's
+    test split the training split's schedules. Training episodes are unchanged; test episodes and
+    their scores change. Package 0.12.0 is tested with MuJoCo 4.2.0, which moves results from 4.1.0's
+    in the last bits (≤ 3e−13 over the golden episodes).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
