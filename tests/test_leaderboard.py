@@ -173,7 +173,8 @@ def test_the_paired_difference_sees_what_overlapping_intervals_hide():
     rows = {r["agent"]: r for r in lb.aggregate(results, ["acpg", "steady", "mixed", "elsewhere"], ["t"])["rows"]}
     assert rows["steady"]["score_ci_low"] < rows["acpg"]["score_ci_high"]  # unpaired: overlapping
     assert rows["steady"]["delta_acpg"] == pytest.approx(2.0) and rows["steady"]["delta_acpg_pairs"] == 4
-    assert rows["steady"]["beats_acpg_paired"] is True
+    assert rows["steady"]["beats_acpg_paired"] is True and rows["steady"]["beats_acpg"] is False
+    assert rows["elsewhere"]["beats_acpg"] is True and rows["acpg"]["beats_acpg"] is None  # 99s: apart
     assert rows["mixed"]["delta_acpg"] == pytest.approx(0.0) and rows["mixed"]["beats_acpg_paired"] is False
     assert rows["elsewhere"]["delta_acpg_pairs"] == 0 and rows["elsewhere"]["beats_acpg_paired"] is None
     assert rows["acpg"]["delta_acpg"] is None
@@ -183,6 +184,7 @@ def test_the_paired_difference_sees_what_overlapping_intervals_hide():
     text = markdown(board)
     assert "+2.0 [+2.0, +2.0] (4)" in text
     assert "paired 95 % interval of the difference above 0): steady" in text
+    assert "Above the ACPG with 95 % intervals apart: elsewhere\n" in text
     rows["mixed"].update(delta_acpg=-0.04, delta_acpg_ci_low=-12.34, delta_acpg_ci_high=0.04)
     assert "+0.0 [-12.3, +0.0] (4)" in markdown(board)  # a difference that rounds to 0 is never "-0.0"
 

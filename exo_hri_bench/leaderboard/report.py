@@ -88,9 +88,14 @@ def _pair_with_acpg(task_rows: list[dict], results: list[dict]) -> None:
     both met (same seed, user, schedule and noise), with a paired 95 % bootstrap interval, and
     ``beats_acpg_paired`` when that interval lies above 0. Pairing removes the episodes' own spread,
     which dominates the unpaired intervals; episodes the ACPG did not run (a learner's extra seeds)
-    are left out and ``delta_acpg_pairs`` counts the rest. None without an ACPG row."""
+    are left out and ``delta_acpg_pairs`` counts the rest. None without an ACPG row. Also
+    ``beats_acpg``: the row's own 95 % interval lies above the ACPG's (unpaired, intervals apart)."""
     acpg = _episode_scores(results, "acpg")
+    acpg_row = next((r for r in task_rows if r["agent"] == "acpg" and r["score"] is not None), None)
     for r in task_rows:
+        # Issue 17's target reads unpaired: the row's interval above the ACPG's, intervals apart.
+        r["beats_acpg"] = (None if acpg_row is None or r is acpg_row or r["privileged"] or r["score"] is None
+                           else bool(r["score_ci_low"] > acpg_row["score_ci_high"]))
         mine = _episode_scores(results, r["agent"]) if acpg and r["agent"] != "acpg" else {}
         diffs = [mine[k] - acpg[k] for k in sorted(mine.keys() & acpg.keys(), key=repr)]
         stat = mean_ci(diffs, seed=len(ROW_METRICS))
@@ -178,6 +183,9 @@ def _task_table(task_rows: list[dict]) -> list[str]:
             f"{_fmt(r['user_effort_activation'])} | "
             f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
             f"{r['failed_cells']}/{r['cells']} |")
+    if any(r.get("beats_acpg") is not None for r in task_rows):
+        beaters = [r["agent"] for r in task_rows if r.get("beats_acpg")]
+        lines += ["", "Above the ACPG with 95 % intervals apart: " + (", ".join(beaters) if beaters else "none")]
     if any(r.get("beats_acpg_paired") is not None for r in task_rows):
         beaters = [r["agent"] for r in task_rows if r.get("beats_acpg_paired")]
         lines += ["", "Above the ACPG on the same held-out episodes (paired 95 % interval of the difference above 0): "
