@@ -30,7 +30,8 @@ from exo_hri_bench.validation import (
 )
 
 SPLITS = ("train", "test")
-#: Mixed into the test split's schedule generator (any fixed number other than a training seed's).
+#: Mixed into the seed of the test split's schedule generator: a fixed constant, so the test stream is
+#: reproducible and independent of the training split's.
 TEST_SALT = 0x7E57
 #: Gait frequencies a schedule may ask for (rad/s): inside the reward's safe range (rewards.py).
 FREQUENCY_RANGE = (1.0, 2.6)
@@ -141,9 +142,9 @@ class TaskSpec:
         """ω_d per segment for an episode of ``split`` (random schedules draw from ``rng``).
 
         The test split draws its random schedule from a child of ``rng`` salted by the split: with
-        one user for both splits (changing_intent) a generator seeded alike would otherwise give the
-        test split the training split's schedules, and the held-out check would re-run training
-        episodes. The training split draws from ``rng`` itself."""
+        one user for both splits (changing_intent) a seed would otherwise mean the same episode on
+        both, and a train/test comparison (``bench intent``, ``bench alignment``) would measure one
+        split twice. The training split draws from ``rng`` itself, as before the salt."""
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
         if self.random_schedule is not None:
