@@ -10,6 +10,7 @@ from pathlib import Path
 
 import click
 
+from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
 from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES
 
@@ -464,16 +465,16 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--agents", required=True, callback=_names("agent"),
               help="Comma-separated agent names (or module:Class).")
 @click.option("--tasks", required=True, callback=_names("task"), help="Comma-separated task names.")
-@click.option("--seeds", type=click.IntRange(1, 1000), default=5, show_default=True,
+@click.option("--seeds", type=click.IntRange(1, 1000), default=SEEDS, show_default=True,
               help="Seeds of every agent's cells (the fixed agents' seeds vary their test episodes only).")
-@click.option("--learner-seeds", type=click.IntRange(1, 1000), default=5, show_default=True,
+@click.option("--learner-seeds", type=click.IntRange(1, 1000), default=LEARNER_SEEDS, show_default=True,
               help="Training seeds of the learners (td3, sac, ppo, ddpg) at least: one training run is luck.")
-@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=1500, show_default=True,
+@click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=DEFAULT_BUDGET, show_default=True,
               help="Training env steps per cell (1500: the paper's 5 episodes of 30 s).")
 @click.option("--budgets", callback=lambda ctx, p, v: _budgets(v), default=None,
               help="Several budgets, comma-separated (e.g. 1500,6000,30000): every cell at each, with a "
                    "sample-efficiency table and a score-vs-budget plot per task. Overrides --budget.")
-@click.option("--eval-episodes", type=click.IntRange(1, 1000), default=10, show_default=True,
+@click.option("--eval-episodes", type=click.IntRange(1, 1000), default=EVAL_EPISODES, show_default=True,
               help="Test episodes per cell (cohort: every held-out user in turn, each equally often, "
                    "at least this many in all).")
 @click.option("--out", "out_dir", callback=_out_dir, required=True)
