@@ -19,9 +19,13 @@ AGENTS: dict[str, str] = {
     "ppo": "baselines.sb3_agents:PPOAgent",
     "ddpg": "baselines.sb3_agents:DDPGAgent",
     "template": "baselines.template_agent:TemplateAgent",
+    "ppo_tracking": "baselines.privileged_learners:PPOTrackingAgent",
+    "ppo_sees_desired": "baselines.privileged_learners:PPOSeesDesiredAgent",
 }
 #: Agents that learn (they get the training budget); the others only calibrate or bind.
 LEARNERS = ("td3", "sac", "ppo", "ddpg")
+#: Learners given hidden information (:mod:`baselines.privileged_learners`): bounds, never ranked.
+PRIVILEGED_LEARNERS = ("ppo_tracking", "ppo_sees_desired")
 #: The non-adaptive yardsticks, tuned by the score on the training users: an agent that does not beat
 #: both has not shown personalization (the leaderboard says which do).
 YARDSTICKS = ("constant", "fixed_gain_score")

@@ -14,12 +14,21 @@ far as the correction's scale. This is residual policy learning (Silver et al. 2
 1812.06298; Johannink et al. 2019, ICRA) applied to the paper's own controller: the paper's agent
 learns E_eff whole (``residual_j=None``), and at this benchmark's budgets that policy starts far
 from any good one and rarely reaches one (docs/leaderboard.md, "Learners").
+
+**Privileged diagnostics** (never the benchmark's learners): ``training_reward="tracking"`` trains
+on the privileged tracking reward −K_track (ω − ω_d)² instead of the task's deployable one, and
+``observe_desired=True`` adds the hidden ω_d − ω to what the policy sees (in training and when it
+acts). Either reads hidden state, so the agent is ``privileged`` and a leaderboard shows it as a
+bound, not ranked. Beside the deployable learner and the oracle they split a learner's gap to the
+ACPG into what the reward, the observation and the learner itself account for
+(docs/leaderboard.md, "How much of the gap is the reward").
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -27,10 +36,17 @@ import gymnasium as gym
 import numpy as np
 
 from exo_hri_bench.icpg.agent import ActionMap
+from exo_hri_bench.validation import ConfigError
 
 #: Default scale of the residual correction (J): ±25 J moves the iCPG's steady cadence by ±0.18 rad/s
 #: (ψ_ω = 0.0072 rad/s per J), a few of the users' bands (±0.05 rad/s), not the whole safe range.
 RESIDUAL_J = 25.0
+#: What a learner trains on (``training_reward``): the task's own deployable reward, or the
+#: privileged tracking reward (:mod:`exo_hri_bench.icpg.rewards`).
+TRAINING_REWARDS = ("task", "tracking")
+#: K_track of the tracking reward a diagnostic learner trains on ((s/rad)²): a 0.3 rad/s miss costs
+#: 0.9 per agent step, the size of the task rewards' larger per-step terms. Chosen once, not tuned.
+TRACKING_K = 10.0
 
 
 class ResidualAction(gym.ActionWrapper):
@@ -64,6 +80,52 @@ def residual_to_env(actions: ActionMap, scale_j: float, energy: float, action) -
     return actions.for_effective_energy(e_eff, energy)
 
 
+def desired_gap(info: dict | None) -> float:
+    """ω_d − ω (rad/s) from a step's ``info``: hidden state, which only a privileged agent reads."""
+    try:
+        return float(info["omega_desired"]) - float(info["omega"])
+    except (TypeError, KeyError) as exc:
+        raise ValueError("an agent that observes the desired frequency needs the step's info with 'omega_desired' "
+                         f"and 'omega' (got {type(info).__name__}: {exc})") from None
+
+
+class DesiredGapObservation(gym.ObservationWrapper):
+    """The env's observation with the hidden ω_d − ω appended (privileged; :func:`desired_gap`)."""
+
+    def __init__(self, env) -> None:
+        super().__init__(env)
+        low, high = env.observation_space.low, env.observation_space.high
+        self.observation_space = gym.spaces.Box(np.append(low, -10.0).astype(np.float32),
+                                                np.append(high, 10.0).astype(np.float32), dtype=np.float32)
+        self._gap = 0.0
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._gap = desired_gap(info)
+        return self.observation(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._gap = desired_gap(info)
+        return self.observation(obs), reward, terminated, truncated, info
+
+    def observation(self, obs):
+        return np.append(obs, self._gap).astype(np.float32)
+
+
+def tracking_env(env_factory):
+    """A fresh env from ``env_factory`` whose reward is the privileged tracking reward (K_track =
+    :data:`TRACKING_K`), everything else the factory's (its reward's safety ranges included)."""
+    env = env_factory()
+    base = env.unwrapped
+    if not callable(getattr(base, "with_reward", None)):
+        env.close()
+        raise ConfigError(f"training_reward='tracking' needs an env with with_reward(); {type(base).__name__} has none")
+    tracked = base.with_reward(replace(base.reward_config, kind="tracking", k_tracking=TRACKING_K))
+    env.close()
+    return tracked
+
+
 def _zero_output_layer(model) -> None:
     """Make the policy's action (mean) layer output 0 everywhere: the untrained policy is the ACPG."""
     import torch
@@ -89,15 +151,22 @@ class SB3Agent:
     algorithm = ""  # attribute of stable_baselines3
 
     def __init__(self, normalize_observations: bool = True, torch_threads: int = 1,
-                 residual_j: float | None = RESIDUAL_J, **hyperparameters: Any) -> None:
+                 residual_j: float | None = RESIDUAL_J, training_reward: str = "task", observe_desired: bool = False,
+                 **hyperparameters: Any) -> None:
         self.normalize_observations = bool(normalize_observations)
         self.torch_threads = int(torch_threads)
+        name = type(self).__name__
         if residual_j is not None and (isinstance(residual_j, bool) or not (isinstance(residual_j, int | float)
                                                                         and 0 < residual_j <= 1000)):
-            from exo_hri_bench.validation import ConfigError
-
-            raise ConfigError(f"{type(self).__name__}.residual_j must be None or in (0, 1000] J (got {residual_j!r})")
+            raise ConfigError(f"{name}.residual_j must be None or in (0, 1000] J (got {residual_j!r})")
+        if training_reward not in TRAINING_REWARDS:
+            raise ConfigError(f"{name}.training_reward must be one of {TRAINING_REWARDS} (got {training_reward!r})")
+        if not isinstance(observe_desired, bool):
+            raise ConfigError(f"{name}.observe_desired must be True or False (got {observe_desired!r})")
         self.residual_j = None if residual_j is None else float(residual_j)
+        self.training_reward, self.observe_desired = training_reward, observe_desired
+        #: Reads hidden state in training or acting: a leaderboard bound, not a ranked method.
+        self.privileged = training_reward != "task" or observe_desired
         self.hyperparameters = dict(hyperparameters)
         self._model = None
         self._obs_rms = None
@@ -113,16 +182,17 @@ class SB3Agent:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         torch.set_num_threads(self.torch_threads)
-        if self.residual_j is not None:
+        tracking, desired, scale = self.training_reward == "tracking", self.observe_desired, self.residual_j
+        if scale is not None:
             probe = env_factory()
             self.actions = ActionMap.of(probe)
             probe.close()
-            scale = self.residual_j
 
-            def make():
-                return ResidualAction(env_factory(), scale)
-        else:
-            make = env_factory
+        def make():  # the task's env; its reward swapped, ω_d − ω appended, the action a residual, if asked
+            env = tracking_env(env_factory) if tracking else env_factory()
+            env = DesiredGapObservation(env) if desired else env
+            return ResidualAction(env, scale) if scale is not None else env
+
         venv = DummyVecEnv([make])
         if self.normalize_observations:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
@@ -150,7 +220,8 @@ class SB3Agent:
         if self._model is None:
             raise RuntimeError(f"{type(self).__name__}.act called before train() or load()")
         obs = np.asarray(obs, np.float32)
-        action, _ = self._model.predict(self._normalize(obs), deterministic=True)
+        seen = np.append(obs, desired_gap(info)).astype(np.float32) if self.observe_desired else obs
+        action, _ = self._model.predict(self._normalize(seen), deterministic=True)
         if not np.all(np.isfinite(action)):
             raise FloatingPointError(f"{self.name} policy returned a non-finite action {action!r}")
         if self.residual_j is not None:
@@ -159,7 +230,8 @@ class SB3Agent:
 
     def _config(self) -> dict[str, Any]:
         return {"normalize_observations": self.normalize_observations, "torch_threads": self.torch_threads,
-                "residual_j": self.residual_j, **self.hyperparameters}
+                "residual_j": self.residual_j, "training_reward": self.training_reward,
+                "observe_desired": self.observe_desired, **self.hyperparameters}
 
     def save(self, path: str | Path) -> None:
         """Write the policy (SB3's zip), the configuration, the action map and the frozen observation

@@ -41,6 +41,10 @@ class TD3Config:
     #: The action as a correction around the ACPG, E_eff = E + a · residual_j (J), from a policy that
     #: starts at the ACPG (:mod:`baselines.sb3_agents`); ``None``: the action is E_eff itself.
     residual_j: float | None = RESIDUAL_J
+    #: Privileged diagnostics, off by default (:mod:`baselines.sb3_agents`): train on the tracking
+    #: reward, or also see ω_d − ω.
+    training_reward: str = "task"
+    observe_desired: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.net_arch, tuple | list) and 1 <= len(self.net_arch) <= 8
@@ -63,7 +67,8 @@ class TD3Agent(SB3Agent):
     def __init__(self, config: TD3Config | None = None, **overrides) -> None:
         names = {f.name for f in fields(TD3Config)}
         self.config = config or TD3Config(**{k: v for k, v in overrides.items() if k in names})
-        super().__init__(self.config.normalize_observations, self.config.torch_threads, self.config.residual_j)
+        c = self.config
+        super().__init__(c.normalize_observations, c.torch_threads, c.residual_j, c.training_reward, c.observe_desired)
 
     def _algorithm_kwargs(self, venv, seed):
         from stable_baselines3.common.noise import NormalActionNoise

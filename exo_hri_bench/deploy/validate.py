@@ -290,6 +290,9 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     policy, described = load_policy(agent, task, budget_steps, seed)
+    if getattr(policy, "privileged", False):  # it would pass here on hidden state no device carries
+        raise ValueError(f"{described} is privileged (it reads the hidden desired gait, in training or acting): "
+                         "a bound for the leaderboard, not a policy a device can run")
     checks: list[Check] = []
     reruns: dict[str, dict] = {}
 

@@ -13,7 +13,7 @@ from exo_hri_bench.control.loop import LoopConfig
 from exo_hri_bench.icpg.agent import E_EFF_MAX_J, GAIN_MAX, ActionMapped
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.suite.indego import OBSERVATION_KEYS, IndegoTask, checked_user_index
-from exo_hri_bench.validation import checked_action
+from exo_hri_bench.validation import checked_action, require_instance
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
 #: could leave them, and it ends the episode).
@@ -184,6 +184,12 @@ class IndegoEnv(ActionMapped, gym.Env):
     def energy_for_frequency(self, omega: float) -> float:
         """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
         return self.icpg_params.energy_for_frequency(omega)
+
+    def with_reward(self, reward: RewardConfig) -> IndegoEnv:
+        """A new env of this one's arguments whose reward is ``reward`` (e.g. the privileged tracking
+        reward a diagnostic learner trains on); this env is left as it is."""
+        require_instance(reward, RewardConfig, "IndegoEnv.with_reward's reward", optional=False)
+        return IndegoEnv(**{**self._args, "reward": reward})
 
     def _flatten(self, obs) -> np.ndarray:
         # the task's entries are 1-D float arrays: cast to float32 while joining, then clip in place

@@ -89,6 +89,7 @@ class PaperEnv(ActionMapped, gym.Env):
         width: int = 480,
         height: int = 360,
     ) -> None:
+        self._args = {name: value for name, value in locals().items() if name not in ("self", "__class__")}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(f"PaperEnv.render_mode must be None or one of {self.metadata['render_modes']} "
                               f"(got {render_mode!r})")
@@ -140,6 +141,12 @@ class PaperEnv(ActionMapped, gym.Env):
         """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
         return self.icpg_params.energy_for_frequency(omega)
 
+    def with_reward(self, reward: RewardConfig) -> PaperEnv:
+        """A new env of this one's arguments whose reward is ``reward`` (e.g. the privileged tracking
+        reward a diagnostic learner trains on); this env is left as it is."""
+        require_instance(reward, RewardConfig, "PaperEnv.with_reward's reward", optional=False)
+        return PaperEnv(**{**self._args, "reward": reward})
+
     def desired_frequency(self, substep: int | None = None) -> float:
         """ω_d at a substep (hidden from the agent; for metrics and the oracle)."""
         k = self._k if substep is None else substep
@@ -166,7 +173,7 @@ class PaperEnv(ActionMapped, gym.Env):
         self._jump.reset(0.0)
         self._state.reset(0.0, self._cpg.state.omega)
         self._history = {k: [] for k in ("t", "omega", "omega_d", "energy", "e_eff", "rho", "pushing", "omega_ddot")}
-        return self._obs(), {"time_s": 0.0, "omega_desired": self.desired_frequency(0)}
+        return self._obs(), {"time_s": 0.0, "omega": self._cpg.state.omega, "omega_desired": self.desired_frequency(0)}
 
     def _user_substep(self, dt: float) -> None:
         if self._k == self._next_pulse:

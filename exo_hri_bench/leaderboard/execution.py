@@ -153,8 +153,9 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
     """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``. With
     ``budgets`` (training steps, several), every cell is run at each budget: the rows gain a budget and
     the outputs a sample-efficiency table and a score-vs-budget plot per task. Agents that learn
-    (:data:`baselines.registry.LEARNERS`) run on ``max(seeds, learner_seeds)`` seeds: one training
-    run of a learner is luck, while the fixed agents' seeds only vary the evaluation episodes.
+    (:data:`baselines.registry.LEARNERS` and ``PRIVILEGED_LEARNERS``) run on ``max(seeds,
+    learner_seeds)`` seeds: one training run of a learner is luck, while the fixed agents' seeds only
+    vary the evaluation episodes.
     ``save_agents``: every cell run now saves its trained agent in ``out_dir/agents/<cell key>/``."""
     budgets = sorted(set(budgets)) if budgets else [budget_steps]
     if backend not in BACKENDS:
@@ -162,10 +163,10 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
     if seeds < 1 or learner_seeds < 1 or min(budgets) < 0 or eval_episodes < 1:
         raise ValueError("seeds, learner_seeds and eval_episodes must be >= 1 and budgets >= 0")
     validate_names(agents, tasks)
-    from baselines.registry import LEARNERS
+    from baselines.registry import LEARNERS, PRIVILEGED_LEARNERS
 
     def seeds_of(agent: str) -> int:
-        return max(seeds, learner_seeds) if agent in LEARNERS else seeds
+        return max(seeds, learner_seeds) if agent in LEARNERS + PRIVILEGED_LEARNERS else seeds
 
     out = Path(out_dir)
     (out / "cells").mkdir(parents=True, exist_ok=True)
