@@ -90,9 +90,12 @@ def test_privilege_is_marked_validated_and_kept_off_a_device(tmp_path):
     assert not (tmp_path / "report" / "report.json").exists()
 
 
-def test_a_privileged_learners_leaderboard_cell_is_a_bound():
+def test_a_privileged_learners_leaderboard_cell_is_a_bound_and_its_saved_agent_is_refused(tmp_path):
+    from exo_hri_bench.deploy.validate import validate
     from exo_hri_bench.leaderboard.cells import Cell, run_cell
 
-    res = run_cell(Cell("ppo_tracking", "strong_muscle", seed=0, budget_steps=64, eval_episodes=1))
+    res = run_cell(Cell("ppo_tracking", "strong_muscle", seed=0, budget_steps=64, eval_episodes=1), str(tmp_path))
     assert res["status"] == "ok", res.get("traceback")
     assert res["privileged"] is True and len(res["episodes"]) == 1
+    with pytest.raises(ValueError, match="ppo_tracking .*is privileged"):
+        validate(res["saved_agent"], "strong_muscle", tmp_path / "report")

@@ -61,7 +61,7 @@ def load_policy(agent, task: str, budget_steps: int, seed: int):
     for ``budget_steps``."""
     import json
 
-    from baselines.registry import LEARNERS, agent_class
+    from baselines.registry import LEARNERS, PRIVILEGED_LEARNERS, agent_class
     from exo_hri_bench.envs.indego import IndegoEnv
 
     if not isinstance(agent, str):  # an agent object, already trained (the Python API)
@@ -76,7 +76,7 @@ def load_policy(agent, task: str, budget_steps: int, seed: int):
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise ValueError(f"{path / 'agent.json'}: not a saved agent ({exc})") from None
             return agent_class(name).load(path), f"{name} (saved: {path})"
-        for name in LEARNERS:
+        for name in LEARNERS + PRIVILEGED_LEARNERS:  # a privileged one loads, to be refused by name
             if (path / f"{name}.zip").is_file():
                 return agent_class(name).load(path), f"{name} (saved: {path})"
         raise ValueError(f"{path}: no saved agent here (agent.json, or a learner's <name>.zip)")
