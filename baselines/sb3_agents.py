@@ -89,6 +89,11 @@ def desired_gap(info: dict | None) -> float:
                          f"and 'omega' (got {type(info).__name__}: {exc})") from None
 
 
+def with_desired_gap(obs, gap: float) -> np.ndarray:
+    """The observation a policy that sees the desired frequency gets: ``obs`` and ω_d − ω, float32."""
+    return np.append(obs, gap).astype(np.float32)
+
+
 class DesiredGapObservation(gym.ObservationWrapper):
     """The env's observation with the hidden ω_d − ω appended (privileged; :func:`desired_gap`)."""
 
@@ -110,7 +115,7 @@ class DesiredGapObservation(gym.ObservationWrapper):
         return self.observation(obs), reward, terminated, truncated, info
 
     def observation(self, obs):
-        return np.append(obs, self._gap).astype(np.float32)
+        return with_desired_gap(obs, self._gap)
 
 
 def tracking_env(env_factory):
@@ -147,7 +152,6 @@ class SB3Agent:
     """Train an SB3 algorithm on an env factory within a step budget; act deterministically after."""
 
     name = "sb3"
-    privileged = False
     algorithm = ""  # attribute of stable_baselines3
 
     def __init__(self, normalize_observations: bool = True, torch_threads: int = 1,
@@ -165,12 +169,15 @@ class SB3Agent:
             raise ConfigError(f"{name}.observe_desired must be True or False (got {observe_desired!r})")
         self.residual_j = None if residual_j is None else float(residual_j)
         self.training_reward, self.observe_desired = training_reward, observe_desired
-        #: Reads hidden state in training or acting: a leaderboard bound, not a ranked method.
-        self.privileged = training_reward != "task" or observe_desired
         self.hyperparameters = dict(hyperparameters)
         self._model = None
         self._obs_rms = None
         self.actions: ActionMap | None = None
+
+    @property
+    def privileged(self) -> bool:
+        """Reads hidden state in training or acting: a leaderboard bound, not a ranked method."""
+        return self.training_reward != "task" or self.observe_desired
 
     def _algorithm_kwargs(self, venv, seed: int) -> dict[str, Any]:
         return dict(self.hyperparameters)
@@ -220,7 +227,7 @@ class SB3Agent:
         if self._model is None:
             raise RuntimeError(f"{type(self).__name__}.act called before train() or load()")
         obs = np.asarray(obs, np.float32)
-        seen = np.append(obs, desired_gap(info)).astype(np.float32) if self.observe_desired else obs
+        seen = with_desired_gap(obs, desired_gap(info)) if self.observe_desired else obs
         action, _ = self._model.predict(self._normalize(seen), deterministic=True)
         if not np.all(np.isfinite(action)):
             raise FloatingPointError(f"{self.name} policy returned a non-finite action {action!r}")
