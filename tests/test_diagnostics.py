@@ -43,6 +43,14 @@ def test_alignment_sweeps_27_policies_on_both_splits():
         assert r["best_score"] == max(scores.values()) and scores[r["best_by_score"]] == r["best_score"]
 
 
+def test_the_reduced_weak_reward_ranks_the_sweep_like_the_score():
+    """Weak v1's calibration claim (tasks/paper/weak.json): with interaction following the reward
+    orders the 27-policy sweep as the score does, Spearman >= 0.8 on both splits (under eq. 11-13
+    alone 0.73 / 0.75 with the default 2 episodes)."""
+    res = dg.reward_alignment("paper_weak", episodes=1, seed=0)
+    assert all(res["splits"][s]["spearman"] >= 0.8 for s in ("train", "test")), res["splits"]
+
+
 def test_the_residual_family_is_the_acpg_and_offsets_around_it():
     res = dg.reward_alignment("paper_strong", episodes=1, seed=0, family="residual")
     rows = {p["policy"]: p for p in res["splits"]["test"]["policies"]}

@@ -1,5 +1,7 @@
 """Pure math: HRI energy (eq. 3), averages, step detector (eq. 13), reward (eq. 11–12), metrics."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -106,6 +108,30 @@ def test_reward_terms_sum_to_reward_and_each_term_acts():
     signed = RewardConfig(jump_detector="signed")
     assert reward_terms(**{**base, "energy_jump": -1.0}, cfg=signed)["interaction_jump"] == 0.0
     assert reward_terms(**{**base, "energy_jump": 1.0}, cfg=signed)["interaction_jump"] == -signed.jump_penalty
+
+
+def test_interaction_following_credits_moving_the_way_the_detected_interaction_points():
+    cfg = RewardConfig(k_follow=10.0, jump_threshold_j=1.0)
+    base = dict(energy=10.0, energy_avg=10.0, omega=1.8, omega_avg=1.8, omega_ddot=0.0, rho=36.6)
+
+    def follow(jump, step, c=cfg):
+        return reward_terms(**base, energy_jump=jump, cfg=c, omega_step=step)["interaction_following"]
+
+    assert follow(2.0, 0.05) == pytest.approx(0.5)     # a push, and the gait speeds up: credit
+    assert follow(-2.0, -0.05) == pytest.approx(0.5)   # resistance, and it slows down: credit
+    assert follow(2.0, -0.05) == pytest.approx(-0.5)   # a push, and it slows down: debit
+    assert follow(-2.0, 0.05) == pytest.approx(-0.5)
+    assert follow(0.5, 0.05) == 0.0                    # below ε_E: no interaction detected
+    assert follow(2.0, 0.05, RewardConfig(jump_threshold_j=1.0)) == 0.0  # the paper's reward: K_F = 0
+    graded = replace(cfg, jump_detector="graded")      # the sign, not the graded size, sets the direction
+    assert follow(5.0, 0.05, graded) == pytest.approx(0.5)
+    t = reward_terms(**base, energy_jump=2.0, cfg=cfg, omega_step=0.05)
+    assert total_reward(t) == pytest.approx(t["interaction_jump"] + t["interaction_following"])
+    tracking = replace(cfg, kind="tracking")
+    assert reward_terms(**base, energy_jump=2.0, cfg=tracking, omega_step=0.05,
+                        omega_desired=1.8)["interaction_following"] == 0.0
+    with pytest.raises(ConfigError, match="k_follow"):
+        RewardConfig(k_follow=-1.0)
 
 
 def test_reward_config_validation():

@@ -3,9 +3,12 @@ and hidden state, bit for bit, across refactors (issue 18's migration check). A 
 that is meant must say so: regenerate with ``EXO_HRI_BENCH_UPDATE_GOLDEN=1 pytest tests/test_golden.py``
 and bump the task's version (CHANGELOG).
 
-The file records the MuJoCo version it was made with. Under that version the check is bit for bit;
-under another one (a fresh install takes the newest MuJoCo in range) it allows rounding-level
+The file records the MuJoCo version and the platform it was made on (machine, numpy version and
+the SIMD features numpy found on the CPU). Under both the check is bit for bit; under another
+MuJoCo (a fresh install takes the newest in range) or another CPU it allows rounding-level
 differences only (relative 1e-9): MuJoCo 4.2.0 moved these episodes by at most 3e-13 from 4.1.0's,
+and an AMD EPYC without AVX-512 moved the episodes recorded on an AVX-512 machine by at most 3e-13
+under the same versions (numpy's vector kernels round sums differently with other vector widths);
 a change of physics would move them by far more."""
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import platform
 from pathlib import Path
 
 import gymnasium as gym
@@ -26,8 +30,18 @@ GOLDEN = Path(__file__).parent / "golden" / "episodes.json"
 STEPS = 45  # past one gait cycle, so the one-cycle detector looks back a whole cycle
 INFO_KEYS = ("omega", "omega_desired", "rho", "energy", "e_eff", "user_pushing", "energy_jump")
 VERSION_KEY = "_mujoco_version"
+PLATFORM_KEY = "_platform"
 #: Relative tolerance across MuJoCo versions (rounding, not physics).
 ACROSS_VERSIONS_RTOL = 1e-9
+
+
+def _platform() -> str:
+    """What besides MuJoCo's version decides the last bits: machine, numpy, the CPU's SIMD features."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as features
+    return f"{platform.machine()} numpy {np.__version__} " + ",".join(sorted(k for k, on in features.items() if on))
 
 
 def _record(env_id: str) -> dict:
@@ -52,11 +66,13 @@ def test_golden_episode(env_id):
     got = _record(env_id)
     if os.environ.get("EXO_HRI_BENCH_UPDATE_GOLDEN") == "1":
         data = json.loads(GOLDEN.read_text()) if GOLDEN.exists() else {}
-        data[env_id], data[VERSION_KEY] = got, mujoco.__version__
+        if data.get(VERSION_KEY) != mujoco.__version__ or data.get(PLATFORM_KEY) != _platform():
+            data = {}  # one MuJoCo and platform for the whole file: regenerate every episode
+        data[env_id], data[VERSION_KEY], data[PLATFORM_KEY] = got, mujoco.__version__, _platform()
         GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
     data = json.loads(GOLDEN.read_text())
     want = data[env_id]
-    if data[VERSION_KEY] == mujoco.__version__:
+    if data[VERSION_KEY] == mujoco.__version__ and data.get(PLATFORM_KEY) == _platform():
         assert got == want  # float repr round-trips exactly: bit for bit
     else:
         np.testing.assert_allclose(_numbers(got), _numbers(want), rtol=ACROSS_VERSIONS_RTOL, atol=1e-12)

@@ -1,4 +1,4 @@
-"""Contract tests of the reduced paper envs (ExoHRI/PaperWeak-v0, ExoHRI/PaperStrong-v0)."""
+"""Contract tests of the reduced paper envs (ExoHRI/PaperWeak-v1, its v0, ExoHRI/PaperStrong-v0)."""
 
 import json
 import pickle
@@ -13,7 +13,7 @@ from exo_hri_bench.icpg.rewards import TERM_NAMES
 from exo_hri_bench.specs.scenarios import load_paper_scenario, parse_paper_scenario
 from exo_hri_bench.validation import ConfigError
 
-IDS = ["ExoHRI/PaperWeak-v0", "ExoHRI/PaperStrong-v0"]
+IDS = ["ExoHRI/PaperWeak-v1", "ExoHRI/PaperWeak-v0", "ExoHRI/PaperStrong-v0"]
 
 
 def _rollout(env, seed, n=None, policy=None):
@@ -150,3 +150,26 @@ def test_a_sample_at_a_change_of_desired_frequency_belongs_to_the_new_segment():
     _, info = _rollout(env, seed=0, policy=lambda o: env.action_for_energy(0.0))
     assert info["episode_metrics"]["time_to_band_s"] == [None, 0.0]
     assert info["episode_metrics"]["success"] is False and info["episode_metrics"]["safety_violations"] == 0
+
+
+def test_weak_v1_is_v0_plus_interaction_following_step_for_step():
+    """PaperWeak-v1 differs from v0 by R_F = K_F · s · Δω alone: the same seed and actions give the
+    same observations, and v1's reward is v0's plus K_F times the detected direction times ω's step."""
+    v1, v0 = gym.make("ExoHRI/PaperWeak-v1").unwrapped, gym.make("ExoHRI/PaperWeak-v0").unwrapped
+    assert v1.reward_config.k_follow == 10.0 and v0.reward_config.k_follow == 0.0
+    assert load_paper_scenario("strong").reward_config().k_follow == 0.0
+    eps = v1.reward_config.jump_threshold_j
+    (o1, i1), (o0, _) = v1.reset(seed=3), v0.reset(seed=3)
+    omega, credited = i1["omega"] if "omega" in i1 else float(o1[2]), 0
+    for k in range(300):
+        a = np.array([0.6 * np.sin(0.05 * k)], np.float32)  # E_eff swings: the gait moves both ways
+        o1, r1, _, _, i1 = v1.step(a)
+        o0, r0, _, _, _ = v0.step(a)
+        assert np.array_equal(o1, o0)
+        j = i1["energy_jump"]
+        want = 10.0 * (np.sign(j) if abs(j) > eps else 0.0) * (i1["omega"] - omega)
+        assert i1["reward_interaction_following"] == pytest.approx(want, abs=1e-12)
+        assert r1 == pytest.approx(r0 + want, abs=1e-9)
+        credited += want != 0.0
+        omega = i1["omega"]
+    assert credited > 50  # the term acted on much of the episode, not on a corner of it

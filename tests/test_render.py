@@ -47,7 +47,7 @@ def _has_pyav() -> bool:
 
 def test_the_reduced_env_draws_its_episode():
     """The paper env's frame shows the episode so far: more of it drawn after more steps."""
-    env = gym.make("ExoHRI/PaperWeak-v0", render_mode="rgb_array")
+    env = gym.make("ExoHRI/PaperWeak-v1", render_mode="rgb_array")
     env.reset(seed=0)
     env.step(env.action_space.sample())
     early = env.render().astype(int)

@@ -105,7 +105,7 @@ class PaperEnv(ActionMapped, gym.Env):
         self.omega_schedule = self.scenario.schedule(schedule)
         self.action_map = ActionMap.checked("PaperEnv", action_mode, e_eff_max_j, gain_max)
         self.icpg_params = icpg or ICPGParams()
-        self.reward_config = reward or RewardConfig()
+        self.reward_config = reward or self.scenario.reward_config()
 
         dt = self.icpg_params.dt
         self._substeps = round(AGENT_DT_S / dt)
@@ -164,6 +164,7 @@ class PaperEnv(ActionMapped, gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._cpg.reset()
+        self._omega_before = self._cpg.state.omega  # ω at the last agent step: R_F's Δω
         self._k = 0
         self._energy = 0.0
         self._pulse_left = 0
@@ -209,7 +210,8 @@ class PaperEnv(ActionMapped, gym.Env):
         omega_d = self.desired_frequency(self._k - 1)
         jump = self._jump.jump_at(s.omega)
         terms = reward_terms(self._energy, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, jump, self.reward_config,
-                             omega_d)
+                             omega_d, omega_step=s.omega - self._omega_before)
+        self._omega_before = s.omega
         reward = total_reward(terms)
         t = self._k * dt
         h = self._history

@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from exo_hri_bench.icpg.rewards import RewardConfig
+
+#: The reward the reduced scenarios had at v0: the package defaults, eq. (11)-(13) without R_F.
+PAPER_V0_REWARD = RewardConfig()
+
 #: id -> (entry point, default kwargs)
 ENV_IDS: dict[str, tuple[str, dict]] = {
-    "ExoHRI/PaperWeak-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak"}),
+    "ExoHRI/PaperWeak-v1": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak"}),
+    # v0: the weak scenario under eq. (11)-(13) alone (weak v1 added interaction following, R_F)
+    "ExoHRI/PaperWeak-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak", "reward": PAPER_V0_REWARD}),
     "ExoHRI/PaperStrong-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "strong"}),
     "ExoHRI/Indego-WeakMuscle-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "weak_muscle"}),
     "ExoHRI/Indego-StrongMuscle-v2": ("exo_hri_bench.envs.indego:IndegoEnv", {"task": "strong_muscle"}),

@@ -1,11 +1,22 @@
 """The iCPG reward, paper eqs. (11)–(13), as a pure function returning every term by name.
 
-    R = −(K_E [E − E_avg]² + K_ω [ω − ω_avg]² + K_ω̈ ω̈² + R_P + R_E)
+    R = −(K_E [E − E_avg]² + K_ω [ω − ω_avg]² + K_ω̈ ω̈² + R_P + R_E) + R_F
     R_P = P_P  if ω ∉ [ω_min, ω_max] or ρ ∉ [ρ_min, ρ_max], else 0
     R_E = P_E  if E(t) − E(t − τ_E) > ε_E, else 0          (``jump_detector="signed"``, eq. 13 as printed)
     R_E = P_E  if |E(t) − E(t − τ_E)| > ε_E, else 0        (``jump_detector="absolute"``, the default)
     R_E = P_E · |E(t) − E(t − τ_E)| / ε_E                    (``jump_detector="graded"``: weak_muscle)
     τ_E = 0.05 s (paper Sec. IV), or one gait cycle 2π/ω(t) (``jump_delay_cycles=1``, the physics tasks)
+    R_F = K_F · s · [ω(t) − ω(t − Δt)],  s = sign(E(t) − E(t − τ_E)) if |E(t) − E(t − τ_E)| > ε_E, else 0
+
+R_F (``k_follow``, *interaction following*; 0, so absent, unless a task sets it) is this benchmark's
+addition, not the paper's: it credits the gait for moving, over the last agent period Δt, the way
+the user's detected interaction points (up while they push, down while they resist) and debits it
+for moving against them. Why: eq. (13) counts that the user had to interact, not what the exo did
+about it, so while a weak user's pushes alone cannot reach the band every policy that misses the
+band pays the same R_E, and the reward is flat exactly where a weak user needs amplifying (on the
+reduced weak scenario every gain from 0.01 to 1.43 returns −240.0 to −240.2, and what differs, the
+K_ω and K_ω̈ terms' preference for a still gait, ranks them against the score). R_F reads only what
+eq. (13) reads, the detector, and ω: it is deployable. Calibration per task: docs/calibration.md.
 
 Why the default departs from eq. (13) as printed: the paper's text says R_E "penalizes based on the
 number of interactions that a user has applied", and a user who *resists* interacts as much as one
@@ -18,7 +29,7 @@ unlike the score and the size ranks them like it (docs/calibration.md, "Alignmen
 
 The paper publishes none of the constants; the defaults below are **assumptions** chosen so each
 term is of order one in the scenarios of this benchmark. Terms are returned as signed contributions
-(each ≤ 0) whose sum is the reward.
+whose sum is the reward, each ≤ 0 but R_F, which is positive when the gait follows the user.
 
 ``kind="tracking"`` is a **privileged** research reward, never the default: R = −K_track (ω − ω_d)² −
 R_P, which reads the user's hidden desired frequency ω_d (as the oracle agent does). It tells a
@@ -28,6 +39,7 @@ a method: a device has no ω_d.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from exo_hri_bench.icpg.gait import NOMINAL_HIP_AMPLITUDE_DEG
@@ -40,6 +52,7 @@ TERM_NAMES: tuple[str, ...] = (
     "frequency_acceleration",
     "safety",
     "interaction_jump",
+    "interaction_following",
     "tracking",
 )
 #: ``RewardConfig.jump_detector``: how eq. (13)'s interaction term reads E(t) − E(t − τ_E).
@@ -84,6 +97,9 @@ class RewardConfig:
     #: Safe amplitude range [ρ_min, ρ_max] (deg of hip peak-to-peak).
     rho_min: float = bounded(0.8 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
     rho_max: float = bounded(1.1 * NOMINAL_HIP_AMPLITUDE_DEG, 0.0, 180.0, "deg", low_open=True)
+    #: K_F (1/(rad/s)), the interaction-following credit R_F (see the module): 0, the paper's reward,
+    #: unless a task sets it; at 10 a gait that follows a push by 0.1 rad/s earns 1, half an R_E.
+    k_follow: float = bounded(0.0, 0.0, 1000.0, "1/(rad/s)")
     #: ``"icpg"`` (eqs. 11–13, the default) or ``"tracking"`` (privileged: reads ω_d; see the module).
     kind: str = "icpg"
     #: K_track ((s/rad)²) of the tracking reward: a 0.3 rad/s miss costs 0.09 per step.
@@ -114,8 +130,9 @@ def reward_terms(
     energy_jump: float,
     cfg: RewardConfig,
     omega_desired: float | None = None,
+    omega_step: float = 0.0,
 ) -> dict[str, float]:
-    """Each term of eq. (11) as a signed contribution (≤ 0); their sum is the reward. With
+    """Each term of eq. (11), and R_F, as a signed contribution; their sum is the reward. With
     ``cfg.kind == "tracking"`` only the safety and tracking terms are non-zero.
 
     Args:
@@ -125,6 +142,7 @@ def reward_terms(
         rho: ρ(t) (deg).
         energy_jump: E(t) − E(t − τ_E) (J).
         omega_desired: the hidden ω_d (rad/s); read only by the tracking reward.
+        omega_step: ω(t) − ω(t − Δt) over the last agent period (rad/s); read only by R_F.
     """
     unsafe = not (cfg.omega_min <= omega <= cfg.omega_max and cfg.rho_min <= rho <= cfg.rho_max)
     safety = -cfg.safety_penalty if unsafe else 0.0
@@ -138,12 +156,15 @@ def reward_terms(
         interaction = -cfg.jump_penalty * jump / cfg.jump_threshold_j
     else:
         interaction = -cfg.jump_penalty if jump > cfg.jump_threshold_j else 0.0
+    # the detector's sign whatever jump_detector weighs: the direction the user asks for
+    direction = math.copysign(1.0, energy_jump) if abs(energy_jump) > cfg.jump_threshold_j else 0.0
     return {
         "energy_deviation": -cfg.k_energy * (energy - energy_avg) ** 2,
         "frequency_deviation": -cfg.k_omega * (omega - omega_avg) ** 2,
         "frequency_acceleration": -cfg.k_omega_ddot * omega_ddot**2,
         "safety": safety,
         "interaction_jump": interaction,
+        "interaction_following": cfg.k_follow * direction * omega_step,
         "tracking": 0.0,
     }
 

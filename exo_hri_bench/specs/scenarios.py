@@ -15,13 +15,14 @@ agent's result:
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
 
 from exo_hri_bench.io import load_json
+from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.specs.taskspec import MAX_EPISODE_S, check_schedule
-from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, require_text
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, replace_checked, require_text
 
 #: Frequencies a reduced scenario may ask for (rad/s): inside the iCPG's reach (ω_max = 3 rad/s).
 PAPER_FREQUENCY_RANGE = (0.1, 3.0)
@@ -71,10 +72,15 @@ class PaperScenario:
     segment_s: float = bounded(10.0, 1.0, 300.0, "s")
     version: int = bounded(0, 0, 10**6, integer=True)
     description: str = ""
+    #: RewardConfig overrides (rewards.py), as a physics task's ``reward``; none: the package defaults.
+    reward: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         require_text(self, "name", 64, nonempty=True)
         require_text(self, "description")
+        if not isinstance(self.reward, Mapping):
+            raise ConfigError("PaperScenario.reward must be a mapping of RewardConfig fields")
+        self.reward_config()  # validates the overrides, naming the field
         if not isinstance(self.user, PaperUser):
             raise ConfigError(f"PaperScenario.user must be a PaperUser (got {type(self.user).__name__})")
         check_bounds(self)
@@ -85,6 +91,10 @@ class PaperScenario:
         if self.segment_s * len(self.train_schedule_rad_s) > MAX_EPISODE_S:
             raise ConfigError(f"PaperScenario: an episode longer than {MAX_EPISODE_S:g} s "
                               "(segment_s × number of segments)")
+
+    def reward_config(self) -> RewardConfig:
+        """The reward constants of this scenario: the defaults with the file's overrides."""
+        return replace_checked(RewardConfig(), **self.reward)
 
     def schedule(self, which: str) -> tuple[float, ...]:
         if which == "train":

@@ -101,6 +101,7 @@ class IndegoTask(ActionMapped, base.Task):
         schedule = self.spec.schedule(self.split, self.rng, start=self.loop_config.icpg.omega_ss)
         self.loop.reset(schedule, self.spec.segment_s, self.rng)
         self._state.reset(0.0, self.loop.cpg.state.omega)
+        self._omega_before = self.loop.cpg.state.omega  # ω at the last agent step: R_F's Δω
         self.e_eff = 0.0
         self.reward_terms = dict.fromkeys(TERM_NAMES, 0.0)
 
@@ -131,7 +132,9 @@ class IndegoTask(ActionMapped, base.Task):
         e_avg, w_avg = self._state.update(e, s.omega)
         # only the privileged tracking reward reads ω_d: the default one needs no lookup per step
         omega_d = lp.desired_frequency(max(lp.tick - 1, 0)) if rc.privileged else None
-        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc, omega_d)
+        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, lp.jump, rc, omega_d,
+                                         omega_step=s.omega - self._omega_before)
+        self._omega_before = s.omega
 
     # -------------------------------------------------------------------------- observations
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
