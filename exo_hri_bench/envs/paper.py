@@ -46,8 +46,10 @@ class PaperEnv(ActionMapped, gym.Env):
     | 2 | ω, iCPG gait frequency | rad/s |
     | 3 | ω_avg, its 10 s moving average | rad/s |
 
-    **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.icpg.rewards`, evaluated at each agent step; every
-    term is in ``info`` as ``reward_<term>`` and they sum to the reward. ``reward=RewardConfig(kind=
+    **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.icpg.rewards` with the scenario's constants
+    (``tasks/paper/<name>.json``), evaluated at each agent step; the weak scenario adds the
+    interaction-following credit R_F = K_F · s · Δω (K_F = 10: the gait moving the way the detected
+    push or resistance points). Every term is in ``info`` as ``reward_<term>`` and they sum to the reward. ``reward=RewardConfig(kind=
     "tracking")`` is the privileged tracking reward −K_track (ω − ω_d)² (it reads the hidden ω_d: for
     research, never the benchmark's reward).
 
@@ -71,7 +73,9 @@ class PaperEnv(ActionMapped, gym.Env):
     ``gymnasium.wrappers.RecordVideo`` records in real time. ``None`` renders nothing.
 
     **Version history.** v0: initial release. Package 0.7.0 refuses actions that are not one real
-    number and scenarios outside stated ranges; no result changes.
+    number and scenarios outside stated ranges; no result changes. ``ExoHRI/PaperWeak-v1`` (package
+    0.14.0): the weak scenario's reward gains R_F (observations, dynamics and metrics unchanged);
+    ``ExoHRI/PaperWeak-v0`` stays registered with the paper's reward, ``RewardConfig()``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / AGENT_DT_S)}
