@@ -49,9 +49,9 @@ class PaperEnv(ActionMapped, gym.Env):
     **Reward.** Eq. (11)–(13) of :mod:`exo_hri_bench.icpg.rewards` with the scenario's constants
     (``tasks/paper/<name>.json``), evaluated at each agent step; the weak scenario adds the
     interaction-following credit R_F = K_F · s · Δω (K_F = 10: the gait moving the way the detected
-    push or resistance points). Every term is in ``info`` as ``reward_<term>`` and they sum to the reward. ``reward=RewardConfig(kind=
-    "tracking")`` is the privileged tracking reward −K_track (ω − ω_d)² (it reads the hidden ω_d: for
-    research, never the benchmark's reward).
+    push or resistance points). Every term is in ``info`` as ``reward_<term>`` and they sum to the
+    reward. ``reward=RewardConfig(kind="tracking")`` is the privileged tracking reward
+    −K_track (ω − ω_d)² (it reads the hidden ω_d: for research, never the benchmark's reward).
 
     **Starting state.** ω = Ω, ρ = A_ρ, E = 0, averages at those values; the user's first pulse time
     is drawn uniformly within one period.

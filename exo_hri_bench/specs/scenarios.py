@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
 
-from exo_hri_bench.io import load_json
 from exo_hri_bench.icpg.rewards import RewardConfig
+from exo_hri_bench.io import load_json
 from exo_hri_bench.specs.taskspec import MAX_EPISODE_S, check_schedule
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, replace_checked, require_text
 
@@ -84,8 +84,8 @@ class PaperScenario:
         if not isinstance(self.user, PaperUser):
             raise ConfigError(f"PaperScenario.user must be a PaperUser (got {type(self.user).__name__})")
         check_bounds(self)
-        for field in ("train_schedule_rad_s", "test_schedule_rad_s"):
-            check_schedule(getattr(self, field), f"PaperScenario.{field}", PAPER_FREQUENCY_RANGE)
+        for name in ("train_schedule_rad_s", "test_schedule_rad_s"):
+            check_schedule(getattr(self, name), f"PaperScenario.{name}", PAPER_FREQUENCY_RANGE)
         if len(self.train_schedule_rad_s) != len(self.test_schedule_rad_s):
             raise ConfigError("PaperScenario.train_schedule_rad_s and test_schedule_rad_s must have the same length")
         if self.segment_s * len(self.train_schedule_rad_s) > MAX_EPISODE_S:
