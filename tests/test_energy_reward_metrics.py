@@ -241,3 +241,29 @@ def test_the_graded_interaction_term_weighs_each_interaction_by_its_size():
     assert reward_terms(1.0, 1.0, 2.0, 2.0, 0.0, 40.0, 10.0, binary)["interaction_jump"] == -2.0
     with pytest.raises(ConfigError, match="graded"):
         RewardConfig(jump_detector="graded", jump_threshold_j=0.0)
+
+
+def test_the_physics_env_computes_interaction_following_as_the_reduced_one_does():
+    """A physics task that sets K_F (none ships one) gets R_F from the same function: same
+    observations as without it, and a reward larger by K_F · s · Δω, step for step."""
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    base = IndegoEnv("strong_muscle")
+    cfg = replace(base.reward_config, k_follow=10.0)
+    follow = base.with_reward(cfg)
+    (o0, i0), (o1, _) = base.reset(seed=4), follow.reset(seed=4)
+    omega, credited = i0["omega"], 0
+    for k in range(60):  # past a gait cycle: the one-cycle detector fires on the strong user's pushes
+        a = np.array([0.5 * np.sin(0.2 * k)], np.float32)
+        o0, r0, _, _, i0 = base.step(a)
+        o1, r1, _, _, i1 = follow.step(a)
+        assert np.array_equal(o0, o1)
+        j = i1["energy_jump"]
+        want = 10.0 * (np.sign(j) if abs(j) > cfg.jump_threshold_j else 0.0) * (i1["omega"] - omega)
+        assert i1["reward_interaction_following"] == pytest.approx(want, abs=1e-12)
+        assert r1 == pytest.approx(r0 + want, abs=1e-9)
+        credited += want != 0.0
+        omega = i1["omega"]
+    assert credited > 5
+    base.close()
+    follow.close()
