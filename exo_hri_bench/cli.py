@@ -12,7 +12,7 @@ import click
 
 from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
-from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES
+from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES, ALIGNMENT_SPEARMAN_TARGET, INTENT_AUC_TARGET
 
 #: Seeds are what numpy's and torch's generators take: whole numbers in [0, 2^32).
 SEED = click.IntRange(0, 2**32 - 1)
@@ -378,7 +378,8 @@ def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -
                    f"({w['push']} push, {w['resist']} resist, {w['relax']} relax "
                    f"windows); median ΔE push {_opt(r['median_delta_e_j']['push'])} J, relax "
                    f"{_opt(r['median_delta_e_j']['relax'])} J (IQR {_opt(r['relax_delta_e_iqr_j'])}); with the true "
-                   f"E: {_opt(r['auc_push_vs_relax_true_energy'])}, {_opt(r['auc_resist_vs_relax_true_energy'])}")
+                   f"E: {_opt(r['auc_push_vs_relax_true_energy'])}, {_opt(r['auc_resist_vs_relax_true_energy'])}"
+                   f"{_target(r['meets_target'], f'AUC push vs relax >= {INTENT_AUC_TARGET}')}")
 
 
 @bench.command("alignment")
@@ -396,7 +397,13 @@ def bench_alignment_cmd(task, episodes, seed, as_json, family) -> None:
     for split, r in res["splits"].items():
         click.echo(f"{task} {split} ({family}): Spearman(return, score) {_opt(r['spearman'])}; best by return "
                    f"{r['best_by_return']} (score {r['score_of_best_by_return']:.1f}), best by score "
-                   f"{r['best_by_score']} (score {r['best_score']:.1f})")
+                   f"{r['best_by_score']} (score {r['best_score']:.1f})"
+                   f"{_target(r['meets_target'], f'Spearman >= {ALIGNMENT_SPEARMAN_TARGET}')}")
+
+
+def _target(met: bool | None, what: str) -> str:
+    """The line's verdict on issue #17's target: met, missed, or none to judge."""
+    return f" — target {what}: " + ("n/a" if met is None else "met" if met else "MISSED")
 
 
 def _opt(x, digits: int = 3) -> str:

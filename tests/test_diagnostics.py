@@ -31,6 +31,7 @@ def test_the_reduced_envs_intent_is_observable():
         r = res["splits"][split]
         assert r["windows"]["push"] > 0 and r["windows"]["resist"] > 0 and r["windows"]["relax"] > 0
         assert r["auc_push_vs_relax"] == 1.0 and r["auc_resist_vs_relax"] == 1.0
+        assert r["meets_target"] is True  # AUC 1.0 >= the 0.9 target
         assert r["auc_push_vs_relax_true_energy"] == 1.0  # no estimator: the observed E is the true one
 
 
@@ -49,6 +50,16 @@ def test_the_reduced_weak_reward_ranks_the_sweep_like_the_score():
     alone 0.73 / 0.75 with the default 2 episodes)."""
     res = dg.reward_alignment("paper_weak", episodes=1, seed=0)
     assert all(res["splits"][s]["spearman"] >= 0.8 for s in ("train", "test")), res["splits"]
+    assert all(res["splits"][s]["meets_target"] is True for s in ("train", "test"))
+
+
+def test_the_target_verdict_follows_the_number():
+    assert dg._at_least(0.8, dg.ALIGNMENT_SPEARMAN_TARGET) is True
+    assert dg._at_least(0.79, dg.ALIGNMENT_SPEARMAN_TARGET) is False
+    assert dg._at_least(None, dg.INTENT_AUC_TARGET) is None  # nothing to judge (a user who never relaxes)
+    res = dg.reward_alignment("paper_strong", episodes=1, seed=0)
+    for r in res["splits"].values():
+        assert r["meets_target"] == (r["spearman"] >= dg.ALIGNMENT_SPEARMAN_TARGET)
 
 
 def test_the_residual_family_is_the_acpg_and_offsets_around_it():

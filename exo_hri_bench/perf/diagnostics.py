@@ -33,6 +33,10 @@ from scipy import stats
 
 from exo_hri_bench.icpg.metrics import score_of
 
+#: Issue #17's targets, which each split's result reports as met or not: intent observable (ROC AUC
+#: of push vs relax from the observed E) and a reward that ranks like the score (Spearman).
+INTENT_AUC_TARGET = 0.9
+ALIGNMENT_SPEARMAN_TARGET = 0.8
 #: The reduced tasks (the paper's scenarios) by the name these diagnostics give them.
 PAPER_TASKS = {"paper_weak": "weak", "paper_strong": "strong"}
 #: The alignment sweep: 14 gains on a log grid and 13 constants 0.133 rad/s apart (27 policies).
@@ -258,6 +262,7 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: st
             "median_delta_e_j": {"push": _median(push), "resist": _median(resist), "relax": _median(relax)},
             "relax_delta_e_iqr_j": _iqr(relax),
         }
+        r["meets_target"] = _at_least(r["auc_push_vs_relax"], INTENT_AUC_TARGET)
         if window == "cycle":
             j = np.concatenate(jumps)
             eps, youden = youden_threshold(j[lab != 0], j[lab == 0])
@@ -303,10 +308,17 @@ def reward_alignment(task: str, episodes: int = 2, seed: int = 0, family: str = 
         ret, score = np.array([r["return"] for r in rows]), np.array([r["score"] for r in rows])
         rho = stats.spearmanr(ret, score).statistic if np.ptp(ret) > 0 and np.ptp(score) > 0 else float("nan")
         best_return, best_score = rows[int(np.argmax(ret))], rows[int(np.argmax(score))]
-        out["splits"][split] = {"spearman": None if np.isnan(rho) else float(rho), "policies": rows,
+        rho = None if np.isnan(rho) else float(rho)
+        out["splits"][split] = {"spearman": rho, "meets_target": _at_least(rho, ALIGNMENT_SPEARMAN_TARGET),
+                                "policies": rows,
                                 "best_by_return": best_return["policy"], "best_by_score": best_score["policy"],
                                 "score_of_best_by_return": best_return["score"], "best_score": best_score["score"]}
     return out
+
+
+def _at_least(value: float | None, target: float) -> bool | None:
+    """Whether ``value`` reaches ``target``; None where there is no value (e.g. a user who never relaxes)."""
+    return None if value is None else bool(value >= target)
 
 
 def _median(x: np.ndarray) -> float | None:
