@@ -125,6 +125,9 @@ def test_scenario_files_load_and_bad_files_name_the_field():
         (lambda d: d.update(train_schedule_rad_s=[]), "train_schedule_rad_s"),
         (lambda d: d["user"].update(pulse_energy_j=-1), "pulse_energy_j"),
         (lambda d: d.update(bandd=0.1), "bandd"),
+        (lambda d: d.update(reward={"k_folow": 1.0}), "k_folow"),
+        (lambda d: d.update(reward={"k_follow": -1.0}), "k_follow"),
+        (lambda d: d.update(reward=[1.0]), "reward must be a mapping"),
     ]:
         d = json.loads(json.dumps(good))
         mutate(d)
@@ -160,7 +163,7 @@ def test_weak_v1_is_v0_plus_interaction_following_step_for_step():
     assert load_paper_scenario("strong").reward_config().k_follow == 0.0
     eps = v1.reward_config.jump_threshold_j
     (o1, i1), (o0, _) = v1.reset(seed=3), v0.reset(seed=3)
-    omega, credited = i1["omega"] if "omega" in i1 else float(o1[2]), 0
+    omega, credited = i1["omega"], 0
     for k in range(300):
         a = np.array([0.6 * np.sin(0.05 * k)], np.float32)  # E_eff swings: the gait moves both ways
         o1, r1, _, _, i1 = v1.step(a)

@@ -40,10 +40,19 @@ a method: a device has no ω_d.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from exo_hri_bench.icpg.gait import NOMINAL_HIP_AMPLITUDE_DEG
-from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice, require_less
+from exo_hri_bench.validation import (
+    ConfigError,
+    bounded,
+    check_bounds,
+    replace_checked,
+    require_choice,
+    require_less,
+)
 
 #: Stable names of the reward terms (keys of :func:`reward_terms`).
 TERM_NAMES: tuple[str, ...] = (
@@ -113,6 +122,14 @@ class RewardConfig:
         if self.jump_detector == "graded" and not self.jump_threshold_j > 0:
             raise ConfigError("RewardConfig: the graded detector divides by jump_threshold_j, which must be > 0")
         require_choice(self, "kind", REWARD_KINDS)
+
+    @classmethod
+    def with_overrides(cls, overrides: Mapping[str, Any], owner: str) -> RewardConfig:
+        """The defaults with a task file's ``reward`` block; an unknown field, a bad value or a block that
+        is not a mapping is a ConfigError naming it (``owner``: who holds the block, for the message)."""
+        if not isinstance(overrides, Mapping):
+            raise ConfigError(f"{owner}.reward must be a mapping of RewardConfig fields")
+        return replace_checked(cls(), **overrides)
 
     @property
     def privileged(self) -> bool:

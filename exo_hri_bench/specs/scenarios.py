@@ -22,7 +22,7 @@ from typing import Any
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.io import load_json
 from exo_hri_bench.specs.taskspec import MAX_EPISODE_S, check_schedule
-from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, replace_checked, require_text
+from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_dict, require_text
 
 #: Frequencies a reduced scenario may ask for (rad/s): inside the iCPG's reach (ω_max = 3 rad/s).
 PAPER_FREQUENCY_RANGE = (0.1, 3.0)
@@ -78,8 +78,6 @@ class PaperScenario:
     def __post_init__(self) -> None:
         require_text(self, "name", 64, nonempty=True)
         require_text(self, "description")
-        if not isinstance(self.reward, Mapping):
-            raise ConfigError("PaperScenario.reward must be a mapping of RewardConfig fields")
         self.reward_config()  # validates the overrides, naming the field
         if not isinstance(self.user, PaperUser):
             raise ConfigError(f"PaperScenario.user must be a PaperUser (got {type(self.user).__name__})")
@@ -94,7 +92,7 @@ class PaperScenario:
 
     def reward_config(self) -> RewardConfig:
         """The reward constants of this scenario: the defaults with the file's overrides."""
-        return replace_checked(RewardConfig(), **self.reward)
+        return RewardConfig.with_overrides(self.reward, "PaperScenario")
 
     def schedule(self, which: str) -> tuple[float, ...]:
         if which == "train":

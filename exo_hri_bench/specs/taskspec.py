@@ -25,7 +25,6 @@ from exo_hri_bench.validation import (
     check_bounds,
     from_dict,
     is_real,
-    replace_checked,
     require_text,
 )
 
@@ -107,8 +106,6 @@ class TaskSpec:
             if getattr(self, key) is not None and not isinstance(getattr(self, key), cls):
                 raise ConfigError(f"TaskSpec.{key} must be a {cls.__name__} (got {type(getattr(self, key)).__name__})")
         require_text(self, "heldout_file", 255)
-        if not isinstance(self.reward, Mapping):
-            raise ConfigError("TaskSpec.reward must be a mapping of RewardConfig fields")
         self.reward_config()  # validates the overrides, naming the field
         if (self.user is None) == (self.users is None):
             raise ConfigError("TaskSpec needs exactly one of 'user' and 'users'")
@@ -128,7 +125,7 @@ class TaskSpec:
 
     def reward_config(self) -> RewardConfig:
         """The reward constants of this task: the defaults with the file's overrides."""
-        return replace_checked(RewardConfig(), **self.reward)
+        return RewardConfig.with_overrides(self.reward, "TaskSpec")
 
     @property
     def n_segments(self) -> int:
