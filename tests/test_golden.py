@@ -7,8 +7,9 @@ The file records the MuJoCo version and the platform it was made on (machine, nu
 the SIMD features numpy found on the CPU). Under both the check is bit for bit; under another
 MuJoCo (a fresh install takes the newest in range) or another CPU it allows rounding-level
 differences only (relative 1e-9): MuJoCo 4.2.0 moved these episodes by at most 3e-13 from 4.1.0's,
-and an AMD EPYC without AVX-512 moved the episodes recorded on an AVX-512 machine by at most 3e-13
-under the same versions (numpy's vector kernels round sums differently with other vector widths);
+and an AMD EPYC host (no AVX-512) reproduced the episodes recorded on an earlier machine only to
+3e-13 under the same versions (SIMD kernels that round differently on another CPU are the likely
+cause; the earlier machine's CPU was not recorded);
 a change of physics would move them by far more."""
 
 from __future__ import annotations
