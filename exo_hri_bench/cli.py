@@ -88,8 +88,10 @@ def main(verbose: bool) -> None:
 @click.option("--out", "out_dir", callback=_out_dir, required=True, help="Output folder.")
 @click.option("--trials", type=click.IntRange(1, 10_000), default=30, show_default=True)
 @click.option("--seed", type=SEED, default=10, show_default=True, help="The paper's seed is 10.")
-@click.option("--train-episodes", type=click.IntRange(1, 10_000), default=5, show_default=True,
-              help="TD3 training episodes of 300 steps (the paper's protocol is 5).")
+@click.option("--train-episodes", default="5", show_default=True,
+              help="TD3 training episodes of 300 steps (the paper's protocol is 5); several, comma-separated "
+                   "(5,20,100), run the reproduction at each into episodes_<N>/ and write the learning curve "
+                   "(curve.json, learning_curve.png).")
 @click.option("--train-steps", type=click.IntRange(1, 10**8), default=None,
               help="Exact TD3 training steps (overrides --train-episodes), e.g. for a smoke run.")
 @click.option("--action-mode", type=click.Choice(["energy", "gain", "residual"]), default="energy", show_default=True,
@@ -107,18 +109,29 @@ def main(verbose: bool) -> None:
 def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, residual_j,
               also, no_progress, no_plots) -> None:
     """Reproduce the paper: ACPG, a fixed gain and TD3 on the reduced scenario's test schedule."""
+    from exo_hri_bench.learning_curve import format_curve, parse_budgets, reproduce_curve
     from exo_hri_bench.reproduce import format_summary
     from exo_hri_bench.reproduce import reproduce as run
 
     try:
-        results = run(scenario, out_dir, trials=trials, seed=seed, train_steps=train_steps,
-                      train_episodes=train_episodes, action_mode=action_mode, progress=not no_progress,
+        budgets = parse_budgets(train_episodes)
+        if len(budgets) > 1 and train_steps is not None:
+            raise ValueError("--train-steps sets one budget; with several --train-episodes leave it out")
+        kwargs = dict(trials=trials, seed=seed, action_mode=action_mode, progress=not no_progress,
                       plots=not no_plots, td3_seeds=td3_seeds, residual_j=residual_j,
                       also=tuple(a.strip() for a in also.split(",") if a.strip()))
+        if len(budgets) > 1:
+            curve = reproduce_curve(scenario, out_dir, budgets, **kwargs)
+        else:
+            results = run(scenario, out_dir, train_steps=train_steps, train_episodes=budgets[0], **kwargs)
     except ValueError as exc:
         _fail(str(exc))
-    click.echo(format_summary(results))
-    click.echo(f"wrote {Path(out_dir) / 'results.json'}")
+    if len(budgets) > 1:
+        click.echo(format_curve(curve))
+        click.echo(f"wrote {Path(out_dir) / 'curve.json'} and episodes_<N>/results.json for N in {budgets}")
+    else:
+        click.echo(format_summary(results))
+        click.echo(f"wrote {Path(out_dir) / 'results.json'}")
 
 
 def _user_options(f):

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-_COLORS = {"acpg": "#8c564b", "fixed_gain": "#2ca02c", "td3": "#1f77b4"}
+_COLORS = {"acpg": "#8c564b", "fixed_gain": "#2ca02c", "td3": "#1f77b4", "sac": "#ff7f0e", "ppo": "#9467bd",
+           "ddpg": "#d62728"}
 
 
 def _pyplot():
@@ -151,3 +152,33 @@ def _plot_budgets(plt, rows: list[dict], task: str, out: Path) -> str:
     name = f"budget_{task}.png"
     _save(plt, fig, out / name)
     return name
+
+
+def plot_learning_curve(curve: dict, path: Path) -> Path:
+    """``learning_curve.png`` of :func:`exo_hri_bench.learning_curve.curve_of`: iae_reduction and
+    score against training episodes per learner (median or mean over seeds, 95 % interval band),
+    with the ACPG, the fixed gain and the strong claim's 0.65 as horizontal lines."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for ax, key, centre in ((axes[0], "iae_reduction", "median"), (axes[1], "score", "mean")):
+        for name, points in curve["learners"].items():
+            pts = [(int(n), p[key][centre], p[key]["ci_low"], p[key]["ci_high"]) for n, p in points.items()
+                   if p[key][centre] is not None]
+            if not pts:
+                continue
+            n, m, lo, hi = (np.array(v, float) for v in zip(*sorted(pts), strict=True))
+            (line,) = ax.plot(n, m, marker="o", color=_COLORS.get(name), label=name)
+            ax.fill_between(n, lo, hi, color=line.get_color(), alpha=0.15)
+        for ref in ("acpg", "fixed_gain"):
+            v = curve[ref][key] if key == "iae_reduction" else curve[ref][key]["mean"]
+            if v is not None:
+                ax.axhline(v, ls="--", lw=1, color=_COLORS.get(ref), label=ref)
+        if key == "iae_reduction" and curve["scenario"] == "strong":
+            ax.axhline(0.65, ls=":", color="k", lw=1, label="paper's claim (0.65)")
+        if len(curve["budgets_episodes"]) > 1:
+            ax.set_xscale("log")
+        ax.set(xlabel="training episodes (300 steps)", ylabel=f"{key} (95 % CI)",
+               title=f"{curve['scenario']} user: {key} vs budget")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    return _save(plt, fig, path)

@@ -31,3 +31,29 @@ def mean_ci(values: Sequence[float], seed: int = 0, confidence: float = CONFIDEN
                           method="percentile", rng=np.random.default_rng(seed))
     return {"mean": mean, "ci_low": float(res.confidence_interval.low),
             "ci_high": float(res.confidence_interval.high), "n": int(x.size)}
+
+
+def median_ci(values: Sequence[float | None], seed: int = 0, confidence: float = CONFIDENCE,
+              resamples: int = RESAMPLES) -> dict[str, float | int | None]:
+    """``{"median", "ci_low", "ci_high", "n"}`` of ``values`` where ``None`` (or +inf) is a value
+    larger than every other — a band never reached — and any of the three that lands there is
+    ``None``. The interval is the same seeded percentile bootstrap as :func:`mean_ci`'s."""
+    x = np.asarray([np.inf if v is None else v for v in values], float)
+    if x.size == 0 or np.isnan(x).any():
+        return {"median": None, "ci_low": None, "ci_high": None, "n": int(x.size)}
+    finite = x[np.isfinite(x)]
+    top = float(finite.max()) if finite.size else 0.0
+    # +inf stands in as a finite value above every other, so the percentiles never interpolate to NaN;
+    # a statistic above ``top`` holds a never-reached value, and is None.
+    x = np.where(np.isfinite(x), x, top + 1.0)
+
+    def back(v: float) -> float | None:
+        return None if v > top else float(v)
+
+    med = float(np.median(x))
+    if x.size == 1 or np.all(x == x[0]):
+        return {"median": back(med), "ci_low": back(med), "ci_high": back(med), "n": int(x.size)}
+    res = stats.bootstrap((x,), np.median, confidence_level=confidence, n_resamples=resamples,
+                          method="percentile", rng=np.random.default_rng(seed))
+    return {"median": back(med), "ci_low": back(float(res.confidence_interval.low)),
+            "ci_high": back(float(res.confidence_interval.high)), "n": int(x.size)}

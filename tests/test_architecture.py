@@ -24,7 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("leaderboard",),
     ("perf",),  # probes and diagnostics
     ("deploy",),  # toward a device: the pre-hardware validation, host sessions, key files
-    ("cli", "reproduce", "rollout"),  # the applications
+    ("cli", "reproduce", "learning_curve", "rollout"),  # the applications
 )
 LAYER_OF = {unit: i for i, units in enumerate(LAYERS) for unit in units}
 
