@@ -26,7 +26,7 @@ import numpy as np
 
 from exo_hri_bench.icpg.metrics import episode_score
 from exo_hri_bench.io import atomic_write
-from exo_hri_bench.stats import mean_ci, median_ci
+from exo_hri_bench.stats import mean_ci, median_ci, median_reached
 
 #: Paper Sec. IV-A: the weak user's bands within this many seconds once TD3 is in the loop.
 WEAK_CLAIM_TIME_S = 5.0
@@ -53,7 +53,7 @@ def _trial_scores(rec: dict[str, list]) -> list[float]:
 
 
 def _segment_medians(rec: dict[str, list]) -> list[float | None]:
-    return [median_ci(list(seg))["median"] for seg in zip(*rec["time_to_band_s"], strict=True)]
+    return [median_reached(list(seg)) for seg in zip(*rec["time_to_band_s"], strict=True)]
 
 
 def _reduction(rec: dict[str, list], acpg_iae: float) -> float | None:

@@ -22,6 +22,7 @@ from exo_hri_bench import __version__
 from exo_hri_bench.envs.paper import PaperEnv
 from exo_hri_bench.io import atomic_write
 from exo_hri_bench.specs.scenarios import PAPER_SCENARIOS
+from exo_hri_bench.stats import median_reached
 
 log = logging.getLogger(__name__)
 METHODS = ("acpg", "fixed_gain", "td3")
@@ -47,13 +48,6 @@ def rollout(env: PaperEnv, act, seed: int) -> tuple[dict[str, Any], dict[str, np
     return info["episode_metrics"], env.trajectory()
 
 
-def _median_or_none(values: list[float | None]) -> float | None:
-    """Median over trials where ``None`` (never reached) counts as +inf; None if the median is."""
-    x = np.array([np.inf if v is None else v for v in values], float)
-    m = float(np.median(x))
-    return None if not np.isfinite(m) else m
-
-
 def summarize(results: dict[str, Any], methods: tuple[str, ...] = METHODS) -> dict[str, Any]:
     """Per method: median time to band per segment, median steady IAE, median amplification."""
     out: dict[str, Any] = {}
@@ -62,7 +56,7 @@ def summarize(results: dict[str, Any], methods: tuple[str, ...] = METHODS) -> di
         per_segment = list(zip(*r["time_to_band_s"], strict=True))
         amp = [a for a in r["amplification"] if a is not None]
         out[method] = {
-            "median_time_to_band_s": [_median_or_none(list(seg)) for seg in per_segment],
+            "median_time_to_band_s": [median_reached(list(seg)) for seg in per_segment],
             "reached_fraction": [float(np.mean([v is not None for v in seg])) for seg in per_segment],
             "median_steady_iae": float(np.median(r["steady_iae"])),
             "median_amplification": float(np.median(amp)) if amp else None,
@@ -74,7 +68,7 @@ def _median_over_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The median over TD3 seeds of each seed's medians (a segment never reached counts as +inf),
     with the seeds' range of steady IAE and iae_reduction."""
     rows = list(per_seed.values())
-    ttb = [_median_or_none(list(seg)) for seg in zip(*[r["median_time_to_band_s"] for r in rows], strict=True)]
+    ttb = [median_reached(list(seg)) for seg in zip(*[r["median_time_to_band_s"] for r in rows], strict=True)]
     iae = [r["median_steady_iae"] for r in rows]
     red = [r["iae_reduction"] for r in rows if r["iae_reduction"] is not None]
     return {"seeds": [int(s) for s in per_seed], "median_time_to_band_s": ttb,

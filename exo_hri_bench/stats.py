@@ -1,9 +1,11 @@
-"""Statistics of leaderboard cells: means with 95 % bootstrap confidence intervals.
+"""Statistics of leaderboard cells and learning curves: means and medians with 95 % bootstrap
+confidence intervals.
 
 The interval is scipy's ``stats.bootstrap`` (percentile method, 2000 resamples) with a seeded
 generator, so the same numbers give the same interval. One value has no spread: its interval is
-that value. Non-finite values (an episode whose metric is undefined) are dropped first, and the
-count that remains is reported.
+that value. :func:`mean_ci` drops non-finite values (an episode whose metric is undefined) first
+and reports the count that remains; :func:`median_ci` keeps ``None`` and +inf as a band never
+reached, larger than every time.
 """
 
 from __future__ import annotations
@@ -33,6 +35,13 @@ def mean_ci(values: Sequence[float], seed: int = 0, confidence: float = CONFIDEN
             "ci_high": float(res.confidence_interval.high), "n": int(x.size)}
 
 
+def median_reached(values: Sequence[float | None]) -> float | None:
+    """The median where ``None`` (or +inf) — a band never reached — counts as larger than every
+    value; ``None`` if the median is such a value."""
+    m = float(np.median(np.asarray([np.inf if v is None else v for v in values], float)))
+    return None if not np.isfinite(m) else m
+
+
 def median_ci(values: Sequence[float | None], seed: int = 0, confidence: float = CONFIDENCE,
               resamples: int = RESAMPLES) -> dict[str, float | int | None]:
     """``{"median", "ci_low", "ci_high", "n"}`` of ``values`` where ``None`` (or +inf) is a value
@@ -50,10 +59,10 @@ def median_ci(values: Sequence[float | None], seed: int = 0, confidence: float =
     def back(v: float) -> float | None:
         return None if v > top else float(v)
 
-    med = float(np.median(x))
+    med = median_reached(values)
     if x.size == 1 or np.all(x == x[0]):
-        return {"median": back(med), "ci_low": back(med), "ci_high": back(med), "n": int(x.size)}
+        return {"median": med, "ci_low": med, "ci_high": med, "n": int(x.size)}
     res = stats.bootstrap((x,), np.median, confidence_level=confidence, n_resamples=resamples,
                           method="percentile", rng=np.random.default_rng(seed))
-    return {"median": back(med), "ci_low": back(float(res.confidence_interval.low)),
+    return {"median": med, "ci_low": back(float(res.confidence_interval.low)),
             "ci_high": back(float(res.confidence_interval.high)), "n": int(x.size)}
