@@ -102,8 +102,8 @@ def main(verbose: bool) -> None:
               help="TD3 as the leaderboard's learners: a correction of at most this many joules around the "
                    "ACPG (default: the paper's TD3, whose action is E_eff).")
 @click.option("--also", default="", show_default=False,
-              help="Further learners beside TD3, comma-separated (sac, ppo, ddpg): same seeds and budget, a "
-                   "residual around the ACPG.")
+              help="Further learners beside TD3, comma-separated (sac, ppo, ddpg): same seeds, budget and "
+                   "action (E_eff, or --residual-j's correction).")
 @click.option("--no-progress", is_flag=True, help="Hide progress bars.")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
 def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, residual_j,

@@ -94,9 +94,11 @@ def reproduce(
     """Run the reproduction and write ``results.json`` (and plots) into ``out_dir``. TD3 acts as the
     paper's does, E_eff itself (``residual_j=None``), or as the leaderboard's learners do, a
     correction of ``residual_j`` joules at most around the ACPG (:mod:`baselines.sb3_agents`).
-    ``also`` names further learners (:data:`OTHER_LEARNERS`) trained beside TD3 on the same seeds and
-    budget, as the leaderboard sets them up (a residual around the ACPG); ``results["learners"]``
-    keeps each seed's summary and the median over seeds."""
+    ``also`` names further learners (:data:`OTHER_LEARNERS`, SB3's defaults as registered) trained
+    beside TD3 on the same seeds and budget and acting as TD3 does (E_eff itself, or the same
+    residual); ``results["learners"]`` keeps each seed's summary and the median over seeds. (Until
+    package 0.15.0 they always acted as a 25 J residual, whatever TD3 did: on the weak user that
+    caps E_eff below what a 2.0 rad/s band needs.)"""
     from baselines.acpg import ACPGAgent
     from baselines.fixed_gain import FixedGainAgent
     from baselines.td3 import TD3Agent, TD3Config
@@ -127,7 +129,7 @@ def reproduce(
     for name in also:
         for s in range(seed, seed + td3_seeds):
             log.info("training %s (seed %d) on %s for %d steps", name, s, scenario, steps)
-            others[(name, s)] = make_agent(name).train(train_env, steps, s, progress=progress)
+            others[(name, s)] = make_agent(name, residual_j=residual_j).train(train_env, steps, s, progress=progress)
 
     seeds = trial_seeds(seed, trials)
     results: dict[str, Any] = {
@@ -254,6 +256,6 @@ def format_summary(results: dict[str, Any]) -> str:
         m = learner["median_over_seeds"]
         ttb = _times(m["median_time_to_band_s"])
         red = "-" if m["median_iae_reduction"] is None else f"{m['median_iae_reduction']:.3f}"
-        lines.append(f"{name} (residual around the ACPG) median over {len(m['seeds'])} seeds: time to band {ttb}; "
+        lines.append(f"{name} (acting as td3) median over {len(m['seeds'])} seeds: time to band {ttb}; "
                      f"steady IAE {m['median_steady_iae']:.3f}; iae_reduction {red}")
     return "\n".join(lines)

@@ -89,6 +89,16 @@ def test_reproduce_trains_other_learners_beside_td3(tmp_path):
     assert set(d["learners"]) == {"sac", "ppo"} and set(d["learners"]["ppo"]["seeds"]) == {"10", "11"}
     assert d["learners"]["sac"]["median_over_seeds"]["seeds"] == [10, 11]
     assert all(len(r["steady_iae"]) == 1 for r in d["learners"]["sac"]["seeds"].values())
-    assert "ppo (residual around the ACPG) median over 2 seeds" in res.output
+    assert "ppo (acting as td3) median over 2 seeds" in res.output
     bad = CliRunner().invoke(main, ["reproduce", "--scenario", "weak", "--out", str(out), "--also", "sac,sac"])
     assert bad.exit_code == 2 and "each once" in bad.output
+
+
+def test_other_learners_act_as_td3_does(tmp_path):
+    """--also learners take TD3's action: E_eff itself by default, the residual with --residual-j. At
+    40 steps SAC has not updated (learning_starts 100): as a residual it is the ACPG exactly, acting on
+    E_eff it is not."""
+    _, own = _tiny_reproduce(tmp_path / "e", "strong", "--td3-seeds", "1", "--also", "sac")
+    _, res = _tiny_reproduce(tmp_path / "r", "strong", "--td3-seeds", "1", "--also", "sac", "--residual-j", "25")
+    assert res["learners"]["sac"]["seeds"]["10"]["steady_iae"] == res["acpg"]["steady_iae"]
+    assert own["learners"]["sac"]["seeds"]["10"]["steady_iae"] != own["acpg"]["steady_iae"]
