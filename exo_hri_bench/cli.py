@@ -54,13 +54,12 @@ def _budgets(value: str | None) -> list[int] | None:
     """--budgets: distinct whole numbers of env steps in [0, 1e8], comma-separated."""
     if value is None:
         return None
+    from exo_hri_bench.validation import distinct_ints
+
     try:
-        budgets = [int(v) for v in value.split(",")]
+        return distinct_ints(value, 0, 10**8, "budgets (env steps)")
     except ValueError as exc:
-        raise click.BadParameter(f"must be whole numbers separated by commas (got {value!r})") from exc
-    if not budgets or any(not 0 <= b <= 10**8 for b in budgets) or len(set(budgets)) != len(budgets):
-        raise click.BadParameter(f"must be distinct budgets in [0, 100000000] (got {value!r})")
-    return budgets
+        raise click.BadParameter(str(exc)) from exc
 
 
 def _names(kind: str):

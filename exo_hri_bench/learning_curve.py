@@ -26,7 +26,9 @@ import numpy as np
 
 from exo_hri_bench.icpg.metrics import episode_score
 from exo_hri_bench.io import atomic_write
+from exo_hri_bench.reproduce import iae_reduction
 from exo_hri_bench.stats import mean_ci, median_ci, median_reached
+from exo_hri_bench.validation import distinct_ints
 
 #: Paper Sec. IV-A: the weak user's bands within this many seconds once TD3 is in the loop.
 WEAK_CLAIM_TIME_S = 5.0
@@ -37,15 +39,9 @@ CLAIMS = {"weak": f"median time to band < {WEAK_CLAIM_TIME_S:g} s in every segme
 
 
 def parse_budgets(text: str) -> list[int]:
-    """``"5,20,100"`` → ``[5, 20, 100]``: distinct whole numbers in [1, 10 000], ascending (ValueError
-    naming the text otherwise)."""
-    try:
-        budgets = [int(v) for v in text.split(",")]
-    except ValueError as exc:
-        raise ValueError(f"training budgets must be whole numbers separated by commas (got {text!r})") from exc
-    if not budgets or any(not 1 <= b <= 10_000 for b in budgets) or len(set(budgets)) != len(budgets):
-        raise ValueError(f"training budgets must be distinct numbers of episodes in [1, 10000] (got {text!r})")
-    return sorted(budgets)
+    """``"5,20,100"`` → ``[5, 20, 100]``: distinct numbers of episodes in [1, 10 000], ascending
+    (a ValueError naming the text otherwise)."""
+    return sorted(distinct_ints(text, 1, 10_000, "training budgets (episodes)"))
 
 
 def _trial_scores(rec: dict[str, list]) -> list[float]:
@@ -56,14 +52,10 @@ def _segment_medians(rec: dict[str, list]) -> list[float | None]:
     return [median_reached(list(seg)) for seg in zip(*rec["time_to_band_s"], strict=True)]
 
 
-def _reduction(rec: dict[str, list], acpg_iae: float) -> float | None:
-    return 1.0 - float(np.median(rec["steady_iae"])) / acpg_iae if acpg_iae > 0 else None
-
-
 def learner_point(seed_recs: dict[str, dict[str, list]], acpg_iae: float, seed: int = 0) -> dict[str, Any]:
     """One learner at one budget from its per-seed test trials (``{seed: {"time_to_band_s",
     "steady_iae", …}}``): per seed and over seeds (intervals resample seeds)."""
-    per_seed = {s: {"iae_reduction": _reduction(rec, acpg_iae), "score": float(np.mean(_trial_scores(rec))),
+    per_seed = {s: {"iae_reduction": iae_reduction(rec, acpg_iae), "score": float(np.mean(_trial_scores(rec))),
                     "time_to_band_s": _segment_medians(rec)} for s, rec in seed_recs.items()}
     rows = list(per_seed.values())
     return {
@@ -77,7 +69,7 @@ def learner_point(seed_recs: dict[str, dict[str, list]], acpg_iae: float, seed: 
 
 def reference_point(rec: dict[str, list], acpg_iae: float, seed: int = 0) -> dict[str, Any]:
     """A method that does not learn (the ACPG, the fixed gain): its trials, intervals resample trials."""
-    return {"iae_reduction": _reduction(rec, acpg_iae), "score": mean_ci(_trial_scores(rec), seed),
+    return {"iae_reduction": iae_reduction(rec, acpg_iae), "score": mean_ci(_trial_scores(rec), seed),
             "time_to_band_s": [median_ci(list(seg), seed) for seg in zip(*rec["time_to_band_s"], strict=True)]}
 
 

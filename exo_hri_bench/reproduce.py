@@ -48,6 +48,12 @@ def rollout(env: PaperEnv, act, seed: int) -> tuple[dict[str, Any], dict[str, np
     return info["episode_metrics"], env.trajectory()
 
 
+def iae_reduction(rec: dict[str, Any], acpg_iae: float) -> float | None:
+    """1 − (median steady IAE of a method's trials) / (the ACPG's median): the paper's measure of the
+    strong user's result (None when the ACPG's error is 0)."""
+    return 1.0 - float(np.median(rec["steady_iae"])) / acpg_iae if acpg_iae > 0 else None
+
+
 def summarize(results: dict[str, Any], methods: tuple[str, ...] = METHODS) -> dict[str, Any]:
     """Per method: median time to band per segment, median steady IAE, median amplification."""
     out: dict[str, Any] = {}
@@ -175,15 +181,12 @@ def reproduce(
     bar.close()
     acpg_iae = float(np.median(results["acpg"]["steady_iae"]))
 
-    def reduction(rec) -> float | None:
-        return 1.0 - float(np.median(rec["steady_iae"])) / acpg_iae if acpg_iae > 0 else None
-
-    results["iae_reduction"] = reduction(results["td3"])
-    results["iae_reduction_fixed_gain"] = reduction(results["fixed_gain"])
+    results["iae_reduction"] = iae_reduction(results["td3"], acpg_iae)
+    results["iae_reduction_fixed_gain"] = iae_reduction(results["fixed_gain"], acpg_iae)
     results["summary"] = summarize(results)
 
     def per_seed(name: str, recs: dict) -> dict:
-        return {s: {**summarize({name: rec}, (name,))[name], "iae_reduction": reduction(rec)}
+        return {s: {**summarize({name: rec}, (name,))[name], "iae_reduction": iae_reduction(rec, acpg_iae)}
                 for s, rec in recs.items()}
 
     results["td3_seeds_summary"] = per_seed("td3", results["td3_seeds"])

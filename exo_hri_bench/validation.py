@@ -192,3 +192,15 @@ def checked_action(action: Any, owner: str):
     if not math.isfinite(a[0]):  # one number: math beats a numpy reduction 10 times a second
         raise ValueError(f"{owner}: action contains NaN or inf ({action!r})")
     return a
+
+
+def distinct_ints(text: str, low: int, high: int, what: str) -> list[int]:
+    """``"a,b,…"`` as distinct whole numbers in [``low``, ``high``], in the order given; a ValueError
+    naming ``what`` and the text otherwise (a typed list a user can mistype: budgets, seeds)."""
+    try:
+        values = [int(v) for v in str(text).split(",")]
+    except ValueError as exc:
+        raise ValueError(f"{what} must be whole numbers separated by commas (got {text!r})") from exc
+    if not values or any(not low <= v <= high for v in values) or len(set(values)) != len(values):
+        raise ValueError(f"{what} must be distinct, each in [{low}, {high}] (got {text!r})")
+    return values
