@@ -95,6 +95,7 @@ def curve_of(scenario: str, runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
     acpg = reference_point(first["acpg"], acpg_iae)
     curve: dict[str, Any] = {
         "scenario": scenario, "claim": CLAIMS.get(scenario), "budgets_episodes": sorted(runs),
+        "training_seeds": [int(s) for s in first["td3_seeds"]],
         "trials": first["trials"], "trial_seeds": first["trial_seeds"], "package_version": first["package_version"],
         "action_mode": first["action_mode"], "td3_residual_j": first["td3_residual_j"],
         "acpg": acpg,
@@ -140,9 +141,8 @@ def _ci(c: dict[str, Any], fmt: str = "{:.3f}") -> str:
 
 def format_curve(curve: dict[str, Any]) -> str:
     """The curve as a plain-text table: per learner and budget, per reference method once."""
-    n_seeds = len(next(iter(next(iter(curve["learners"].values())).values()))["seeds"]) if curve["learners"] else 0
-    lines = [f"learning curve: {curve['scenario']}, {n_seeds} training seeds x {curve['trials']} test trials per "
-             "budget; median over seeds (score: mean) [95 % CI, resampling seeds]",
+    lines = [f"learning curve: {curve['scenario']}, {len(curve['training_seeds'])} training seeds x "
+             f"{curve['trials']} test trials per budget; median over seeds (score: mean) [95 % CI, resampling seeds]",
              f"{'method':<12} {'episodes':>8}  {'iae_reduction':<24} {'score':<20} median time to band per segment (s)"]
 
     def row(name: str, episodes: str, p: dict[str, Any]) -> str:

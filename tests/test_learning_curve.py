@@ -76,8 +76,9 @@ def test_curve_of_reduces_per_seed_then_over_seeds():
     assert p["meets_claim"] is False  # the middle segment in 9 s, not under 5
     assert curve["learners"]["ppo"]["20"]["iae_reduction"]["median"] == 0.0
     assert curve["acpg"]["iae_reduction"] == 0.0 and curve["fixed_gain"]["iae_reduction"] == pytest.approx(0.75)
-    assert curve["budgets_episodes"] == [5, 20]
+    assert curve["budgets_episodes"] == [5, 20] and curve["training_seeds"] == [10, 11, 12]
     text = format_curve(curve)
+    assert "weak, 3 training seeds x 3 test trials" in text
     assert "td3                 5  0.500" in text and "claim MISSED" in text and "(gain 35.5)" in text
 
 
