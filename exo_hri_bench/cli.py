@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
+from exo_hri_bench.leaderboard import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
 from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES, ALIGNMENT_SPEARMAN_TARGET, INTENT_AUC_TARGET
 
@@ -270,7 +270,7 @@ def bench_estimator_cmd(duration, seed, learned, as_json) -> None:
 
 
 def _task_names() -> list[str]:
-    from exo_hri_bench.specs.taskspec import TASK_FILES
+    from exo_hri_bench.specs import TASK_FILES
 
     return sorted(TASK_FILES)
 

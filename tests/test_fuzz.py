@@ -4,6 +4,8 @@ strategies for ten thousand cases and more, each in an isolated process."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 
@@ -62,6 +64,30 @@ def test_isolated_runner_counts_crashes_and_hangs(monkeypatch):
     try:
         assert runner.run("cli", ["model", "info", "--height", "9"]) == "clear_error"
         assert runner.run("_crash", None) == "crash"
+        assert runner.run("_hang", None) == "hang"
+        assert runner.run("cli", ["bench", "envv"]) == "clear_error"
+    finally:
+        runner.close()
+
+
+def _slow_start_parser():
+    time.sleep(2.5)  # a worker whose start alone takes longer than a case may (a loaded machine)
+    return parse_command
+
+
+class _SlowToUnpickle:
+    """Stands in for the CLI parser; unpickling it in the worker takes 2.5 s."""
+
+    def __reduce__(self):
+        return (_slow_start_parser, ())
+
+
+def test_a_slow_worker_start_is_not_a_hang():
+    """The time limit counts from the worker's ready signal: a start slower than the limit (the CLI's
+    imports on a busy machine) neither turns the first case nor the case after a hang into a hang."""
+    runner = fuzz.IsolatedRunner(timeout_s=1.5, cli_parser=_SlowToUnpickle())
+    try:
+        assert runner.run("cli", ["model", "info", "--height", "9"]) == "clear_error"
         assert runner.run("_hang", None) == "hang"
         assert runner.run("cli", ["bench", "envv"]) == "clear_error"
     finally:

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from exo_hri_bench.deploy.validate import GROUPS
+from exo_hri_bench.deploy import GROUPS
 
 PORT = click.IntRange(1, 65535)
 
@@ -34,7 +34,7 @@ def _groups(ctx, param, value):
 
 
 def _task_names() -> list[str]:
-    from exo_hri_bench.specs.taskspec import TASK_FILES
+    from exo_hri_bench.specs import TASK_FILES
 
     return sorted(TASK_FILES)
 

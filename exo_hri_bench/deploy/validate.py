@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.deploy import GROUPS
 from exo_hri_bench.device.endpoint import STALE_S
 from exo_hri_bench.device.faults import LinkFaults
 from exo_hri_bench.device.network import LoopLink
@@ -272,9 +273,6 @@ def _link_check(group: str, name: str, run: dict, nominal: dict) -> Check:
                  ok, detail, session)
 
 
-#: Check groups beyond the nominal episode's (parity, bounded commands, timing), which always run.
-GROUPS = ("latency", "jitter", "loss", "sensor noise", "motor torque gain", "servo gains", "held-out cohort",
-          "fault drill")
 
 
 def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budget_steps: int = 1500,

@@ -23,27 +23,23 @@ not None) and IAE the steady-state integral of |ω − ω_d| (metrics.py). Rows 
 score; privileged agents (the oracle) are shown as upper bounds and not ranked.
 """
 
-from exo_hri_bench.icpg.metrics import episode_score
-from exo_hri_bench.leaderboard.cells import (
-                                             BACKENDS,
-                                             DEFAULT_BUDGET,
-                                             EVAL_EPISODES,
-                                             LEARNER_SEEDS,
-                                             ROW_METRICS,
-                                             SEEDS,
-                                             Cell,
-                                             cohort_runs,
-                                             content_digest,
-                                             load_cell,
-                                             model_digest,
-                                             run_cell,
-                                             validate_names,
-                                             with_digest,
-)
-from exo_hri_bench.leaderboard.execution import RAY_CONNECT_TIMEOUT_S, check_ray_address, run_leaderboard
-from exo_hri_bench.leaderboard.report import aggregate, provenance, write_outputs
+import importlib
 
-__all__ = ["BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "LEARNER_SEEDS", "RAY_CONNECT_TIMEOUT_S", "ROW_METRICS",
-           "SEEDS", "Cell", "aggregate", "check_ray_address", "cohort_runs", "content_digest", "episode_score",
-           "load_cell", "model_digest", "provenance", "run_cell", "run_leaderboard", "validate_names", "with_digest",
-           "write_outputs"]
+#: Where each public name lives; loaded on first use so that reading a constant (the CLI's defaults)
+#: does not import the statistics and plotting stack.
+_WHERE = {
+    **dict.fromkeys(("BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "LEARNER_SEEDS", "ROW_METRICS", "SEEDS", "Cell",
+                     "cohort_runs", "content_digest", "load_cell", "model_digest", "run_cell", "validate_names",
+                     "with_digest"), "exo_hri_bench.leaderboard.cells"),
+    **dict.fromkeys(("RAY_CONNECT_TIMEOUT_S", "check_ray_address", "run_leaderboard"),
+                    "exo_hri_bench.leaderboard.execution"),
+    **dict.fromkeys(("aggregate", "provenance", "write_outputs"), "exo_hri_bench.leaderboard.report"),
+    "episode_score": "exo_hri_bench.icpg.metrics",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    if name not in _WHERE:
+        raise AttributeError(f"module 'exo_hri_bench.leaderboard' has no attribute {name!r}")
+    return getattr(importlib.import_module(_WHERE[name]), name)

@@ -29,8 +29,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy import stats
-
 from exo_hri_bench.icpg.metrics import score_of
 
 #: Issue #17's targets, which each split's result reports as met or not: intent observable (ROC AUC
@@ -201,6 +199,8 @@ def roc_auc(positive: np.ndarray, negative: np.ndarray) -> float | None:
     """P(a positive's value > a negative's), ties counted half (the Mann–Whitney statistic)."""
     if len(positive) == 0 or len(negative) == 0:
         return None
+    from scipy import stats
+
     u = stats.mannwhitneyu(positive, negative, alternative="two-sided").statistic
     return float(u / (len(positive) * len(negative)))
 
@@ -306,6 +306,8 @@ def reward_alignment(task: str, episodes: int = 2, seed: int = 0, family: str = 
                          "score": float(np.mean([e["score"] for e in eps]))})
         env.close()
         ret, score = np.array([r["return"] for r in rows]), np.array([r["score"] for r in rows])
+        from scipy import stats
+
         rho = stats.spearmanr(ret, score).statistic if np.ptp(ret) > 0 and np.ptp(score) > 0 else float("nan")
         best_return, best_score = rows[int(np.argmax(ret))], rows[int(np.argmax(score))]
         rho = None if np.isnan(rho) else float(rho)

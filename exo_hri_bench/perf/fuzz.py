@@ -142,7 +142,7 @@ def _at(doc: Any, path: list) -> Any:
 
 
 def _task_texts() -> dict[str, str]:
-    from exo_hri_bench.specs.taskspec import TASK_FILES
+    from exo_hri_bench.specs import TASK_FILES
 
     root = resources.files("exo_hri_bench.tasks")
     texts = {name: root.joinpath("indego", f).read_text() for name, f in TASK_FILES.items()}
@@ -359,15 +359,24 @@ _RUNNERS = {"action": _action_case, "task_file": _task_file_case, "config": _con
 
 
 # ------------------------------------------------------------------------- isolated execution
+#: What the surfaces' cases import, loaded before the worker says it is ready.
+_WARM_MODULES = ("exo_hri_bench.envs.paper", "exo_hri_bench.specs.scenarios", "exo_hri_bench.specs.taskspec",
+                 "exo_hri_bench.suite.indego", "exo_hri_bench.model.physics", "exo_hri_bench.user.profile")
+
+
 def _worker(conn, cli_parser=None) -> None:
+    import importlib
     import resource
 
     set_cli_parser(cli_parser)
+    for name in _WARM_MODULES:
+        importlib.import_module(name)
 
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
     devnull = os.open(os.devnull, os.O_WRONLY)  # what the commands under test print is not the report
     os.dup2(devnull, 1)
     os.dup2(devnull, 2)
+    conn.send("ready")  # imports done: a case's time limit counts from here, not from the process start
     while True:
         job = conn.recv()
         if job is None:
@@ -377,10 +386,12 @@ def _worker(conn, cli_parser=None) -> None:
 
 class IsolatedRunner:
     """Runs cases one at a time in a child process; a case past ``timeout_s`` is a hang (the child is
-    killed and replaced), a child that dies is a crash."""
+    killed and replaced), a child that dies is a crash. A case's time counts from the moment its
+    worker is ready (its imports done, up to ``start_timeout_s``), so a slow start on a loaded
+    machine is never mistaken for a hang."""
 
-    def __init__(self, timeout_s: float = 60.0, cli_parser=None) -> None:
-        self.timeout_s, self._cli_parser = timeout_s, cli_parser
+    def __init__(self, timeout_s: float = 60.0, cli_parser=None, start_timeout_s: float = 300.0) -> None:
+        self.timeout_s, self._cli_parser, self.start_timeout_s = timeout_s, cli_parser, start_timeout_s
         self._ctx = multiprocessing.get_context("spawn")
         self._start()
 
@@ -388,12 +399,26 @@ class IsolatedRunner:
         self._conn, child = self._ctx.Pipe()
         self._proc = self._ctx.Process(target=_worker, args=(child, self._cli_parser), daemon=True)
         self._proc.start()
+        self._ready = False
+
+    def _wait_ready(self) -> bool:
+        """Whether the worker said it is ready within ``start_timeout_s`` (once per worker)."""
+        if not self._ready:
+            try:
+                self._ready = self._conn.poll(self.start_timeout_s) and self._conn.recv() == "ready"
+            except (EOFError, OSError):
+                self._ready = False
+        return self._ready
 
     def run(self, surface: str, case: Any) -> str:
         return self.run_detailed(surface, case)[0]
 
     def run_detailed(self, surface: str, case: Any) -> tuple[str, str]:
         """The outcome, and what went wrong for an uncaught exception."""
+        if not self._wait_ready():
+            code = self._proc.exitcode
+            self.restart()
+            return "crash", f"the worker did not start within {self.start_timeout_s:g} s (exit code {code})"
         try:
             self._conn.send((surface, case))
         except (BrokenPipeError, OSError):

@@ -18,6 +18,7 @@ import numpy as np
 
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.io import load_json
+from exo_hri_bench.specs import TASK_FILES
 from exo_hri_bench.user.profile import UserDistribution, UserProfile
 from exo_hri_bench.validation import (
     ConfigError,
@@ -228,15 +229,6 @@ def load_heldout(name: str, read=_read) -> tuple[UserProfile, ...]:
 MAX_HELDOUT_USERS = 1000
 #: A held-out file is named, never a path: it lives beside the task file.
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_.-]{1,128}\.json")
-
-
-TASK_FILES = {
-    "weak_muscle": "weak_muscle.json",
-    "strong_muscle": "strong_muscle.json",
-    "changing_intent": "changing_intent.json",
-    "fatigue": "fatigue.json",
-    "cohort": "cohort.json",
-}
 
 
 def task_file_digest(name: str, spec: TaskSpec | None = None) -> str:
