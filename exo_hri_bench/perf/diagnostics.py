@@ -29,6 +29,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from exo_hri_bench.icpg.metrics import score_of
 
 #: Issue #17's targets, which each split's result reports as met or not: intent observable (ROC AUC
