@@ -10,6 +10,7 @@ from pathlib import Path
 
 import click
 
+from exo_hri_bench.cli_types import FiniteRange
 from exo_hri_bench.leaderboard import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
 from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES, ALIGNMENT_SPEARMAN_TARGET, INTENT_AUC_TARGET
@@ -97,7 +98,7 @@ def main(verbose: bool) -> None:
               help="The env's action mode: E_eff in joules (the paper), a log gain on E, or E plus joules.")
 @click.option("--td3-seeds", type=click.IntRange(1, 100), default=5, show_default=True,
               help="TD3 training seeds (--seed, --seed + 1, …): the spread of a learner's result.")
-@click.option("--residual-j", type=click.FloatRange(0.0, 1000.0, min_open=True), default=None,
+@click.option("--residual-j", type=FiniteRange(0.0, 1000.0, min_open=True), default=None,
               help="TD3 as the leaderboard's learners: a correction of at most this many joules around the "
                    "ACPG (default: the paper's TD3, whose action is E_eff).")
 @click.option("--also", default="", show_default=False,
@@ -135,12 +136,12 @@ def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, acti
 
 def _user_options(f):
     for opt in reversed([
-        click.option("--height", "height_m", type=click.FloatRange(*HEIGHT_RANGE_M), default=1.75, show_default=True,
+        click.option("--height", "height_m", type=FiniteRange(*HEIGHT_RANGE_M), default=1.75, show_default=True,
                      help="Stature (m), one the Indego fits."),
-        click.option("--mass", "mass_kg", type=click.FloatRange(*MASS_RANGE_KG), default=75.0, show_default=True,
+        click.option("--mass", "mass_kg", type=FiniteRange(*MASS_RANGE_KG), default=75.0, show_default=True,
                      help="Body mass (kg)."),
         click.option("--sex", type=click.Choice(["male", "female"]), default="male", show_default=True),
-        click.option("--strength", type=click.FloatRange(*STRENGTH_RANGE, min_open=True), default=1.0,
+        click.option("--strength", type=FiniteRange(*STRENGTH_RANGE, min_open=True), default=1.0,
                      show_default=True, help="Global muscle strength (1 = healthy adult)."),
         click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True),
         click.option("--afo", is_flag=True, help="Add the passive ankle-foot orthoses."),
@@ -187,7 +188,7 @@ def model_info_cmd(height_m, mass_kg, sex, strength, mode, afo, as_json) -> None
 @model.command("render")
 @_user_options
 @click.option("--out", callback=_out_file((".mp4",)), default="runs/nominal_gait.mp4", show_default=True)
-@click.option("--duration", type=click.FloatRange(0.1, 600.0), default=4.0, show_default=True, help="Seconds.")
+@click.option("--duration", type=FiniteRange(0.1, 600.0), default=4.0, show_default=True, help="Seconds.")
 @click.option("--camera", type=click.Choice(["side", "front"]), default="side", show_default=True)
 def model_render_cmd(height_m, mass_kg, sex, strength, mode, afo, out, duration, camera) -> None:
     """Render an MP4 of the model under the nominal gait trajectory (headless: MUJOCO_GL=egl)."""
@@ -226,7 +227,7 @@ def bench_physics_cmd(mode, steps, repeats, as_json) -> None:
 
 
 @bench.command("integrator")
-@click.option("--duration", type=click.FloatRange(0.5, 600.0), default=6.0, show_default=True)
+@click.option("--duration", type=FiniteRange(0.5, 600.0), default=6.0, show_default=True)
 @click.option("--refine", type=click.IntRange(2, 100), default=10, show_default=True)
 @_seed_option
 @_json_flag
@@ -246,7 +247,7 @@ def bench_integrator_cmd(duration, refine, seed, as_json) -> None:
 
 
 @bench.command("estimator")
-@click.option("--duration", type=click.FloatRange(1.0, 600.0), default=10.0, show_default=True,
+@click.option("--duration", type=FiniteRange(1.0, 600.0), default=10.0, show_default=True,
               help="Trial length (s).")
 @_seed_option
 @click.option("--learned/--no-learned", default=True, show_default=True, help="Also train and score the learned one.")
@@ -309,7 +310,7 @@ def bench_env_cmd(task, episodes, steps, breakdown, seed, as_json) -> None:
 
 @bench.command("push")
 @_task_option("strong_muscle")
-@click.option("--duration", type=click.FloatRange(1.0, 600.0), default=10.0, show_default=True)
+@click.option("--duration", type=FiniteRange(1.0, 600.0), default=10.0, show_default=True)
 @_seed_option
 @_json_flag
 def bench_push_cmd(task, duration, seed, as_json) -> None:
@@ -427,7 +428,7 @@ def _opt(x, digits: int = 3) -> str:
               help="Cases, spread evenly over the surfaces.")
 @click.option("--surface", "surfaces", type=click.Choice(["action", "task_file", "config", "cli"]), multiple=True,
               help="Only these surfaces (repeatable; default: all).")
-@click.option("--timeout", "timeout_s", type=click.FloatRange(1.0, 3600.0), default=60.0, show_default=True,
+@click.option("--timeout", "timeout_s", type=FiniteRange(1.0, 3600.0), default=60.0, show_default=True,
               help="Seconds a case may take before it counts as a hang.")
 @_seed_option
 @_json_flag

@@ -11,7 +11,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "exo_hri_bench"
 #: Lowest first. A top-level module or a subpackage belongs to exactly one layer.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("validation", "io", "stats", "native", "joints", "plots"),  # foundation, shared by all
+    ("validation", "io", "stats", "native", "joints", "plots", "cli_types"),  # foundation, shared by all
     ("icpg",),  # the method's equations
     ("model",),  # the MuJoCo scene
     ("user",),  # the simulated user

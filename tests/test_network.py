@@ -217,7 +217,7 @@ def test_a_wrong_key_gets_no_session_and_a_new_session_locks_out_the_old_one():
     second = NetworkExo(DirectTransport(ep), PSK)
     second.connect()
     assert second.session == first.session + 1
-    assert ep.handle(old_packet) == [] and ep.status()["rejected"]["bad_tag"] >= 1  # the old session's key
+    assert ep.handle(old_packet) == [] and ep.status()["rejected"]["old_session"] == 1  # checked with its own key
 
 
 def test_a_standalone_server_walks_a_host_over_udp_in_lockstep():

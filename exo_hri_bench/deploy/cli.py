@@ -9,6 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from exo_hri_bench.cli_types import FiniteRange
 from exo_hri_bench.deploy import GROUPS
 
 PORT = click.IntRange(1, 65535)
@@ -97,9 +98,10 @@ def keygen_cmd(out) -> None:
 @click.option("--key-file", "key", required=True, callback=_key)
 @click.option("--lockstep/--realtime", default=True, show_default=True,
               help="Lockstep: a period per ADVANCE (deterministic). Realtime: 200 Hz by the clock.")
-@click.option("--duration", type=click.FloatRange(0.1, 86_400.0), default=600.0, show_default=True,
+@click.option("--duration", type=FiniteRange(0.1, 86_400.0), default=600.0, show_default=True,
               help="Wall seconds before the server stops by itself.")
-def serve_cmd(task, port, key, lockstep, duration) -> None:
+@click.option("--json", "as_json", is_flag=True, help="Print the final status as JSON.")
+def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     """Run the fake Indego on 127.0.0.1:PORT: the task's test user in the simulator behind the wire
     protocol, the safety supervisor and watchdog on the device side."""
     from exo_hri_bench.control.loop import LoopConfig
@@ -115,9 +117,9 @@ def serve_cmd(task, port, key, lockstep, duration) -> None:
     device_ = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, LoopConfig().sensor_config())
     endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep)
     try:
-        result = serve(endpoint, port, duration_s=duration,
-                       on_bound=lambda p: click.echo(f"serving {task} ({'lockstep' if lockstep else 'realtime'}) "
-                                                     f"on 127.0.0.1:{p} for {duration:g} s", err=True))
+        result = serve(endpoint, port, duration_s=duration, on_bound=lambda p: click.echo(
+            f"serving {task} ({'lockstep' if lockstep else 'realtime'}) on 127.0.0.1:{p} for {duration:g} s; "
+            "Ctrl-C stops it", err=True))
     except OSError as exc:
         click.echo(f"error: cannot serve on port {port}: {exc.strerror or exc}", err=True)
         sys.exit(2)
@@ -126,7 +128,36 @@ def serve_cmd(task, port, key, lockstep, duration) -> None:
     late = result.pop("lateness_s", None)
     if late:  # realtime: how late each period started against its deadline
         result["lateness_p50_s"], result["lateness_p99_s"] = float(np.median(late)), float(np.percentile(late, 99))
-    click.echo(json.dumps(result, indent=2, default=str))
+    if as_json:
+        click.echo(json.dumps(result, indent=2, default=str))
+        return
+    click.echo(serve_summary(result))
+
+
+def serve_summary(result: dict) -> str:
+    """What a served run did, in words: sessions, periods, packets refused by reason, and the state it
+    ended in with what that means."""
+    refused = {k: v for k, v in result["rejected"].items() if v}
+    state, fault = result["state"], result["fault"]
+    meaning = {"hold": "the exo holds its posture", "fault": "the exo holds its posture after a fault",
+               "active": "still walking when the server stopped", "inactive": "not walking",
+               "unconfigured": "not walking"}[state]
+    why = {"watchdog_command": "the host stopped sending commands (the normal end of a session that did not "
+                               "deactivate)",
+           "watchdog_sample": "no fresh sample reached the supervisor", None: ""}.get(fault, fault)
+    lines = [f"served {result['session']} session(s), {result['ticks']} periods"
+             + (f", {result['datagrams']} datagrams" if "datagrams" in result else ""),
+             "refused packets: " + (", ".join(f"{k} {v}" for k, v in refused.items()) or "none")
+             + (f"; HELLOs refused while another session was active: {result['busy_hello']}"
+                if result.get("busy_hello") else ""),
+             f"ended {state}: {meaning}" + (f" — {why}" if why else "")]
+    if "lateness_p99_s" in result:
+        lines.append(f"period start lateness p50 {result['lateness_p50_s'] * 1e3:.2f} ms, p99 "
+                     f"{result['lateness_p99_s'] * 1e3:.2f} ms; {result.get('late_periods', 0)} periods more than "
+                     "one period late")
+    if result.get("diverged"):
+        lines.append(f"the simulated physics diverged: {result['diverged']}")
+    return "\n".join(lines)
 
 
 @device.command("connect")
@@ -134,21 +165,28 @@ def serve_cmd(task, port, key, lockstep, duration) -> None:
 @click.option("--port", type=PORT, required=True)
 @click.option("--key-file", "key", required=True, callback=_key)
 @click.option("--lockstep/--realtime", default=True, show_default=True, help="Must match the server.")
-@click.option("--seconds", type=click.FloatRange(0.1, 3600.0), default=10.0, show_default=True)
+@click.option("--seconds", type=FiniteRange(0.1, 3600.0), default=10.0, show_default=True)
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True)
-@click.option("--e-eff", type=click.FloatRange(-1000.0, 1000.0), default=None,
+@click.option("--e-eff", type=FiniteRange(-1000.0, 1000.0), default=None,
               help="A constant E_eff (J); default the ACPG (E_eff = E).")
 def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff) -> None:
-    """Walk the served Indego with the iCPG controller over the network and print what the host saw."""
+    """Walk the served Indego with the iCPG controller over the network and print what the host saw.
+    Exits 2 if the session could not run (no server, wrong key or mode, the device faulted, the
+    samples stopped) and 1 if it ran but most samples were missed."""
     from exo_hri_bench.deploy.host import run_host
     from exo_hri_bench.device.network import DeviceError, NetworkExo, UdpTransport
+    from exo_hri_bench.estimation.inverse_dynamics import SensorFault
 
     exo = NetworkExo(UdpTransport(port), key, lockstep=lockstep, reply_timeout_s=2.0)
     try:
         exo.connect()
+        click.echo(f"connected: session {exo.session}; walking {seconds:g} s after a 2 s warm-up", err=True)
         res = run_host(exo, task, seconds, seed, e_eff)
     except DeviceError as exc:
         click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    except SensorFault as exc:
+        click.echo(f"error: the estimator stopped the session: {exc} (samples stopped arriving in time)", err=True)
         sys.exit(2)
     finally:
         exo.close()
@@ -158,6 +196,9 @@ def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff) -> None:
                f"E {res['energy'][-1]:.2f} J; device {st['state']} (fault {st['fault']}), "
                f"samples {st['samples_received']} received / {st['samples_missed']} missed, lost commands "
                f"{st['lost_commands']}; period wall time p50 {wall[len(wall) // 2] * 1e3:.1f} ms")
+    if st["samples_missed"] > st["samples_received"]:
+        click.echo("error: most samples were missed: the link or the server's mode is wrong", err=True)
+        sys.exit(1)
 
 
 @click.command("device")

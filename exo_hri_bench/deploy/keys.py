@@ -9,6 +9,8 @@ from pathlib import Path
 
 from exo_hri_bench.device.wire import KEY_BYTES
 
+_MAX_BYTES = 1024  # a key file is 65 bytes; anything past this is not one
+
 
 def write_key(path: str | Path) -> Path:
     """A fresh key in a new file ``path`` (mode 0600); an existing file is never overwritten."""
@@ -21,13 +23,25 @@ def write_key(path: str | Path) -> Path:
 
 def read_key(path: str | Path) -> bytes:
     """The key in ``path``: 64 hex digits (whitespace around them ignored). Raises ValueError naming
-    the file if it is missing, unreadable, not hex, the wrong length, or readable by others."""
+    the file if it is missing, not a regular file (a FIFO, a device such as /dev/zero: refused before
+    anything is read, so nothing blocks or grows), too large, unreadable, not hex, the wrong length,
+    or readable by others."""
     path = Path(path)
     try:
-        if path.stat().st_size > 1024:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError(f"{path}: not a regular file (a key file is a plain file of {2 * KEY_BYTES} hex digits)")
+        if st.st_size > _MAX_BYTES:
             raise ValueError(f"{path}: too large for a key file (a key is {2 * KEY_BYTES} hex digits)")
-        text = path.read_text("ascii").strip()
-        mode = path.stat().st_mode
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # (swapped between the checks)
+                raise ValueError(f"{path}: not a regular file")
+            raw = f.read(_MAX_BYTES + 1)
+        if len(raw) > _MAX_BYTES:
+            raise ValueError(f"{path}: too large for a key file (a key is {2 * KEY_BYTES} hex digits)")
+        text = raw.decode("ascii").strip()
+        mode = st.st_mode
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot read the key file ({exc})") from None
     if mode & (stat.S_IRWXG | stat.S_IRWXO):

@@ -151,7 +151,7 @@ def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", fa
             from exo_hri_bench.device.recording import RecordingDevice, SessionRecorder
 
             recorder = SessionRecorder(record, {"task": task, "seed": str(seed), "faults": repr(faults),
-                                                "loop": repr(loop), **versions()})
+                                                "loop": repr(loop), **versions()}, secrets=(_PSK,))
             lp.link = RecordingDevice(link_obj.exo, recorder)
         _watch_estimator_time(lp, out)
         obs, info = env.reset(seed=seed)  # the same episode, now through the link

@@ -31,7 +31,10 @@ STATES = tuple(State)
 #: Commands older than this (s) when they would act are stale (the issue's 20 ms).
 STALE_S = 0.020
 _REMEMBERED_SAMPLES = 256  # sample times kept for the staleness check (1.3 s at 200 Hz)
-_COUNTS = ("stale", "unsupported_mode", "refused_operation", "no_session", "periods_without_command", "ticks")
+_REMEMBERED_NONCES = 4096  # HELLO nonces kept against replay
+_REMEMBERED_SESSIONS = 8  # ended sessions' keys kept to name their late packets old_session
+_COUNTS = ("stale", "unsupported_mode", "refused_operation", "no_session", "periods_without_command", "ticks",
+           "busy_hello", "periods_without_world")
 
 
 def fault_byte(code: str | None) -> int:
@@ -47,7 +50,14 @@ class DeviceEndpoint:
     """The emulated Indego behind the wire: one session at a time, keyed by ``psk``.
 
     ``lockstep``: a period runs on each CONTROL ADVANCE (deterministic; tests assert exact equality);
-    otherwise the server's clock calls :meth:`tick` (realtime) and ADVANCE is refused."""
+    otherwise the server's clock calls :meth:`tick` (realtime) and ADVANCE is refused.
+
+    Sessions: a HELLO opens a new session (a fresh key; the last one's packets are then
+    ``old_session``) unless the device is ACTIVE — a second host cannot take over a walking exo; the
+    first host deactivates or stops, or the watchdog holds the exo when it goes silent, and only then
+    may another connect (``busy_hello`` counts the refusals). A HELLO is fresh if its nonce was not
+    seen before. The rejection counters and ``counts`` are the server's lifetime totals; the
+    lost-command count a packet carries is its session's."""
 
     def __init__(self, device: SimulatedDevice, limits: SafetyLimits, psk: bytes, *, lockstep: bool = True,
                  stale_s: float = STALE_S, nonce=os.urandom) -> None:
@@ -57,8 +67,12 @@ class DeviceEndpoint:
         self.device, self.psk, self.lockstep, self.stale_s = device, bytes(psk), bool(lockstep), float(stale_s)
         self.supervisor = SafetySupervisor(limits, device.dt)
         self._nonce = nonce
-        self._hello = wire.Receiver(self.psk, 0, (wire.HELLO,))
+        self._hello = wire.Receiver(self.psk, 0, (wire.HELLO,), ordered=False)
+        self._nonces: OrderedDict[bytes, None] = OrderedDict()
         self._rx: wire.Receiver | None = None
+        self._ended: OrderedDict[int, bytes] = OrderedDict()  # ended sessions' keys
+        self._ended_rejected = dict.fromkeys(wire.REJECTIONS, 0)  # what their receivers counted
+        self._session_lost = 0  # periods without a command in this session
         self.session, self._key = 0, b""
         self._sequence = 0  # of the packets this side sends, over all sessions
         self.counts = dict.fromkeys(_COUNTS, 0)
@@ -84,7 +98,19 @@ class DeviceEndpoint:
         kind = data[6] if isinstance(data, bytes | bytearray) and len(data) > 6 else None
         if kind == wire.HELLO:
             got = self._hello.receive(data)
-            return [] if got is None else [self._welcome(got[1][0])]
+            if got is None:
+                return []
+            nonce = got[1][0]
+            if nonce in self._nonces:
+                self._hello.rejected["replayed"] += 1
+                return []
+            self._nonces[nonce] = None
+            if len(self._nonces) > _REMEMBERED_NONCES:
+                self._nonces.popitem(last=False)
+            if self.supervisor.state is State.ACTIVE:
+                self.counts["busy_hello"] += 1  # another host's session is walking the exo
+                return []
+            return [self._welcome(nonce)]
         if self._rx is None:
             self.counts["no_session"] += 1
             return []
@@ -112,10 +138,18 @@ class DeviceEndpoint:
 
     def _welcome(self, client_nonce: bytes) -> bytes:
         server_nonce = bytes(self._nonce(wire.NONCE_BYTES))
+        if self._rx is not None:
+            self._ended[self.session] = self._key
+            if len(self._ended) > _REMEMBERED_SESSIONS:
+                self._ended.popitem(last=False)
+            for reason, n in self._rx.rejected.items():
+                self._ended_rejected[reason] += n
         self.session += 1
         self._key = wire.session_key(self.psk, client_nonce, server_nonce, self.session)
-        self._rx = wire.Receiver(self._key, self.session, (wire.COMMAND, wire.CONTROL, wire.WORLD, wire.EPISODE))
+        self._rx = wire.Receiver(self._key, self.session, (wire.COMMAND, wire.CONTROL, wire.WORLD, wire.EPISODE),
+                                 previous=self._ended)
         self._pending = None
+        self._session_lost = 0
         self._sequence += 1
         return wire.encode(wire.WELCOME, self.session, self._sequence, self.device.now(),
                            (client_nonce, server_nonce), self.psk)
@@ -162,19 +196,25 @@ class DeviceEndpoint:
     # -------------------------------------------------------------------------------- periods
     def tick(self) -> bytes | None:
         """One period: the supervisor's target from the freshest command, the plant one sensor period,
-        the SENSOR packet (``None`` before a session, or once the physics diverged)."""
-        if self._rx is None or self.diverged is not None:
+        the SENSOR packet. ``None`` before a session or before any WORLD told the simulated wearer a
+        cadence (no period runs; counted); once the physics diverged, a STATUS reporting the latched
+        FAULT (``physics_diverged``) and no period."""
+        if self._rx is None:
             return None
+        if self.diverged is not None:
+            return self._status()
         dev, sup = self.device, self.supervisor
         if dev.periods_left == 0:  # no WORLD for this period: the wearer keeps the cadence they felt last
             if self._world is None:
-                raise RuntimeError("DeviceEndpoint.tick before any WORLD: the simulated wearer has no cadence")
+                self.counts["periods_without_world"] += 1
+                return None
             omega, desired, belt = self._world
             dev.drive(np.array([omega]), desired, belt)
         t = dev.now()
         cmd, self._pending = self._pending, None
         if cmd is None and sup.state is State.ACTIVE:
             self.counts["periods_without_command"] += 1
+            self._session_lost += 1
         target = sup.step(t, self._physics.exo_joint_angles(), self._physics.exo_joint_velocities(),
                           None if cmd is None else np.array(cmd.targets))
         if target is None:  # not armed: the drives keep the targets in force
@@ -183,7 +223,8 @@ class DeviceEndpoint:
             t_s, values = dev.step_sample(target)
         except PhysicsDiverged as exc:
             self.diverged = str(exc)
-            return None
+            sup.fault(t, "physics_diverged")
+            return self._status()
         self.counts["ticks"] += 1
         self._sequence += 1
         self._remember(self._sequence, t_s)
@@ -191,6 +232,15 @@ class DeviceEndpoint:
         if self.on_tick is not None:
             self.on_tick(t_s, cmd, target, values)
         return self._packet(wire.SENSOR)
+
+    def host_silent(self) -> bytes | None:
+        """The host has sent nothing authenticated for too long (the server's wall-clock silence
+        limit): an ACTIVE exo latches HOLD at once, without running a period (in lockstep the device
+        waits for its host; it never advances on its own). The STATUS to send, or ``None``."""
+        if self._rx is None or self.supervisor.state is not State.ACTIVE:
+            return None
+        self.supervisor.hold(self.device.now(), "watchdog_command")
+        return self._status()
 
     def _status(self, refused: bool = False) -> bytes:
         """A STATUS: the state now (and whether the operation it answers was refused). A command may
@@ -222,14 +272,14 @@ class DeviceEndpoint:
         t_s, v = self._last_sample
         imu = tuple(v[8:12]) if len(v) >= 12 else (math.nan,) * 4
         body = wire.SensorPacket(t_s, self.last_command_seen, STATES.index(self.supervisor.state),
-                                 fault_byte(self.supervisor.fault_code), self.counts["periods_without_command"],
+                                 fault_byte(self.supervisor.fault_code), self._session_lost,
                                  tuple(v[:4]), tuple(v[4:8]), imu)
         fields = wire.sensor_body(body) if kind == wire.SENSOR else wire.status_body(body, refused)
         return wire.encode(kind, self.session, self._sequence, self.device.now(), fields, self._key)
 
     def status(self) -> dict:
         """The supervisor's status, the wire's rejections and the endpoint's counters."""
-        rejected = dict(self._hello.rejected)
+        rejected = {k: v + self._ended_rejected[k] for k, v in self._hello.rejected.items()}
         if self._rx is not None:
             rejected = {k: v + self._rx.rejected[k] for k, v in rejected.items()}
         return {**self.supervisor.status(), "session": self.session, "rejected": rejected, **self.counts,

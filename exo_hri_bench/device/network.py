@@ -25,6 +25,7 @@ packets handed to an endpoint in this process, no socket: the validation sweeps)
 
 from __future__ import annotations
 
+import math
 import os
 import socket
 import time
@@ -40,6 +41,8 @@ from exo_hri_bench.estimation.sensors import SensorSample
 
 #: Largest datagram either side reads (every packet of the protocol is smaller).
 MAX_DATAGRAM = 1024
+#: Lockstep: wall seconds without an authenticated packet before an ACTIVE exo's host is taken for gone.
+SILENCE_S = 10.0
 
 
 class DeviceError(RuntimeError):
@@ -55,7 +58,11 @@ class UdpTransport:
         self.sock.connect(self.address)
 
     def send(self, data: bytes) -> None:
-        self.sock.send(data)
+        try:
+            self.sock.send(data)
+        except OSError as exc:  # (ConnectionRefusedError: the kernel heard the port is closed)
+            raise DeviceError(f"cannot reach the device at {self.address[0]}:{self.address[1]} "
+                              f"({exc.strerror or exc}): is the server running?") from None
 
     def recv(self, timeout_s: float) -> bytes | None:
         self.sock.settimeout(max(timeout_s, 1e-6))
@@ -90,7 +97,7 @@ class NetworkExo:
 
     def __init__(self, transport, psk: bytes, *, rate_hz: float = 200.0, n_values: int = 12, lockstep: bool = True,
                  faults: LinkFaults | None = None, fault_seed: int = 0, reply_timeout_s: float = 1.0,
-                 sample_timeout_s: float = 0.02) -> None:
+                 sample_timeout_s: float = 0.02, no_sample_limit_s: float = 0.5) -> None:
         wire.check_key(psk)
         if n_values not in (8, 12):
             raise ValueError(f"n_values is 8 (no IMU) or 12 (got {n_values!r})")
@@ -99,6 +106,10 @@ class NetworkExo:
         self.transport, self.psk, self.rate_hz = transport, bytes(psk), float(rate_hz)
         self.dt, self.n_values, self.lockstep = 1.0 / self.rate_hz, n_values, bool(lockstep)
         self.reply_timeout_s, self.sample_timeout_s = float(reply_timeout_s), float(sample_timeout_s)
+        #: Realtime: wall seconds of commanding without a single fresh sample before the host gives up
+        #: (DeviceError): the device stopped answering, or it is a lockstep server.
+        self.no_sample_limit_s = float(no_sample_limit_s)
+        self._last_sample_wall: float | None = None
         self._up = self._down = None
         if faults is not None:
             seeds = np.random.SeedSequence(fault_seed).spawn(2)
@@ -130,7 +141,8 @@ class NetworkExo:
                 self._key = wire.session_key(self.psk, nonce, server_nonce, self.session)
                 self._rx = wire.Receiver(self._key, self.session, (wire.SENSOR, wire.STATUS))
                 return
-        raise DeviceError("no WELCOME from the device (wrong key, or no server on that port)")
+        raise DeviceError("no WELCOME from the device (wrong key, no server on that port, or another host's "
+                          "session is walking the exo)")
 
     def close(self) -> None:
         self.transport.close()
@@ -141,6 +153,7 @@ class NetworkExo:
 
     def activate(self) -> None:
         self._operate(wire.ACTIVATE, State.ACTIVE)
+        self._last_sample_wall = time.monotonic()
 
     def deactivate(self) -> None:
         self._operate(wire.DEACTIVATE, State.INACTIVE)
@@ -211,6 +224,7 @@ class NetworkExo:
             else:
                 self._send(command)
                 self._collect(got, self.sample_timeout_s, until_sample=True)
+                self._check_samples_flow()
         t = np.array([p.sample_time for p in got])
         values = np.array([self._values(p) for p in got]).reshape(len(got), self.n_values)
         return t, values
@@ -237,6 +251,23 @@ class NetworkExo:
         return None
 
     # ------------------------------------------------------------------------------ inside
+    def _check_samples_flow(self) -> None:
+        now = time.monotonic()
+        if self._last_sample_wall is None:
+            self._last_sample_wall = now
+        elif now - self._last_sample_wall > self.no_sample_limit_s:
+            raise DeviceError(f"no sample from the device for {now - self._last_sample_wall:.2f} s while commanding "
+                              f"(state {self._state[0].value}): the link is down, or the server runs in lockstep "
+                              "(connect with --lockstep)")
+
+    def _answer_to_advance(self, kind: int | None) -> bool:
+        """Whether the period's wait is over: a SENSOR is; a STATUS in its place says why none came."""
+        if kind == wire.STATUS and self._refused:
+            raise DeviceError("the device refused ADVANCE: it runs in realtime (connect with --realtime)")
+        if kind == wire.STATUS and self._state[0] is State.FAULT:
+            raise DeviceError(f"the device faulted ({self._state[1]}) and ran no period")
+        return kind == wire.SENSOR
+
     def _lockstep_period(self, command: bytes | None, got: list) -> None:
         start = self._device_time  # the period this command is meant for begins now
         if command is not None and self._up is None:
@@ -253,11 +284,14 @@ class NetworkExo:
             if data is None:
                 raise DeviceError("the device did not answer ADVANCE (lockstep)")
             if self._down is None:
-                if self._accept(data, got) == wire.SENSOR:
+                if self._answer_to_advance(self._accept(data, got)):
                     return
                 continue
             kind = self._peek_time(data)
             if kind is None:
+                continue
+            if kind == wire.STATUS:
+                self._answer_to_advance(self._accept(data, []))
                 continue
             self._down.send(self._device_time, data)  # sent as the period ends
             for _, late in self._down.deliver(self._device_time):
@@ -291,6 +325,7 @@ class NetworkExo:
                 self.samples_missed += header.sequence - previous - 1  # (counts STATUS packets between too)
             self._newest = (header.sequence, p)
             self.samples_received += 1
+            self._last_sample_wall = time.monotonic()
             got.append(p)
         return header.kind
 
@@ -335,15 +370,21 @@ class NetworkExo:
 
 
 def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", duration_s: float | None = None,
-          stop=None, on_bound=None, lockstep_timeout_s: float = 1.0) -> dict:
+          stop=None, on_bound=None, silence_s: float = SILENCE_S, max_datagrams_per_period: int = 64) -> dict:
     """Serve ``endpoint`` on UDP ``host:port`` until ``duration_s`` (wall) passes or ``stop()`` is true.
 
-    Lockstep: a period per ADVANCE, and one more on a simulated timeout — ``lockstep_timeout_s`` of
-    wall time without a packet while ACTIVE (the host is gone: the watchdog then trips in device time).
+    Lockstep: a period per ADVANCE, never one on its own (a slow host is waited for, so parity holds
+    whatever the agent's pace). If no *authenticated* packet came for ``silence_s`` of wall time
+    while the exo is ACTIVE, the host is taken for gone and the exo latches HOLD at once (junk
+    datagrams do not count as a host).
     Realtime: a period every ``endpoint.device.dt`` by the monotonic clock, packets handled in
-    between; the timing errors (how late each period started, s) are returned with the counts.
+    between, at most ``max_datagrams_per_period`` per period (the rest of a flood waits in the
+    socket's buffer or is dropped by the kernel: a flood costs periods, never the clock); the
+    timing errors (how late each period started, s) are returned with the counts.
     Replies go to the address of the packet they answer; SENSOR packets in realtime to the last
     address that sent an authenticated packet."""
+    if not (math.isfinite(silence_s) and silence_s > 0):
+        raise ValueError(f"silence_s must be a positive number of seconds (got {silence_s!r})")
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((host, int(port)))
     if on_bound is not None:
@@ -353,33 +394,39 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     end = None if duration_s is None else start + float(duration_s)
     lateness: list[float] = []
     peer = None
-    k = 0
-    heard = time.monotonic()  # (lockstep) when the last packet came
+    k = datagrams = 0
+    heard = time.monotonic()  # (lockstep) when the last authenticated packet came
     try:
         while (end is None or time.monotonic() < end) and not (stop is not None and stop()):
             if endpoint.lockstep:
-                sock.settimeout(min(lockstep_timeout_s, 0.1))  # (and look at stop() ten times a second)
+                sock.settimeout(min(silence_s, 0.1))  # (and look at stop() ten times a second)
                 try:
                     data, addr = sock.recvfrom(MAX_DATAGRAM)
-                    heard = time.monotonic()
                 except TimeoutError:
-                    if time.monotonic() - heard >= lockstep_timeout_s:
+                    data = None
+                if data is not None:
+                    datagrams += 1
+                    before = endpoint.accepted
+                    peer = _answer(sock, endpoint, data, addr, peer)
+                    if endpoint.accepted > before:
                         heard = time.monotonic()
-                        if peer is not None and endpoint.supervisor.state is State.ACTIVE:
-                            packet = endpoint.tick()  # the host is silent: time goes on for the device
-                            if packet is not None:
-                                sock.sendto(packet, peer)
-                    continue
-                peer = _answer(sock, endpoint, data, addr, peer)
+                elif time.monotonic() - heard >= silence_s:
+                    heard = time.monotonic()
+                    packet = endpoint.host_silent()
+                    if packet is not None and peer is not None:
+                        sock.sendto(packet, peer)
                 continue
             due = start + (k + 1) * dt
-            while (now := time.monotonic()) < due:
+            handled = 0
+            while (now := time.monotonic()) < due and handled < max_datagrams_per_period:
                 sock.settimeout(due - now)
                 try:
                     data, addr = sock.recvfrom(MAX_DATAGRAM)
                 except TimeoutError:
                     break
+                handled += 1
                 peer = _answer(sock, endpoint, data, addr, peer)
+            datagrams += handled
             lateness.append(time.monotonic() - due)
             k += 1
             if not endpoint.has_world:
@@ -389,7 +436,9 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
                 sock.sendto(packet, peer)
     finally:
         sock.close()
-    return {"periods": k, "lateness_s": lateness, **endpoint.status()}
+    late = sum(x > dt for x in lateness)
+    return {"periods": k, "datagrams": datagrams, "late_periods": late, "lateness_s": lateness,
+            **endpoint.status()}
 
 
 def _answer(sock, endpoint: DeviceEndpoint, data: bytes, addr, peer):

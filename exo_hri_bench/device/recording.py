@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -33,23 +34,36 @@ from exo_hri_bench.estimation.sensors import SensorSample
 TOPICS = ("/exo/commands", "/exo/samples", "/exo/status", "/controller/estimate", "/agent/action",
           "/safety/events")
 _SCHEMA = json.dumps({"type": "object"}).encode()
-_FORBIDDEN = ("key", "secret", "password", "token")
+_FORBIDDEN = ("key", "secret", "password", "token", "psk")
+_KEY_SHAPED = re.compile(r"[0-9a-f]{64}")
 
 
 def _dumps(payload: dict) -> bytes:
     return json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
 
 
-class SessionRecorder:
-    """One session's MCAP file. ``metadata`` maps names to strings; names that look like secrets are
-    refused (a key never goes into a recording)."""
+def _holds_key_material(value: str, secrets: tuple[bytes, ...]) -> bool:
+    """Whether ``value`` holds one of ``secrets`` (as hex or as text) or anything shaped like a key:
+    a run of 64 or more hex digits (a 32-byte key written out)."""
+    low = value.lower()
+    if _KEY_SHAPED.search(low):
+        return True
+    return any(k.hex() in low or (k and k.decode("latin-1") in value) for k in secrets)
 
-    def __init__(self, path: str | Path, metadata: dict[str, str]) -> None:
+
+class SessionRecorder:
+    """One session's MCAP file. ``metadata`` maps names to strings; a name that looks like a secret,
+    or a value that holds key material (one of ``secrets`` — pass the session's pre-shared key — as
+    hex or raw, or any key-shaped hex run), is refused: a key never goes into a recording."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, str], secrets: tuple[bytes, ...] = ()) -> None:
         for name, value in metadata.items():
             if any(word in name.lower() for word in _FORBIDDEN):
                 raise ValueError(f"recording metadata may not hold secrets ({name!r})")
             if not isinstance(value, str):
                 raise ValueError(f"recording metadata values are strings ({name!r} is {type(value).__name__})")
+            if _holds_key_material(value, tuple(secrets)):
+                raise ValueError(f"recording metadata may not hold key material (the value of {name!r})")
         self.path = Path(path)
         self._file = open(self.path, "wb")  # noqa: SIM115  (closed by close())
         # chunks uncompressed: the same messages always give the same bytes

@@ -44,7 +44,7 @@ class State(enum.Enum):
 
 #: Event causes, the keys of :meth:`SafetySupervisor.status`'s ``interventions``.
 CAUSES = ("position_clip", "rate_clip", "torque_clip", "non_finite_command", "out_of_range_command",
-          "tracking_error", "watchdog_command", "watchdog_sample", "refused_inactive")
+          "tracking_error", "watchdog_command", "watchdog_sample", "refused_inactive", "physics_diverged")
 
 
 @dataclass(frozen=True)
@@ -167,6 +167,18 @@ class SafetySupervisor:
         self.state = State.UNCONFIGURED
         self._applied = self._hold_at = None
 
+    def hold(self, t: float, cause: str) -> None:
+        """Latch HOLD now for ``cause`` (one of :data:`CAUSES`; e.g. a host gone silent), holding the
+        last applied target. Nothing unless ACTIVE."""
+        if self.state is State.ACTIVE:
+            self._latch(t, State.HOLD, cause, [], None)
+
+    def fault(self, t: float, cause: str) -> None:
+        """Latch FAULT now for ``cause`` (the device itself failed: its physics diverged), from any
+        configured state."""
+        if self.state is not State.UNCONFIGURED:
+            self._latch(t, State.FAULT, cause, [], None)
+
     def clear_fault(self) -> None:
         """Leave HOLD or FAULT for INACTIVE (then :meth:`activate`); the posture is still held until then."""
         if self.state in (State.HOLD, State.FAULT):
@@ -230,7 +242,7 @@ class SafetySupervisor:
         self._event(t, cause, values)
         self.state, self.fault_code = state, cause
         base = self._applied if q is None else np.asarray(q, float)
-        self._hold_at = np.clip(base, self._low, self._high)  # hold the posture where it is
+        self._hold_at = None if base is None else np.clip(base, self._low, self._high)  # hold the posture
         self._applied = self._hold_at
         return self._hold_at
 

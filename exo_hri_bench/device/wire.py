@@ -194,10 +194,18 @@ def _parse_body(kind: int, fields: tuple):
 class Receiver:
     """Checks incoming packets of one session; counts every rejection by reason. ``key`` is the
     session key (or the pre-shared key for the handshake's packets, ``session`` 0; ``None`` accepts
-    the session a WELCOME names)."""
+    the session a WELCOME names).
 
-    def __init__(self, key: bytes, session: int | None, accept: tuple[int, ...]) -> None:
-        self.key, self.session, self.accept = key, session, accept
+    ``ordered``: each type's sequence numbers must increase (session packets); the handshake's
+    receiver is unordered — a HELLO's freshness is its nonce, which the device remembers, so no host
+    clock and no sequence number a key holder once sent can lock a later host out.
+    ``previous``: the keys of earlier sessions by id, so that their late packets are counted as
+    ``old_session`` (checked with their own key) rather than as forgeries."""
+
+    def __init__(self, key: bytes, session: int | None, accept: tuple[int, ...], *, ordered: bool = True,
+                 previous: dict[int, bytes] | None = None) -> None:
+        self.key, self.session, self.accept, self.ordered = key, session, accept, ordered
+        self.previous = previous if previous is not None else {}
         #: The last sequence number accepted, per packet type: each type's stream must increase (a
         #: packet type may travel another path — the emulator's WORLD is not network traffic).
         self.last_sequence = dict.fromkeys(accept, -1)
@@ -226,12 +234,15 @@ class Receiver:
             return "truncated"
         raw, tag = bytes(data[:-TAG_BYTES]), bytes(data[-TAG_BYTES:])
         if not hmac.compare_digest(hmac.new(self.key, raw, hashlib.sha256).digest(), tag):
+            old = self.previous.get(session) if session != self.session else None
+            if old is not None and hmac.compare_digest(hmac.new(old, raw, hashlib.sha256).digest(), tag):
+                return "old_session"  # authentic, but of a session that has ended
             return "bad_tag"  # forged, corrupted, or another key
         if self.session is not None and session != self.session:
             return "old_session"
         if kind not in self.accept:
             return "unexpected_type"
-        if sequence <= self.last_sequence[kind]:
+        if self.ordered and sequence <= self.last_sequence[kind]:
             return "replayed"
         if not np.isfinite(send_time):
             return "bad_tag"  # an authenticated sender never stamps a non-finite time
