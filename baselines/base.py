@@ -43,6 +43,31 @@ class Agent(Protocol):
         """The agent saved in ``path``."""
 
 
+#: The methods an agent class must have (the :class:`Agent` protocol), checked before it is made.
+AGENT_METHODS = ("train", "act", "save", "load")
+
+
+class AgentError(ValueError):
+    """An agent broke its contract: one of its methods raised, or it took too long to decide. The
+    message names the agent, the method and what went wrong."""
+
+
+def guarded(agent, method: str, *args):
+    """``agent.<method>(*args)``; whatever it raises becomes an :class:`AgentError` naming it."""
+    try:
+        return getattr(agent, method)(*args)
+    except AgentError:
+        raise
+    except Exception as exc:  # noqa: BLE001  (third-party code: any exception is the agent's)
+        who = agent.__name__ if isinstance(agent, type) else type(agent).__name__
+        raise AgentError(f"agent {who}: {method}() raised {type(exc).__name__}: {exc}") from exc
+
+
+def act(agent, obs, info):
+    """The agent's action for ``obs`` (:func:`guarded`)."""
+    return guarded(agent, "act", obs, info)
+
+
 class BaseAgent:
     """Helpers for simple agents: binds the action map at training time, saves ``state`` as JSON."""
 

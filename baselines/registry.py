@@ -4,7 +4,10 @@ agent can be named ``package.module:Class`` without registering it."""
 from __future__ import annotations
 
 import importlib
+import re
 from typing import Any
+
+from baselines.base import AGENT_METHODS
 
 #: name -> "module:Class"
 AGENTS: dict[str, str] = {
@@ -31,15 +34,32 @@ PRIVILEGED_LEARNERS = ("ppo_tracking", "ppo_sees_desired")
 YARDSTICKS = ("constant", "fixed_gain_score")
 
 
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
 def agent_class(name: str):
+    """The class of registered agent ``name``, or of ``package.module:Class``: a class with the
+    agent protocol's methods (train, act, save, load), checked before anything is made of it — a
+    function (``os:system``) or a class that is no agent (``json:JSONDecoder``) is refused by name."""
+    if not isinstance(name, str):
+        raise ValueError(f"an agent is named by a string (got {type(name).__name__})")
     target = AGENTS.get(name, name if ":" in name else None)
     if target is None:
         raise ValueError(f"unknown agent {name!r}; valid: {sorted(AGENTS)} (or 'module:Class')")
-    module, cls = target.split(":")
+    module, sep, cls = target.partition(":")
+    if not (all(_IDENTIFIER.fullmatch(p) for p in module.split(".")) and _IDENTIFIER.fullmatch(cls)):
+        raise ValueError(f"agent {name!r}: expected 'package.module:Class' (dotted names, one colon)")
     try:
-        return getattr(importlib.import_module(module), cls)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f"agent {name!r}: cannot import {target} ({exc})") from exc
+        obj = getattr(importlib.import_module(module), cls)
+    except Exception as exc:  # noqa: BLE001  (ImportError, AttributeError, or the module's own failure)
+        raise ValueError(f"agent {name!r}: cannot import {target} ({type(exc).__name__}: {exc})") from None
+    if not isinstance(obj, type):
+        raise ValueError(f"agent {name!r}: {target} is a {type(obj).__name__}, not a class")
+    missing = [m for m in AGENT_METHODS if not callable(getattr(obj, m, None))]
+    if missing:
+        raise ValueError(f"agent {name!r}: {target} is not an agent (it lacks {', '.join(missing)}; "
+                         "see baselines/base.py's Agent protocol)")
+    return obj
 
 
 def make_agent(name: str, **config: Any):

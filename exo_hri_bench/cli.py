@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import sys
 from pathlib import Path
 
 import click
 
 from exo_hri_bench.cli_types import FiniteRange
+from exo_hri_bench.cli_types import out_dir_param as _out_dir
 from exo_hri_bench.leaderboard import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
 from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES, ALIGNMENT_SPEARMAN_TARGET, INTENT_AUC_TARGET
@@ -20,23 +20,6 @@ SEED = click.IntRange(0, 2**32 - 1)
 #: Options every benchmark shares.
 _json_flag = click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 _seed_option = click.option("--seed", type=SEED, default=0, show_default=True)
-
-
-def _out_dir(ctx, param, value):
-    """An output folder: named, creatable and writable, checked before any work starts (a usage
-    error naming the option, not a traceback after a long run)."""
-    if value is None:
-        return None
-    if not value.strip():
-        raise click.BadParameter("must name a folder (got an empty string)")
-    path = Path(value)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise click.BadParameter(f"cannot create folder {value!r}: {exc.strerror or exc}") from exc
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise click.BadParameter(f"folder {value!r} is not writable")
-    return str(path)
 
 
 def _out_file(suffixes: tuple[str, ...]):
@@ -469,6 +452,8 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
     from exo_hri_bench.rollout import rollout
     from exo_hri_bench.validation import ConfigError
 
+    click.echo(f"{agent} on {task}: training ({budget_steps} env steps on the training users), then one {split} "
+               f"episode{' with video' if video else ''}", err=True)
     try:
         m = rollout(task, agent, out_dir, seed=seed, split=split, user_index=user_index,
                     budget_steps=budget_steps, action_mode=action_mode, video=video, save_agent=save_agent)

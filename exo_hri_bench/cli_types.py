@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import tempfile
+from pathlib import Path
 
 import click
 
@@ -18,3 +20,21 @@ class FiniteRange(click.FloatRange):
         if not math.isfinite(x):
             self.fail(f"{value!r} is not a finite number", param, ctx)
         return x
+
+
+def out_dir_param(ctx, param, value):
+    """An output folder (a click callback): named, creatable and writable — probed by creating a file
+    in it, since permission bits say nothing to root or about /proc — checked before any work starts
+    (a usage error naming the option, not a traceback after a long run)."""
+    if value is None:
+        return None
+    if not value.strip():
+        raise click.BadParameter("must name a folder (got an empty string)")
+    path = Path(value)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise click.BadParameter(f"cannot write into folder {value!r}: {exc.strerror or exc}") from None
+    return str(path)

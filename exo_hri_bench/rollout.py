@@ -37,13 +37,14 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
     """Train ``agent`` (``budget_steps`` on the training split), run one ``split`` episode and write
     ``timeseries.csv``, ``metrics.json``, ``omega.png``, ``energy.png``, ``joints.png`` and ``rollout.mp4``;
     the trained agent into folder ``save_agent`` when given (``validate --agent FOLDER`` reads it)."""
+    from baselines.base import act, guarded
     from baselines.registry import make_agent
     from exo_hri_bench.envs.indego import IndegoEnv
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     policy = make_agent(agent)
-    policy.train(lambda: IndegoEnv(task, split="train", action_mode=action_mode), budget_steps, seed)
+    guarded(policy, "train", lambda: IndegoEnv(task, split="train", action_mode=action_mode), budget_steps, seed)
     if save_agent is not None:
         policy.save(save_agent)
     env = IndegoEnv(task, split=split, action_mode=action_mode, user_index=user_index,
@@ -53,7 +54,7 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
     every = max(1, round(10 / fps))
     done, total, steps = False, 0.0, 0
     while not done:
-        obs, r, term, trunc, info = env.step(policy.act(obs, info))
+        obs, r, term, trunc, info = env.step(act(policy, obs, info))
         total += r
         steps += 1
         done = term or trunc

@@ -9,8 +9,8 @@ from pathlib import Path
 import click
 import numpy as np
 
-from exo_hri_bench.cli_types import FiniteRange
-from exo_hri_bench.deploy import GROUPS
+from exo_hri_bench.cli_types import FiniteRange, out_dir_param
+from exo_hri_bench.deploy import DECISION_DEADLINE_S, GROUPS
 
 PORT = click.IntRange(1, 65535)
 
@@ -43,27 +43,27 @@ def _task_names() -> list[str]:
 @click.command("validate")
 @click.option("--agent", required=True, help="A registered agent, module:Class, or a saved agent's folder.")
 @click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
-@click.option("--out", "out_dir", required=True, help="Folder for report.md, report.json and failing runs' MCAP.")
+@click.option("--out", "out_dir", required=True, callback=out_dir_param,
+              help="Folder for report.md, report.json and failing runs' MCAP.")
 @click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=0, show_default=True)
 @click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=1500, show_default=True,
               help="Training env steps when --agent names an agent to train (not a saved folder).")
 @click.option("--cohort-users", type=click.IntRange(0, 100), default=3, show_default=True)
 @click.option("--checks", "groups", default=None, callback=_groups,
               help=f"Comma-separated check groups (default all): {', '.join(GROUPS)}.")
-def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups) -> None:
+@click.option("--decision-deadline", "deadline_s", type=FiniteRange(0.001, 3600.0), default=DECISION_DEADLINE_S,
+              show_default=True, help="Seconds one decision of the agent may take before the run stops as a "
+                                      "timing failure.")
+def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups, deadline_s) -> None:
     """The pre-hardware report of a policy on the emulated networked Indego (an engineering aid, not a
-    certification). Exits 1 if any check fails."""
+    certification). Exits 1 if any check fails, 2 if the agent or the input is unusable."""
     from exo_hri_bench.deploy.validate import validate
 
     out = Path(out_dir)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise click.BadParameter(f"cannot create folder {out_dir!r}: {exc.strerror or exc}",
-                                 param_hint="--out") from None
-    try:
         report = validate(agent, task, out, seed=seed, budget_steps=budget_steps, cohort_users=cohort_users,
-                          groups=groups, progress=lambda m: click.echo(f"  {m}", err=True))
+                          groups=groups, progress=lambda m: click.echo(f"  {m}", err=True),
+                          decision_deadline_s=deadline_s)
     except ValueError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)

@@ -14,14 +14,16 @@ MCAP) and, but for the parity check's loopback UDP, over the in-process transpor
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from baselines.base import AgentError, act
 from exo_hri_bench.control.loop import LoopConfig
-from exo_hri_bench.deploy import GROUPS
+from exo_hri_bench.deploy import DECISION_DEADLINE_S, GROUPS
 from exo_hri_bench.device.endpoint import STALE_S
 from exo_hri_bench.device.faults import LinkFaults
 from exo_hri_bench.device.network import LoopLink
@@ -38,6 +40,7 @@ TORQUE_GAIN_ERRORS = (-0.10, -0.05, -0.02, 0.02, 0.05, 0.10)
 SERVO_SCALES = (0.8, 1.2)
 #: A fault drill must end in a held posture within this (s) and stay there until re-armed.
 HOLD_WITHIN_S = 0.060
+
 DRILL_AT_S = 2.0  # into the episode (after the warm-up)
 
 
@@ -62,6 +65,7 @@ def load_policy(agent, task: str, budget_steps: int, seed: int):
     for ``budget_steps``."""
     import json
 
+    from baselines.base import guarded
     from baselines.registry import LEARNERS, PRIVILEGED_LEARNERS, agent_class
     from exo_hri_bench.envs.indego import IndegoEnv
 
@@ -76,13 +80,13 @@ def load_policy(agent, task: str, budget_steps: int, seed: int):
                 name = json.loads((path / "agent.json").read_text())["name"]
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise ValueError(f"{path / 'agent.json'}: not a saved agent ({exc})") from None
-            return agent_class(name).load(path), f"{name} (saved: {path})"
+            return guarded(agent_class(name), "load", path), f"{name} (saved: {path})"
         for name in LEARNERS + PRIVILEGED_LEARNERS:  # a privileged one loads, to be refused by name
             if (path / f"{name}.zip").is_file():
-                return agent_class(name).load(path), f"{name} (saved: {path})"
+                return guarded(agent_class(name), "load", path), f"{name} (saved: {path})"
         raise ValueError(f"{path}: no saved agent here (agent.json, or a learner's <name>.zip)")
     policy = agent_class(agent)()
-    policy.train(lambda: IndegoEnv(task, split="train"), budget_steps, seed)
+    guarded(policy, "train", lambda: IndegoEnv(task, split="train"), budget_steps, seed)
     return policy, agent
 
 
@@ -134,8 +138,11 @@ def _metrics(m: dict) -> dict:
 
 def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", faults: LinkFaults | None = None,
                 loop: LoopConfig | None = None, split: str = "test", user_index: int | None = None,
-                record: str | Path | None = None, timing: bool = False) -> dict:
-    """One test episode of ``policy``; over a lockstep link unless ``link`` is None (in-process)."""
+                record: str | Path | None = None, timing: bool = False,
+                decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
+    """One test episode of ``policy``; over a lockstep link unless ``link`` is None (in-process). An
+    agent that raises, or takes longer than ``decision_deadline_s`` for one decision, stops it with an
+    :class:`~baselines.base.AgentError`."""
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split=split, loop=loop, user_index=user_index)
@@ -161,8 +168,12 @@ def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", fa
     try:
         while not done:
             t0 = time.perf_counter()
-            a = policy.act(obs, info)
+            a = act(policy, obs, info)
             agent_s.append(time.perf_counter() - t0)
+            if agent_s[-1] > decision_deadline_s:
+                raise AgentError(f"the agent took {agent_s[-1]:.2f} s for one decision; the deadline is "
+                                 f"{decision_deadline_s:g} s (--decision-deadline; a device decides every "
+                                 f"{AGENT_DT_S:g} s)")
             actions.append(np.asarray(a, float).copy())
             obs, r, term, trunc, info = env.step(a)
             if recorder is not None:  # what the agent did and what the controller estimated, per period
@@ -276,7 +287,8 @@ def _link_check(group: str, name: str, run: dict, nominal: dict) -> Check:
 
 
 def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budget_steps: int = 1500,
-             cohort_users: int = 3, groups: tuple[str, ...] = GROUPS, progress=None) -> dict:
+             cohort_users: int = 3, groups: tuple[str, ...] = GROUPS, progress=None,
+             decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
     """Run every check (of ``groups``); write ``report.json``, ``report.md`` and an MCAP of each
     failing run into ``out_dir``. Returns the report (``passed``: every check passed)."""
     unknown = set(groups) - set(GROUPS)
@@ -287,6 +299,9 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     say = progress or (lambda msg: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if not (isinstance(decision_deadline_s, float | int) and 0 < decision_deadline_s < 3600):
+        raise ValueError(f"decision_deadline_s must lie in (0, 3600) s (got {decision_deadline_s!r})")
+    episode = functools.partial(run_episode, decision_deadline_s=decision_deadline_s)
     policy, described = load_policy(agent, task, budget_steps, seed)
     if getattr(policy, "privileged", False):  # it would pass here on hidden state no device carries
         raise ValueError(f"{described} is privileged (it reads the hidden desired gait, in training or acting): "
@@ -295,8 +310,8 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     reruns: dict[str, dict] = {}
 
     say("nominal episode, in process and over loopback UDP (parity)")
-    nominal = run_episode(policy, task, seed, link=None, timing=True)
-    udp = run_episode(policy, task, seed, link="udp")
+    nominal = episode(policy, task, seed, link=None, timing=True)
+    udp = episode(policy, task, seed, link="udp")
     diffs = {k: float(np.max(np.abs(nominal["record"][k] - udp["record"][k]))) if len(nominal["record"][k]) else 0.0
              for k in nominal["record"]}
     same = all(np.array_equal(nominal["record"][k], udp["record"][k]) for k in nominal["record"]) and \
@@ -329,17 +344,17 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     runs += [("servo gains", f"kp, kv × {k:g}", {"loop": LoopConfig(servo_gain_scale=k)}) for k in SERVO_SCALES]
     for group, name, kwargs in [x for x in runs if x[0] in groups]:
         say(f"{group}: {name}")
-        checks.append(_link_check(group, name, run_episode(policy, task, seed, **kwargs), nominal))
+        checks.append(_link_check(group, name, episode(policy, task, seed, **kwargs), nominal))
         if not checks[-1].passed:
             reruns[f"{group} {name}"] = kwargs
     for i in range(cohort_users if "held-out cohort" in groups else 0):
         say(f"held-out cohort: user {i}")
-        run = run_episode(policy, "cohort", seed, user_index=i)
+        run = episode(policy, "cohort", seed, user_index=i)
         checks.append(_link_check("held-out cohort", f"cohort test user {i}", run, nominal))
 
-    for name, drill in _DRILLS.items() if "fault drill" in groups else ():
+    for name, (drill, cause) in _DRILLS.items() if "fault drill" in groups else ():
         say(f"fault drill: {name}")
-        checks.append(_drill(policy, task, seed, name, drill))
+        checks.append(_drill(policy, task, seed, name, drill, cause))
 
     agent_s = np.array(nominal["agent_s"])
     controller_period = np.array(nominal["controller_s"]["plan"]) + np.array(nominal["controller_s"]["estimate"])
@@ -365,7 +380,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     recordings = []
     for label, kwargs in reruns.items():
         path = out / ("failing-" + "".join(c if c.isalnum() else "_" for c in label).strip("_") + ".mcap")
-        run_episode(policy, task, seed, record=path, **kwargs)
+        episode(policy, task, seed, record=path, **kwargs)
         recordings.append(path.name)
     report = write_report(out, checks, {"agent": described, "task": task, "seed": seed, "budget_steps": budget_steps,
                                         "nominal": nominal["metrics"], "recordings": recordings,
@@ -388,19 +403,25 @@ def _drill_nan(exo, ep) -> None:
 
 
 def _drill_out_of_range(exo, ep) -> None:
-    q = ep.device.physics.exo_joint_angles()
-    exo.exchange((q + np.array([2.0, 0.0, 0.0, 0.0]))[None])
+    """The first joint 0.1 rad past its range's end plus the tolerance: beyond what a clip absorbs."""
+    lim = ep.supervisor.limits
+    q = ep.device.physics.exo_joint_angles().copy()
+    q[0] = lim.position_high[0] + lim.range_tolerance + 0.1
+    exo.exchange(q[None])
     exo.idle(11)
 
 
-_DRILLS = {"policy process killed": _drill_killed, "link cut for 100 ms": _drill_link_cut,
-           "NaN command": _drill_nan, "out-of-range command": _drill_out_of_range}
+#: name -> (the drill, the supervisor's cause that must stop it: a drill passes only for its own reason)
+_DRILLS = {"policy process killed": (_drill_killed, "watchdog_command"),
+           "link cut for 100 ms": (_drill_link_cut, "watchdog_command"),
+           "NaN command": (_drill_nan, "non_finite_command"),
+           "out-of-range command": (_drill_out_of_range, "out_of_range_command")}
 
 
-def _drill(policy, task: str, seed: int, name: str, drill) -> Check:
+def _drill(policy, task: str, seed: int, name: str, drill, cause: str) -> Check:
     """Run the episode to :data:`DRILL_AT_S`, do the drill, then keep commanding: the device must be
-    held within :data:`HOLD_WITHIN_S`, refuse commands until ``clear_fault`` + ``activate``, and take
-    them again after."""
+    held within :data:`HOLD_WITHIN_S` for the drill's own ``cause``, refuse commands until
+    ``clear_fault`` + ``activate``, and take them again after."""
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split="test")
@@ -409,7 +430,7 @@ def _drill(policy, task: str, seed: int, name: str, drill) -> Check:
     with LoopLink(lp, _PSK) as link:
         obs, info = env.reset(seed=seed)
         for _ in range(round(DRILL_AT_S / 0.1)):
-            obs, *_ = env.step(policy.act(obs, info))
+            obs, *_ = env.step(act(policy, obs, info))
         ep, exo = link.endpoint, link.exo
         times = {}
         start = ep.device.now()
@@ -429,9 +450,10 @@ def _drill(policy, task: str, seed: int, name: str, drill) -> Check:
         rearmed = ep.supervisor.state is State.ACTIVE
     env.close()
     ok = (latency is not None and latency <= HOLD_WITHIN_S + 1e-9 and state_after in (State.HOLD, State.FAULT)
-          and stayed and rearmed)
+          and code == cause and stayed and rearmed)
     value = "never held" if latency is None else f"{state_after.value.upper()} after {latency * 1e3:.0f} ms " \
-        f"({code}), latched: {stayed}, re-armed: {rearmed}"
-    return Check("fault drill", name, value, f"held within {HOLD_WITHIN_S * 1e3:.0f} ms, latched until re-armed",
+        f"({code}{'' if code == cause else f', not {cause}'}), latched: {stayed}, re-armed: {rearmed}"
+    return Check("fault drill", name, value, f"held within {HOLD_WITHIN_S * 1e3:.0f} ms by {cause}, latched until "
+                 "re-armed",
                  ok, {"hold_latency_s": latency, "state": state_after.value, "fault": code, "latched": stayed,
                       "rearmed": rearmed})
