@@ -49,6 +49,8 @@ def _budgets(value: str | None) -> list[int] | None:
 def _names(kind: str):
     """A comma-separated list of names: none empty, none twice."""
     def check(ctx, param, value):
+        if value is None:
+            return None
         names = [n.strip() for n in value.split(",")]
         if not value.strip() or not all(names):
             raise click.BadParameter(f"must list {kind} names separated by commas (got {value!r})")
@@ -124,7 +126,7 @@ def _user_options(f):
         click.option("--mass", "mass_kg", type=FiniteRange(*MASS_RANGE_KG), default=75.0, show_default=True,
                      help="Body mass (kg)."),
         click.option("--sex", type=click.Choice(["male", "female"]), default="male", show_default=True),
-        click.option("--strength", type=FiniteRange(*STRENGTH_RANGE, min_open=True), default=1.0,
+        click.option("--strength", type=FiniteRange(*STRENGTH_RANGE), default=1.0,
                      show_default=True, help="Global muscle strength (1 = healthy adult)."),
         click.option("--mode", type=click.Choice(["treadmill", "suspended"]), default="treadmill", show_default=True),
         click.option("--afo", is_flag=True, help="Add the passive ankle-foot orthoses."),
@@ -467,9 +469,10 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 
 
 @main.command("leaderboard")
-@click.option("--agents", required=True, callback=_names("agent"),
-              help="Comma-separated agent names (or module:Class).")
-@click.option("--tasks", required=True, callback=_names("task"), help="Comma-separated task names.")
+@click.option("--agents", default=None, callback=_names("agent"),
+              help="Comma-separated agent names (or module:Class). Required unless --verify.")
+@click.option("--tasks", default=None, callback=_names("task"), help="Comma-separated task names. Required "
+              "unless --verify.")
 @click.option("--seeds", type=click.IntRange(1, 1000), default=SEEDS, show_default=True,
               help="Seeds of every agent's cells (the fixed agents' seeds vary their test episodes only).")
 @click.option("--learner-seeds", type=click.IntRange(1, 1000), default=LEARNER_SEEDS, show_default=True,
@@ -490,10 +493,19 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--no-plots", is_flag=True)
 @click.option("--save-agents", is_flag=True,
               help="Save each trained agent in OUT/agents/<cell>/ (for validate --agent FOLDER).")
+@click.option("--verify", "verify_n", type=click.IntRange(1, 10**6), default=None,
+              help="Instead: recompute N cells of the board in --out, chosen at random, and compare their scores "
+                   "with the stored ones (exits 1 if any differs).")
 def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, eval_episodes, out_dir, backend,
-                    workers, address, no_progress, no_plots, save_agents) -> None:
+                    workers, address, no_progress, no_plots, save_agents, verify_n) -> None:
     """Train every agent on every task's training users, score on held-out users, write the tables."""
     from exo_hri_bench.leaderboard import run_leaderboard
+
+    if verify_n is not None:
+        _verify(out_dir, verify_n)
+        return
+    if agents is None or tasks is None:
+        raise click.UsageError("--agents and --tasks are required (unless --verify)")
 
     try:
         board = run_leaderboard(agents, tasks, seeds, out_dir,
@@ -511,6 +523,21 @@ def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, 
                    + (" (privileged: upper bound)" if r["privileged"] else "")
                    + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
     click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")
+
+
+def _verify(out_dir: str, n: int) -> None:
+    from exo_hri_bench.leaderboard import verify_board
+
+    try:
+        res = verify_board(out_dir, n, progress=lambda m: click.echo(f"  {m}", err=True))
+    except ValueError as exc:
+        _fail(str(exc))
+    for r in res["cells"]:
+        detail = r.get("detail") or (f"stored mean {r['stored_mean']}, recomputed {r['recomputed_mean']}, "
+                                     f"largest difference {r['max_difference']}")
+        click.echo(f"{r['verdict']:<20} {r['cell']}: {detail}")
+    click.echo(f"verified {res['counts']['identical']}/{res['checked']} cells identical (of {res['of']} on the board)")
+    sys.exit(0 if res["verified"] else 1)
 
 
 def _add_device_commands() -> None:

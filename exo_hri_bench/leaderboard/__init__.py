@@ -35,6 +35,7 @@ _WHERE = {
                     "exo_hri_bench.leaderboard.execution"),
     **dict.fromkeys(("aggregate", "provenance", "write_outputs"), "exo_hri_bench.leaderboard.report"),
     "episode_score": "exo_hri_bench.icpg.metrics",
+    "verify_board": "exo_hri_bench.leaderboard.verify",
 }
 __all__ = sorted(_WHERE)
 

@@ -186,13 +186,26 @@ def validate_names(agents: Iterable[str], tasks: Iterable[str]) -> None:
 
 
 def content_digest(res: dict) -> str:
-    """SHA-256 (16 hex) of a cell result's content, its own digest field left out."""
+    """SHA-256 (16 hex) of a cell result's content, its own digest field left out.
+
+    An unkeyed checksum: it catches accidents — a truncated write, a hand edit that forgot the
+    digest, a file from another run — not tampering (anyone can recompute it). A published board is
+    checked by recomputing a sample of its cells (``leaderboard --verify N``: a cell is a pure
+    function of its configuration, so the recomputed scores must equal the stored ones)."""
     body = {k: v for k, v in res.items() if k != "content_digest"}
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def with_digest(res: dict) -> dict:
     return {**res, "content_digest": content_digest(res)}
+
+
+def bad_scores(res: dict) -> list[int]:
+    """The indices of a cell's episodes whose score is not a finite number in [0, 100] (a NaN would
+    vanish from a mean whose row still counts it)."""
+    return [i for i, e in enumerate(res.get("episodes", ()))
+            if not (isinstance(e.get("score"), int | float) and not isinstance(e.get("score"), bool)
+                    and math.isfinite(e["score"]) and 0.0 <= e["score"] <= 100.0)]
 
 
 #: Fields every stored cell has, with their types: what aggregate() reads.
@@ -217,6 +230,8 @@ def load_cell(path: Path, cell: Cell) -> dict | None:
             why = "its content does not match its digest (edited after it was written)"
         elif res["key"] != cell.key or not all(isinstance(e, dict) and "score" in e for e in res["episodes"]):
             why = "not a cell of this key, or malformed episodes"
+        elif (bad := bad_scores(res)):
+            why = f"holding scores that are not numbers in [0, 100] (episodes {bad[:5]})"
     if why is not None:
         rejected = path.parent / "rejected"
         rejected.mkdir(exist_ok=True)

@@ -13,7 +13,7 @@ from typing import Any
 
 from exo_hri_bench import __version__
 from exo_hri_bench.io import atomic_write, jsonable
-from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, ROW_METRICS, Cell, _git_commit
+from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, ROW_METRICS, Cell, _git_commit, bad_scores
 from exo_hri_bench.plots import plot_leaderboard
 from exo_hri_bench.stats import mean_ci
 
@@ -44,6 +44,9 @@ def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
 def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[str, Any]:
     """One row per (agent, task, budget): mean and 95 % CI of every metric over seeds and users, and
     ranks among the rows of the same task and budget."""
+    for r in results:
+        if r["status"] == "ok" and (bad := bad_scores(r)):
+            raise ValueError(f"cell {r.get('key')}: episodes {bad[:5]} have scores that are not numbers in [0, 100]")
     rows = []
     budgets = sorted({r["cell"].get("budget_steps", DEFAULT_BUDGET) for r in results}) or [DEFAULT_BUDGET]
     for task, budget in ((t, b) for t in tasks for b in budgets):

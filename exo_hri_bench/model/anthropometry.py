@@ -48,9 +48,11 @@ MUSCLE_GROUPS = (
 )
 
 
-#: Strength factors (× a healthy adult's muscle forces): above 0 (a muscle with no force makes the
-#: redundancy solve singular) and at most 3, beyond the strongest athletes' ≈ 2×.
-STRENGTH_RANGE = (0.0, 3.0)
+#: Strength factors (× a healthy adult's muscle forces): at least 0.5 % (weaker is a paralysed muscle,
+#: for which the muscle model's redundancy solve is not defined: a factor near 0 ran until the physics
+#: diverged) and at most 3, beyond the strongest athletes' ≈ 2×. A group's effective strength (global ×
+#: group factor) must lie in the same range.
+STRENGTH_RANGE = (0.005, 3.0)
 #: Statures the Indego fits (m): its thigh and shank links adjust over THIGH_RANGE_M and
 #: SHANK_RANGE_M (model/exo.py), which de Leva's length ratios map to 1.546–1.917 m; a test checks
 #: that both ends fit. Heights outside it would pass here and fail when the exo is fitted.
@@ -63,12 +65,12 @@ MASS_RANGE_KG = (35.0, 150.0)
 class GroupStrength:
     """Strength factor per muscle group, multiplying the global factor (1 = healthy adult)."""
 
-    hip_flexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
-    hip_extensors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
-    knee_flexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
-    knee_extensors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
-    ankle_plantarflexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
-    ankle_dorsiflexors: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    hip_flexors: float = bounded(1.0, *STRENGTH_RANGE)
+    hip_extensors: float = bounded(1.0, *STRENGTH_RANGE)
+    knee_flexors: float = bounded(1.0, *STRENGTH_RANGE)
+    knee_extensors: float = bounded(1.0, *STRENGTH_RANGE)
+    ankle_plantarflexors: float = bounded(1.0, *STRENGTH_RANGE)
+    ankle_dorsiflexors: float = bounded(1.0, *STRENGTH_RANGE)
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -102,7 +104,7 @@ class UserConfig:
     mass_kg: float = bounded(75.0, *MASS_RANGE_KG, "kg")
     sex: str = "male"
     #: Global strength factor on every muscle's active (maximum isometric) force.
-    strength: float = bounded(1.0, *STRENGTH_RANGE, low_open=True)
+    strength: float = bounded(1.0, *STRENGTH_RANGE)
     #: Per-group factors, multiplied with ``strength``.
     groups: GroupStrength = field(default_factory=GroupStrength)
 
@@ -111,6 +113,11 @@ class UserConfig:
         require_choice(self, "sex", SEXES)
         if not isinstance(self.groups, GroupStrength):
             raise ConfigError("UserConfig.groups must be a GroupStrength")
+        lo, hi = STRENGTH_RANGE
+        for group in MUSCLE_GROUPS:
+            if not lo <= self.muscle_strength(group) <= hi:
+                raise ConfigError(f"UserConfig: strength × groups.{group} = {self.muscle_strength(group):.3g} must "
+                                  f"lie in [{lo}, {hi}] (a group's effective strength)")
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "") -> UserConfig:

@@ -220,6 +220,9 @@ def load_heldout(name: str, read=_read) -> tuple[UserProfile, ...]:
     data = load_json(text, src)
     if not isinstance(data, Mapping) or not isinstance(data.get("users"), list) or not data["users"]:
         raise ConfigError(f"{src}: needs a non-empty list 'users'")
+    version = data.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or not 0 <= version <= 10**6:
+        raise ConfigError(f"{src}: field 'version' must be a whole number in [0, 1000000] (got {version!r})")
     if len(data["users"]) > MAX_HELDOUT_USERS:
         raise ConfigError(f"{src}: at most {MAX_HELDOUT_USERS} held-out users (got {len(data['users'])})")
     return tuple(UserProfile.from_dict(u, source=f"{src} users[{i}]") for i, u in enumerate(data["users"]))
