@@ -115,7 +115,7 @@ def test_a_corrupt_heldout_file_is_refused_by_name():
     with pytest.raises(ConfigError, match="users.json.*non-empty list"):
         load_heldout("users.json", read=lambda _: '{"version": 0, "users": []}')
     with pytest.raises(ConfigError, match=r"users\[0\]"):
-        load_heldout("users.json", read=lambda _: '{"users": [{"effort_nm": -3}]}')
+        load_heldout("users.json", read=lambda _: '{"version": 0, "users": [{"effort_nm": -3}]}')
 
 
 def test_the_test_split_draws_its_own_random_schedules():
