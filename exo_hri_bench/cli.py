@@ -301,8 +301,12 @@ def bench_env_cmd(task, episodes, steps, breakdown, seed, as_json) -> None:
 def bench_push_cmd(task, duration, seed, as_json) -> None:
     """Energy one push of a task's user delivers to the exo, at a gait held at Ω (ground truth vs estimate)."""
     from exo_hri_bench.perf.env import push_energy
+    from exo_hri_bench.validation import ConfigError
 
-    res = push_energy(task, duration_s=duration, seed=seed)
+    try:
+        res = push_energy(task, duration_s=duration, seed=seed)
+    except ConfigError as exc:
+        raise click.BadParameter(str(exc), param_hint="--duration") from None
     if _printed_json(res, as_json):
         return
     for name, r in res["runs"].items():
@@ -411,15 +415,18 @@ def _opt(x, digits: int = 3) -> str:
 @bench.command("fuzz")
 @click.option("--cases", type=click.IntRange(4, 10**7), default=10_000, show_default=True,
               help="Cases, spread evenly over the surfaces.")
-@click.option("--surface", "surfaces", type=click.Choice(["action", "task_file", "config", "cli"]), multiple=True,
+@click.option("--surface", "surfaces", type=click.Choice(["action", "task_file", "config", "cli", "command", "packet"]),
+              multiple=True,
               help="Only these surfaces (repeatable; default: all).")
 @click.option("--timeout", "timeout_s", type=FiniteRange(1.0, 3600.0), default=60.0, show_default=True,
               help="Seconds a case may take before it counts as a hang.")
 @_seed_option
 @_json_flag
 def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
-    """Hostile input (actions, task files, configs, CLI arguments), each case in an isolated process:
-    counts of ok / clear error / uncaught exception / silent NaN / hang / crash. Target: zeros."""
+    """Hostile input (actions, task files, configs, CLI arguments, whole commands on tiny configurations,
+    datagrams against a live device server), each case in an isolated process: counts of ok / clear
+    error and of each finding (uncaught exception, silent NaN, hang, crash, a value outside physical
+    bounds accepted, an unauthenticated command applied, a session lost). Target: zero findings."""
     from exo_hri_bench.perf.fuzz import SURFACES, fuzz
 
     res = fuzz(cases, seed=seed, timeout_s=timeout_s, surfaces=tuple(surfaces) or SURFACES, cli_parser=parse_command)
@@ -432,7 +439,9 @@ def bench_fuzz_cmd(cases, surfaces, timeout_s, seed, as_json) -> None:
     for outcome, cases_ in res["examples"].items():
         for c in cases_:
             click.echo(f"  {outcome}: {c['surface']}: {c['case']}\n      {c['detail']}")
-    bad = sum(res["totals"][k] for k in ("uncaught", "silent_nan", "hang", "crash"))
+    from exo_hri_bench.perf.fuzz import BAD
+
+    bad = sum(res["totals"][k] for k in BAD)
     sys.exit(1 if bad else 0)
 
 

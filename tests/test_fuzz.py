@@ -99,3 +99,22 @@ def test_fuzz_counts_add_up():
     assert res["cases"] == 8 and sum(res["totals"].values()) == 8
     assert all(sum(row.values()) == 4 for row in res["per_surface"].values())
     assert res["totals"]["uncaught"] == res["totals"]["crash"] == res["totals"]["hang"] == 0
+
+
+def test_the_packet_surface_sees_an_unauthenticated_command(monkeypatch):
+    """With the wire's tag check disabled, a forged command reaches the supervisor, and the packet
+    surface says so (so its zero means something)."""
+    from exo_hri_bench.device import wire
+
+    case = [("forge", 3, 1)]  # (3 % 8) + 1 = 4: a COMMAND under the wrong key
+    assert fuzz.run_case("packet", case) == "ok"
+    monkeypatch.setattr(wire.hmac, "compare_digest", lambda a, b: True)
+    assert fuzz.run_case("packet", case) == "unauthenticated"
+
+
+def test_the_config_surfaces_judge_accepted_values_against_physical_bounds(monkeypatch):
+    """A validator loosened to accept a strength near zero is caught by the harness's own bounds."""
+    from exo_hri_bench.model import anthropometry
+
+    monkeypatch.setattr(anthropometry.UserConfig, "__post_init__", lambda self: None)
+    assert fuzz.run_case("config", ("profile", {"body": {"strength": 1e-300}})) == "out_of_bounds"

@@ -1,4 +1,5 @@
-"""Hostile input, generated: actions, task files, user and scene configs, and CLI arguments.
+"""Hostile input, generated: actions, task files, user and scene configs, CLI arguments, commands run
+to completion, and datagrams against a live device server.
 
 Each *surface* is a hypothesis strategy of picklable cases and a function that feeds one case to the
 library and says what happened:
@@ -9,7 +10,17 @@ library and says what happened:
   what is wrong), and the object refusing it still works afterwards;
 * ``uncaught`` — any other exception (a ``TypeError`` from deep inside, a ``MemoryError``, …);
 * ``silent_nan`` — accepted, but a NaN or inf came out;
-* ``hang`` — a case ran past its time limit; ``crash`` — the process running it died (a signal).
+* ``hang`` — a case ran past its time limit; ``crash`` — the process running it died (a signal);
+* ``out_of_bounds`` — a config was accepted with a value outside the physical bounds this harness
+  keeps on its own (:data:`PHYSICAL_BOUNDS`, an oracle independent of the validators);
+* ``unauthenticated`` — (packet surface) a command the host never sent reached the supervisor;
+  ``session_lost`` — the authenticated session did not go on after the hostile datagrams.
+
+The ``command`` surface runs whole commands on tiny configurations (an episode of a few steps, a
+rollout without video, key files, a connect to nowhere, a board to verify) in a scratch folder; the
+``packet`` surface keeps a lockstep ``device serve`` on 127.0.0.1 in the worker with one host armed,
+sends each case's datagrams (random bytes, captured packets mutated, replayed or truncated, packets
+under a wrong key), then has the host run a period and checks the two verdicts above.
 
 :func:`fuzz` runs cases in a child process (so a crash or hang is counted, not suffered) whose
 address space is capped, so an unbounded allocation fails there instead of exhausting the machine.
@@ -33,8 +44,21 @@ from typing import Any
 
 import numpy as np
 
-OUTCOMES = ("ok", "clear_error", "uncaught", "silent_nan", "hang", "crash")
-SURFACES = ("action", "task_file", "config", "cli")
+OUTCOMES = ("ok", "clear_error", "uncaught", "silent_nan", "hang", "crash", "out_of_bounds", "unauthenticated",
+            "session_lost")
+#: Outcomes that are findings (the target of ``bench fuzz`` is zero of each).
+BAD = ("uncaught", "silent_nan", "hang", "crash", "out_of_bounds", "unauthenticated", "session_lost")
+SURFACES = ("action", "task_file", "config", "cli", "command", "packet")
+#: What a person and a device can physically be, kept here apart from the validators (an oracle): a
+#: config the library accepts with a value outside these is a finding. (attribute path, low, high)
+PHYSICAL_BOUNDS = (
+    ("body.height_m", 1.4, 2.1),  # adults the Indego can fit, with margin
+    ("body.mass_kg", 30.0, 200.0),
+    ("body.strength", 0.005, 3.0),  # below 0.5 % a muscle is paralysed; above 3× no athlete
+    ("band_rad_s", 0.005, 1.0),  # rad/s: steadier than any gait, or wider than walking's range
+    ("effort_nm", 0.0, 500.0),  # N·m: above any hip's peak isometric torque
+    ("reaction_delay_s", 0.0, 3.0),
+)
 #: The child's address-space cap (bytes): ten times what a physics env needs.
 MEMORY_CAP_BYTES = 6 * 2**30
 #: Where this project's own code lives: an error raised there is a deliberate refusal with a message.
@@ -114,7 +138,37 @@ def strategies() -> dict[str, Any]:
     structured = st.tuples(st.sampled_from(_CLI_COMMANDS), st.lists(option_value, max_size=3)).map(
         lambda c: [*c[0], *[w for pair in c[1] for w in pair]])
     cli = st.one_of(words, structured)
-    return {"action": actions, "task_file": task_file, "config": config, "cli": cli}
+
+    def tiny(template: list) -> Any:  # a command whose slots are drawn: sometimes sane, sometimes not
+        return st.tuples(*[st.just(w) if isinstance(w, str) else w for w in template]).map(list)
+
+    def mostly(good: list, bad: Any) -> Any:  # three in four draws valid, so that commands run to the end
+        return st.one_of(st.sampled_from(good), st.sampled_from(good), st.sampled_from(good), bad)
+
+    task = mostly(sorted(task_docs)[:5], st.sampled_from(["", "weak", "../x", "cohort "]))
+    small = mostly(["1", "2", "3"], st.sampled_from(["0", "-1", "1e9", "nan", "x", "3.5"]))
+    agent = mostly(["acpg", "constant", "random", "baselines.acpg:ACPGAgent"],
+                   st.sampled_from(["os:system", "json:JSONDecoder", "a:b:c", "nope", "."]))
+    value = mostly(["1.75", "80", "0.5", "1.0"], st.one_of(number.map(str), st.sampled_from(["nan", "inf", "-0", ""])))
+    command = st.one_of(
+        tiny(["model", "info", "--height", value, "--mass", value, "--strength", value, "--json"]),
+        tiny(["bench", "env", "--task", task, "--episodes", small, "--steps", small, "--seed", small, "--json"]),
+        tiny(["bench", "push", "--task", task, "--duration", value, "--json"]),
+        tiny(["rollout", "--task", task, "--agent", agent, "--out", st.sampled_from(["o", "", "/proc/x", "k.key"]),
+              "--no-video", "--seed", small]),
+        tiny(["device", "keygen", "--out", st.sampled_from(["new.key", "k.key", "", "/proc/k", "d/"])]),
+        tiny(["device", "connect", "--port", st.sampled_from(["1", "9", "65535", "0", "x"]), "--key-file",
+              st.sampled_from(["k.key", "/dev/zero", "/dev/urandom", "missing", "."]), "--seconds",
+              st.sampled_from(["0.1", "nan", "1e9"])]),
+        tiny(["leaderboard", "--verify", small, "--out", st.sampled_from(["o", "", "k.key"])]),
+        tiny(["validate", "--agent", st.sampled_from(["os:system", "json:JSONDecoder", "a:b:c", "nope", "."]),
+              "--out", "o"]),  # (a real agent's full report takes minutes: tests/test_validate.py runs it)
+    )
+    datagram = st.tuples(st.sampled_from(["random", "flip", "replay", "truncate", "forge"]),
+                         st.integers(0, 2**31), st.integers(0, 2**31))
+    packet = st.lists(datagram, min_size=1, max_size=8)
+    return {"action": actions, "task_file": task_file, "config": config, "cli": cli, "command": command,
+            "packet": packet}
 
 
 _DELETE = "<delete>"
@@ -263,6 +317,9 @@ def _task_file_case(case) -> str:
         from exo_hri_bench.suite.indego import make_from_spec
 
         spec = parse_task(text, source="fuzz.json")
+        for profile in (spec.user, *spec.heldout_users):
+            if profile is not None and _outside_physics(profile):
+                return "out_of_bounds"
         dm_env = make_from_spec(spec, {"split": "test"})
         ts = dm_env.reset()
         for _ in range(3):
@@ -284,6 +341,8 @@ def _config_case(case) -> str:
     kind, data = case
     if kind == "profile":
         profile = UserProfile.from_dict(data, source="fuzz")
+        if _outside_physics(profile):
+            return "out_of_bounds"
         scene = SceneConfig(user=profile.body)
     else:
         d = dict(data)
@@ -334,6 +393,183 @@ def _cli_case(argv: list[str]) -> str:
             os.chdir(cwd)
 
 
+def _outside_physics(profile) -> bool:
+    """Whether an accepted profile holds a value outside :data:`PHYSICAL_BOUNDS` (a group's effective
+    strength, global × group factor, counted as the body's strength)."""
+    from exo_hri_bench.model.anthropometry import MUSCLE_GROUPS
+
+    for path, low, high in PHYSICAL_BOUNDS:
+        obj = profile
+        for part in path.split("."):
+            obj = getattr(obj, part)
+        if not low <= float(obj) <= high:
+            return True
+    return any(not 0.005 <= profile.body.muscle_strength(g) <= 3.0 for g in MUSCLE_GROUPS)
+
+
+def _command_case(argv: list[str]) -> str:
+    """Run a whole command (``parse_command`` then the command itself) in a scratch folder holding a
+    valid key file ``k.key``; a verdict exit (1: a check failed) is an outcome of the command, any
+    exception that escapes it is uncaught."""
+    import click
+
+    if _CLI_PARSER is None:
+        raise RuntimeError("the command surface needs the CLI's parser: set_cli_parser(...)")
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        try:
+            from exo_hri_bench.deploy.keys import write_key
+
+            write_key("k.key")
+            try:
+                ctx = _CLI_PARSER(argv)
+                with ctx:
+                    ctx.command.invoke(ctx)
+                return "ok"
+            except click.exceptions.Exit as exc:
+                return "ok" if exc.exit_code == 0 else "uncaught"
+            except click.exceptions.ClickException:
+                return "clear_error"
+            except SystemExit as exc:
+                return "clear_error" if exc.code == 2 else ("ok" if exc.code in (0, 1, None) else "uncaught")
+            except Exception as exc:  # noqa: BLE001  (a command must never let one out)
+                return "uncaught" if not isinstance(exc, KeyboardInterrupt) else "ok"
+        finally:
+            os.chdir(cwd)
+
+
+class _PacketRig:
+    """A lockstep device server on 127.0.0.1 (a thread of this worker) and one host armed on it; the
+    packets the host sends are kept as material to mutate and replay."""
+
+    def __init__(self) -> None:
+        import socket
+        import threading
+
+        from exo_hri_bench.control.controller import IcpgController
+        from exo_hri_bench.control.loop import LoopConfig
+        from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
+        from exo_hri_bench.device.network import NetworkExo, UdpTransport, serve
+        from exo_hri_bench.device.simulated import simulated_device
+        from exo_hri_bench.model.physics import make_physics
+        from exo_hri_bench.model.scene import SceneConfig
+        from exo_hri_bench.specs.taskspec import load_task
+
+        self.psk = os.urandom(32)
+        spec, config = load_task("weak_muscle"), LoopConfig()
+        device = simulated_device(make_physics(SceneConfig(user=spec.user.body)), spec.user, config.sensor_config())
+        self.endpoint = DeviceEndpoint(device, device_limits(device), self.psk)
+        self.applied: list = []
+        self.endpoint.on_tick = lambda t, cmd, target, values: self.applied.append(cmd)
+        ready, ports = threading.Event(), []
+        self.server_error: list = []
+
+        def run():
+            try:
+                # (silence_s: the harness may pause between cases longer than a host would)
+                serve(self.endpoint, 0, on_bound=lambda p: (ports.append(p), ready.set()), silence_s=3600.0)
+            except BaseException as exc:  # noqa: BLE001  (reported as session_lost)
+                self.server_error.append(exc)
+
+        self.thread = threading.Thread(target=run, daemon=True)
+        self.thread.start()
+        if not ready.wait(10):
+            raise RuntimeError("the packet rig's server did not start")
+        self.address = ("127.0.0.1", ports[0])
+        self.host = NetworkExo(UdpTransport(ports[0]), self.psk, n_values=12)
+        self.sent: list[bytes] = []
+        send = self.host.transport.send
+        self.host.transport.send = lambda data: (self.sent.append(bytes(data)), send(data))[1]
+        self.host.connect()
+        ctl = IcpgController(spec.user.body, config.sensor_config(), config.icpg, floating=True)
+        q, v = ctl.reset()
+        self.q, self.omega = np.asarray(q, float), ctl.cpg.state.omega
+        self.host.begin_episode(q, v, self.omega, 0)
+        self.host.drive([self.omega] * 20, None, 0.0)
+        self.host.arm()
+        self.commanded: set[tuple] = set()
+        self.k = 0
+        self.attacker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    def period(self) -> bool:
+        """The host commands one period (a target unique to it); whether a fresh sample came back."""
+        self.k += 1
+        target = self.q + 1e-7 * (self.k % 1000)
+        self.commanded.add(tuple(target.tolist()))
+        if self.k % 20 == 0:
+            self.host.drive([self.omega] * 20, None, 0.0)
+        before = self.host.samples_received
+        self.host.exchange(target[None])
+        return self.host.samples_received == before + 1
+
+
+_RIG: list = []
+
+
+def _packet_case(case) -> str:
+    from exo_hri_bench.device import wire
+    from exo_hri_bench.device.supervisor import State
+
+    if not _RIG:
+        _RIG.append(_PacketRig())
+    rig = _RIG[0]
+    rig.period()  # fresh material to mutate
+    for op, a, b in case:
+        if op == "random":
+            data = os.urandom(a % 400)
+        elif op == "flip":
+            data = bytearray(rig.sent[-1 - a % min(len(rig.sent), 50)])
+            for j in (a, b, a * 7 + b):
+                data[j % len(data)] ^= 1 + (b % 255)
+            data = bytes(data)
+        elif op == "replay":
+            data = rig.sent[-1 - a % min(len(rig.sent), 200)]
+        elif op == "truncate":
+            src = rig.sent[-1 - a % min(len(rig.sent), 50)]
+            data = src[: b % len(src)]
+        else:  # "forge": a well-formed packet of a type under a key that is not the session's
+            kind = (a % 8) + 1
+            body = _zero_body(wire, kind)
+            if kind == wire.COMMAND:  # fresh, in range: only its tag can keep it out
+                body = (rig.host._answerable, wire.MODE_POSITION, *(rig.q + 0.01).tolist())
+            data = wire.encode(kind, rig.endpoint.session, 2**63 + b, 0.0, body, bytes(32))
+        rig.attacker.sendto(data, rig.address)
+    try:
+        fresh = rig.period()
+    except Exception:  # noqa: BLE001  (the host could not run a period)
+        fresh = False
+    if rig.server_error or not rig.thread.is_alive() or not fresh or rig.endpoint.supervisor.state is not State.ACTIVE:
+        _RIG.clear()  # the next case starts a fresh rig
+        return "session_lost"
+    foreign = [c for c in rig.applied if c is not None and tuple(c.targets) not in rig.commanded]
+    rig.applied.clear()
+    return "unauthenticated" if foreign else "ok"
+
+
+def _zero_body(wire, kind: int) -> tuple:
+    n = {wire.HELLO: 1, wire.WELCOME: 2}.get(kind)
+    if n is not None:
+        return (b"\0" * 16,) * n
+    if kind == wire.WORLD:
+        return (1, 1.8, 0.0, *[1.8] * wire.WORLD_PERIODS)
+    if kind == wire.STATUS:
+        return (0.0, 0, 0, 0, 0, 0, *[0.0] * 12)
+    return tuple(0 if "Q" in c or "B" in c or "I" in c else 0.0 for c in _body_codes(wire, kind))
+
+
+def _body_codes(wire, kind: int) -> list[str]:
+    import re
+
+    fmt = wire._BODIES[kind].format.lstrip("<")
+    out = []
+    for count, code in re.findall(r"(\d*)([a-zA-Z])", fmt):
+        if code == "x":
+            continue
+        out += [code] * int(count or 1)
+    return out
+
+
 def _self_check_crash(case) -> str:
     os.abort()  # SIGABRT: stands in for a crash in C, to check that the runner counts one
 
@@ -355,7 +591,7 @@ def set_cli_parser(parse) -> None:
 
 
 _RUNNERS = {"action": _action_case, "task_file": _task_file_case, "config": _config_case, "cli": _cli_case,
-            "_crash": _self_check_crash, "_hang": _self_check_hang}
+            "command": _command_case, "packet": _packet_case, "_crash": _self_check_crash, "_hang": _self_check_hang}
 
 
 # ------------------------------------------------------------------------- isolated execution
@@ -481,7 +717,7 @@ def fuzz(cases: int = 10_000, seed: int = 0, timeout_s: float = 60.0, surfaces: 
     def record(surface: str, case: Any) -> None:
         outcome, detail = runner.run_detailed(surface, case)
         counts[surface][outcome] += 1
-        if outcome in ("uncaught", "silent_nan", "hang", "crash") and len(examples.setdefault(outcome, [])) < 5:
+        if outcome in BAD and len(examples.setdefault(outcome, [])) < 5:
             examples[outcome].append({"surface": surface, "case": repr(case)[:300], "detail": detail})
 
     per = [cases // len(surfaces) + (i < cases % len(surfaces)) for i in range(len(surfaces))]

@@ -130,8 +130,10 @@ class InteractionConfig:
     #: Torque asked of each hip and knee while pushing (N·m), before the muscles limit it; the bound
     #: is above the strongest muscles' peak isometric torque (≈ 300 N·m at the hip).
     effort_nm: float = bounded(20.0, 0.0, 500.0, "N·m")
-    #: Half width of the cadence error the user accepts without acting (rad/s).
-    band_rad_s: float = bounded(0.05, 0.0, 1.0, "rad/s", low_open=True)
+    #: Half width of the cadence error the user accepts without acting (rad/s): at least 0.005 rad/s
+    #: (0.3 % of a walking cadence; no person walks more steadily, and a narrower band is one no gait
+    #: can stay in between two sensor periods), at most 1 rad/s.
+    band_rad_s: float = bounded(0.05, 0.005, 1.0, "rad/s")
     velocity_scale_rad_s: float = bounded(0.3, 0.0, 10.0, "rad/s", low_open=True)
     #: Pulse timing: at least one physics step long, at most a segment.
     pulse_period_s: float = bounded(0.5, 0.01, 10.0, "s")
