@@ -26,16 +26,9 @@ import numpy as np
 
 from exo_hri_bench.icpg.metrics import episode_score
 from exo_hri_bench.io import atomic_write
-from exo_hri_bench.reproduce import iae_reduction
+from exo_hri_bench.reproduce import CLAIMS, claim_met, iae_reduction
 from exo_hri_bench.stats import mean_ci, median_ci, median_reached
 from exo_hri_bench.validation import distinct_ints
-
-#: Paper Sec. IV-A: the weak user's bands within this many seconds once TD3 is in the loop.
-WEAK_CLAIM_TIME_S = 5.0
-#: Paper Sec. IV-A: the strong user's steady-state error reduced by this fraction.
-STRONG_CLAIM_IAE_REDUCTION = 0.65
-CLAIMS = {"weak": f"median time to band < {WEAK_CLAIM_TIME_S:g} s in every segment the ACPG never reaches",
-          "strong": f"median iae_reduction >= {STRONG_CLAIM_IAE_REDUCTION}"}
 
 
 def parse_budgets(text: str) -> list[int]:
@@ -74,18 +67,10 @@ def reference_point(rec: dict[str, list], acpg_iae: float, seed: int = 0) -> dic
 
 
 def meets_claim(scenario: str, point: dict[str, Any], acpg: dict[str, Any]) -> bool | None:
-    """The paper's claim for ``scenario`` on a learner's point (None: the scenario makes none, or the
-    ACPG already reaches every band so the weak claim names no segment)."""
-    if scenario == "strong":
-        red = point["iae_reduction"]["median"]
-        return red is not None and red >= STRONG_CLAIM_IAE_REDUCTION
-    if scenario == "weak":
-        segments = [i for i, seg in enumerate(acpg["time_to_band_s"]) if seg["median"] is None]
-        if not segments:
-            return None
-        times = [point["time_to_band_s"][i]["median"] for i in segments]
-        return all(t is not None and t < WEAK_CLAIM_TIME_S for t in times)
-    return None
+    """The paper's claim for ``scenario`` on a learner's point (:func:`~exo_hri_bench.reproduce.claim_met`
+    on the medians over seeds)."""
+    return claim_met(scenario, point["iae_reduction"]["median"], [seg["median"] for seg in point["time_to_band_s"]],
+                     [seg["median"] for seg in acpg["time_to_band_s"]])
 
 
 def curve_of(scenario: str, runs: dict[int, dict[str, Any]]) -> dict[str, Any]:

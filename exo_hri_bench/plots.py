@@ -20,8 +20,11 @@ def _pyplot():
     return plt
 
 
-def plot_paper_figures(trajectories: dict[str, dict[str, np.ndarray]], env, out_dir: Path) -> list[Path]:
-    """``energy.png`` (E and E_eff over time, Figs. 2–3) and ``frequency.png`` (ω vs ω_d, Fig. 4)."""
+def plot_paper_figures(trajectories: dict[str, dict[str, np.ndarray]], env, out_dir: Path, caption: str = ""
+                       ) -> list[Path]:
+    """``energy.png`` (E and E_eff over time, Figs. 2–3) and ``frequency.png`` (ω vs ω_d, Fig. 4);
+    ``caption`` (which trial and seed they show) ends each title."""
+    tail = f" ({caption})" if caption else ""
     plt = _pyplot()
     out_dir = Path(out_dir)
     band = env.scenario.band_rad_s
@@ -31,7 +34,8 @@ def plot_paper_figures(trajectories: dict[str, dict[str, np.ndarray]], env, out_
     for method, tr in trajectories.items():
         ax.plot(tr["t"], tr["energy"], "-.", color=_COLORS.get(method), label=f"E ({method})")
         ax.plot(tr["t"], tr["e_eff"], "-", color=_COLORS.get(method), alpha=0.8, label=f"E_eff ({method})")
-    paths.append(_finish(plt, fig, ax, "energy (J)", f"HRI energy and effective energy — {env.scenario.name} user",
+    paths.append(_finish(plt, fig, ax, "energy (J)",
+                         f"HRI energy and effective energy — {env.scenario.name} user{tail}",
                          out_dir / "energy.png"))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
@@ -42,7 +46,7 @@ def plot_paper_figures(trajectories: dict[str, dict[str, np.ndarray]], env, out_
     for method, tr in trajectories.items():
         ax.plot(tr["t"], tr["omega"], color=_COLORS.get(method), label=f"ω ({method})")
     paths.append(_finish(plt, fig, ax, "gait frequency (rad/s)",
-                         f"Gait frequency against the hidden desired frequency — {env.scenario.name} user",
+                         f"Gait frequency against the hidden desired frequency — {env.scenario.name} user{tail}",
                          out_dir / "frequency.png"))
     return paths
 

@@ -70,6 +70,30 @@ def summarize(results: dict[str, Any], methods: tuple[str, ...] = METHODS) -> di
     return out
 
 
+#: Paper Sec. IV-A: the weak user's bands within this many seconds once TD3 is in the loop.
+WEAK_CLAIM_TIME_S = 5.0
+#: Paper Sec. IV-A: the strong user's steady-state error reduced by this fraction.
+STRONG_CLAIM_IAE_REDUCTION = 0.65
+CLAIMS = {"weak": f"median time to band < {WEAK_CLAIM_TIME_S:g} s in every segment the ACPG never reaches",
+          "strong": f"median iae_reduction >= {STRONG_CLAIM_IAE_REDUCTION}"}
+
+
+def claim_met(scenario: str, reduction: float | None, time_to_band_s: list, acpg_time_to_band_s: list
+              ) -> bool | None:
+    """Whether a learner's medians meet the paper's claim for ``scenario`` (Sec. IV-A): weak, a time to
+    band under :data:`WEAK_CLAIM_TIME_S` in every segment the ACPG never reaches (``None`` for never);
+    strong, ``iae_reduction`` >= :data:`STRONG_CLAIM_IAE_REDUCTION`. ``None``: the scenario makes no
+    claim, or the ACPG reaches every band so the weak claim names no segment."""
+    if scenario == "strong":
+        return reduction is not None and reduction >= STRONG_CLAIM_IAE_REDUCTION
+    if scenario == "weak":
+        segments = [i for i, t in enumerate(acpg_time_to_band_s) if t is None]
+        if not segments:
+            return None
+        return all(time_to_band_s[i] is not None and time_to_band_s[i] < WEAK_CLAIM_TIME_S for i in segments)
+    return None
+
+
 def _median_over_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The median over TD3 seeds of each seed's medians (a segment never reached counts as +inf),
     with the seeds' range of steady IAE and iae_reduction."""
@@ -199,7 +223,7 @@ def reproduce(
     if plots:
         from exo_hri_bench.plots import plot_paper_figures
 
-        plot_paper_figures(examples, probe, out)
+        plot_paper_figures(examples, probe, out, caption=f"test trial seed {seeds[0]}, TD3 training seed {seed}")
     return results
 
 
@@ -225,8 +249,20 @@ def _times(values) -> str:
 
 
 def format_summary(results: dict[str, Any]) -> str:
-    """A plain-text table of the summary, one row per method."""
-    lines = [f"scenario: {results['scenario']}  trials: {results['trials']}  seed: {results['seed']}"]
+    """The result first (TD3's median over its training seeds and whether the paper's claim is met),
+    then a table per method, each seed, and what the columns mean."""
+    m = results["td3_median_over_seeds"]
+    verdict = claim_met(results["scenario"], m["median_iae_reduction"], m["median_time_to_band_s"],
+                        results["summary"]["acpg"]["median_time_to_band_s"])
+    red = "-" if m["median_iae_reduction"] is None else (
+        f"{m['median_iae_reduction']:.3f} (seeds range {m['iae_reduction_range'][0]:.3f} to "
+        f"{m['iae_reduction_range'][1]:.3f})")
+    lines = [f"RESULT ({results['scenario']} user, {results['trials']} test trials): TD3 median over "
+             f"{len(m['seeds'])} training seeds: iae_reduction {red}; time to band per segment "
+             f"{_times(m['median_time_to_band_s'])} s",
+             f"the paper's claim ({CLAIMS[results['scenario']]}): "
+             + {True: "MET", False: "MISSED", None: "not applicable"}[verdict], "",
+             f"scenario: {results['scenario']}  trials: {results['trials']}  seed: {results['seed']}"]
     header = f"{'method':<10} {'median time to band per segment (s)':<38} {'reached':<18} {'steady IAE':>10} {'amp':>7}"
     lines.append(header)
     for method in METHODS:
@@ -242,13 +278,12 @@ def format_summary(results: dict[str, Any]) -> str:
     rj = results.get("td3_residual_j")
     how = "E_eff as the action (the paper)" if rj is None else f"a correction of at most {rj:g} J around the ACPG"
     lines.append(f"td3: {results['train_steps']} training steps, env action mode {results['action_mode']}, {how}; "
-                 f"the rows above are seed {results['seed']}")
+                 f"the table's td3 row is training seed {results['seed']}")
     for s, r in results["td3_seeds_summary"].items():
         ttb = _times(r["median_time_to_band_s"])
         red = "-" if r["iae_reduction"] is None else f"{r['iae_reduction']:.3f}"
         lines.append(f"  td3 seed {s:>4}: time to band {ttb}; steady IAE {r['median_steady_iae']:.3f}; "
                      f"iae_reduction {red}")
-    m = results["td3_median_over_seeds"]
     ttb = _times(m["median_time_to_band_s"])
     red = "-" if m["median_iae_reduction"] is None else (f"{m['median_iae_reduction']:.3f} (range "
                                                          f"{m['iae_reduction_range'][0]:.3f} to "
@@ -261,4 +296,8 @@ def format_summary(results: dict[str, Any]) -> str:
         red = "-" if m["median_iae_reduction"] is None else f"{m['median_iae_reduction']:.3f}"
         lines.append(f"{name} (acting as td3) median over {len(m['seeds'])} seeds: time to band {ttb}; "
                      f"steady IAE {m['median_steady_iae']:.3f}; iae_reduction {red}")
+    lines += ["", "columns: reached = share of trials whose band was reached and held, per segment; steady IAE = "
+              "integral of |omega - omega_d| after settling (rad), median over trials; amp = median E_eff / E "
+              "(the amplification the policy applies to the user's energy; 1 for the ACPG); iae_reduction = "
+              "1 - median steady IAE / the ACPG's"]
     return "\n".join(lines)

@@ -8,13 +8,8 @@ from click.testing import CliRunner
 
 from exo_hri_bench.cli import main
 from exo_hri_bench.icpg.metrics import episode_score
-from exo_hri_bench.learning_curve import (
-    STRONG_CLAIM_IAE_REDUCTION,
-    curve_of,
-    format_curve,
-    meets_claim,
-    parse_budgets,
-)
+from exo_hri_bench.learning_curve import curve_of, format_curve, meets_claim, parse_budgets
+from exo_hri_bench.reproduce import STRONG_CLAIM_IAE_REDUCTION
 from exo_hri_bench.stats import median_ci
 
 

@@ -35,6 +35,13 @@ def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
     assert data["fixed_gain"]["gain"] > 0 and len(data["fixed_gain"]["tuning_returns"]) > 5
     assert (out / "energy.png").stat().st_size > 10_000 and (out / "frequency.png").stat().st_size > 10_000
     assert "iae_reduction" in res.output
+    # the result leads: TD3's median over seeds and the claim's verdict, before the table
+    first, second = res.output.strip().splitlines()[:2]
+    assert first.startswith("RESULT") and "median over 2 training seeds" in first
+    red = data["td3_median_over_seeds"]["median_iae_reduction"]
+    assert f"iae_reduction {red:.3f}" in first
+    assert second.startswith("the paper's claim") and second.split(": ")[-1] in ("MET", "MISSED")
+    assert "amp = median E_eff / E" in res.output
     if scenario == "weak":  # the ACPG can never reach the band for the weak user
         assert all(v is None for seg in data["acpg"]["time_to_band_s"] for v in seg)
 
