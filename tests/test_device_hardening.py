@@ -312,3 +312,11 @@ def test_a_recording_refuses_key_material_in_metadata_values(tmp_path):
     with pytest.raises(ValueError, match="secrets"):
         SessionRecorder(tmp_path / "s.mcap", {"psk": "x"})
     SessionRecorder(tmp_path / "s.mcap", {"commit": "a" * 40}, secrets=(PSK,)).close()
+
+
+def test_serve_reports_progress_while_it_serves():
+    lines = []
+    server = _Served(_endpoint(), on_status=lambda t, st: lines.append((t, st["state"])), status_every_s=0.2)
+    time.sleep(0.7)
+    server.close()
+    assert len(lines) >= 2 and all(state == "unconfigured" for _, state in lines)

@@ -119,7 +119,7 @@ def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     try:
         result = serve(endpoint, port, duration_s=duration, on_bound=lambda p: click.echo(
             f"serving {task} ({'lockstep' if lockstep else 'realtime'}) on 127.0.0.1:{p} for {duration:g} s; "
-            "Ctrl-C stops it", err=True))
+            "Ctrl-C stops it", err=True), on_status=_progress_line)
     except OSError as exc:
         click.echo(f"error: cannot serve on port {port}: {exc.strerror or exc}", err=True)
         sys.exit(2)
@@ -132,6 +132,13 @@ def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
         click.echo(json.dumps(result, indent=2, default=str))
         return
     click.echo(serve_summary(result))
+
+
+def _progress_line(elapsed_s: float, st: dict) -> None:
+    refused = sum(st["rejected"].values())
+    click.echo(f"  {elapsed_s:5.0f} s: session {st['session']}, {st['state']}"
+               + (f" ({st['fault']})" if st["fault"] else "") + f", {st['ticks']} periods, {refused} packets refused",
+               err=True)
 
 
 def serve_summary(result: dict) -> str:

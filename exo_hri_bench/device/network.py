@@ -370,7 +370,8 @@ class NetworkExo:
 
 
 def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", duration_s: float | None = None,
-          stop=None, on_bound=None, silence_s: float = SILENCE_S, max_datagrams_per_period: int = 64) -> dict:
+          stop=None, on_bound=None, silence_s: float = SILENCE_S, max_datagrams_per_period: int = 64,
+          on_status=None, status_every_s: float = 10.0) -> dict:
     """Serve ``endpoint`` on UDP ``host:port`` until ``duration_s`` (wall) passes or ``stop()`` is true.
 
     Lockstep: a period per ADVANCE, never one on its own (a slow host is waited for, so parity holds
@@ -382,7 +383,8 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     socket's buffer or is dropped by the kernel: a flood costs periods, never the clock); the
     timing errors (how late each period started, s) are returned with the counts.
     Replies go to the address of the packet they answer; SENSOR packets in realtime to the last
-    address that sent an authenticated packet."""
+    address that sent an authenticated packet. ``on_status(elapsed_s, status)`` is called every
+    ``status_every_s`` of wall time (a progress line)."""
     if not (math.isfinite(silence_s) and silence_s > 0):
         raise ValueError(f"silence_s must be a positive number of seconds (got {silence_s!r})")
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -396,8 +398,12 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     peer = None
     k = datagrams = 0
     heard = time.monotonic()  # (lockstep) when the last authenticated packet came
+    next_status = start + status_every_s
     try:
         while (end is None or time.monotonic() < end) and not (stop is not None and stop()):
+            if on_status is not None and time.monotonic() >= next_status:
+                next_status += status_every_s
+                on_status(time.monotonic() - start, endpoint.status())
             if endpoint.lockstep:
                 sock.settimeout(min(silence_s, 0.1))  # (and look at stop() ten times a second)
                 try:
