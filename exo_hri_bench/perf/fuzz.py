@@ -419,9 +419,9 @@ def _command_case(argv: list[str]) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)
         try:
-            from exo_hri_bench.deploy.keys import write_key
-
-            write_key("k.key")
+            fd = os.open("k.key", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)  # a valid key file (64 hex digits)
+            with os.fdopen(fd, "w") as f:
+                f.write(os.urandom(32).hex() + "\n")
             try:
                 ctx = _CLI_PARSER(argv)
                 with ctx:
