@@ -200,9 +200,10 @@ def test_a_lockstep_host_against_a_realtime_server_is_told_so():
     server = _Served(_endpoint(lockstep=False), duration_s=10.0)
     exo = NetworkExo(UdpTransport(server.port), PSK, reply_timeout_s=2.0)
     exo.connect()
-    with pytest.raises(DeviceError, match="realtime"):
+    with pytest.raises(DeviceError, match="realtime"):  # (a realtime SENSOR may come first: within a few periods)
         q = _pose(exo)
-        exo.exchange(q[None])
+        for _ in range(50):
+            exo.exchange(q[None])
     exo.close()
     server.close()
 
@@ -320,3 +321,31 @@ def test_serve_reports_progress_while_it_serves():
     time.sleep(0.7)
     server.close()
     assert len(lines) >= 2 and all(state == "unconfigured" for _, state in lines)
+
+
+def test_the_wearers_desired_gait_stays_on_the_emulator():
+    """`device serve` keeps the task's schedule on its side; the host's WORLD packets carry none, and
+    the simulated wearer still gets the schedule once the warm-up is over."""
+    from exo_hri_bench.control.loop import scheduled_frequency
+    from exo_hri_bench.deploy.host import WARMUP_S, run_host, task_intent
+
+    ep = _endpoint()
+    ep.intent = task_intent("weak_muscle")
+    felt = []
+    drive = ep.device.drive
+    ep.device.drive = lambda omega, desired, belt: (felt.append((ep.device.now(), desired)), drive(omega, desired,
+                                                                                                    belt))[1]
+    server = _Served(ep)
+    exo = NetworkExo(UdpTransport(server.port), PSK)
+    sent = []
+    send = exo.transport.send
+    exo.transport.send = lambda data: (sent.append(bytes(data)), send(data))[1]
+    exo.connect()
+    run_host(exo, "weak_muscle", seconds=0.5)
+    exo.close()
+    server.close()
+    worlds = [wire.Receiver(exo._key, exo.session, (wire.WORLD,)).receive(d) for d in sent if d[6] == wire.WORLD]
+    assert worlds and all(w is not None and w[1].omega_desired is None for w in worlds)  # nothing on the wire
+    walking = [d for t, d in felt if t >= WARMUP_S + 1e-9]
+    assert walking and all(d == scheduled_frequency(SPEC.test_schedule, SPEC.segment_s, 0.0) for d in walking)
+    assert all(d is None for t, d in felt if t < WARMUP_S - 1e-9)

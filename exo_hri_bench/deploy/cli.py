@@ -105,6 +105,7 @@ def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     """Run the fake Indego on 127.0.0.1:PORT: the task's test user in the simulator behind the wire
     protocol, the safety supervisor and watchdog on the device side."""
     from exo_hri_bench.control.loop import LoopConfig
+    from exo_hri_bench.deploy.host import task_intent
     from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
     from exo_hri_bench.device.network import serve
     from exo_hri_bench.device.simulated import simulated_device
@@ -115,7 +116,7 @@ def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     spec = load_task(task)
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     device_ = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, LoopConfig().sensor_config())
-    endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep)
+    endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep, intent=task_intent(task))
     try:
         result = serve(endpoint, port, duration_s=duration, on_bound=lambda p: click.echo(
             f"serving {task} ({'lockstep' if lockstep else 'realtime'}) on 127.0.0.1:{p} for {duration:g} s; "
@@ -176,7 +177,9 @@ def serve_summary(result: dict) -> str:
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True)
 @click.option("--e-eff", type=FiniteRange(-1000.0, 1000.0), default=None,
               help="A constant E_eff (J); default the ACPG (E_eff = E).")
-def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff) -> None:
+@click.option("--ground-truth-on-wire", is_flag=True,
+              help="Send the wearer's hidden desired frequency in every WORLD (default: the emulator keeps its own).")
+def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on_wire) -> None:
     """Walk the served Indego with the iCPG controller over the network and print what the host saw.
     Exits 2 if the session could not run (no server, wrong key or mode, the device faulted, the
     samples stopped) and 1 if it ran but most samples were missed."""
@@ -188,7 +191,7 @@ def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff) -> None:
     try:
         exo.connect()
         click.echo(f"connected: session {exo.session}; walking {seconds:g} s after a 2 s warm-up", err=True)
-        res = run_host(exo, task, seconds, seed, e_eff)
+        res = run_host(exo, task, seconds, seed, e_eff, ground_truth_on_wire=ground_truth_on_wire)
     except DeviceError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)

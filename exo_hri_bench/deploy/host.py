@@ -13,12 +13,32 @@ from exo_hri_bench.control.loop import LoopConfig, scheduled_frequency
 from exo_hri_bench.icpg.agent import AGENT_DT_S
 from exo_hri_bench.icpg.targets import walking_speed
 
+#: The relaxed walk before a host session's schedule begins (s), on both sides of the link.
+WARMUP_S = 2.0
+
+
+def task_intent(task: str, warmup_s: float = WARMUP_S):
+    """The simulated wearer's desired frequency for ``device serve``: relaxed (``None``) for
+    ``warmup_s`` after an episode begins, then ``task``'s test schedule — the hidden ground truth,
+    kept on the emulator's side of the link."""
+    from exo_hri_bench.specs.taskspec import load_task
+
+    spec = load_task(task)
+    schedule = spec.test_schedule or (LoopConfig().icpg.omega_ss,)
+
+    def intent(t: float) -> float | None:
+        return None if t < warmup_s - 1e-9 else scheduled_frequency(schedule, spec.segment_s, t - warmup_s)
+
+    return intent
+
 
 def run_host(exo, task: str, seconds: float, seed: int = 0, e_eff: float | None = None,
-             warmup_s: float = 2.0) -> dict:
+             warmup_s: float = WARMUP_S, ground_truth_on_wire: bool = False) -> dict:
     """Walk ``seconds`` after a relaxed ``warmup_s`` on ``task``'s test user and schedule; E_eff = the
-    estimated E (ACPG) unless ``e_eff`` (J) is given. Returns the gait frequency at the end of each
-    agent period, E, the device's status and the wall time per period."""
+    estimated E (ACPG) unless ``e_eff`` (J) is given. The wearer's desired frequency is the emulator's
+    own (:func:`task_intent`, which ``device serve`` gives it) unless ``ground_truth_on_wire``: then
+    each WORLD carries it. Returns the gait frequency at the end of each agent period, E, the
+    device's status and the wall time per period."""
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task(task)
@@ -44,7 +64,7 @@ def run_host(exo, task: str, seconds: float, seed: int = 0, e_eff: float | None 
         belt = walking_speed(profile.body.hip_height_m, s.omega, s.rho)
         plan = controller.plan((e if e_eff is None else e_eff) if walking else 0.0, n)
         desired = scheduled_frequency(schedule, segment, (k - warm) * AGENT_DT_S) if walking else None
-        exo.drive(plan.omega, desired, belt)
+        exo.drive(plan.omega, desired if ground_truth_on_wire else None, belt)
         period = controller.execute(exo, plan)
         if len(period.t):
             e_raw = float(np.sum(period.energy[-1]))

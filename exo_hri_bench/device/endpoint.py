@@ -60,11 +60,16 @@ class DeviceEndpoint:
     lost-command count a packet carries is its session's."""
 
     def __init__(self, device: SimulatedDevice, limits: SafetyLimits, psk: bytes, *, lockstep: bool = True,
-                 stale_s: float = STALE_S, nonce=os.urandom) -> None:
+                 stale_s: float = STALE_S, nonce=os.urandom, intent=None) -> None:
         wire.check_key(psk)
         if not (isinstance(stale_s, float | int) and 0 < stale_s < 1.0):
             raise ValueError(f"stale_s must lie in (0, 1) s (got {stale_s!r})")
         self.device, self.psk, self.lockstep, self.stale_s = device, bytes(psk), bool(lockstep), float(stale_s)
+        #: The simulated wearer's own desired frequency, ``intent(seconds since the episode began)`` (rad/s,
+        #: or ``None`` while relaxed): with it the ground truth stays on the emulator, and a WORLD
+        #: without a desired frequency means "the wearer's own". Without it a WORLD's is used.
+        self.intent = intent
+        self._episode_t0 = device.now()
         self.supervisor = SafetySupervisor(limits, device.dt)
         self._nonce = nonce
         self._hello = wire.Receiver(self.psk, 0, (wire.HELLO,), ordered=False)
@@ -125,12 +130,16 @@ class DeviceEndpoint:
             if len(body.omega) > self.device.plant.n_max:
                 self.counts["refused_operation"] += 1
                 return []
-            self._world = (body.omega[-1], body.omega_desired, body.belt_speed)
-            self.device.drive(np.array(body.omega), body.omega_desired, body.belt_speed)
+            desired = body.omega_desired
+            if desired is None and self.intent is not None:
+                desired = self.intent(self.device.now() - self._episode_t0)
+            self._world = (body.omega[-1], desired, body.belt_speed)
+            self.device.drive(np.array(body.omega), desired, body.belt_speed)
             return []
         if header.kind == wire.EPISODE:
             self.device.begin_episode(np.array(body.q), np.array(body.v), body.omega,
                                       np.random.default_rng(body.seed))
+            self._episode_t0 = self.device.now()
             self.supervisor.stop()
             self.new_episode()
             return [self._status()]

@@ -15,7 +15,7 @@ exactly. Every packet is a header, a body and an HMAC-SHA256 tag over both:
             ADVANCE — "run one period now"
     STATUS  as SENSOR, answering a CONTROL (the state after it; the readings are the last sample's),
             its first pad byte 1 if the operation was refused
-    WORLD   periods u32 | pad (4) | desired frequency f64 (NaN: relaxed) | belt speed f64 |
+    WORLD   periods u32 | pad (4) | desired frequency f64 (NaN: the emulator's own, or relaxed) | belt speed f64 |
             cadence (32 f64)                                          host → emulator only
     EPISODE seed u64 | cadence f64 | q (4 f64) | q̇ (4 f64)           host → emulator only
 
