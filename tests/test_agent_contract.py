@@ -123,3 +123,9 @@ def test_a_slow_agent_keeps_lockstep_parity_over_udp():
     over_udp = run_episode(agent, "weak_muscle", 0, link="udp", decision_deadline_s=5.0)
     for k, v in reference["record"].items():
         assert np.array_equal(v, over_udp["record"][k]), k
+
+
+def test_rollout_says_what_it_trains_before_it_starts(tmp_path):
+    res = CliRunner().invoke(main, ["rollout", "--task", "weak_muscle", "--agent", "acpg", "--out", str(tmp_path),
+                                    "--no-video"])
+    assert res.exit_code == 0 and res.output.startswith("acpg on weak_muscle: training (0 env steps"), res.output

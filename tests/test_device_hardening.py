@@ -349,3 +349,31 @@ def test_the_wearers_desired_gait_stays_on_the_emulator():
     walking = [d for t, d in felt if t >= WARMUP_S + 1e-9]
     assert walking and all(d == scheduled_frequency(SPEC.test_schedule, SPEC.segment_s, 0.0) for d in walking)
     assert all(d is None for t, d in felt if t < WARMUP_S - 1e-9)
+
+
+def test_a_realtime_flood_is_counted_and_the_clock_goes_on():
+    ep = _endpoint(lockstep=False)
+    server = _Served(ep, duration_s=1.0)
+    junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    t0 = time.monotonic()
+    sent = 0
+    while time.monotonic() - t0 < 0.4:
+        junk.sendto(os.urandom(120), ("127.0.0.1", server.port))
+        sent += 1
+    junk.close()
+    server.thread.join(10)
+    res = server.result
+    assert res is not None and res["periods"] >= 100  # 200 Hz for 1 s, however late under load
+    # every datagram handled is counted: without a session, or (one in 256 looks like a HELLO) rejected
+    assert res["datagrams"] == res["no_session"] + sum(res["rejected"].values()) and 0 < res["datagrams"] <= sent
+    assert len(res["lateness_s"]) == res["periods"] and 0 <= res["late_periods"] <= res["periods"]
+
+
+def test_the_docs_device_files_are_ignored_by_git():
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    names = ["indego.key", "session.mcap", "session_csv/session.csv", "runs/x/failing-parity.mcap"]
+    out = subprocess.run(["git", "check-ignore", *names], cwd=root, capture_output=True, text=True).stdout.split()
+    assert out == names
