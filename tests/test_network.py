@@ -266,6 +266,8 @@ def test_the_device_benchmark_runs_against_a_server_process():
 
     res = bench_device(watchdog_runs=3, round_trips=50)
     assert res["watchdog_runs_held"] == "3/3" and res["rtt_period_s"]["n"] == 50
-    # the watchdog's 10 periods, counted in packets after the last command's answer (+1: a STATUS)
-    assert res["watchdog_trip_packets_after_last_command"]["p50"] == 11
+    # the watchdog's 10 periods, counted in packets after the last command's answer (+1: a STATUS);
+    # realtime, so on a loaded host the last command may land a period or two late (the exact count
+    # is the lockstep test's: test_the_watchdog_holds_within_ten_periods_of_the_last_command_and_latches)
+    assert 11 <= res["watchdog_trip_packets_after_last_command"]["p50"] <= 13
     assert 0 < res["hmac_share_of_packet"] < 1 and res["supervisor_step_s"] > 0

@@ -97,7 +97,7 @@ class NetworkExo:
 
     def __init__(self, transport, psk: bytes, *, rate_hz: float = 200.0, n_values: int = 12, lockstep: bool = True,
                  faults: LinkFaults | None = None, fault_seed: int = 0, reply_timeout_s: float = 1.0,
-                 sample_timeout_s: float = 0.02, no_sample_limit_s: float = 0.5) -> None:
+                 sample_timeout_s: float = 0.02, no_sample_limit_s: float = 2.0) -> None:
         wire.check_key(psk)
         if n_values not in (8, 12):
             raise ValueError(f"n_values is 8 (no IMU) or 12 (got {n_values!r})")
