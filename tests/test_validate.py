@@ -30,9 +30,12 @@ def test_the_acpg_passes_parity_bounds_drills_and_timing(tmp_path):
     assert report["passed"], [c for c in report["checks"] if not c["passed"]]
     by = {(c["group"], c["name"]): c for c in report["checks"]}
     assert by[("parity", "loopback UDP lockstep == in-process episode")]["value"] == "bit for bit"
-    for name in ("policy process killed", "link cut for 100 ms", "NaN command", "out-of-range command"):
+    causes = {"policy process killed": "watchdog_command", "link cut for 100 ms": "watchdog_command",
+              "NaN command": "non_finite_command", "out-of-range command": "out_of_range_command"}
+    for name, cause in causes.items():
         drill = by[("fault drill", name)]["detail"]
         assert drill["hold_latency_s"] <= 0.060 and drill["latched"] and drill["rearmed"]
+        assert drill["fault"] == cause, (name, drill["fault"])  # each drill stopped for what it names
     assert by[("fault drill", "policy process killed")]["detail"]["hold_latency_s"] == pytest.approx(0.050)
     md = (tmp_path / "report.md").read_text()
     assert "**PASSED**" in md and "not a certification" in md
