@@ -103,3 +103,29 @@ def test_a_leaderboard_saved_agent_is_validated_from_its_folder(tmp_path):
     assert (folder / "agent.json").is_file()
     report = validate(str(folder), "weak_muscle", tmp_path / "v", groups=("fault drill",), cohort_users=0)
     assert report["passed"] and report["agent"].startswith("acpg (saved")
+
+
+def test_the_out_of_range_drill_commands_past_what_a_clip_absorbs():
+    """At any posture (here the hip at 0 rad, where q + 2 rad lies inside the range's tolerance and
+    would be clipped and applied) the drill's command is beyond the range plus the tolerance."""
+    from types import SimpleNamespace
+
+    from exo_hri_bench.control.loop import LoopConfig
+    from exo_hri_bench.deploy.validate import _drill_out_of_range
+    from exo_hri_bench.device.endpoint import device_limits
+    from exo_hri_bench.device.simulated import simulated_device
+    from exo_hri_bench.model.physics import make_physics
+    from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.specs.taskspec import load_task
+
+    spec = load_task("weak_muscle")
+    device = simulated_device(make_physics(SceneConfig(user=spec.user.body)), spec.user, LoopConfig().sensor_config())
+    lim = device_limits(device)
+    sent = []
+    exo = SimpleNamespace(exchange=lambda cmd: sent.append(np.array(cmd)), idle=lambda n: None)
+    ep = SimpleNamespace(supervisor=SimpleNamespace(limits=lim),
+                         device=SimpleNamespace(physics=SimpleNamespace(exo_joint_angles=lambda: np.zeros(4))))
+    _drill_out_of_range(exo, ep)
+    cmd = sent[0][0]
+    assert np.any(cmd > np.array(lim.position_high) + lim.range_tolerance) or \
+        np.any(cmd < np.array(lim.position_low) - lim.range_tolerance), cmd
