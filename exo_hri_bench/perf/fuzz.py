@@ -30,6 +30,7 @@ The tests draw a few hundred cases from the same strategies (``tests/test_fuzz.p
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
@@ -373,9 +374,7 @@ def _cli_case(argv: list[str]) -> str:
 
     if _CLI_PARSER is None:
         raise RuntimeError("the cli surface needs the CLI's parser: set_cli_parser(exo_hri_bench.cli.parse_command)")
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory() as tmp:
-        os.chdir(tmp)
+    with _scratch_folder():
         try:
             ctx = _CLI_PARSER(argv)
             if ctx.command.name == "leaderboard":
@@ -389,6 +388,16 @@ def _cli_case(argv: list[str]) -> str:
             return "ok" if exc.exit_code == 0 else "uncaught"
         except SystemExit as exc:  # the CLI's own error exit (rc 2) after its message
             return "clear_error" if exc.code == 2 else "uncaught"
+
+
+@contextlib.contextmanager
+def _scratch_folder():
+    """Work in a fresh temporary folder, then go back to where we were."""
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        try:
+            yield
         finally:
             os.chdir(cwd)
 
@@ -404,7 +413,8 @@ def _outside_physics(profile) -> bool:
             obj = getattr(obj, part)
         if not low <= float(obj) <= high:
             return True
-    return any(not 0.005 <= profile.body.muscle_strength(g) <= 3.0 for g in MUSCLE_GROUPS)
+    low, high = next((lo, hi) for path, lo, hi in PHYSICAL_BOUNDS if path == "body.strength")
+    return any(not low <= profile.body.muscle_strength(g) <= high for g in MUSCLE_GROUPS)
 
 
 def _command_case(argv: list[str]) -> str:
@@ -415,28 +425,23 @@ def _command_case(argv: list[str]) -> str:
 
     if _CLI_PARSER is None:
         raise RuntimeError("the command surface needs the CLI's parser: set_cli_parser(...)")
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory() as tmp:
-        os.chdir(tmp)
+    with _scratch_folder():
+        fd = os.open("k.key", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)  # a valid key file (64 hex digits)
+        with os.fdopen(fd, "w") as f:
+            f.write(os.urandom(32).hex() + "\n")
         try:
-            fd = os.open("k.key", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)  # a valid key file (64 hex digits)
-            with os.fdopen(fd, "w") as f:
-                f.write(os.urandom(32).hex() + "\n")
-            try:
-                ctx = _CLI_PARSER(argv)
-                with ctx:
-                    ctx.command.invoke(ctx)
-                return "ok"
-            except click.exceptions.Exit as exc:
-                return "ok" if exc.exit_code == 0 else "uncaught"
-            except click.exceptions.ClickException:
-                return "clear_error"
-            except SystemExit as exc:
-                return "clear_error" if exc.code == 2 else ("ok" if exc.code in (0, 1, None) else "uncaught")
-            except Exception as exc:  # noqa: BLE001  (a command must never let one out)
-                return "uncaught" if not isinstance(exc, KeyboardInterrupt) else "ok"
-        finally:
-            os.chdir(cwd)
+            ctx = _CLI_PARSER(argv)
+            with ctx:
+                ctx.command.invoke(ctx)
+            return "ok"
+        except click.exceptions.Exit as exc:
+            return "ok" if exc.exit_code == 0 else "uncaught"
+        except click.exceptions.ClickException:
+            return "clear_error"
+        except SystemExit as exc:
+            return "clear_error" if exc.code == 2 else ("ok" if exc.code in (0, 1, None) else "uncaught")
+        except Exception:  # noqa: BLE001  (a command must never let one out)
+            return "uncaught"
 
 
 class _PacketRig:
