@@ -377,3 +377,19 @@ def test_the_docs_device_files_are_ignored_by_git():
     names = ["indego.key", "session.mcap", "session_csv/session.csv", "runs/x/failing-parity.mcap"]
     out = subprocess.run(["git", "check-ignore", *names], cwd=root, capture_output=True, text=True).stdout.split()
     assert out == names
+
+
+def test_a_realtime_host_silent_before_any_world_does_not_hold_the_device_forever():
+    """Realtime with no WORLD runs no period, so no watchdog: the silence rule holds the exo, and
+    another host may then connect."""
+    server = _Served(_endpoint(lockstep=False), duration_s=20.0, silence_s=0.5)
+    exo = NetworkExo(UdpTransport(server.port), PSK, lockstep=False, reply_timeout_s=2.0)
+    exo.connect()
+    _pose(exo, world=False)
+    assert _wait(lambda: server.ep.supervisor.state is State.HOLD, 5.0)
+    other = NetworkExo(UdpTransport(server.port), PSK, lockstep=False, reply_timeout_s=2.0)
+    other.connect()
+    assert other.session == exo.session + 1
+    exo.close()
+    other.close()
+    server.close()

@@ -378,10 +378,12 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     whatever the agent's pace). If no *authenticated* packet came for ``silence_s`` of wall time
     while the exo is ACTIVE, the host is taken for gone and the exo latches HOLD at once (junk
     datagrams do not count as a host).
-    Realtime: a period every ``endpoint.device.dt`` by the monotonic clock, packets handled in
-    between, at most ``max_datagrams_per_period`` per period (the rest of a flood waits in the
-    socket's buffer or is dropped by the kernel: a flood costs periods, never the clock); the
-    timing errors (how late each period started, s) are returned with the counts.
+    Realtime: a period every ``endpoint.device.dt`` by the monotonic clock (the supervisor's watchdog
+    holds a silent host's exo within 10 periods; before any WORLD, when no period runs, the
+    ``silence_s`` rule does), packets handled in between, at most ``max_datagrams_per_period`` per
+    period (the rest of a flood waits in the socket's buffer or is dropped by the kernel: a flood
+    costs periods, never the clock); the timing errors (how late each period started, s) are
+    returned with the counts.
     Replies go to the address of the packet they answer; SENSOR packets in realtime to the last
     address that sent an authenticated packet. ``on_status(elapsed_s, status)`` is called every
     ``status_every_s`` of wall time (a progress line)."""
@@ -397,7 +399,7 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
     lateness: list[float] = []
     peer = None
     k = datagrams = 0
-    heard = time.monotonic()  # (lockstep) when the last authenticated packet came
+    heard = time.monotonic()  # when the last authenticated packet came
     next_status = start + status_every_s
     try:
         while (end is None or time.monotonic() < end) and not (stop is not None and stop()):
@@ -431,12 +433,20 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
                 except TimeoutError:
                     break
                 handled += 1
+                before = endpoint.accepted
                 peer = _answer(sock, endpoint, data, addr, peer)
+                if endpoint.accepted > before:
+                    heard = time.monotonic()
             datagrams += handled
             lateness.append(time.monotonic() - due)
             k += 1
-            if not endpoint.has_world:
-                continue  # no world yet: nothing to simulate
+            if not endpoint.has_world:  # no world yet: nothing to simulate, so no watchdog either
+                if time.monotonic() - heard >= silence_s:
+                    heard = time.monotonic()
+                    packet = endpoint.host_silent()
+                    if packet is not None and peer is not None:
+                        sock.sendto(packet, peer)
+                continue
             packet = endpoint.tick()
             if packet is not None and peer is not None:
                 sock.sendto(packet, peer)
