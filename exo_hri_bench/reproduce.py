@@ -258,8 +258,8 @@ def format_summary(results: dict[str, Any]) -> str:
         f"{m['median_iae_reduction']:.3f} (seeds range {m['iae_reduction_range'][0]:.3f} to "
         f"{m['iae_reduction_range'][1]:.3f})")
     lines = [f"RESULT ({results['scenario']} user, {results['trials']} test trials): TD3 median over "
-             f"{len(m['seeds'])} training seeds: iae_reduction {red}; time to band per segment "
-             f"{_times(m['median_time_to_band_s'])} s",
+             f"{len(m['seeds'])} training seeds: iae_reduction {red}; time to band per segment (s) "
+             f"{_times(m['median_time_to_band_s'])}",
              f"the paper's claim ({CLAIMS[results['scenario']]}): "
              + {True: "MET", False: "MISSED", None: "not applicable"}[verdict], "",
              f"scenario: {results['scenario']}  trials: {results['trials']}  seed: {results['seed']}"]
