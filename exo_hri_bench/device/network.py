@@ -414,15 +414,10 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
                     data = None
                 if data is not None:
                     datagrams += 1
-                    before = endpoint.accepted
-                    peer = _answer(sock, endpoint, data, addr, peer)
-                    if endpoint.accepted > before:
-                        heard = time.monotonic()
-                elif time.monotonic() - heard >= silence_s:
-                    heard = time.monotonic()
-                    packet = endpoint.host_silent()
-                    if packet is not None and peer is not None:
-                        sock.sendto(packet, peer)
+                    peer, authenticated = _answer(sock, endpoint, data, addr, peer)
+                    heard = time.monotonic() if authenticated else heard
+                else:
+                    heard = _hold_if_silent(sock, endpoint, peer, heard, silence_s)
                 continue
             due = start + (k + 1) * dt
             handled = 0
@@ -433,19 +428,13 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
                 except TimeoutError:
                     break
                 handled += 1
-                before = endpoint.accepted
-                peer = _answer(sock, endpoint, data, addr, peer)
-                if endpoint.accepted > before:
-                    heard = time.monotonic()
+                peer, authenticated = _answer(sock, endpoint, data, addr, peer)
+                heard = time.monotonic() if authenticated else heard
             datagrams += handled
             lateness.append(time.monotonic() - due)
             k += 1
             if not endpoint.has_world:  # no world yet: nothing to simulate, so no watchdog either
-                if time.monotonic() - heard >= silence_s:
-                    heard = time.monotonic()
-                    packet = endpoint.host_silent()
-                    if packet is not None and peer is not None:
-                        sock.sendto(packet, peer)
+                heard = _hold_if_silent(sock, endpoint, peer, heard, silence_s)
                 continue
             packet = endpoint.tick()
             if packet is not None and peer is not None:
@@ -457,12 +446,25 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
             **endpoint.status()}
 
 
-def _answer(sock, endpoint: DeviceEndpoint, data: bytes, addr, peer):
-    """Handle one datagram, send its replies back; the host's address if it authenticated, else ``peer``."""
+def _answer(sock, endpoint: DeviceEndpoint, data: bytes, addr, peer) -> tuple:
+    """Handle one datagram and send its replies back: the host's address (this one if it
+    authenticated, else ``peer``) and whether it did."""
     before = endpoint.accepted
     for reply in endpoint.handle(data):
         sock.sendto(reply, addr)
-    return addr if endpoint.accepted > before else peer
+    authenticated = endpoint.accepted > before
+    return (addr if authenticated else peer), authenticated
+
+
+def _hold_if_silent(sock, endpoint: DeviceEndpoint, peer, heard: float, silence_s: float) -> float:
+    """After ``silence_s`` without an authenticated packet since ``heard``, hold an ACTIVE exo (and
+    tell ``peer``); the time the silence clock counts from next."""
+    if time.monotonic() - heard < silence_s:
+        return heard
+    packet = endpoint.host_silent()
+    if packet is not None and peer is not None:
+        sock.sendto(packet, peer)
+    return time.monotonic()
 
 
 class LoopLink:
