@@ -69,3 +69,16 @@ def test_aggregate_refuses_a_non_finite_score_by_cell():
            "error": None, "config_hash": "h", "episodes": [{"score": 50.0}, {"score": float("nan")}]}
     with pytest.raises(ValueError, match="acpg__x"):
         aggregate([res], ["acpg"], ["weak_muscle"])
+
+
+def test_verify_names_a_malformed_cell_instead_of_crashing(board, tmp_path):
+    import shutil
+
+    out = tmp_path / "malformed"
+    shutil.copytree(board, out)
+    path = _cell_path(out)
+    cell = json.loads(path.read_text())
+    cell["episodes"] = ["not an episode"]
+    path.write_text(json.dumps(cell))
+    res = lb.verify_board(out, 1)
+    assert not res["verified"] and res["counts"]["unreadable"] == 1

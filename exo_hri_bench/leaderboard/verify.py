@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from exo_hri_bench.leaderboard.cells import Cell, run_cell
+from exo_hri_bench.leaderboard.cells import Cell, bad_scores, run_cell
 
 
 def verify_board(out_dir: str | Path, n: int, seed: int = 0, progress=None) -> dict[str, Any]:
@@ -42,14 +42,17 @@ def verify_board(out_dir: str | Path, n: int, seed: int = 0, progress=None) -> d
             rows.append({"cell": cell.key, "verdict": "other configuration",
                          "detail": "computed by another package, task or model version: not comparable"})
             continue
-        fresh = run_cell(cell)
-        a = [e.get("score") for e in stored.get("episodes", [])]
-        b = [e["score"] for e in fresh["episodes"]]
-        same = len(a) == len(b) and all(isinstance(x, int | float) and x == y for x, y in zip(a, b, strict=True))
-        diff = (float(np.max(np.abs(np.subtract(a, b, dtype=float)))) if len(a) == len(b) and a else None)
+        episodes = stored.get("episodes")
+        if not (isinstance(episodes, list) and all(isinstance(e, dict) for e in episodes)) or bad_scores(stored):
+            rows.append({"cell": cell.key, "verdict": "unreadable", "detail": "episodes or scores malformed"})
+            continue
+        a = [e["score"] for e in episodes]
+        b = [e["score"] for e in run_cell(cell)["episodes"]]
+        same = a == b
         rows.append({"cell": cell.key, "verdict": "identical" if same else "DIFFERENT",
-                     "stored_mean": float(np.mean(a)) if a and all(isinstance(x, int | float) for x in a) else None,
-                     "recomputed_mean": float(np.mean(b)) if b else None, "max_difference": diff})
+                     "stored_mean": float(np.mean(a)) if a else None,
+                     "recomputed_mean": float(np.mean(b)) if b else None,
+                     "max_difference": float(np.max(np.abs(np.subtract(a, b)))) if len(a) == len(b) and a else None})
     counts = {v: sum(r["verdict"] == v for r in rows) for v in ("identical", "DIFFERENT", "other configuration",
                                                                   "unreadable")}
     return {"checked": len(rows), "of": len(paths), "counts": counts, "cells": rows,
