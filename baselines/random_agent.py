@@ -9,6 +9,8 @@ from baselines.base import BaseAgent
 
 class RandomAgent(BaseAgent):
     name = "random"
+    #: It reads no observation (the board's bound on such policies applies to it).
+    reads_observation = False
 
     def train(self, env_factory, budget_steps: int = 0, seed: int = 0) -> None:
         self.bind(env_factory)

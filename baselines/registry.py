@@ -15,6 +15,8 @@ AGENTS: dict[str, str] = {
     "fixed_gain": "baselines.fixed_gain:FixedGainAgent",
     "fixed_gain_score": "baselines.fixed_gain:ScoreTunedFixedGainAgent",
     "constant": "baselines.constant:ConstantAgent",
+    "open_loop": "baselines.open_loop:OpenLoopAgent",
+    "offset": "baselines.offset:OffsetAgent",
     "oracle": "baselines.oracle:OracleAgent",
     "random": "baselines.random_agent:RandomAgent",
     "td3": "baselines.td3:TD3Agent",
@@ -29,9 +31,10 @@ AGENTS: dict[str, str] = {
 LEARNERS = ("td3", "sac", "ppo", "ddpg")
 #: Learners given hidden information (:mod:`baselines.privileged_learners`): bounds, never ranked.
 PRIVILEGED_LEARNERS = ("ppo_tracking", "ppo_sees_desired")
-#: The non-adaptive yardsticks, tuned by the score on the training users: an agent that does not beat
-#: both has not shown personalization (the leaderboard says which do).
-YARDSTICKS = ("constant", "fixed_gain_score")
+#: The gaming probes, every one tuned by the score on the training split (random aside): policies
+#: that adapt nothing to the wearer. A ranked row means something only above all of them (the board
+#: marks each row that is not, intervals apart over training seeds).
+PROBES = ("open_loop", "offset", "constant", "fixed_gain_score", "random")
 
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import click
 
-from exo_hri_bench.cli_types import FiniteRange
+from exo_hri_bench.cli_types import FiniteRange, seed_list_param, training_seeds
 from exo_hri_bench.cli_types import out_dir_param as _out_dir
-from exo_hri_bench.leaderboard import DEFAULT_BUDGET, EVAL_EPISODES, LEARNER_SEEDS, SEEDS
+from exo_hri_bench.leaderboard import DEFAULT_BUDGET, EVAL_EPISODES, SEEDS
 from exo_hri_bench.model.anthropometry import HEIGHT_RANGE_M, MASS_RANGE_KG, STRENGTH_RANGE
 from exo_hri_bench.perf.diagnostics import ALIGNMENT_FAMILIES, ALIGNMENT_SPEARMAN_TARGET, INTENT_AUC_TARGET
 
@@ -83,6 +83,9 @@ def main(verbose: bool) -> None:
               help="The env's action mode: E_eff in joules (the paper), a log gain on E, or E plus joules.")
 @click.option("--td3-seeds", type=click.IntRange(1, 100), default=5, show_default=True,
               help="TD3 training seeds (--seed, --seed + 1, …): the spread of a learner's result.")
+@click.option("--seed-list", default=None, callback=seed_list_param,
+              help="The training seeds themselves, comma-separated (overrides --td3-seeds; trials still "
+                   "derive from --seed).")
 @click.option("--residual-j", type=FiniteRange(0.0, 1000.0, min_open=True), default=None,
               help="TD3 as the leaderboard's learners: a correction of at most this many joules around the "
                    "ACPG (default: the paper's TD3, whose action is E_eff).")
@@ -91,8 +94,8 @@ def main(verbose: bool) -> None:
                    "action (E_eff, or --residual-j's correction).")
 @click.option("--no-progress", is_flag=True, help="Hide progress bars.")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
-def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, residual_j,
-              also, no_progress, no_plots) -> None:
+def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, action_mode, td3_seeds, seed_list,
+              residual_j, also, no_progress, no_plots) -> None:
     """Reproduce the paper: ACPG, a fixed gain and TD3 on the reduced scenario's test schedule."""
     from exo_hri_bench.learning_curve import format_curve, parse_budgets, reproduce_curve
     from exo_hri_bench.reproduce import format_summary
@@ -103,7 +106,7 @@ def reproduce(scenario, out_dir, trials, seed, train_episodes, train_steps, acti
         if len(budgets) > 1 and train_steps is not None:
             raise ValueError("--train-steps sets one budget; with several --train-episodes leave it out")
         kwargs = dict(trials=trials, seed=seed, action_mode=action_mode, progress=not no_progress,
-                      plots=not no_plots, td3_seeds=td3_seeds, residual_j=residual_j,
+                      plots=not no_plots, td3_seeds=td3_seeds, residual_j=residual_j, seed_list=seed_list,
                       also=tuple(a.strip() for a in also.split(",") if a.strip()))
         if len(budgets) > 1:
             curve = reproduce_curve(scenario, out_dir, budgets, **kwargs)
@@ -483,9 +486,11 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--tasks", default=None, callback=_names("task"), help="Comma-separated task names. Required "
               "unless --verify.")
 @click.option("--seeds", type=click.IntRange(1, 1000), default=SEEDS, show_default=True,
-              help="Seeds of every agent's cells (the fixed agents' seeds vary their test episodes only).")
-@click.option("--learner-seeds", type=click.IntRange(1, 1000), default=LEARNER_SEEDS, show_default=True,
-              help="Training seeds of the learners (td3, sac, ppo, ddpg) at least: one training run is luck.")
+              help="Training seeds of every agent (one seed is one training run, the unit of every interval).")
+@click.option("--seed-offset", type=click.IntRange(0, 2**31 - 1000), default=0, show_default=True,
+              help="The first training seed: --seeds 10 --seed-offset 100 runs seeds 100-109.")
+@click.option("--seed-list", default=None, callback=seed_list_param,
+              help="The training seeds themselves, comma-separated (overrides --seeds and --seed-offset).")
 @click.option("--budget", "budget_steps", type=click.IntRange(0, 10**8), default=DEFAULT_BUDGET, show_default=True,
               help="Training env steps per cell (1500: the paper's 5 episodes of 30 s).")
 @click.option("--budgets", callback=lambda ctx, p, v: _budgets(v), default=None,
@@ -505,8 +510,8 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--verify", "verify_n", type=click.IntRange(1, 10**6), default=None,
               help="Instead: recompute N cells of the board in --out, chosen at random, and compare their scores "
                    "with the stored ones (exits 1 if any differs).")
-def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, eval_episodes, out_dir, backend,
-                    workers, address, no_progress, no_plots, save_agents, verify_n) -> None:
+def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, budgets, eval_episodes, out_dir,
+                    backend, workers, address, no_progress, no_plots, save_agents, verify_n) -> None:
     """Train every agent on every task's training users, score on held-out users, write the tables."""
     from exo_hri_bench.leaderboard import run_leaderboard
 
@@ -517,20 +522,25 @@ def leaderboard_cmd(agents, tasks, seeds, learner_seeds, budget_steps, budgets, 
         raise click.UsageError("--agents and --tasks are required (unless --verify)")
 
     try:
-        board = run_leaderboard(agents, tasks, seeds, out_dir,
+        board = run_leaderboard(agents, tasks, training_seeds(seeds, seed_offset, seed_list), out_dir,
                                 budget_steps=budget_steps, backend=backend, workers=workers,
                                 eval_episodes=eval_episodes, address=address, progress=not no_progress,
-                                plots=not no_plots, budgets=budgets, learner_seeds=learner_seeds,
-                                save_agents=save_agents)
+                                plots=not no_plots, budgets=budgets, save_agents=save_agents)
     except ValueError as exc:
         _fail(str(exc))
     for r in board["rows"]:
         score = ("failed" if r["score"] is None
                  else f"{r['score']:.1f} [{r['score_ci_low']:.1f}, {r['score_ci_high']:.1f}]")
-        click.echo(f"{r['task']:<16} {r['agent']:<12} budget {r['budget_steps']:<7} rank {r['rank'] or '-':<3} "
-                   f"score {score}"
+        norm = "" if r.get("normalized") is None else f" norm. {r['normalized']:.3f}"
+        above = {True: "  above probes", False: "  NOT above probes", None: ""}[r.get("above_probes")]
+        click.echo(f"{r['task']:<16} {r['agent']:<16} budget {r['budget_steps']:<7} rank {r['rank'] or '-':<3} "
+                   f"score {score}{norm}{above}"
                    + (" (privileged: upper bound)" if r["privileged"] else "")
                    + (f"  failed cells {r['failed_cells']}/{r['cells']}" if r["failed_cells"] else ""))
+    for c in board["blind_check"].values():
+        click.echo(f"BLIND BOUND {c['task']} (budget {c['budget_steps']}): best policy reading no observation "
+                   f"{c['agent']} at {c['normalized']:.1%} of the oracle-random range, bound "
+                   f"{board['blind_bound']:.0%}: {'met' if c['met'] else 'MISSED'}")
     click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")
 
 

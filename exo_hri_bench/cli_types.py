@@ -38,3 +38,20 @@ def out_dir_param(ctx, param, value):
     except OSError as exc:
         raise click.BadParameter(f"cannot write into folder {value!r}: {exc.strerror or exc}") from None
     return str(path)
+
+
+def seed_list_param(ctx, param, value):
+    """``--seed-list a,b,…`` (a click callback): distinct training seeds, or None."""
+    if value is None:
+        return None
+    from exo_hri_bench.validation import distinct_ints
+
+    try:
+        return distinct_ints(value, 0, 2**31 - 1, param.opts[0])
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+
+
+def training_seeds(count: int, offset: int, listed: list[int] | None) -> list[int]:
+    """The training seeds a command runs: ``--seed-list`` when given, else ``count`` from ``offset``."""
+    return list(listed) if listed else list(range(offset, offset + count))

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from exo_hri_bench.icpg.metrics import episode_score
+from exo_hri_bench.icpg.metrics import paper_score
 from exo_hri_bench.io import atomic_write
 from exo_hri_bench.reproduce import CLAIMS, claim_met, iae_reduction
 from exo_hri_bench.stats import mean_ci, median_ci, median_reached
@@ -38,7 +38,7 @@ def parse_budgets(text: str) -> list[int]:
 
 
 def _trial_scores(rec: dict[str, list]) -> list[float]:
-    return [episode_score(t, i) for t, i in zip(rec["time_to_band_s"], rec["steady_iae"], strict=True)]
+    return [paper_score(t, i) for t, i in zip(rec["time_to_band_s"], rec["steady_iae"], strict=True)]
 
 
 def _segment_medians(rec: dict[str, list]) -> list[float | None]:

@@ -122,19 +122,49 @@ def plot_leaderboard(board: dict, results: list[dict], out: Path) -> list[str]:
         _finish(plt, fig, ax, "ω (rad/s)", f"{task}: first evaluation episode, seed 0", out / names[-1])
 
         fig, ax = plt.subplots(figsize=(6, 3.2))
-        ok = [r for r in board["rows"] if r["task"] == task and r["score"] is not None and r.get("budget_steps") == top]
+        ok = [r for r in board["rows"] if r["task"] == task and r["score_ci_low"] is not None
+              and r.get("budget_steps") == top]
         x = np.arange(len(ok))
         means = np.array([r["score"] for r in ok])
         err = np.array([[m - r["score_ci_low"], r["score_ci_high"] - m] for m, r in zip(means, ok, strict=True)]).T
         ax.bar(x, means, yerr=err if len(ok) else None, capsize=4,
                color=["0.6" if r["privileged"] else "C0" for r in ok])
         ax.set_xticks(x, [r["agent"] + (" †" if r["privileged"] else "") for r in ok], rotation=30, ha="right")
-        ax.set(ylabel="score (95 % CI)", title=task, ylim=(0, 100))
+        ax.set(ylabel="score (95 % CI over seeds)", title=task, ylim=(0, 100))
         names.append(f"score_{task}.png")
         _save(plt, fig, out / names[-1])
         if len(budgets) > 1:
             names.append(_plot_budgets(plt, [r for r in board["rows"] if r["task"] == task], task, out))
-    return names
+    return names + _plot_rliable(plt, board, out)
+
+
+def _plot_rliable(plt, board: dict, out: Path) -> list[str]:
+    """rliable's plots of the across-task aggregates: interval estimates (IQM, mean, median, optimality
+    gap) and performance profiles, at the board's largest budget."""
+    if not board.get("aggregate"):
+        return []
+    from rliable import plot_utils
+
+    budget = max(board["aggregate"], key=int)
+    agents = board["aggregate"][budget]["agents"]
+    names = sorted(agents, key=lambda a: agents[a]["iqm"] or 0.0)
+    keys = ("iqm", "mean", "median", "optimality_gap")
+    point = {a: np.array([agents[a][k] for k in keys]) for a in names}
+    ci = {a: np.array([agents[a][f"{k}_ci"] for k in keys]).T for a in names}
+    fig, _ = plot_utils.plot_interval_estimates(point, ci, metric_names=["IQM", "Mean", "Median", "Optimality gap"],
+                                                algorithms=names, xlabel="normalized score (random 0, oracle 1)")
+    files = ["aggregates.png"]
+    _save(plt, fig, out / files[-1])
+    from exo_hri_bench.leaderboard.intervals import PROFILE_TAUS
+
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    plot_utils.plot_performance_profiles({a: np.array(agents[a]["profile"]) for a in names}, np.array(PROFILE_TAUS),
+                                         performance_profile_cis={a: np.array(agents[a]["profile_ci"]) for a in names},
+                                         ax=ax, xlabel="normalized score (τ)")
+    ax.legend(fontsize=7)
+    files.append("profiles.png")
+    _save(plt, fig, out / files[-1])
+    return files
 
 
 def _plot_budgets(plt, rows: list[dict], task: str, out: Path) -> str:

@@ -120,6 +120,7 @@ def reproduce(
     td3_seeds: int = TD3_SEEDS,
     residual_j: float | None = None,
     also: tuple[str, ...] = (),
+    seed_list: list[int] | None = None,
 ) -> dict[str, Any]:
     """Run the reproduction and write ``results.json`` (and plots) into ``out_dir``. TD3 acts as the
     paper's does, E_eff itself (``residual_j=None``), or as the leaderboard's learners do, a
@@ -137,6 +138,7 @@ def reproduce(
         raise ValueError(f"unknown scenario {scenario!r}; valid: {list(PAPER_SCENARIOS)}")
     if trials < 1 or td3_seeds < 1:
         raise ValueError(f"trials and td3_seeds must be >= 1 (got {trials}, {td3_seeds})")
+    training_seeds = list(seed_list) if seed_list else list(range(seed, seed + td3_seeds))
     unknown = [a for a in also if a not in OTHER_LEARNERS]
     if unknown or len(set(also)) != len(also):
         raise ValueError(f"also: learners among {OTHER_LEARNERS}, each once (got {list(also)})")
@@ -149,7 +151,7 @@ def reproduce(
         return PaperEnv(scenario, "train", action_mode=action_mode)
 
     td3_runs = {}
-    for s in range(seed, seed + td3_seeds):
+    for s in training_seeds:
         log.info("training TD3 (seed %d) on %s for %d steps", s, scenario, steps)
         td3_runs[s] = TD3Agent(TD3Config(seed=s, residual_j=residual_j)).train(train_env, steps, progress=progress)
     fixed = FixedGainAgent().train(lambda: PaperEnv(scenario, "train"), seed=seed)
@@ -157,7 +159,7 @@ def reproduce(
 
     others = {}  # (name, seed) -> agent
     for name in also:
-        for s in range(seed, seed + td3_seeds):
+        for s in training_seeds:
             log.info("training %s (seed %d) on %s for %d steps", name, s, scenario, steps)
             others[(name, s)] = make_agent(name, residual_j=residual_j).train(train_env, steps, s, progress=progress)
 

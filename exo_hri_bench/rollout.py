@@ -70,7 +70,7 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
     }
     write_timeseries(out / "timeseries.csv", record)
     atomic_write(out / "metrics.json", json.dumps(jsonable(metrics), indent=2))
-    plot_rollout(record, env.task.profile.band_rad_s, out, f"{task} · {agent} · seed {seed}")
+    plot_rollout(record, env.task.loop.band, out, f"{task} · {agent} · seed {seed}")
     if video:
         import imageio.v2 as imageio
 

@@ -102,10 +102,13 @@ class LoopConfig:
 NOISE_FIELDS = ("encoder_noise_rad", "torque_noise_nm", "tilt_noise_rad", "gyro_noise_rad_s", "accel_noise_m_s2")
 
 
-def scheduled_frequency(schedule, segment_s: float, t_s: float) -> float:
-    """The desired frequency a schedule of ``segment_s``-long segments asks for at time ``t_s`` (the
-    last segment's after the schedule ends)."""
-    return float(schedule[min(int(t_s / segment_s + 1e-9), len(schedule) - 1)])
+def scheduled_frequency(schedule, segment_s, t_s: float) -> float:
+    """The desired frequency a schedule asks for at time ``t_s`` (the last segment's after the schedule
+    ends); ``segment_s`` is one segment length or one per segment."""
+    if np.ndim(segment_s) == 0:
+        return float(schedule[min(int(t_s / segment_s + 1e-9), len(schedule) - 1)])
+    starts, _ = metrics.segment_bounds(len(schedule), segment_s)
+    return float(schedule[int(metrics.segment_index(t_s, starts))])
 
 
 def scale_servo_gains(physics, factor: float) -> None:
@@ -143,13 +146,23 @@ class ClosedLoop:
         self._leg_length = profile.body.hip_height_m
 
     # ------------------------------------------------------------------------------- episode
-    def reset(self, schedule: tuple[float, ...], segment_s: float, rng: np.random.Generator) -> None:
-        """Start an episode: pose on the gait, seed sensor noise and user from ``rng``, warm up."""
-        periods = segment_s / AGENT_DT_S
-        if not (periods >= 1 and abs(periods - round(periods)) < 1e-9):  # so no period straddles a change
-            raise ConfigError(f"segment_s ({segment_s}) must be a whole number of agent periods ({AGENT_DT_S} s)")
-        self.schedule, self.segment_s = tuple(schedule), float(segment_s)
-        self.n_ticks = round(segment_s * len(schedule) / self.dt)
+    def reset(self, schedule: tuple[float, ...], segment_s, rng: np.random.Generator,
+              band_rad_s: float | None = None) -> None:
+        """Start an episode: pose on the gait, seed sensor noise and user from ``rng``, warm up.
+        ``segment_s`` is one segment length or one per segment; ``band_rad_s`` the user's band this
+        episode (their profile's when None)."""
+        lengths = (float(segment_s),) * len(schedule) if np.ndim(segment_s) == 0 else tuple(map(float, segment_s))
+        if len(lengths) != len(schedule):
+            raise ConfigError(f"segment_s must be one length or {len(schedule)} of them (got {len(lengths)})")
+        for length in lengths:
+            periods = length / AGENT_DT_S
+            if not (periods >= 1 and abs(periods - round(periods)) < 1e-9):  # so no period straddles a change
+                raise ConfigError(f"segment_s ({length}) must be a whole number of agent periods ({AGENT_DT_S} s)")
+        self.schedule = tuple(schedule)
+        self.segment_s = lengths[0] if len(set(lengths)) == 1 and np.ndim(segment_s) == 0 else lengths
+        self.band = self.profile.band_rad_s if band_rad_s is None else float(band_rad_s)
+        self.device.set_band(self.band)
+        self.n_ticks = round(sum(lengths) / self.dt)
         q, v = self.controller.reset()
         self.device.begin_episode(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
         if self.link is not None:
@@ -299,8 +312,10 @@ class ClosedLoop:
     def episode_metrics(self) -> dict:
         """The benchmark's metrics (:mod:`exo_hri_bench.icpg.metrics`) over the episode so far."""
         r, rc = self.record(), self.reward_config
-        out = metrics.frequency_metrics(r["t"], r["omega"], self.schedule, self.segment_s, self.profile.band_rad_s,
+        out = metrics.frequency_metrics(r["t"], r["omega"], self.schedule, self.segment_s, self.band,
                                         omega0=self._omega0)
+        out["wearer"] = metrics.wearer_metrics(r["t"], r["omega"], self.schedule, self.segment_s, self.band,
+                                               r["activation_sq"], r["human_power"])
         out.update({
             "user_effort_activation": metrics.user_effort(r["t"], r["activation_sq"]) if len(r["t"]) > 1 else 0.0,
             "user_effort_work_j": metrics.absolute_work(r["t"], r["human_power"]) if len(r["t"]) > 1 else 0.0,

@@ -252,6 +252,10 @@ class CompiledPlant:
         """How many solves the active set could not finish (scipy solved them)."""
         return int(self._p.fallbacks)
 
+    def set_band(self, band: float) -> None:
+        """The user's band (rad/s) the C user reads from now on."""
+        self._p.band = band
+
     def time_physics(self, on: bool) -> None:
         """Start (from 0) or stop accumulating the wall time inside ``mj_step`` (``bench env``)."""
         self._p.timed, self._p.physics_wall_s = int(on), 0.0

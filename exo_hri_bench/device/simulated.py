@@ -371,6 +371,17 @@ class SimulatedDevice:
         self._drive = None
         self.truth.pushing = np.zeros(0)
 
+    def set_band(self, band_rad_s: float) -> None:
+        """The wearer's band for the episodes from now on (simulation only: a task may draw it per
+        episode); refused outside the user's bounds."""
+        from exo_hri_bench.user.interacting import BAND_RANGE_RAD_S
+
+        lo, hi = BAND_RANGE_RAD_S
+        if not (isinstance(band_rad_s, int | float) and lo <= band_rad_s <= hi):
+            raise ValueError(f"band_rad_s must be in [{lo}, {hi}] rad/s (got {band_rad_s!r})")
+        self.user.band = float(band_rad_s)
+        self.plant.set_band(float(band_rad_s))
+
     def time_physics(self, on: bool) -> None:
         """Start (from 0) or stop accumulating the wall time spent inside ``mj_step`` (``bench env``)."""
         self.plant.time_physics(on)

@@ -209,8 +209,9 @@ class IndegoEnv(ActionMapped, gym.Env):
         ts = self._env.reset()
         self._unpickled_mid_episode = False
         info = self.task.info()
-        info["user"] = self.task.profile.to_dict()
+        info["user"] = {**self.task.profile.to_dict(), "band_rad_s": self.task.loop.band}
         info["schedule_rad_s"] = list(self.task.loop.schedule)
+        info["segment_s"] = self.task.loop.segment_s
         return self._flatten(ts.observation), info
 
     def step(self, action):

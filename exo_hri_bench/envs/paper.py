@@ -258,6 +258,8 @@ class PaperEnv(ActionMapped, gym.Env):
         tr = self.trajectory()
         out = metrics.frequency_metrics(tr["t"], tr["omega"], self.omega_schedule, self.scenario.segment_s,
                                         self.scenario.band_rad_s, omega0=self.icpg_params.omega_ss)
+        out["wearer"] = metrics.wearer_metrics(tr["t"], tr["omega"], self.omega_schedule, self.scenario.segment_s,
+                                               self.scenario.band_rad_s)
         rc = self.reward_config
         return {
             **out,

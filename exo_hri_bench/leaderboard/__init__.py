@@ -14,13 +14,13 @@ run in a local process pool or as Ray tasks; a cell is a pure function of its co
 both give identical numbers. An agent that raises (or returns NaN, which the env refuses) becomes a
 failed cell with its error; the rest completes.
 
-**Score** (per episode, 0–100, higher is better)::
-
-    score = 100 · (0.5 · reached + 0.5 · exp(−IAE / 0.5 rad))
-
-with ``reached`` the fraction of schedule segments whose band was reached and held (time to band
-not None) and IAE the steady-state integral of |ω − ω_d| (metrics.py). Rows are ranked by the mean
-score; privileged agents (the oracle) are shown as upper bounds and not ranked.
+**Score** (per episode, 0–100, higher is better; :func:`~exo_hri_bench.icpg.metrics.wearer_score`,
+docs/scoring.md): per segment ``100·(0.5·time in band + 0.5·settled)``, time in band counted after a
+settling allowance and ``settled`` the share of the segment spent in the band to its end, mean over
+segments. A row is the mean over training seeds; every interval is over seeds, stratified by
+held-out user (:mod:`~exo_hri_bench.leaderboard.intervals`, rliable). Rows are ranked by score;
+privileged agents (the oracle) are upper bounds, not ranked; the probes
+(:data:`baselines.registry.PROBES`) are the bar a row must clear.
 """
 
 import importlib
@@ -28,13 +28,13 @@ import importlib
 #: Where each public name lives; loaded on first use so that reading a constant (the CLI's defaults)
 #: does not import the statistics and plotting stack.
 _WHERE = {
-    **dict.fromkeys(("BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "LEARNER_SEEDS", "ROW_METRICS", "SEEDS", "Cell",
+    **dict.fromkeys(("BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "INTERVAL_METRICS", "ROW_METRICS", "SEEDS", "Cell",
                      "cohort_runs", "content_digest", "load_cell", "model_digest", "run_cell", "validate_names",
                      "with_digest"), "exo_hri_bench.leaderboard.cells"),
     **dict.fromkeys(("RAY_CONNECT_TIMEOUT_S", "check_ray_address", "run_leaderboard"),
                     "exo_hri_bench.leaderboard.execution"),
-    **dict.fromkeys(("aggregate", "provenance", "write_outputs"), "exo_hri_bench.leaderboard.report"),
-    "episode_score": "exo_hri_bench.icpg.metrics",
+    **dict.fromkeys(("BLIND_BOUND", "aggregate", "provenance", "write_outputs"), "exo_hri_bench.leaderboard.report"),
+    "wearer_score": "exo_hri_bench.icpg.metrics",
     "verify_board": "exo_hri_bench.leaderboard.verify",
 }
 __all__ = sorted(_WHERE)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench import __version__
-from exo_hri_bench.icpg.metrics import episode_score
+from exo_hri_bench.icpg.metrics import SCORE_VERSION, paper_score
 from exo_hri_bench.io import jsonable
 
 log = logging.getLogger(__name__)
@@ -30,17 +30,19 @@ DEFAULT_BUDGET = 1500
 #: ACPG come from these episodes, and at three per seed a real 2-point difference was lost in the
 #: episodes' own spread. The first k of n episodes are the k of a shorter run (same seeds).
 EVAL_EPISODES = 10
-#: Seeds of every agent's cells by default (the fixed agents' seeds vary only their evaluation
-#: episodes; the same count as the learners', so every learner episode has an ACPG twin to pair with).
-SEEDS = 5
-#: Training seeds of a learner's cells by default (at least; ``--seeds`` may ask for more).
-LEARNER_SEEDS = 5
+#: Training seeds of every agent's cells by default: a seed is one training run, the unit of every
+#: interval, and fewer than ten leave a learner's interval to luck (issue #32 measured TD3 at 38.2 on
+#: seeds 0–4 and 22.5 on seeds 100–109 of one configuration).
+SEEDS = 10
 BACKENDS = ("local", "ray")
-#: Per-episode metrics aggregated in every row (name -> how to read it from an episode).
-ROW_METRICS = ("score", "success", "reached_fraction", "steady_iae", "mean_time_to_band_s", "return",
-               "user_effort_activation", "user_effort_work_j", "interaction_jumps", "peak_interaction_torque_nm",
-               "safety_violations", "smoothness_rms_omega_ddot", "tracking_error_max_deg", "tracking_error_rms_deg",
-               "energy_estimation_error_j", "steady_iae_outside_band")
+#: Per-episode metrics aggregated in every row: the score and its parts first (docs/scoring.md; each
+#: a mean over the episode's segments), then the user's effort, the return and diagnostics.
+ROW_METRICS = ("score", "time_in_band", "settled", "error_outside_band_rad_s", "time_to_settle_s",
+               "effort_activation", "effort_work_w", "return", "paper_score", "steady_iae", "interaction_jumps",
+               "peak_interaction_torque_nm", "safety_violations", "smoothness_rms_omega_ddot",
+               "tracking_error_max_deg", "tracking_error_rms_deg", "energy_estimation_error_j")
+#: The row metrics whose interval a row carries (the others: the mean over seeds only).
+INTERVAL_METRICS = ("score", "time_in_band", "settled", "error_outside_band_rad_s", "effort_activation")
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,7 @@ class Cell:
 
         spec = load_task(self.task)
         return {**asdict(self), "task_version": spec.version, "task_digest": task_file_digest(self.task, spec),
-                "package_version": __version__, "model_digest": model_digest()}
+                "package_version": __version__, "model_digest": model_digest(), "score_version": SCORE_VERSION}
 
     def config_hash(self) -> str:
         return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()[:16]
@@ -97,6 +99,8 @@ def cohort_runs(task: str, seed: int, n_users: int, episodes: int) -> list[tuple
 
 def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, dict]:
     obs, info = env.reset(seed=seed, options=options)
+    draw = {"schedule_rad_s": info["schedule_rad_s"], "segment_s": info["segment_s"],
+            "band_rad_s": info["user"]["band_rad_s"], "strength": info["user"]["body"]["strength"]}
     total, done, omega, omega_d = 0.0, False, [], []
     while not done:
         obs, r, term, trunc, info = env.step(agent.act(obs, info))
@@ -105,23 +109,29 @@ def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, 
         omega_d.append(info["omega_desired"])
         done = term or trunc
     m = info["episode_metrics"]
-    ttb = m["time_to_band_s"]
-    reached = [v for v in ttb if v is not None]
+    w = m["wearer"]
+    settled = [v for v in w["time_to_settle_s"] if v is not None]
     row = {
-        "score": episode_score(ttb, m["steady_iae"]), "success": float(m["success"]),
-        "reached_fraction": float(np.mean([v is not None for v in ttb])), "steady_iae": m["steady_iae"],
-        "steady_iae_outside_band": m["steady_iae_outside_band"],
-        "mean_time_to_band_s": float(np.mean(reached)) if reached else None, "return": total,
-        "user_effort_activation": m["user_effort_activation"], "user_effort_work_j": m["user_effort_work_j"],
+        "score": w["score"], **{k: _mean(w[k]) for k in ("time_in_band", "settled", "error_outside_band_rad_s",
+                                                          "effort_activation", "effort_work_w")},
+        "time_to_settle_s": float(np.mean(settled)) if settled else None,
+        "segments": {k: w[k] for k in ("time_in_band", "settled", "error_outside_band_rad_s", "time_to_settle_s")},
+        "paper_score": paper_score(m["time_to_band_s"], m["steady_iae"]), "steady_iae": m["steady_iae"],
+        "return": total,
         "interaction_jumps": m["interaction_jumps"], "peak_interaction_torque_nm": m["peak_interaction_torque_nm"],
         "safety_violations": m["safety_violations"], "smoothness_rms_omega_ddot": m["smoothness_rms_omega_ddot"],
         "tracking_error_max_deg": m["tracking_error_deg"]["max_deg"],
         "tracking_error_rms_deg": m["tracking_error_deg"]["rms_deg"],
-        "energy_estimation_error_j": m["energy_estimation_error_j"], "time_to_band_s": ttb,
+        "energy_estimation_error_j": m["energy_estimation_error_j"], "time_to_band_s": m["time_to_band_s"],
         "overshoot_rad_s": m["overshoot_rad_s"], "band_exits": m["band_exits"],
-        "physics_error": m["physics_error"],
+        "physics_error": m["physics_error"], "draw": draw,
     }
     return row, {"omega": omega, "omega_desired": omega_d}
+
+
+def _mean(values) -> float | None:
+    vals = [v for v in values if v is not None]
+    return float(np.mean(vals)) if vals else None
 
 
 def run_cell(cell: Cell, agents_dir: str | None = None) -> dict[str, Any]:

@@ -15,7 +15,6 @@ from exo_hri_bench.leaderboard.cells import (
     BACKENDS,
     DEFAULT_BUDGET,
     EVAL_EPISODES,
-    LEARNER_SEEDS,
     Cell,
     load_cell,
     run_cell,
@@ -145,33 +144,30 @@ class _sigterm_exits:
         return False
 
 
-def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: str | Path,
+def run_leaderboard(agents: list[str], tasks: list[str], seeds: int | list[int], out_dir: str | Path,
                     budget_steps: int = DEFAULT_BUDGET, backend: str = "local", workers: int | None = None,
                     eval_episodes: int = EVAL_EPISODES, address: str | None = None, progress: bool = True,
-                    plots: bool = True, budgets: list[int] | None = None,
-                    learner_seeds: int = LEARNER_SEEDS, save_agents: bool = False) -> dict[str, Any]:
-    """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``. With
+                    plots: bool = True, budgets: list[int] | None = None, save_agents: bool = False) -> dict[str, Any]:
+    """Run (or resume) the leaderboard and write its tables, plots and page into ``out_dir``.
+    ``seeds`` is a count (seeds 0 … n − 1) or the training seeds themselves; every agent runs on all
+    of them, and a seed is one training run, the unit of every interval (:mod:`.intervals`). With
     ``budgets`` (training steps, several), every cell is run at each budget: the rows gain a budget and
-    the outputs a sample-efficiency table and a score-vs-budget plot per task. Agents that learn
-    (:data:`baselines.registry.LEARNERS` and ``PRIVILEGED_LEARNERS``) run on ``max(seeds,
-    learner_seeds)`` seeds: one training run of a learner is luck, while the fixed agents' seeds only
-    vary the evaluation episodes.
+    the outputs a sample-efficiency table and a score-vs-budget plot per task.
     ``save_agents``: every cell run now saves its trained agent in ``out_dir/agents/<cell key>/``."""
     budgets = sorted(set(budgets)) if budgets else [budget_steps]
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
-    if seeds < 1 or learner_seeds < 1 or min(budgets) < 0 or eval_episodes < 1:
-        raise ValueError("seeds, learner_seeds and eval_episodes must be >= 1 and budgets >= 0")
+    seed_list = list(range(seeds)) if isinstance(seeds, int) and not isinstance(seeds, bool) else list(seeds)
+    if not seed_list or len(set(seed_list)) != len(seed_list) or not all(
+            isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**31 for s in seed_list):
+        raise ValueError(f"seeds must be a count >= 1 or distinct ints in [0, 2**31) (got {seeds!r})")
+    if min(budgets) < 0 or eval_episodes < 1:
+        raise ValueError("eval_episodes must be >= 1 and budgets >= 0")
     validate_names(agents, tasks)
-    from baselines.registry import LEARNERS, PRIVILEGED_LEARNERS
-
-    def seeds_of(agent: str) -> int:
-        return max(seeds, learner_seeds) if agent in LEARNERS + PRIVILEGED_LEARNERS else seeds
 
     out = Path(out_dir)
     (out / "cells").mkdir(parents=True, exist_ok=True)
-    cells = [Cell(a, t, s, b, eval_episodes)
-             for b in budgets for t in tasks for a in agents for s in range(seeds_of(a))]
+    cells = [Cell(a, t, s, b, eval_episodes) for b in budgets for t in tasks for a in agents for s in seed_list]
     results: dict[str, dict] = {}
     todo = []
     for c in cells:
@@ -190,7 +186,7 @@ def run_leaderboard(agents: list[str], tasks: list[str], seeds: int, out_dir: st
     _execute(todo, backend, workers, address, on_result, progress,
              str(out / "agents") if save_agents else None)
     board = aggregate([results[c.key] for c in cells], agents, tasks)
-    board["provenance"] = provenance(cells, seeds)
+    board["provenance"] = provenance(cells, seed_list)
     # the commits the cells were computed at (a resumed leaderboard may span several)
     board["provenance"]["cell_commits"] = sorted({results[c.key].get("git_commit", "unknown") for c in cells})
     write_outputs(board, out, plots=plots, results=[results[c.key] for c in cells])

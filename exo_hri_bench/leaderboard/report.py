@@ -11,118 +11,189 @@ import logging
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from exo_hri_bench import __version__
 from exo_hri_bench.io import atomic_write, jsonable
-from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, ROW_METRICS, Cell, _git_commit, bad_scores
+from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, INTERVAL_METRICS, ROW_METRICS, Cell, _git_commit, bad_scores
 from exo_hri_bench.plots import plot_leaderboard
-from exo_hri_bench.stats import mean_ci
 
 log = logging.getLogger(__name__)
 
 
-def _learner_seeds(p: dict) -> str:
-    """`` (learners: 5)`` where some agents ran on more seeds than the board's."""
-    more = {n for a, n in p.get("seeds_per_agent", {}).items() if n > len(p["seeds"])}
-    return f" (learners: {', '.join(map(str, sorted(more)))})" if more else ""
-
-
-def provenance(cells: list[Cell], seeds: int) -> dict[str, Any]:
+def provenance(cells: list[Cell], seeds: list[int]) -> dict[str, Any]:
     import mujoco
 
+    from exo_hri_bench.icpg.metrics import SCORE_VERSION
     from exo_hri_bench.specs.taskspec import load_task
 
     tasks = sorted({c.task for c in cells})
     return {"package_version": __version__, "git_commit": _git_commit(), "mujoco_version": mujoco.__version__,
-            "task_versions": {t: load_task(t).version for t in tasks}, "seeds": list(range(seeds)),
-            "seeds_per_agent": {a: len({c.seed for c in cells if c.agent == a})
-                                for a in sorted({c.agent for c in cells})},
-            "budget_steps": cells[0].budget_steps if cells else None,
+            "score_version": SCORE_VERSION, "task_versions": {t: load_task(t).version for t in tasks},
+            "seeds": list(seeds), "budget_steps": cells[0].budget_steps if cells else None,
             "budgets": sorted({c.budget_steps for c in cells}),
+            "eval_episodes": cells[0].eval_episodes if cells else None,
             "config_hash": hashlib.sha256("".join(c.config_hash() for c in cells).encode()).hexdigest()[:16]}
 
 
+#: A policy that reads no observation may score at most this share of the oracle–random range on a
+#: ranking task (issue #32's bound; the board reports it per task).
+BLIND_BOUND = 0.10
+SCORE_DEFINITION = ("per segment, 100·(0.5·time in band after a 2 s settling allowance + 0.5·share of the segment "
+                    "spent settled in the band to its end), mean over segments (docs/scoring.md); a row is the mean "
+                    "over training seeds of each seed's mean over held-out users; 95 % stratified-bootstrap "
+                    "interval over seeds (rliable)")
+
+
+def _strata(cells: list[dict]) -> list:
+    """The held-out users a row's cells met (None: a single-user task), in order."""
+    return sorted({e.get("user_index") for c in cells for e in c["episodes"]}, key=lambda u: (u is None, u or 0))
+
+
+def _agent_reads_observation(agent: str) -> bool:
+    try:
+        from baselines.registry import agent_class
+
+        return bool(getattr(agent_class(agent), "reads_observation", True))
+    except ValueError:
+        return True
+
+
 def aggregate(results: list[dict], agents: list[str], tasks: list[str]) -> dict[str, Any]:
-    """One row per (agent, task, budget): mean and 95 % CI of every metric over seeds and users, and
-    ranks among the rows of the same task and budget."""
+    """One row per (agent, task, budget), the training run as the unit (:mod:`.intervals`): every
+    metric's mean over seeds, intervals over seeds for the score and its parts, the rank among the
+    rows of the same task and budget, the normalized score (random 0, oracle 1), the probability of
+    improvement over the ACPG and over the best probe, and whether the row clears every probe."""
+    from exo_hri_bench.leaderboard import intervals
+
     for r in results:
         if r["status"] == "ok" and (bad := bad_scores(r)):
             raise ValueError(f"cell {r.get('key')}: episodes {bad[:5]} have scores that are not numbers in [0, 100]")
-    rows = []
+    rows, matrices = [], {}
     budgets = sorted({r["cell"].get("budget_steps", DEFAULT_BUDGET) for r in results}) or [DEFAULT_BUDGET]
     for task, budget in ((t, b) for t in tasks for b in budgets):
         task_rows = []
         for agent in agents:
-            cells = [r for r in results if r["cell"]["agent"] == agent and r["cell"]["task"] == task
-                     and r["cell"].get("budget_steps", DEFAULT_BUDGET) == budget]
-            eps = [e for r in cells if r["status"] == "ok" for e in r["episodes"]]
+            cells = sorted((r for r in results if r["cell"]["agent"] == agent and r["cell"]["task"] == task
+                            and r["cell"].get("budget_steps", DEFAULT_BUDGET) == budget),
+                           key=lambda r: r["cell"]["seed"])
+            ok = [r for r in cells if r["status"] == "ok"]
+            strata = _strata(ok)
             row: dict[str, Any] = {"agent": agent, "task": task, "budget_steps": budget,
                                    "privileged": any(r.get("privileged") for r in cells),
-                                   "cells": len(cells), "failed_cells": sum(r["status"] != "ok" for r in cells),
-                                   "errors": sorted({r["error"] for r in cells if r["error"]}), "episodes": len(eps),
+                                   "reads_observation": _agent_reads_observation(agent),
+                                   "cells": len(cells), "failed_cells": len(cells) - len(ok),
+                                   "errors": sorted({r["error"] for r in cells if r["error"]}),
+                                   "seeds": [r["cell"]["seed"] for r in ok],
+                                   "episodes": sum(len(r["episodes"]) for r in ok),
                                    "config_hashes": [r["config_hash"] for r in cells]}
-            for i, name in enumerate(ROW_METRICS):
-                stat = mean_ci([e.get(name) for e in eps], seed=i)  # cells older than a metric lack it
-                row[name] = stat["mean"]
-                row[f"{name}_ci_low"], row[f"{name}_ci_high"] = stat["ci_low"], stat["ci_high"]
+            runs = {name: intervals.run_matrix(ok, name, strata) for name in ROW_METRICS}
+            for name, m in runs.items():
+                row[name] = float(np.nanmean(m)) if m.size and not np.isnan(m).all() else None
+            for name, est in zip(INTERVAL_METRICS, intervals.estimate_means([runs[n] for n in INTERVAL_METRICS]),
+                                 strict=True):
+                row[name], row[f"{name}_ci_low"], row[f"{name}_ci_high"] = est
+            m = runs["score"]
+            matrices[(agent, task, budget)] = m
+            row["score_per_seed"] = [float(np.mean(x)) for x in m] if m.size and not np.isnan(m).any() else []
             task_rows.append(row)
-        ranked = sorted((r for r in task_rows if not r["privileged"] and r["score"] is not None),
-                        key=lambda r: -r["score"])
-        for i, r in enumerate(ranked):
-            r["rank"] = i + 1
-        for r in task_rows:
-            r.setdefault("rank", None)
-        _mark_yardstick_beaters(task_rows)
-        _pair_with_acpg(task_rows, [r for r in results if r["cell"]["task"] == task
-                                    and r["cell"].get("budget_steps", DEFAULT_BUDGET) == budget])
+        _rank(task_rows)
+        _normalize(task_rows)
+        _against_probes(task_rows, {a: matrices.get((a, task, budget)) for a in agents})
         rows += task_rows
-    return {"rows": rows, "score": "100·(0.5·reached + 0.5·exp(−IAE / 0.5 rad)), per episode; mean over "
-            "seeds and held-out users; 95 % percentile-bootstrap CI"}
+    board = {"rows": rows, "score": SCORE_DEFINITION, "blind_bound": BLIND_BOUND,
+             "blind_check": _blind_check(rows), "aggregate": _across_tasks(rows, matrices, agents, tasks, budgets)}
+    return board
 
 
-def _episode_scores(results: list[dict], agent: str) -> dict[tuple, float]:
-    """An agent's score per held-out episode, keyed by what defines the episode (its seed and user)."""
-    return {(e.get("eval_seed"), e.get("user_index")): e["score"] for r in results
-            if r["cell"]["agent"] == agent and r["status"] == "ok" for e in r["episodes"]
-            if e.get("eval_seed") is not None and e.get("score") is not None}
-
-
-def _pair_with_acpg(task_rows: list[dict], results: list[dict]) -> None:
-    """``delta_acpg`` on each row: the mean of (score − the ACPG's score) over the held-out episodes
-    both met (same seed, user, schedule and noise), with a paired 95 % bootstrap interval, and
-    ``beats_acpg_paired`` when that interval lies above 0. Pairing removes the episodes' own spread,
-    which dominates the unpaired intervals; episodes the ACPG did not run (a learner's extra seeds)
-    are left out and ``delta_acpg_pairs`` counts the rest. None without an ACPG row. Also
-    ``beats_acpg``: the row's own 95 % interval lies above the ACPG's (unpaired, intervals apart)."""
-    acpg = _episode_scores(results, "acpg")
-    acpg_row = next((r for r in task_rows if r["agent"] == "acpg" and r["score"] is not None), None)
+def _rank(task_rows: list[dict]) -> None:
+    ranked = sorted((r for r in task_rows if not r["privileged"] and r["score"] is not None), key=lambda r: -r["score"])
+    for i, r in enumerate(ranked):
+        r["rank"] = i + 1
     for r in task_rows:
-        # Issue 17's target reads unpaired: the row's interval above the ACPG's, intervals apart.
-        r["beats_acpg"] = (None if acpg_row is None or r is acpg_row or r["privileged"] or r["score"] is None
-                           else bool(r["score_ci_low"] > acpg_row["score_ci_high"]))
-        mine = _episode_scores(results, r["agent"]) if acpg and r["agent"] != "acpg" else {}
-        diffs = [mine[k] - acpg[k] for k in sorted(mine.keys() & acpg.keys(), key=repr)]
-        stat = mean_ci(diffs, seed=len(ROW_METRICS))
-        r["delta_acpg"], r["delta_acpg_pairs"] = stat["mean"], stat["n"]
-        r["delta_acpg_ci_low"], r["delta_acpg_ci_high"] = stat["ci_low"], stat["ci_high"]
-        r["beats_acpg_paired"] = (None if stat["mean"] is None or r["privileged"] or stat["n"] < 2
-                                  else bool(stat["ci_low"] > 0))
+        r.setdefault("rank", None)
 
 
-def _mark_yardstick_beaters(task_rows: list[dict]) -> None:
-    """``beats_yardsticks`` on each row of one task: its score's 95 % interval lies above both
-    non-adaptive yardsticks' intervals (None when a yardstick is not on the board, for a yardstick,
-    and for a privileged row, which is an upper bound, not a method)."""
-    from baselines.registry import YARDSTICKS
-
-    sticks = [r for r in task_rows if r["agent"] in YARDSTICKS and r["score"] is not None]
-    bar = max((r["score_ci_high"] for r in sticks), default=None) if len(sticks) == len(YARDSTICKS) else None
+def _normalize(task_rows: list[dict]) -> None:
+    """``normalized``: (score − random's) / (oracle's − random's), when both rows are on the board."""
+    by = {r["agent"]: r for r in task_rows}
+    lo, hi = (by.get("random") or {}).get("score"), (by.get("oracle") or {}).get("score")
     for r in task_rows:
-        r["beats_yardsticks"] = (None if bar is None or r["agent"] in YARDSTICKS or r["score"] is None
-                                 or r["privileged"] else bool(r["score_ci_low"] > bar))
+        ok = lo is not None and hi is not None and hi > lo and r["score"] is not None
+        r["normalized"] = (r["score"] - lo) / (hi - lo) if ok else None
+
+
+def _against_probes(task_rows: list[dict], matrices: dict[str, np.ndarray | None]) -> None:
+    """``above_probes``: the row's interval lies above every probe's (None for probes, privileged rows,
+    and when a probe is missing); ``p_improve_acpg`` / ``p_improve_probe`` with intervals: the
+    probability that a seed of this row beats a seed of the ACPG / of the best probe (by score)."""
+    from baselines.registry import PROBES
+    from exo_hri_bench.leaderboard import intervals
+
+    probes = [r for r in task_rows if r["agent"] in PROBES and r["score"] is not None]
+    complete = len(probes) == len(PROBES)
+    bar = max((r["score_ci_high"] for r in probes), default=None) if complete else None
+    best = max(probes, key=lambda r: r["score"])["agent"] if probes else None
+    for i, r in enumerate(task_rows):
+        r["best_probe"] = best
+        r["above_probes"] = (None if bar is None or r["agent"] in PROBES or r["score"] is None or r["privileged"]
+                             else bool(r["score_ci_low"] > bar))
+        mine = matrices.get(r["agent"])
+        for key, other in (("acpg", "acpg"), ("probe", best)):
+            theirs = matrices.get(other) if other else None
+            ok = mine is not None and theirs is not None and other != r["agent"] and mine.shape[1] == theirs.shape[1]
+            p = (intervals.improvement(mine.mean(axis=1, keepdims=True), theirs.mean(axis=1, keepdims=True),
+                                       seed=100 + i) if ok else (None, None, None))
+            r[f"p_improve_{key}"], r[f"p_improve_{key}_ci_low"], r[f"p_improve_{key}_ci_high"] = p
+
+
+def _blind_check(rows: list[dict]) -> dict[str, dict]:
+    """Per task and budget: the highest normalized score of a policy that reads no observation, and
+    whether it is within :data:`BLIND_BOUND`."""
+    out: dict[str, dict] = {}
+    for r in rows:
+        if r["reads_observation"] or r["privileged"] or r["normalized"] is None or r["agent"] == "random":
+            continue
+        key = f"{r['task']}@{r['budget_steps']}"
+        if key not in out or r["normalized"] > out[key]["normalized"]:
+            out[key] = {"task": r["task"], "budget_steps": r["budget_steps"], "agent": r["agent"],
+                        "normalized": r["normalized"], "met": bool(r["normalized"] <= BLIND_BOUND)}
+    return out
+
+
+def _across_tasks(rows: list[dict], matrices: dict, agents: list[str], tasks: list[str], budgets: list[int]
+                  ) -> dict[str, Any]:
+    """rliable's aggregates over the tasks, per budget: each agent's runs × tasks of normalized scores
+    (each run's mean over users), for agents with the same seeds on every task."""
+    from exo_hri_bench.leaderboard import intervals
+
+    out: dict[str, Any] = {}
+    for budget in budgets:
+        norm: dict[str, np.ndarray] = {}
+        by = {(r["agent"], r["task"]): r for r in rows if r["budget_steps"] == budget}
+        for agent in agents:
+            cols = []
+            for task in tasks:
+                m = matrices.get((agent, task, budget))
+                lo, hi = (by.get(("random", task)) or {}).get("score"), (by.get(("oracle", task)) or {}).get("score")
+                if m is None or np.isnan(m).any() or lo is None or hi is None or hi <= lo:
+                    cols = None
+                    break
+                cols.append((m.mean(axis=1) - lo) / (hi - lo))
+            if cols and len({len(c) for c in cols}) == 1 and not by[(agent, tasks[0])]["privileged"]:
+                norm[agent] = np.stack(cols, axis=1)
+        if norm:
+            out[str(budget)] = {"tasks": list(tasks), "agents": intervals.aggregate_across_tasks(norm)}
+    return out
 
 
 def _fmt(x, digits=2) -> str:
     return "—" if x is None else f"{x:.{digits}f}"
+
+
+def _seeds_text(seeds: list[int]) -> str:
+    s = sorted(seeds)
+    return f"{s[0]}–{s[-1]}" if s == list(range(s[0], s[-1] + 1)) and len(s) > 2 else ", ".join(map(str, s))
 
 
 def markdown(board: dict) -> str:
@@ -130,12 +201,19 @@ def markdown(board: dict) -> str:
     budgets = sorted({r.get("budget_steps", p["budget_steps"]) for r in board["rows"]})  # the rows' own
     lines = ["# exo-hri-bench leaderboard", "",
              f"package {p['package_version']} · commit {p['git_commit'][:12]} · mujoco {p['mujoco_version']} · "
-             f"seeds {p['seeds']}{_learner_seeds(p)} · budget{'s' if len(budgets) > 1 else ''} "
-             f"{', '.join(map(str, budgets))} steps · "
-             f"config {p['config_hash']}", "",
-             f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked. "
-             "'outside band': the part of the steady IAE beyond the user's band, the only part a user who "
-             "relaxes inside the band signals (the rest no observation or deployable reward carries).", ""]
+             f"score v{p.get('score_version', '?')} · training seeds {_seeds_text(p['seeds'])} "
+             f"({len(p['seeds'])}) · {p.get('eval_episodes', '?')} held-out episodes per seed · "
+             f"budget{'s' if len(budgets) > 1 else ''} {', '.join(map(str, budgets))} steps · "
+             f"config {p['config_hash']}",
+             "", f"Score: {board['score']}. Privileged rows (†) read hidden state: upper bounds, not ranked. "
+             "Probes (◇) adapt nothing to the wearer; a ranked row means something only above all of them "
+             "('above probes': its interval above every probe's). 'norm.': (score − random) / (oracle − random).", ""]
+    checks = board.get("blind_check", {})
+    if checks:
+        lines += [f"Policies that read no observation, bound {board['blind_bound']:.0%} of the oracle–random range: "
+                  + "; ".join(f"{c['task']} {c['agent']} {c['normalized']:.1%} ({'met' if c['met'] else 'MISSED'})"
+                              for c in checks.values()), ""]
+    lines += _aggregate_table(board)
     for task in dict.fromkeys(r["task"] for r in board["rows"]):
         lines += [f"## {task} (v{p['task_versions'][task]})", ""]
         if len(budgets) > 1:
@@ -148,54 +226,61 @@ def markdown(board: dict) -> str:
     return "\n".join(lines)
 
 
+def _ci(r: dict, name: str, digits: int = 1) -> str:
+    return (f"{_fmt(r.get(name), digits)} [{_fmt(r.get(f'{name}_ci_low'), digits)}, "
+            f"{_fmt(r.get(f'{name}_ci_high'), digits)}]")
+
+
+def _aggregate_table(board: dict) -> list[str]:
+    """rliable's aggregates over the tasks (normalized scores), per budget."""
+    out = []
+    for budget, agg in board.get("aggregate", {}).items():
+        out += [f"Across tasks ({', '.join(agg['tasks'])}; budget {budget} steps; normalized score, random 0, "
+                "oracle 1; rliable, 95 % stratified-bootstrap intervals over seeds):", "",
+                "| agent | IQM | mean | median | optimality gap |", "|---|---|---|---|---|"]
+        for agent, a in sorted(agg["agents"].items(), key=lambda kv: -(kv[1]["iqm"] or 0)):
+            cells = [f"{_fmt(a[k])} [{_fmt(a[f'{k}_ci'][0])}, {_fmt(a[f'{k}_ci'][1])}]"
+                     for k in ("iqm", "mean", "median", "optimality_gap")]
+            out.append(f"| {agent} | " + " | ".join(cells) + " |")
+        out.append("")
+    return out
+
+
 def _sample_efficiency(rows: list[dict], task: str, budgets: list[int]) -> list[str]:
-    """Score [95 % CI] of each agent at each budget: how fast each learns."""
+    """Score [95 % CI over seeds] of each agent at each budget: how fast each learns."""
     out = ["Score by training budget (env steps):", "",
            "| agent | " + " | ".join(str(b) for b in budgets) + " |", "|---|" + "---|" * len(budgets)]
     for agent in dict.fromkeys(r["agent"] for r in rows if r["task"] == task):
         by_budget = {r["budget_steps"]: r for r in rows if r["task"] == task and r["agent"] == agent}
-        cells = [f"{_fmt(by_budget[b]['score'], 1)} [{_fmt(by_budget[b]['score_ci_low'], 1)}, "
-                 f"{_fmt(by_budget[b]['score_ci_high'], 1)}]" if b in by_budget else "—" for b in budgets]
+        cells = [_ci(by_budget[b], "score") if b in by_budget else "—" for b in budgets]
         out.append(f"| {agent} | " + " | ".join(cells) + " |")
     return out + [""]
 
 
-def _signed(x: float) -> str:
-    """``x`` to one decimal with its sign; a value that rounds to zero prints "+0.0", never "-0.0"."""
-    return f"{round(x, 1) + 0.0:+.1f}"
-
-
-def _delta(r: dict) -> str:
-    if r.get("delta_acpg") is None:
-        return "—"
-    return (f"{_signed(r['delta_acpg'])} [{_signed(r['delta_acpg_ci_low'])}, {_signed(r['delta_acpg_ci_high'])}] "
-            f"({r['delta_acpg_pairs']})")
+def _p(r: dict, key: str) -> str:
+    v = r.get(f"p_improve_{key}")
+    return "—" if v is None else f"{v:.2f} [{r[f'p_improve_{key}_ci_low']:.2f}, {r[f'p_improve_{key}_ci_high']:.2f}]"
 
 
 def _task_table(task_rows: list[dict]) -> list[str]:
-    lines = ["| rank | agent | score [95 % CI] | Δ ACPG [paired CI] | success | reached | steady IAE | outside band "
-             "| time to band (s) | effort ∫a² | jumps | peak τ (N·m) | failed |",
+    from baselines.registry import PROBES
+
+    lines = ["| rank | agent | score [95 % CI] | norm. | time in band | settled | error outside band (rad/s) "
+             "| time to settle (s) | effort Σa² | P(> ACPG) | P(> best probe) | above probes | failed |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(task_rows, key=lambda r: (r["rank"] is None, r["rank"] or 0)):
-        name = r["agent"] + (" †" if r["privileged"] else "")
+        name = r["agent"] + (" †" if r["privileged"] else "") + (" ◇" if r["agent"] in PROBES else "")
+        above = {True: "yes", False: "no", None: "—"}[r.get("above_probes")]
         lines.append(
-            f"| {r['rank'] or '—'} | {name} | {_fmt(r['score'], 1)} [{_fmt(r['score_ci_low'], 1)}, "
-            f"{_fmt(r['score_ci_high'], 1)}] | {_delta(r)} | {_fmt(r['success'])} | {_fmt(r['reached_fraction'])} | "
-            f"{_fmt(r['steady_iae'], 3)} | {_fmt(r.get('steady_iae_outside_band'), 3)} | "
-            f"{_fmt(r['mean_time_to_band_s'])} | "
-            f"{_fmt(r['user_effort_activation'])} | "
-            f"{_fmt(r['interaction_jumps'], 1)} | {_fmt(r['peak_interaction_torque_nm'], 1)} | "
-            f"{r['failed_cells']}/{r['cells']} |")
-    if any(r.get("beats_acpg") is not None for r in task_rows):
-        beaters = [r["agent"] for r in task_rows if r.get("beats_acpg")]
-        lines += ["", "Above the ACPG with 95 % intervals apart: " + (", ".join(beaters) if beaters else "none")]
-    if any(r.get("beats_acpg_paired") is not None for r in task_rows):
-        beaters = [r["agent"] for r in task_rows if r.get("beats_acpg_paired")]
-        lines += ["", "Above the ACPG on the same held-out episodes (paired 95 % interval of the difference above 0): "
-                  + (", ".join(beaters) if beaters else "none")]
-    if any(r.get("beats_yardsticks") is not None for r in task_rows):
-        beaters = [r["agent"] for r in task_rows if r.get("beats_yardsticks")]
-        lines += ["", "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): "
+            f"| {r['rank'] or '—'} | {name} | {_ci(r, 'score')} | {_fmt(r.get('normalized'))} | "
+            f"{_fmt(r.get('time_in_band'))} | {_fmt(r.get('settled'))} | "
+            f"{_fmt(r.get('error_outside_band_rad_s'), 3)} | "
+            f"{_fmt(r.get('time_to_settle_s'))} | {_fmt(r.get('effort_activation'))} | {_p(r, 'acpg')} | "
+            f"{_p(r, 'probe')} | {above} | {r['failed_cells']}/{r['cells']} |")
+    best = next((r["best_probe"] for r in task_rows if r.get("best_probe")), None)
+    if best is not None:
+        beaters = [r["agent"] for r in task_rows if r.get("above_probes")]
+        lines += ["", f"Best probe: {best}. Above every probe with 95 % intervals apart: "
                   + (", ".join(beaters) if beaters else "none")]
     return lines + [""]
 

@@ -9,4 +9,5 @@ TASK_FILES = {
     "changing_intent": "changing_intent.json",
     "fatigue": "fatigue.json",
     "cohort": "cohort.json",
+    "population": "population.json",
 }

@@ -19,6 +19,7 @@ import numpy as np
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.io import load_json
 from exo_hri_bench.specs import TASK_FILES
+from exo_hri_bench.user.interacting import BAND_RANGE_RAD_S
 from exo_hri_bench.user.profile import UserDistribution, UserProfile
 from exo_hri_bench.validation import (
     ConfigError,
@@ -49,17 +50,30 @@ _MAX_TRIES = 1000
 @dataclass(frozen=True)
 class RandomSchedule:
     """Piecewise-constant ω_d: ``n_segments`` draws, uniform in [low, high], each at least
-    ``min_change`` away from the previous one (and from Ω for the first: the user must act)."""
+    ``min_change`` away from the previous one (and from Ω for the first: the user must act).
+
+    Optionally per episode too: each segment's length uniform in [``min_segment_s``,
+    ``max_segment_s``] on the agent's 0.1 s grid (the change times), and the user's band uniform in
+    [``min_band_rad_s``, ``max_band_rad_s``]; 0 leaves the task's ``segment_s`` and the user's band."""
 
     n_segments: int = bounded(3, 1, MAX_SEGMENTS, integer=True)
     low: float = bounded(1.6, *FREQUENCY_RANGE, "rad/s")
     high: float = bounded(2.3, *FREQUENCY_RANGE, "rad/s")
     min_change: float = bounded(0.15, 0.0, FREQUENCY_RANGE[1] - FREQUENCY_RANGE[0], "rad/s")
+    min_segment_s: float = bounded(0.0, 0.0, 300.0, "s")
+    max_segment_s: float = bounded(0.0, 0.0, 300.0, "s")
+    min_band_rad_s: float = bounded(0.0, 0.0, BAND_RANGE_RAD_S[1], "rad/s")
+    max_band_rad_s: float = bounded(0.0, 0.0, BAND_RANGE_RAD_S[1], "rad/s")
 
     def __post_init__(self) -> None:
         check_bounds(self)
         if not self.low < self.high:
             raise ConfigError(f"RandomSchedule.low ({self.low}) must be < high ({self.high})")
+        for what, lo, hi, floor in (("segment_s", self.min_segment_s, self.max_segment_s, 1.0),
+                                    ("band_rad_s", self.min_band_rad_s, self.max_band_rad_s, BAND_RANGE_RAD_S[0])):
+            if (lo == 0.0) != (hi == 0.0) or (lo and not floor <= lo <= hi):
+                raise ConfigError(f"RandomSchedule.min_{what} and max_{what} must both be 0 (not drawn) or "
+                                  f"{floor} <= min <= max (got {lo}, {hi})")
         if self.min_change > MAX_CHANGE_FRACTION * (self.high - self.low) + 1e-9:
             # a larger change can leave no frequency far enough from the previous one: draw() would hang
             raise ConfigError(f"RandomSchedule.min_change ({self.min_change}) must be <= {MAX_CHANGE_FRACTION} × "
@@ -78,6 +92,33 @@ class RandomSchedule:
             out.append(round(w, 4))
             prev = w
         return tuple(out)
+
+    def draw_lengths(self, rng: np.random.Generator) -> tuple[float, ...] | None:
+        """Each segment's length (s) on the 0.1 s grid, or None when the task's ``segment_s`` holds."""
+        if not self.max_segment_s:
+            return None
+        lo, hi = round(self.min_segment_s * 10), round(self.max_segment_s * 10)
+        return tuple(int(k) / 10 for k in rng.integers(lo, hi + 1, size=self.n_segments))
+
+    def draw_band(self, rng: np.random.Generator) -> float | None:
+        """The user's band this episode (rad/s), or None when the user's own holds."""
+        if not self.max_band_rad_s:
+            return None
+        return round(float(rng.uniform(self.min_band_rad_s, self.max_band_rad_s)), 4)
+
+
+@dataclass(frozen=True)
+class EpisodeDraw:
+    """What a task drew for one episode: ω_d per segment, the segments' lengths (one for all, or one
+    each) and the user's band (None: the profile's)."""
+
+    schedule: tuple[float, ...]
+    segment_s: float | tuple[float, ...]
+    band_rad_s: float | None = None
+
+    @property
+    def duration_s(self) -> float:
+        return float(np.sum(np.broadcast_to(self.segment_s, (len(self.schedule),))))
 
 
 @dataclass(frozen=True)
@@ -134,7 +175,24 @@ class TaskSpec:
 
     @property
     def duration_s(self) -> float:
-        return self.segment_s * self.n_segments
+        """The longest episode the task can draw (s)."""
+        longest = self.random_schedule.max_segment_s if self.random_schedule else 0.0
+        return max(self.segment_s, longest) * self.n_segments
+
+    def episode(self, split: str, rng: np.random.Generator, start: float) -> EpisodeDraw:
+        """Everything an episode of ``split`` draws about what the user wants, from ``rng`` (or, on the
+        test split of a random schedule, from a child of it salted by the split, as :meth:`schedule`):
+        ω_d per segment, then the segments' lengths and the band where the task draws them."""
+        if split not in SPLITS:
+            raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
+        rs = self.random_schedule
+        if rs is None:
+            return EpisodeDraw(self.schedule(split, rng, start), self.segment_s)
+        if split == "test":
+            rng = np.random.default_rng([int(rng.integers(2**63)), TEST_SALT])
+        sched = rs.draw(rng, start)
+        lengths = rs.draw_lengths(rng)
+        return EpisodeDraw(sched, self.segment_s if lengths is None else lengths, rs.draw_band(rng))
 
     def schedule(self, split: str, rng: np.random.Generator, start: float) -> tuple[float, ...]:
         """ω_d per segment for an episode of ``split`` (random schedules draw from ``rng``).

@@ -28,6 +28,7 @@ from exo_hri_bench.icpg.agent import AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMa
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.model.physics import ExoHRIPhysics, make_physics
 from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.specs import TASK_FILES
 from exo_hri_bench.specs.taskspec import SPLITS, TaskSpec, load_task
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, checked_action, require_instance
@@ -98,8 +99,9 @@ class IndegoTask(ActionMapped, base.Task):
             self._loops[profile] = ClosedLoop(physics, profile, self.loop_config, self.reward_config)
         self.loop = self._loops[profile]
         self.profile = profile
-        schedule = self.spec.schedule(self.split, self.rng, start=self.loop_config.icpg.omega_ss)
-        self.loop.reset(schedule, self.spec.segment_s, self.rng)
+        draw = self.spec.episode(self.split, self.rng, start=self.loop_config.icpg.omega_ss)
+        self.loop.reset(draw.schedule, draw.segment_s, self.rng, band_rad_s=draw.band_rad_s)
+        self.draw = draw
         self._state.reset(0.0, self.loop.cpg.state.omega)
         self._omega_before = self.loop.cpg.state.omega  # ω at the last agent step: R_F's Δω
         self.e_eff = 0.0
@@ -251,27 +253,18 @@ def make_from_spec(spec: TaskSpec, task_kwargs: dict | None = None, environment_
     return IndegoEnvironment(physics, task, control_timestep=AGENT_DT_S, **env_kwargs)
 
 
-def weak_muscle(**kwargs) -> IndegoEnvironment:
-    return make("weak_muscle", **kwargs)
+def _factory(name: str):
+    def load(**kwargs) -> IndegoEnvironment:
+        return make(name, **kwargs)
+
+    load.__name__ = load.__qualname__ = name
+    load.__doc__ = f"The environment of task {name!r} (tasks/indego/{TASK_FILES[name]})."
+    return load
 
 
-def strong_muscle(**kwargs) -> IndegoEnvironment:
-    return make("strong_muscle", **kwargs)
-
-
-def changing_intent(**kwargs) -> IndegoEnvironment:
-    return make("changing_intent", **kwargs)
-
-
-def fatigue(**kwargs) -> IndegoEnvironment:
-    return make("fatigue", **kwargs)
-
-
-def cohort(**kwargs) -> IndegoEnvironment:
-    return make("cohort", **kwargs)
-
-
-#: Task name → factory, tagged as dm_control's suite does.
-TASKS = {"weak_muscle": weak_muscle, "strong_muscle": strong_muscle, "changing_intent": changing_intent,
-         "fatigue": fatigue, "cohort": cohort}
-BENCHMARKING = ("weak_muscle", "strong_muscle", "changing_intent", "fatigue", "cohort")
+#: Task name → factory, one per task file, as dm_control's suite lists its tasks.
+TASKS = {name: _factory(name) for name in TASK_FILES}
+#: The ranking tasks: users and what they want drawn per episode, held-out users frozen; the
+#: leaderboard's default. The others are the paper's scenarios on physics (weak_muscle,
+#: strong_muscle) and single-user studies (changing_intent, fatigue), for reproduction and analysis.
+BENCHMARKING = ("population", "cohort")

@@ -96,6 +96,10 @@ class GaitIntentUser:
 
 
 
+#: The bands a user may have (rad/s): see InteractingUser's ``band_rad_s``.
+BAND_RANGE_RAD_S = (0.005, 1.0)
+
+
 def pulse_direction(seen: float, desired: float, band: float) -> float:
     """The user's decision, the benchmark's one pulse rule: +1 (assist) if the cadence they perceive is
     below their desired frequency by more than the band, −1 (resist) if above it by more, 0 (relax)
@@ -133,7 +137,7 @@ class InteractionConfig:
     #: Half width of the cadence error the user accepts without acting (rad/s): at least 0.005 rad/s
     #: (0.3 % of a walking cadence; no person walks more steadily, and a narrower band is one no gait
     #: can stay in between two sensor periods), at most 1 rad/s.
-    band_rad_s: float = bounded(0.05, 0.005, 1.0, "rad/s")
+    band_rad_s: float = bounded(0.05, *BAND_RANGE_RAD_S, "rad/s")
     velocity_scale_rad_s: float = bounded(0.3, 0.0, 10.0, "rad/s", low_open=True)
     #: Pulse timing: at least one physics step long, at most a segment.
     pulse_period_s: float = bounded(0.5, 0.01, 10.0, "s")
