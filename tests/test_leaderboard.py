@@ -14,7 +14,7 @@ from exo_hri_bench.leaderboard import execution
 from exo_hri_bench.leaderboard.report import markdown
 from exo_hri_bench.stats import mean_ci
 
-TINY = dict(tasks=["weak_muscle"], seeds=1, learner_seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False)
+TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False)
 
 
 class NaNAgent(BaseAgent):
@@ -40,10 +40,12 @@ def test_mean_ci_on_known_data():
     assert mean_ci([1.0, None, 3.0])["n"] == 2
 
 
-def test_score_definition():
-    assert lb.episode_score([1.0, 2.0], 0.0) == 100.0
-    assert lb.episode_score([None, None], 1e9) == pytest.approx(0.0)
-    assert lb.episode_score([1.0, None], 0.5) == pytest.approx(100 * (0.25 + 0.5 * np.exp(-1)))
+def test_the_paper_score_is_kept_for_the_reproduction():
+    from exo_hri_bench.icpg.metrics import paper_score
+
+    assert paper_score([1.0, 2.0], 0.0) == 100.0
+    assert paper_score([None, None], 1e9) == pytest.approx(0.0)
+    assert paper_score([1.0, None], 0.5) == pytest.approx(100 * (0.25 + 0.5 * np.exp(-1)))
 
 
 def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
@@ -102,10 +104,14 @@ def test_local_pool_and_ray_give_identical_numbers(tmp_path):
     assert all(r["failed_cells"] == 0 for r in local["rows"])
 
 
-def test_learners_get_their_own_seed_count(tmp_path):
-    board = lb.run_leaderboard(["acpg", "ppo"], out_dir=tmp_path, **{**TINY, "learner_seeds": 2, "plots": False})
-    cells = {r["agent"]: r["cells"] for r in board["rows"]}
-    assert cells == {"acpg": 1, "ppo": 2}
+def test_seeds_are_a_count_or_a_list(tmp_path):
+    board = lb.run_leaderboard(["acpg"], out_dir=tmp_path, **{**TINY, "seeds": [7, 3], "plots": False})
+    assert board["provenance"]["seeds"] == [7, 3] and board["rows"][0]["seeds"] == [3, 7]
+    assert sorted(p.name for p in (tmp_path / "cells").glob("*.json")) == [
+        "acpg__weak_muscle__b0__seed3.json", "acpg__weak_muscle__b0__seed7.json"]
+    for bad in ([], [1, 1], [-1], [True]):
+        with pytest.raises(ValueError, match="seeds"):
+            lb.run_leaderboard(["acpg"], out_dir=tmp_path, **{**TINY, "seeds": bad})
 
 
 def test_a_physics_change_invalidates_stored_cells(monkeypatch):
@@ -124,32 +130,84 @@ def test_a_physics_change_invalidates_stored_cells(monkeypatch):
     assert cell.config_hash() == before
 
 
-def test_the_board_says_who_beats_both_yardsticks():
-    def cell(agent, scores):
-        return {"cell": {"agent": agent, "task": "t"}, "status": "ok", "error": None, "config_hash": "h",
-                "episodes": [{m: (s if m == "score" else 0.0) for m in lb.ROW_METRICS} for s in scores]}
+def _cell(agent, per_seed, task="t", users=(None,), privileged=False):
+    """Hand-made cells of one agent: per seed, a list of episode scores (each met by every user)."""
+    out = []
+    for seed, scores in enumerate(per_seed):
+        eps = [{**{m: 0.0 for m in lb.ROW_METRICS}, "score": s, "user_index": u, "eval_seed": 100 * seed + i}
+               for i, s in enumerate(scores) for u in users]
+        out.append({"cell": {"agent": agent, "task": task, "seed": seed}, "status": "ok", "error": None,
+                    "config_hash": "h", "episodes": eps, "privileged": privileged})
+    return out
 
-    results = [cell("constant", [40.0, 42.0, 41.0]), cell("fixed_gain_score", [50.0, 51.0, 52.0]),
-               cell("good", [80.0, 81.0, 82.0]), cell("close", [50.0, 60.0, 55.0]), cell("acpg", [10.0, 11.0, 9.0]),
-               {**cell("oracle", [100.0, 100.0, 100.0]), "privileged": True}]
-    rows = {r["agent"]: r for r in lb.aggregate(results, [c["cell"]["agent"] for c in results], ["t"])["rows"]}
-    assert rows["good"]["beats_yardsticks"] is True
-    assert rows["close"]["beats_yardsticks"] is False and rows["acpg"]["beats_yardsticks"] is False
-    assert rows["constant"]["beats_yardsticks"] is None and rows["oracle"]["beats_yardsticks"] is None
-    board = {"rows": list(rows.values()), "score": "s", "provenance": {
-        "package_version": "x", "git_commit": "c" * 12, "mujoco_version": "m", "seeds": [0], "budget_steps": 0,
+
+def _board(rows):
+    return {"rows": rows, "score": "s", "blind_bound": 0.1, "blind_check": {}, "aggregate": {}, "provenance": {
+        "package_version": "x", "git_commit": "c" * 12, "mujoco_version": "m", "seeds": [0, 1, 2], "budget_steps": 0,
         "config_hash": "h", "task_versions": {"t": 0}}}
-    assert "Beat both non-adaptive yardsticks (constant, fixed_gain_score; 95 % intervals apart): good" in \
-        markdown(board)
-    without = lb.aggregate(results[2:5], ["good", "close", "acpg"], ["t"])["rows"]
-    assert all(r["beats_yardsticks"] is None for r in without)
+
+
+def test_the_board_says_who_clears_every_probe():
+    from baselines.registry import PROBES
+
+    seeds = 4
+    base = {"open_loop": 40.0, "offset": 41.0, "constant": 42.0, "fixed_gain_score": 43.0, "random": 5.0}
+    assert set(base) == set(PROBES)
+    probes = [c for p in PROBES for c in _cell(p, [[base[p] + s] * 3 for s in range(seeds)])]
+    results = probes + _cell("good", [[80.0 + s] * 3 for s in range(seeds)]) + \
+        _cell("close", [[30.0 + 10 * s] * 3 for s in range(seeds)]) + \
+        _cell("oracle", [[100.0] * 3] * seeds, privileged=True)
+    agents = list(dict.fromkeys(c["cell"]["agent"] for c in results))
+    board = lb.aggregate(results, agents, ["t"])
+    rows = {r["agent"]: r for r in board["rows"]}
+    assert rows["good"]["above_probes"] is True and rows["close"]["above_probes"] is False
+    assert rows["constant"]["above_probes"] is None and rows["oracle"]["above_probes"] is None
+    assert rows["good"]["best_probe"] == "fixed_gain_score"  # the highest-scoring probe
+    assert rows["good"]["p_improve_probe"] == 1.0 and rows["close"]["p_improve_probe"] < 1.0
+    assert rows["random"]["normalized"] == 0.0 and rows["oracle"]["normalized"] == 1.0
+    # open_loop, constant and random read no observation: the bound is checked on the best of them
+    check = board["blind_check"][f"t@{lb.DEFAULT_BUDGET}"]
+    assert check["agent"] == "constant" and check["met"] is False  # (43.5 − 6.5) / (100 − 6.5) ≫ 10 %
+    assert check["normalized"] == pytest.approx((43.5 - 6.5) / (100 - 6.5))
+    assert "Above every probe with 95 % intervals apart: good" in markdown({**_board(board["rows"]),
+                                                                              "blind_check": board["blind_check"]})
+    without = lb.aggregate([c for c in results if c["cell"]["agent"] != "offset"],
+                           [a for a in agents if a != "offset"], ["t"])["rows"]
+    assert all(r["above_probes"] is None for r in without)
+
+
+def test_intervals_are_over_training_seeds_not_episodes():
+    """Two agents of the same mean: one whose seeds agree, one whose episodes agree within a seed but
+    whose seeds disagree. Resampling episodes would call the second precise; over seeds its interval
+    is wide, and the first's narrow. The interval is the same on every call (seeded)."""
+    steady = _cell("steady", [[50.0 + d for d in (-20.0, 0.0, 20.0)] * 10 for _ in range(10)])
+    luck = _cell("luck", [[s] * 30 for s in (10.0, 90.0) * 5])
+    rows = {r["agent"]: r for r in lb.aggregate(steady + luck, ["steady", "luck"], ["t"])["rows"]}
+    assert rows["steady"]["score"] == pytest.approx(50.0) and rows["luck"]["score"] == pytest.approx(50.0)
+    assert rows["steady"]["score_ci_high"] - rows["steady"]["score_ci_low"] < 1e-9  # every seed means 50
+    assert rows["luck"]["score_ci_high"] - rows["luck"]["score_ci_low"] > 30.0
+    assert rows["luck"]["score_per_seed"] == [10.0, 90.0] * 5
+    again = {r["agent"]: r for r in lb.aggregate(steady + luck, ["steady", "luck"], ["t"])["rows"]}
+    assert again["luck"]["score_ci_low"] == rows["luck"]["score_ci_low"]
+
+
+def test_held_out_users_are_strata_of_the_bootstrap():
+    """Every seed's score is its mean over the users; users are not resampled: an agent whose seeds
+    agree on every user has a zero-width interval, however different the users are."""
+    users = (0, 1, 2)
+    cells = _cell("a", [[10.0] for _ in range(6)], users=users)
+    for c in cells:  # user 0 scores 10, user 1 scores 50, user 2 scores 90, on every seed
+        for e in c["episodes"]:
+            e["score"] = 10.0 + 40.0 * e["user_index"]
+    row = lb.aggregate(cells, ["a"], ["t"])["rows"][0]
+    assert row["score"] == pytest.approx(50.0) and row["score_ci_low"] == row["score_ci_high"] == row["score"]
 
 
 def test_several_budgets_give_sample_efficiency_columns_and_plots(tmp_path):
-    board = lb.run_leaderboard(["acpg", "constant"], ["weak_muscle"], 1, tmp_path, budget_steps=0, workers=1,
+    board = lb.run_leaderboard(["acpg", "offset"], ["weak_muscle"], 1, tmp_path, budget_steps=0, workers=1,
                                eval_episodes=1, progress=False, budgets=[600, 0])
     rows = {(r["agent"], r["budget_steps"]): r for r in board["rows"]}
-    assert set(rows) == {("acpg", 0), ("acpg", 600), ("constant", 0), ("constant", 600)}
+    assert set(rows) == {("acpg", 0), ("acpg", 600), ("offset", 0), ("offset", 600)}
     assert rows[("acpg", 0)]["score"] == rows[("acpg", 600)]["score"]  # the ACPG does not learn
     assert {r["rank"] for r in board["rows"] if r["budget_steps"] == 0} == {1, 2}  # ranked per budget
     assert board["provenance"]["budgets"] == [0, 600]
@@ -157,36 +215,6 @@ def test_several_budgets_give_sample_efficiency_columns_and_plots(tmp_path):
     assert "Score by training budget" in md and "### budget 600 steps" in md and "budgets 0, 600 steps" in md
     assert (tmp_path / "budget_weak_muscle.png").stat().st_size > 5000
     assert len(list((tmp_path / "cells").glob("*.json"))) == 4
-
-
-def test_the_paired_difference_sees_what_overlapping_intervals_hide():
-    """Same held-out episodes: an agent 2 points above the ACPG on every one is above it (paired),
-    though their unpaired intervals overlap; one that wins some and loses others is not; an agent
-    whose episodes the ACPG never met has no pairs."""
-    def cell(agent, scores, seeds=(11, 12, 13, 14)):
-        return {"cell": {"agent": agent, "task": "t"}, "status": "ok", "error": None, "config_hash": "h",
-                "episodes": [{**{m: 0.0 for m in lb.ROW_METRICS}, "score": s, "eval_seed": k, "user_index": None}
-                             for s, k in zip(scores, seeds, strict=True)]}
-
-    results = [cell("acpg", [10.0, 50.0, 90.0, 30.0]), cell("steady", [12.0, 52.0, 92.0, 32.0]),
-               cell("mixed", [30.0, 30.0, 100.0, 20.0]), cell("elsewhere", [99.0, 99.0, 99.0, 99.0], (1, 2, 3, 4))]
-    rows = {r["agent"]: r for r in lb.aggregate(results, ["acpg", "steady", "mixed", "elsewhere"], ["t"])["rows"]}
-    assert rows["steady"]["score_ci_low"] < rows["acpg"]["score_ci_high"]  # unpaired: overlapping
-    assert rows["steady"]["delta_acpg"] == pytest.approx(2.0) and rows["steady"]["delta_acpg_pairs"] == 4
-    assert rows["steady"]["beats_acpg_paired"] is True and rows["steady"]["beats_acpg"] is False
-    assert rows["elsewhere"]["beats_acpg"] is True and rows["acpg"]["beats_acpg"] is None  # 99s: apart
-    assert rows["mixed"]["delta_acpg"] == pytest.approx(0.0) and rows["mixed"]["beats_acpg_paired"] is False
-    assert rows["elsewhere"]["delta_acpg_pairs"] == 0 and rows["elsewhere"]["beats_acpg_paired"] is None
-    assert rows["acpg"]["delta_acpg"] is None
-    board = {"rows": list(rows.values()), "score": "s", "provenance": {
-        "package_version": "x", "git_commit": "c" * 12, "mujoco_version": "m", "seeds": [0], "budget_steps": 0,
-        "config_hash": "h", "task_versions": {"t": 0}}}
-    text = markdown(board)
-    assert "+2.0 [+2.0, +2.0] (4)" in text
-    assert "paired 95 % interval of the difference above 0): steady" in text
-    assert "Above the ACPG with 95 % intervals apart: elsewhere\n" in text
-    rows["mixed"].update(delta_acpg=-0.04, delta_acpg_ci_low=-12.34, delta_acpg_ci_high=0.04)
-    assert "+0.0 [-12.3, +0.0] (4)" in markdown(board)  # a difference that rounds to 0 is never "-0.0"
 
 
 def test_cohort_cells_meet_every_held_out_user_equally_often():
