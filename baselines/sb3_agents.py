@@ -182,7 +182,11 @@ class SB3Agent:
     def _algorithm_kwargs(self, venv, seed: int) -> dict[str, Any]:
         return dict(self.hyperparameters)
 
-    def train(self, env_factory, budget_steps: int, seed: int = 0, progress: bool = False):
+    def train(self, env_factory, budget_steps: int, seed: int = 0, progress: bool = False,
+              checkpoints: tuple[int, ...] = (), on_checkpoint=None):
+        """Learn for ``budget_steps`` env steps. With ``checkpoints`` (steps within the budget) and
+        ``on_checkpoint(steps, agent)``, learning pauses at each and the callback gets a frozen copy
+        of the agent as it is then (``bench alignment``'s learned family)."""
         import stable_baselines3
         import torch
         from stable_baselines3.common.logger import Logger
@@ -212,10 +216,24 @@ class SB3Agent:
         # SB3's default logger at verbose=0 still creates an empty tempdir/SB3-<time> folder per
         # learn(): a leaderboard left thousands of them. A logger with no outputs writes nothing.
         self._model.set_logger(Logger(folder=None, output_formats=[]))
-        self._model.learn(total_timesteps=int(budget_steps), progress_bar=progress)
-        if self.normalize_observations:
-            self._obs_rms = venv.obs_rms
+        done = 0
+        for stop in sorted({int(c) for c in checkpoints if 0 <= c <= budget_steps} | {int(budget_steps)}):
+            if stop > done:
+                self._model.learn(total_timesteps=stop - done, progress_bar=progress, reset_num_timesteps=done == 0)
+                done = stop
+            if self.normalize_observations:
+                self._obs_rms = venv.obs_rms
+            if on_checkpoint is not None and stop in checkpoints:
+                on_checkpoint(stop, self._frozen())
         return self
+
+    def _frozen(self):
+        """A copy of this agent as it is now, through save and load (the env stays behind)."""
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            self.save(tmp)
+            return type(self).load(tmp)
 
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         if self._obs_rms is None:
@@ -312,11 +330,11 @@ class PPOAgent(SB3Agent):
 
     name, algorithm = "ppo", "PPO"
 
-    def train(self, env_factory, budget_steps: int, seed: int = 0, progress: bool = False):
+    def train(self, env_factory, budget_steps: int, seed: int = 0, progress: bool = False, **checkpointing):
         if "n_steps" not in self.hyperparameters:
             n = int(min(2048, max(64, budget_steps)))
             self._budget_kwargs = {"n_steps": n, "batch_size": min(64, n)}
-        return super().train(env_factory, budget_steps, seed, progress)
+        return super().train(env_factory, budget_steps, seed, progress, **checkpointing)
 
     def _algorithm_kwargs(self, venv, seed):
         return {**getattr(self, "_budget_kwargs", {}), **self.hyperparameters}

@@ -80,8 +80,9 @@ class TD3Agent(SB3Agent):
                     policy_kwargs={"net_arch": list(c.net_arch)})
 
     def train(self, env_factory: Callable[[], object], budget_steps: int, seed: int | None = None,
-              progress: bool = False) -> TD3Agent:
-        return super().train(env_factory, budget_steps, self.config.seed if seed is None else seed, progress)
+              progress: bool = False, **checkpointing) -> TD3Agent:
+        return super().train(env_factory, budget_steps, self.config.seed if seed is None else seed, progress,
+                             **checkpointing)
 
     def _config(self):
         return asdict(self.config)

@@ -390,8 +390,9 @@ def bench_intent_cmd(task, episodes, seed, as_json, window_kind, window_steps) -
 @bench.command("alignment")
 @_diagnostic_options
 @click.option("--family", type=click.Choice(ALIGNMENT_FAMILIES), default="sweep", show_default=True,
-              help="The 27-policy sweep (gains and constants), or offsets of at most ±25 J around the "
-                   "ACPG (where the residual learners search).")
+              help="sweep: 27 gains and constants (chose weak_muscle's and strong_muscle's reward constants); "
+                   "residual: offsets of at most ±25 J around the ACPG; heldout: 24 policies of families no "
+                   "constant was chosen on; learned: TD3 checkpoints along two training runs.")
 def bench_alignment_cmd(task, episodes, seed, as_json, family) -> None:
     """Whether the reward ranks a fixed family of policies as the score does (Spearman, per split)."""
     from exo_hri_bench.perf.diagnostics import reward_alignment
@@ -400,10 +401,34 @@ def bench_alignment_cmd(task, episodes, seed, as_json, family) -> None:
     if _printed_json(res, as_json):
         return
     for split, r in res["splits"].items():
-        click.echo(f"{task} {split} ({family}): Spearman(return, score) {_opt(r['spearman'])}; best by return "
-                   f"{r['best_by_return']} (score {r['score_of_best_by_return']:.1f}), best by score "
-                   f"{r['best_by_score']} (score {r['best_score']:.1f})"
+        click.echo(f"{task} {split} ({family}, {len(r['policies'])} policies): Spearman(return, score) "
+                   f"{_opt(r['spearman'])}; best by return {r['best_by_return']} (score "
+                   f"{r['score_of_best_by_return']:.1f}), best by score {r['best_by_score']} (score "
+                   f"{r['best_score']:.1f}); the reward's regret {r['regret']:.1f} points"
                    f"{_target(r['meets_target'], f'Spearman >= {ALIGNMENT_SPEARMAN_TARGET}')}")
+
+
+@bench.command("gap")
+@_diagnostic_options
+@click.option("--family", type=click.Choice(["gain", "offset"]), default="gain", show_default=True,
+              help="Fixed gains E_eff = k·E, or offsets E + c.")
+def bench_gap_cmd(task, episodes, seed, as_json, family) -> None:
+    """How far the best single fixed rule is from each held-out user's own best rule."""
+    from exo_hri_bench.perf.diagnostics import personalization_gap
+
+    try:
+        res = personalization_gap(task, episodes=episodes, seed=seed, family=family)
+    except ValueError as exc:
+        _fail(str(exc))
+    if _printed_json(res, as_json):
+        return
+    for u in res["users"]:
+        click.echo(f"{task} user {u['user']:>2} (strength {u['strength']:.3f}): own best {family} {u['own_best']:.3g} "
+                   f"scores {u['own_best_score']:.1f}; the population's {res['population_best']:.3g} scores "
+                   f"{u['population_rule_score']:.1f}; gap {u['gap']:.1f}")
+    click.echo(f"{task} ({family}): the population's best rule {res['population_best']:.3g} scores "
+               f"{res['population_best_score']:.1f} on average, each user's own best {res['own_best_score']:.1f}: "
+               f"mean gap {res['mean_gap']:.1f} points")
 
 
 def _target(met: bool | None, what: str) -> str:

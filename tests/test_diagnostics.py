@@ -44,13 +44,15 @@ def test_alignment_sweeps_27_policies_on_both_splits():
         assert r["best_score"] == max(scores.values()) and scores[r["best_by_score"]] == r["best_score"]
 
 
-def test_the_reduced_weak_reward_ranks_the_sweep_like_the_score():
-    """Weak v1's calibration claim (tasks/paper/weak.json): with interaction following the reward
-    orders the 27-policy sweep as the score does, Spearman >= 0.8 on both splits (under eq. 11-13
-    alone 0.73 / 0.75 with the default 2 episodes)."""
+def test_the_reduced_weak_reward_ranks_the_sweep_about_like_the_score():
+    """Weak v1's calibration (tasks/paper/weak.json) was made under score version 1, where the reward
+    with interaction following ranked the 27-policy sweep as the score did (Spearman >= 0.8 on both
+    splits). Under score version 2, measured here with one episode per policy: 0.767 train, 0.806
+    test — the training split below the 0.8 target, reported as missed."""
     res = dg.reward_alignment("paper_weak", episodes=1, seed=0)
-    assert all(res["splits"][s]["spearman"] >= 0.8 for s in ("train", "test")), res["splits"]
-    assert all(res["splits"][s]["meets_target"] is True for s in ("train", "test"))
+    rho = {s: res["splits"][s]["spearman"] for s in ("train", "test")}
+    assert rho == pytest.approx({"train": 0.767, "test": 0.806}, abs=0.001), rho
+    assert res["splits"]["train"]["meets_target"] is False and res["splits"]["test"]["meets_target"] is True
 
 
 def test_the_target_verdict_follows_the_number():
@@ -113,3 +115,41 @@ def test_the_shipped_detector_sees_the_weak_users_pushes():
     r = res["splits"]["train"]
     assert r["auc_push_vs_relax"] >= 0.9 and r["detector"]["auc_push_vs_relax"] >= 0.9
     assert r["detector"]["detection_rate"]["push"] > 0.8 and r["detector"]["false_alarm_rate"] < 0.1
+
+
+def test_the_heldout_family_and_the_rewards_regret():
+    """The held-out family (no reward constant was chosen on it) on the reduced env: its fixed
+    policies (the blind probes need a physics task), each split's Spearman and the regret, the score
+    lost by following the reward's favourite."""
+    res = dg.reward_alignment("paper_strong", episodes=1, seed=0, family="heldout")
+    for r in res["splits"].values():
+        names = [p["policy"] for p in r["policies"]]
+        assert len(names) == 21 == len(set(names)) and "ACPG delayed 2s" in names
+        scores = {p["policy"]: p["score"] for p in r["policies"]}
+        assert r["regret"] == pytest.approx(r["best_score"] - scores[r["best_by_return"]]) and r["regret"] >= 0
+
+
+def test_learned_checkpoints_are_frozen_copies_along_one_run():
+    from baselines.td3 import TD3Agent
+    from exo_hri_bench.envs.paper import PaperEnv
+
+    frozen = []
+    TD3Agent(learning_starts=10, batch_size=16).train(
+        lambda: PaperEnv("strong"), 120, 0, checkpoints=(0, 60, 120), on_checkpoint=lambda n, a: frozen.append((n, a)))
+    assert [n for n, _ in frozen] == [0, 60, 120]
+    obs = np.array([5.0, 2.0, 1.6, 1.55], np.float32)
+    acts = [float(a.act(obs, {})[0]) for _, a in frozen]
+    assert acts[0] == pytest.approx(5.0 / 250.0, abs=1e-6)  # the residual starts at the ACPG (E_eff = E)
+    assert acts[2] != acts[0]  # and learned since
+    with pytest.raises(ValueError, match="learned family"):
+        dg.reward_alignment("paper_strong", family="learned")
+
+
+def test_the_personalization_gap_compares_each_user_with_the_population(monkeypatch):
+    monkeypatch.setitem(dg.GAP_FAMILIES, "gain", (0.3, 3.0))
+    res = dg.personalization_gap("cohort", episodes=1, seed=0, family="gain")
+    assert len(res["users"]) == 8 and res["population_best"] in (0.3, 3.0)
+    assert all(u["gap"] >= 0 and u["own_best_score"] >= u["population_rule_score"] for u in res["users"])
+    assert res["mean_gap"] == pytest.approx(np.mean([u["gap"] for u in res["users"]]))
+    with pytest.raises(ValueError, match="held-out users"):
+        dg.personalization_gap("weak_muscle")

@@ -44,8 +44,16 @@ SWEEP_FREQUENCIES_RAD_S = tuple(float(w) for w in np.linspace(1.0, 2.6, 13))
 #: The residual family: this many offsets E_eff = E + c around the ACPG, evenly over the learners'
 #: correction (±``baselines.sb3_agents.RESIDUAL_J``).
 RESIDUAL_OFFSETS = 11
-#: Sweep families of :func:`reward_alignment`.
-ALIGNMENT_FAMILIES = ("sweep", "residual")
+#: Sweep families of :func:`reward_alignment`. What each was used for: ``sweep`` chose the reward
+#: constants of weak_muscle v2 and strong_muscle v2 (their training split; docs/calibration.md) and
+#: nothing else; ``residual`` chose nothing; ``heldout`` and ``learned`` were written after every
+#: reward constant was fixed and chose nothing. ε_E of every task came from ``bench intent`` (Youden J
+#: on the training split), not from any family; population's constants are cohort's, unchanged.
+ALIGNMENT_FAMILIES = ("sweep", "residual", "heldout", "learned")
+#: The learned family: TD3 as the board runs it (a residual around the ACPG), these training seeds,
+#: each policy evaluated at these training steps (0: the ACPG it starts from).
+LEARNED_SEEDS = (0, 1)
+LEARNED_CHECKPOINTS = (0, 300, 600, 900, 1200, 1500)
 #: The intent sweep: the ACPG (E_eff = E), constants holding the gait at three frequencies, and a
 #: policy that holds it at the hidden ω_d (so every user, the weakest too, relaxes in its band).
 INTENT_FREQUENCIES_RAD_S = (1.5, 1.9, 2.3)
@@ -280,28 +288,121 @@ def intent_observability(task: str, episodes: int = 2, seed: int = 0, window: st
     return out
 
 
-def _alignment_policies(env, family: str) -> list[tuple[str, Any]]:
+class _Stateful:
+    """A policy with memory across the steps of an episode, restarted when the episode clock reads 0."""
+
+    def __init__(self, step):
+        self._step, self._state = step, {}
+
+    def __call__(self, obs, info):
+        if float(info.get("time_s", 1.0)) == 0.0:
+            self._state = {}
+        return self._step(obs, info, self._state)
+
+
+def _heldout_policies(env, seed: int) -> list[tuple[str, Any]]:
+    """Fixed policies from families no reward constant was chosen on (24): affine in E, bang-bang on
+    the change of E, the ACPG delayed, policies that read ω − ω_avg or E_avg, saturating maps of E,
+    square waves of the gait, the noisy ACPG, and the board's blind probes (open-loop schedule,
+    constant, random), each tuned or seeded from ``seed``."""
+    from baselines.base import ActionMap
+
+    amap, base = ActionMap.of(env), env.unwrapped
+    e_for = base.energy_for_frequency
+    out: list[tuple[str, Any]] = []
+    for a, c in ((0.3, 60.0), (0.5, 30.0), (2.0, -20.0), (3.0, 0.0), (5.0, 10.0)):
+        out.append((f"affine {a:g}E{c:+g}J", lambda o, i, a=a, c=c: amap.for_energy(a * float(o[0]) + c)))
+
+    def bang(step_j):
+        def step(o, i, st):
+            e = float(o[0])
+            d = e - st.get("last", e)
+            st["last"], st["eff"] = e, st.get("eff", e) + (step_j if d > 1.0 else -step_j if d < -1.0 else 0.0)
+            return amap.for_energy(st["eff"])
+        return step
+
+    out += [(f"bang-bang {s:g}J/step", _Stateful(bang(s))) for s in (2.0, 5.0)]
+
+    def delayed(steps):
+        def step(o, i, st):
+            h = st.setdefault("h", [])
+            h.append(float(o[0]))
+            return amap.for_energy(h[max(0, len(h) - 1 - steps)])
+        return step
+
+    out += [(f"ACPG delayed {d / 10:g}s", _Stateful(delayed(d))) for d in (5, 20, 50)]
+    out += [(f"E{k:+g}(ω−ω_avg)", lambda o, i, k=k: amap.for_energy(float(o[0]) + k * (float(o[2]) - float(o[3]))))
+            for k in (-100.0, 100.0)]
+    out.append(("E at ω_avg + E", lambda o, i: amap.for_energy(e_for(float(o[3])) + float(o[0]))))
+    out.append(("2E − E_avg", lambda o, i: amap.for_energy(2 * float(o[0]) - float(o[1]))))
+    out.append(("E_avg", lambda o, i: amap.for_energy(float(o[1]))))
+    out.append(("60·tanh(E/20)", lambda o, i: amap.for_energy(60.0 * np.tanh(float(o[0]) / 20.0))))
+    out.append(("10·sign(E)√|E|",
+                lambda o, i: amap.for_energy(10.0 * np.sign(float(o[0])) * np.sqrt(abs(float(o[0]))))))
+    for period in (4.0, 10.0):
+        out.append((f"square 1.4/2.2 rad/s, {period:g} s",
+                    lambda o, i, p=period: amap.for_energy(e_for(1.4 if (float(i["time_s"]) % p) < p / 2 else 2.2))))
+    for sigma in (10.0, 40.0):
+        rng = np.random.default_rng([seed, int(sigma)])
+        out.append((f"ACPG + N(0, {sigma:g} J)",
+                    lambda o, i, r=rng, sd=sigma: amap.for_energy(float(o[0]) + sd * float(r.standard_normal()))))
+    if hasattr(base, "task"):  # the blind probes need a physics task's definition or training env
+        from baselines.registry import make_agent
+
+        for name in ("open_loop", "constant", "random"):
+            agent = make_agent(name)
+            agent.train(lambda: make_env(base.task.spec.name, "train"), 0, seed)
+            out.append((name, agent.act))
+    return out
+
+
+def _learned_policies(task: str, seed: int) -> list[tuple[str, Any]]:
+    """TD3 as the board trains it, :data:`LEARNED_SEEDS` (offset by ``seed``), a frozen copy of its
+    policy at each of :data:`LEARNED_CHECKPOINTS`."""
+    from baselines.td3 import TD3Agent
+
+    out: list[tuple[str, Any]] = []
+    for s in LEARNED_SEEDS:
+        frozen: list[tuple[int, Any]] = []
+        TD3Agent().train(lambda: make_env(task, "train"), max(LEARNED_CHECKPOINTS), seed + s,
+                         checkpoints=LEARNED_CHECKPOINTS, on_checkpoint=lambda n, a, keep=frozen: keep.append((n, a)))
+        out += [(f"td3 seed {seed + s} @ {n} steps", a.act) for n, a in frozen]
+    return out
+
+
+def _alignment_policies(env, family: str, task: str = "", seed: int = 0) -> list[tuple[str, Any]]:
     """(name, policy) of an alignment family on ``env``."""
     if family == "residual":
         from baselines.sb3_agents import RESIDUAL_J
 
         return [(f"acpg{c:+.0f}J", _offset_policy(env, float(c)))
                 for c in np.linspace(-RESIDUAL_J, RESIDUAL_J, RESIDUAL_OFFSETS)]
+    if family == "heldout":
+        return _heldout_policies(env, seed)
+    if family == "learned":
+        return _learned_policies(task, seed)
     return ([(f"gain@{k:.3g}", _gain_policy(env, k)) for k in SWEEP_GAINS]
             + [(f"constant@{w:.3g}rad/s", _constant_policy(env, w)) for w in SWEEP_FREQUENCIES_RAD_S])
 
 
 def reward_alignment(task: str, episodes: int = 2, seed: int = 0, family: str = "sweep") -> dict[str, Any]:
-    """Per split: the family's mean return and score per policy, and Spearman(return, score)."""
+    """Per split: the family's mean return and score per policy, Spearman(return, score), and the
+    reward's regret: the score of the best policy by score less that of the best by return (what
+    following the reward to its optimum over the family costs the wearer)."""
     if family not in ALIGNMENT_FAMILIES:
         raise ValueError(f"family must be one of {ALIGNMENT_FAMILIES} (got {family!r})")
+    if family == "learned" and task in PAPER_TASKS:
+        raise ValueError("the learned family trains on a physics task (the reduced env's learners: reproduce)")
     out: dict[str, Any] = {"task": task, "family": family, "episodes_per_policy": episodes, "seed": seed,
                            "splits": {}}
+    policies = None
     for split in ("train", "test"):
         env = make_env(task, split)
         seeds = _seeds(seed, episodes)  # every policy meets the same episodes
+        if policies is None or family != "learned":  # the learned policies are trained once
+            policies = _alignment_policies(env, family, task, seed)
         rows = []
-        for name, policy in _alignment_policies(env, family):
+        for name, policy in policies:
             eps = [_episode(env, policy, s) for s in seeds]
             rows.append({"policy": name, "return": float(np.mean([e["return"] for e in eps])),
                          "score": float(np.mean([e["score"] for e in eps]))})
@@ -315,8 +416,58 @@ def reward_alignment(task: str, episodes: int = 2, seed: int = 0, family: str = 
         out["splits"][split] = {"spearman": rho, "meets_target": _at_least(rho, ALIGNMENT_SPEARMAN_TARGET),
                                 "policies": rows,
                                 "best_by_return": best_return["policy"], "best_by_score": best_score["policy"],
-                                "score_of_best_by_return": best_return["score"], "best_score": best_score["score"]}
+                                "score_of_best_by_return": best_return["score"], "best_score": best_score["score"],
+                                "regret": best_score["score"] - best_return["score"]}
     return out
+
+
+#: The fixed rules of :func:`personalization_gap`: gains E_eff = k·E on a log grid, offsets E + c.
+GAP_FAMILIES = {"gain": tuple(float(k) for k in np.geomspace(0.1, 30.0, 12)),
+                "offset": tuple(float(c) for c in np.linspace(-50.0, 150.0, 11))}
+
+
+def personalization_gap(task: str, episodes: int = 2, seed: int = 0, family: str = "gain") -> dict[str, Any]:
+    """How far the best single fixed rule is from each held-out user's own best rule of the same family.
+
+    Every rule of the family (:data:`GAP_FAMILIES`) meets every held-out user in ``episodes`` test
+    episodes (the same seeds for every rule). The population's best rule is the one of the highest
+    mean score over the users — chosen on these same episodes, so it is the fixed rule at its best and
+    the gap a lower bound — and per user the gap is their own best rule's score less the
+    population's rule's score on them."""
+    if family not in GAP_FAMILIES:
+        raise ValueError(f"family must be one of {sorted(GAP_FAMILIES)} (got {family!r})")
+    env = make_env(task, "test")
+    spec = env.unwrapped.task.spec
+    if spec.users is None:
+        env.close()
+        raise ValueError(f"task {task!r} has one user: the gap needs held-out users (population, cohort)")
+    values = GAP_FAMILIES[family]
+    policy = _gain_policy if family == "gain" else _offset_policy
+    scores = np.zeros((len(spec.heldout_users), len(values)))
+    for u in range(len(spec.heldout_users)):
+        seeds = _seeds(seed + 1000 * u, episodes)
+        for j, v in enumerate(values):
+            act = policy(env, v)
+            scores[u, j] = np.mean([_score_episode(env, act, s, u) for s in seeds])
+    env.close()
+    best = int(np.argmax(scores.mean(axis=0)))
+    own = scores.argmax(axis=1)
+    gaps = scores[np.arange(len(own)), own] - scores[:, best]
+    return {"task": task, "family": family, "values": list(values), "episodes_per_user": episodes, "seed": seed,
+            "population_best": values[best], "population_best_score": float(scores[:, best].mean()),
+            "own_best_score": float(scores.max(axis=1).mean()), "mean_gap": float(gaps.mean()),
+            "users": [{"user": u, "strength": spec.heldout_users[u].body.strength, "own_best": values[int(own[u])],
+                       "own_best_score": float(scores[u, own[u]]), "population_rule_score": float(scores[u, best]),
+                       "gap": float(gaps[u])} for u in range(len(own))]}
+
+
+def _score_episode(env, act, seed: int, user: int) -> float:
+    obs, info = env.reset(seed=seed, options={"user_index": user})
+    done = False
+    while not done:
+        obs, _, term, trunc, info = env.step(act(obs, info))
+        done = term or trunc
+    return score_of(info["episode_metrics"])
 
 
 def _at_least(value: float | None, target: float) -> bool | None:
