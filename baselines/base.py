@@ -111,7 +111,7 @@ class BaseAgent:
 
 
 #: What a tuned baseline maximizes on the training split: the env's reward (what learners optimize),
-#: or the leaderboard's score (:func:`exo_hri_bench.icpg.metrics.episode_score`, from the episode's metrics).
+#: or the leaderboard's score (:func:`exo_hri_bench.icpg.metrics.score_of`, from the episode's metrics).
 OBJECTIVES = ("return", "score")
 
 

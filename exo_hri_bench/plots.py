@@ -155,10 +155,9 @@ def _plot_rliable(plt, board: dict, out: Path) -> list[str]:
                                                 algorithms=names, xlabel="normalized score (random 0, oracle 1)")
     files = ["aggregates.png"]
     _save(plt, fig, out / files[-1])
-    from exo_hri_bench.leaderboard.intervals import PROFILE_TAUS
-
     fig, ax = plt.subplots(figsize=(6, 3.8))
-    plot_utils.plot_performance_profiles({a: np.array(agents[a]["profile"]) for a in names}, np.array(PROFILE_TAUS),
+    taus = np.array(board["aggregate"][budget]["taus"])
+    plot_utils.plot_performance_profiles({a: np.array(agents[a]["profile"]) for a in names}, taus,
                                          performance_profile_cis={a: np.array(agents[a]["profile_ci"]) for a in names},
                                          ax=ax, xlabel="normalized score (τ)")
     ax.legend(fontsize=7)

@@ -65,7 +65,8 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
         "task": task, "task_version": env.task.spec.version, "agent": agent,
         "privileged": bool(getattr(policy, "privileged", False)), "split": split, "seed": seed,
         "budget_steps": budget_steps, "action_mode": action_mode, "package_version": __version__,
-        "user": env.task.profile.to_dict(), "schedule_rad_s": list(env.task.loop.schedule),
+        "user": {**env.task.profile.to_dict(), "band_rad_s": env.task.loop.band},
+        "schedule_rad_s": list(env.task.loop.schedule), "segment_s": env.task.loop.segment_s,
         "return": total, "steps": steps, **info["episode_metrics"],
     }
     write_timeseries(out / "timeseries.csv", record)

@@ -103,7 +103,8 @@ def test_the_score_tuned_yardsticks_pick_by_the_leaderboards_score():
 
     const = ConstantAgent().train(lambda: PaperEnv("weak"), budget_steps=900, seed=0)
     values = {float(k): v for k, v in const.state["tuning"].items()}
-    assert len(values) == 3 and const.e_eff_j == pytest.approx(max(values, key=values.get), rel=1e-5)
+    best = max(values, key=lambda k: (values[k], k))  # the larger candidate on ties (grid_search)
+    assert len(values) == 3 and const.e_eff_j == pytest.approx(best, rel=1e-5)
     env = PaperEnv("weak", "train")
     obs, _ = env.reset(seed=5)
     actions, done, info = set(), False, {}
@@ -132,3 +133,26 @@ def test_training_leaves_no_log_folders_behind(tmp_path, monkeypatch):
     PPOAgent(n_steps=16, n_epochs=1, batch_size=16).train(lambda: PaperEnv("strong"), 16)
     assert tempfile.gettempdir() == str(tmp_path)  # the check would see a folder made there
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_open_loop_probe_reads_the_clock_only():
+    """best_schedule picks, per time bin, the frequency in band for most of the draws' scored time;
+    the agent's action depends on info['time_s'] alone; the constant on a physics task is the same
+    tuning with one bin."""
+    from baselines.constant import ConstantAgent
+    from baselines.open_loop import OpenLoopAgent, best_schedule
+    from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.specs.taskspec import EpisodeDraw
+
+    draws = [EpisodeDraw((1.8, 2.2), 10.0, 0.05)] * 3 + [EpisodeDraw((1.3, 2.2), 10.0, 0.05)]
+    omega = best_schedule(draws, 20.0, 10.0)
+    assert omega[1] == pytest.approx(2.2, abs=0.05) and abs(omega[0] - 1.8) <= 0.05
+    agent = OpenLoopAgent(draws=50).train(lambda: IndegoEnv("population"), 0, 0)
+    assert OpenLoopAgent.reads_observation is False and ConstantAgent.reads_observation is False
+    a = agent.act(np.array([5.0, 1.0, 1.7, 1.6], np.float32), {"time_s": 12.3})
+    b = agent.act(np.array([-80.0, 9.0, 2.4, 2.0], np.float32), {"time_s": 12.3})
+    assert a == b and agent.act(a, {"time_s": 0.0}).shape == (1,)
+    with pytest.raises(ValueError, match="time_s"):
+        agent.act(a, {})
+    const = ConstantAgent().train(lambda: IndegoEnv("population"), 0, 0)
+    assert "omega_rad_s" in const.state["tuning"] and 1.0 <= const.state["tuning"]["omega_rad_s"] <= 2.5

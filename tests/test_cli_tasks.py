@@ -17,11 +17,14 @@ def test_rollout_writes_series_metrics_plots(tmp_path):
                                     str(out), "--no-video"])
     assert res.exit_code == 0, res.output
     m = json.loads((out / "metrics.json").read_text())
-    assert m["task"] == "cohort" and m["agent"] == "acpg" and m["steps"] == 300
+    duration = sum(m["segment_s"])  # cohort draws its segments' lengths per episode
+    assert m["task"] == "cohort" and m["agent"] == "acpg" and m["steps"] == round(duration / 0.1)
     assert len(m["time_to_band_s"]) == 3 and "user_effort_activation" in m and m["physics_error"] is None
+    assert 0.0 <= m["wearer"]["score"] <= 100.0 and 0.03 <= m["user"]["band_rad_s"] <= 0.08
     with open(out / "timeseries.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 30 * 200 and {"t", "omega", "omega_desired", "exo_q_0", "tau_hri_est_3"} <= set(rows[0])
+    assert len(rows) == round(duration * 200)
+    assert {"t", "omega", "omega_desired", "exo_q_0", "tau_hri_est_3"} <= set(rows[0])
     for name in ("omega.png", "energy.png", "joints.png"):
         assert (out / name).stat().st_size > 1000
     bad = CliRunner().invoke(main, ["rollout", "--task", "weak_muscle", "--agent", "nope", "--out", str(out)])

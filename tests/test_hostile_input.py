@@ -214,7 +214,7 @@ def test_an_unreachable_ray_address_is_a_usage_error(tmp_path):
 
 
 # 7. leaderboard cells you can trust ------------------------------------------------------------------------
-TINY = dict(tasks=["weak_muscle"], seeds=1, learner_seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False,
+TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, workers=1, progress=False,
             plots=False)
 
 

@@ -230,9 +230,27 @@ def test_cohort_cells_meet_every_held_out_user_equally_often():
     assert len(lb.cohort_runs("cohort", 3, 8, 1)) == 8  # never fewer than one round
 
 
+def test_the_seed_options_make_the_seed_list(tmp_path):
+    from click.testing import CliRunner
+
+    from exo_hri_bench.cli import main
+    from exo_hri_bench.cli_types import training_seeds
+
+    assert training_seeds(3, 100, None) == [100, 101, 102] and training_seeds(3, 0, [5, 9]) == [5, 9]
+    res = CliRunner().invoke(main, ["leaderboard", "--agents", "acpg", "--tasks", "weak_muscle", "--seed-list", "4,4",
+                                    "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--seed-list" in res.output and "distinct" in res.output
+    res = CliRunner().invoke(main, ["leaderboard", "--agents", "acpg", "--tasks", "weak_muscle", "--seeds", "2",
+                                    "--seed-offset", "7", "--budget", "0", "--eval-episodes", "1", "--no-progress",
+                                    "--no-plots", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in (tmp_path / "cells").glob("*.json")) == [
+        "acpg__weak_muscle__b0__seed7.json", "acpg__weak_muscle__b0__seed8.json"]
+
+
 def test_the_command_line_defaults_are_the_library_defaults():
     from exo_hri_bench.cli import leaderboard_cmd
 
     defaults = {p.name: p.default for p in leaderboard_cmd.params}
-    assert defaults["seeds"] == lb.SEEDS and defaults["learner_seeds"] == lb.LEARNER_SEEDS
+    assert defaults["seeds"] == lb.SEEDS == 10 and defaults["seed_offset"] == 0 and defaults["seed_list"] is None
     assert defaults["eval_episodes"] == lb.EVAL_EPISODES and defaults["budget_steps"] == lb.DEFAULT_BUDGET

@@ -13,7 +13,7 @@ from exo_hri_bench import leaderboard as lb
 from exo_hri_bench.cli import main
 from exo_hri_bench.leaderboard.cells import Cell, load_cell, with_digest
 
-TINY = dict(tasks=["weak_muscle"], seeds=1, learner_seeds=1, budget_steps=0, eval_episodes=1, workers=1,
+TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, workers=1,
             progress=False, plots=False)
 
 
@@ -40,7 +40,7 @@ def test_an_edited_cell_with_a_recomputed_digest_is_caught_by_verify(board, tmp_
     shutil.copytree(board, out)
     path = _cell_path(out)
     cell = json.loads(path.read_text())
-    cell["episodes"][0]["score"] -= 0.7  # the edit, and a digest anyone can recompute
+    cell["episodes"][0]["score"] += 0.7  # the edit, and a digest anyone can recompute
     path.write_text(json.dumps(with_digest({k: v for k, v in cell.items() if k != "content_digest"})))
     assert load_cell(path, Cell(**cell["cell"])) is not None  # the digest alone cannot tell
     res = CliRunner().invoke(main, ["leaderboard", "--verify", "1", "--out", str(out)])

@@ -7,7 +7,7 @@ import pytest
 from click.testing import CliRunner
 
 from exo_hri_bench.cli import main
-from exo_hri_bench.icpg.metrics import episode_score
+from exo_hri_bench.icpg.metrics import paper_score
 from exo_hri_bench.learning_curve import curve_of, format_curve, meets_claim, parse_budgets
 from exo_hri_bench.reproduce import STRONG_CLAIM_IAE_REDUCTION
 from exo_hri_bench.stats import median_ci
@@ -65,7 +65,7 @@ def test_curve_of_reduces_per_seed_then_over_seeds():
     # per segment over seeds (never sorts last): (1.0, never, 0.6), (2.0, never, 9.0), (3.0, never, 1.0)
     assert [seg["median"] for seg in p["time_to_band_s"]] == pytest.approx([1.0, 9.0, 3.0])
     assert all(seg["ci_high"] is None for seg in p["time_to_band_s"])
-    want = np.mean([np.mean([episode_score(t, i) for t, i in zip(r["time_to_band_s"], r["steady_iae"], strict=True)])
+    want = np.mean([np.mean([paper_score(t, i) for t, i in zip(r["time_to_band_s"], r["steady_iae"], strict=True)])
                     for r in seeds.values()])
     assert p["score"]["mean"] == pytest.approx(want)
     assert p["meets_claim"] is False  # the middle segment in 9 s, not under 5

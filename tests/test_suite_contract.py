@@ -87,7 +87,7 @@ def test_same_seed_same_rollout_bit_for_bit_and_other_seeds_differ(task):
 @pytest.mark.parametrize("task", TASKS)
 def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(task):
     env = gym.make(INDEGO_IDS[task]).unwrapped
-    env.reset(seed=2)
+    _, first = env.reset(seed=2)
     rng = np.random.default_rng(2)
     physics = env.physics
     standing = env.task.profile.body.hip_height_m
@@ -97,8 +97,10 @@ def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(tas
         _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
         low = min(low, physics.pelvis_height())
         steps += 1
-    assert steps == env.max_episode_steps
+    lengths = np.broadcast_to(first["segment_s"], (env.task.spec.n_segments,))
+    assert steps == round(float(np.sum(lengths)) / 0.1) <= env.max_episode_steps  # this episode's drawn length
     assert info["physics_error"] is None
+    assert 0.0 <= info["episode_metrics"]["wearer"]["score"] <= 100.0
     assert int(physics.data.warning.number.sum()) == 0
     assert low > 0.8 * standing  # the harness keeps the pelvis up: no fall
     m = info["episode_metrics"]
@@ -109,7 +111,7 @@ def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(tas
 
 
 def test_pickling_keeps_arguments_and_generator():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v2", observation_mode="extended").unwrapped
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v3", observation_mode="extended").unwrapped
     o1, r1 = _rollout(env, seed=9, n=5)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.observation_space == env.observation_space
@@ -137,7 +139,7 @@ def test_vector_envs(task):
 
 
 def test_rendering_gives_frames():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v2", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v3", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
     frame = env.render()
@@ -155,19 +157,21 @@ def test_invalid_task_arguments_name_the_argument(kwargs, field):
     from exo_hri_bench.validation import ConfigError
 
     with pytest.raises(ConfigError, match=field):
-        gym.make("ExoHRI/Indego-WeakMuscle-v2", **kwargs)
+        gym.make("ExoHRI/Indego-WeakMuscle-v3", **kwargs)
 
 
 def test_held_out_users_by_index_and_bad_indices():
     from exo_hri_bench.validation import ConfigError
 
-    env = gym.make("ExoHRI/Indego-Cohort-v2", split="test").unwrapped
+    env = gym.make("ExoHRI/Indego-Cohort-Test-v3").unwrapped
     _, info = env.reset(seed=0, options={"user_index": 5})
-    assert info["user"] == env.task.spec.heldout_users[5].to_dict()
+    band = info["user"].pop("band_rad_s")  # the band is drawn per episode on a ranking task
+    assert 0.03 <= band <= 0.08 and band == env.task.loop.band
+    assert info["user"] == {k: v for k, v in env.task.spec.heldout_users[5].to_dict().items() if k != "band_rad_s"}
     with pytest.raises(ConfigError, match="user_index"):
         env.reset(seed=0, options={"user_index": 8})
     with pytest.raises(ConfigError, match="split='test'"):
-        gym.make("ExoHRI/Indego-Cohort-v2").unwrapped.reset(seed=0, options={"user_index": 0})
+        gym.make("ExoHRI/Indego-Cohort-v3").unwrapped.reset(seed=0, options={"user_index": 0})
 
 
 def test_dm_control_env_refuses_bad_actions_before_anything_changes():

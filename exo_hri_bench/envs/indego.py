@@ -40,9 +40,11 @@ class IndegoEnv(ActionMapped, gym.Env):
     Pinocchio inverse-dynamics estimator over noisy encoder and motor-current samples. The agent sets
     E_eff, the energy that drives the iCPG, at 10 Hz.
 
-    **Tasks** (``task``): ``weak_muscle``, ``strong_muscle`` (the paper's scenarios and schedules),
-    ``changing_intent`` (random schedules), ``fatigue`` (120 s, 3CC-r fatigue), ``cohort`` (a new user
-    per episode; ``split="test"`` uses the held-out users). Definitions: ``tasks/indego/*.json``.
+    **Tasks** (``task``): the ranking tasks ``population`` and ``cohort`` (a new wearer per episode,
+    desired frequencies, change times and band drawn per episode; ``split="test"`` meets the frozen
+    held-out wearers), the paper's scenarios ``weak_muscle`` and ``strong_muscle`` (fixed schedules),
+    and the single-user studies ``changing_intent`` (random schedules) and ``fatigue`` (120 s, 3CC-r
+    fatigue). Definitions: ``tasks/indego/*.json``.
 
     **Action** (``Box(-1, 1, (1,), float32)``), clipped to the box; NaN or ±inf raise ``ValueError``.
 
@@ -82,9 +84,10 @@ class IndegoEnv(ActionMapped, gym.Env):
     **Episode end.** Never terminates (the harness keeps the user up); truncated after the task's
     duration (30 s = 300 steps; fatigue 120 s; changing_intent 40 s) or when the simulation diverges
     (``info["physics_error"]``). At the last step ``info["episode_metrics"]`` holds the metrics of
-    :mod:`exo_hri_bench.icpg.metrics`: time to band per segment, success, steady-state IAE (and its part
-    outside the user's band, the only part the user signals), user effort (∫a²,
-    ∫|P|), interaction jumps, peak interaction torque, safety violations, smoothness, tracking error.
+    :mod:`exo_hri_bench.icpg.metrics`: under ``"wearer"`` the score and its parts per segment (time in
+    band, settled share, time to settle, error outside the band, effort; docs/scoring.md); the paper's
+    time to band per segment, success and steady-state IAE; user effort (∫a², ∫|P|), interaction
+    jumps, peak interaction torque, safety violations, smoothness, tracking error.
 
     **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``
     (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.control.loop.LoopConfig`: sensors,

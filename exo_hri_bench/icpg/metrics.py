@@ -25,9 +25,9 @@ PAPER_STEADY_WINDOWS_S: tuple[tuple[float, float], ...] = ((7.0, 10.0), (18.0, 2
 
 
 #: The wearer's settling allowance at the start of every segment (s): time in band and the error
-#: outside it are measured after it. The oracle, which sets the right E_eff from the first step, needs
-#: 1.6–2.6 s to bring the gait into a 0.04–0.09 rad/s band after a change of 0.2–1.3 rad/s
-#: (docs/scoring.md); a shorter allowance would count the iCPG's own transient against every policy.
+#: outside it are measured after it. It covers the iCPG's own transient (the oracle, which sets the
+#: right E_eff from the first step, settles within about 1 s) and the two pulses a wearer needs to
+#: signal a change (docs/scoring.md).
 SETTLE_S = 2.0
 #: The headline's weights on the parts (:func:`wearer_score`).
 SCORE_WEIGHTS = {"time_in_band": 0.5, "settled": 0.5}

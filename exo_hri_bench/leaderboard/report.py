@@ -183,7 +183,8 @@ def _across_tasks(rows: list[dict], matrices: dict, agents: list[str], tasks: li
             if cols and len({len(c) for c in cols}) == 1 and not by[(agent, tasks[0])]["privileged"]:
                 norm[agent] = np.stack(cols, axis=1)
         if norm:
-            out[str(budget)] = {"tasks": list(tasks), "agents": intervals.aggregate_across_tasks(norm)}
+            out[str(budget)] = {"tasks": list(tasks), "taus": list(intervals.PROFILE_TAUS),
+                                "agents": intervals.aggregate_across_tasks(norm)}
     return out
 
 
