@@ -17,6 +17,7 @@ AGENTS: dict[str, str] = {
     "constant": "baselines.constant:ConstantAgent",
     "open_loop": "baselines.open_loop:OpenLoopAgent",
     "offset": "baselines.offset:OffsetAgent",
+    "affine": "baselines.affine:AffineAgent",
     "oracle": "baselines.oracle:OracleAgent",
     "random": "baselines.random_agent:RandomAgent",
     "td3": "baselines.td3:TD3Agent",
@@ -34,7 +35,7 @@ PRIVILEGED_LEARNERS = ("ppo_tracking", "ppo_sees_desired")
 #: The gaming probes, every one tuned by the score on the training split (random aside): policies
 #: that adapt nothing to the wearer. A ranked row means something only above all of them (the board
 #: marks each row that is not, intervals apart over training seeds).
-PROBES = ("open_loop", "offset", "constant", "fixed_gain_score", "random")
+PROBES = ("open_loop", "affine", "offset", "constant", "fixed_gain_score", "random")
 
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

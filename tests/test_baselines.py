@@ -156,3 +156,17 @@ def test_the_open_loop_probe_reads_the_clock_only():
         agent.act(a, {})
     const = ConstantAgent().train(lambda: IndegoEnv("population"), 0, 0)
     assert "omega_rad_s" in const.state["tuning"] and 1.0 <= const.state["tuning"]["omega_rad_s"] <= 2.5
+
+
+def test_the_affine_probe_tunes_gain_and_offset_together():
+    from baselines.affine import GAINS, OFFSETS_J, AffineAgent
+
+    agent = AffineAgent(episodes_per_pair=1).train(lambda: PaperEnv("weak"), 0, 0)
+    assert len(agent.state["tuning"]) == len(GAINS) * len(OFFSETS_J)
+    best = max(agent.state["tuning"].values())
+    assert agent.state["tuning"][f"{agent.state['gain']:g}E{agent.state['offset_j']:+g}J"] == best
+    obs = np.array([10.0, 0.0, 1.5, 1.5], np.float32)
+    e = agent.state["gain"] * 10.0 + agent.state["offset_j"]
+    assert float(agent.act(obs)[0]) == pytest.approx(e / 250.0, abs=1e-6)
+    with pytest.raises(ValueError, match="gain"):
+        AffineAgent(gain=0.0)

@@ -151,7 +151,7 @@ def test_the_board_says_who_clears_every_probe():
     from baselines.registry import PROBES
 
     seeds = 4
-    base = {"open_loop": 40.0, "offset": 41.0, "constant": 42.0, "fixed_gain_score": 43.0, "random": 5.0}
+    base = {"open_loop": 40.0, "affine": 40.5, "offset": 41.0, "constant": 42.0, "fixed_gain_score": 43.0, "random": 5.0}
     assert set(base) == set(PROBES)
     probes = [c for p in PROBES for c in _cell(p, [[base[p] + s] * 3 for s in range(seeds)])]
     results = probes + _cell("good", [[80.0 + s] * 3 for s in range(seeds)]) + \

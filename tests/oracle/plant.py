@@ -106,6 +106,10 @@ class PythonPlant:
     def pushing(self) -> float:
         return self._user.pushing
 
+    def set_band(self, band: float) -> None:
+        """The band: this plant reads the user's own (``SimulatedDevice.set_band`` sets it first)."""
+        assert self.user.band == band
+
     def time_physics(self, on: bool) -> None:
         self.exo.physics_wall_s = 0.0 if on else None
 
