@@ -22,7 +22,7 @@ from exo_hri_bench.specs.taskspec import load_task
 from exo_hri_bench.user.interacting import InteractingUser
 
 PROTOCOL = {"rate_hz", "now", "read", "write", "exchange", "has_sample"}
-SIMULATION_ONLY = {"drive", "truth", "begin_episode", "time_physics", "physics_wall_s"}
+SIMULATION_ONLY = {"drive", "truth", "begin_episode", "set_band", "time_physics", "physics_wall_s"}
 
 
 class Recorder:

@@ -254,3 +254,24 @@ def test_the_command_line_defaults_are_the_library_defaults():
     defaults = {p.name: p.default for p in leaderboard_cmd.params}
     assert defaults["seeds"] == lb.SEEDS == 10 and defaults["seed_offset"] == 0 and defaults["seed_list"] is None
     assert defaults["eval_episodes"] == lb.EVAL_EPISODES and defaults["budget_steps"] == lb.DEFAULT_BUDGET
+
+
+def test_intervals_are_the_same_in_every_process_and_leave_numpys_generator_alone():
+    """rliable's bootstrap draws from numpy's global generator whatever its random_state says: the
+    interval must still be a function of the data (here in a fresh interpreter too), and the caller's
+    generator state must come back untouched."""
+    import subprocess
+    import sys
+
+    from exo_hri_bench.leaderboard import intervals
+
+    m = np.arange(30.0).reshape(10, 3) ** 1.3
+    np.random.seed(5)
+    expected_next = np.random.rand()
+    np.random.seed(5)
+    here = intervals.estimate(m)
+    assert np.random.rand() == expected_next and intervals.estimate(m) == here
+    code = ("import numpy as np; from exo_hri_bench.leaderboard import intervals; "
+            "print(repr(intervals.estimate(np.arange(30.0).reshape(10, 3) ** 1.3)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    assert out.stdout.strip() == repr(here)

@@ -51,10 +51,17 @@ def _interval(data, func, reps: int, seed: int) -> np.ndarray:
 
     from rliable import library as rly
 
-    with warnings.catch_warnings():  # arch's notice that it will move from RandomState to Generator
-        warnings.simplefilter("ignore", FutureWarning)
-        _, ci = rly.get_interval_estimates({"x": data}, func, reps=reps, confidence_interval_size=CONFIDENCE,
-                                           random_state=_rng(seed))
+    # rliable's StratifiedBootstrap draws its indices from numpy's global generator (np.random.choice),
+    # whatever random_state says: seed that, and give the caller's state back afterwards
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # arch's notice that it will move from RandomState to Generator
+            warnings.simplefilter("ignore", FutureWarning)
+            _, ci = rly.get_interval_estimates({"x": data}, func, reps=reps, confidence_interval_size=CONFIDENCE,
+                                               random_state=_rng(seed))
+    finally:
+        np.random.set_state(state)
     return np.asarray(ci["x"], float)
 
 
