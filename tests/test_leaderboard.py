@@ -151,7 +151,8 @@ def test_the_board_says_who_clears_every_probe():
     from baselines.registry import PROBES
 
     seeds = 4
-    base = {"open_loop": 40.0, "affine": 40.5, "offset": 41.0, "constant": 42.0, "fixed_gain_score": 43.0, "random": 5.0}
+    base = {"open_loop": 40.0, "affine": 40.5, "offset": 41.0, "constant": 42.0, "fixed_gain_score": 43.0,
+            "random": 5.0}
     assert set(base) == set(PROBES)
     probes = [c for p in PROBES for c in _cell(p, [[base[p] + s] * 3 for s in range(seeds)])]
     results = probes + _cell("good", [[80.0 + s] * 3 for s in range(seeds)]) + \
@@ -266,11 +267,11 @@ def test_intervals_are_the_same_in_every_process_and_leave_numpys_generator_alon
     from exo_hri_bench.leaderboard import intervals
 
     m = np.arange(30.0).reshape(10, 3) ** 1.3
-    np.random.seed(5)
-    expected_next = np.random.rand()
-    np.random.seed(5)
+    np.random.seed(5)  # noqa: NPY002  (the legacy global generator is the one at stake)
+    expected_next = np.random.rand()  # noqa: NPY002
+    np.random.seed(5)  # noqa: NPY002
     here = intervals.estimate(m)
-    assert np.random.rand() == expected_next and intervals.estimate(m) == here
+    assert np.random.rand() == expected_next and intervals.estimate(m) == here  # noqa: NPY002
     code = ("import numpy as np; from exo_hri_bench.leaderboard import intervals; "
             "print(repr(intervals.estimate(np.arange(30.0).reshape(10, 3) ** 1.3)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)

@@ -53,15 +53,15 @@ def _interval(data, func, reps: int, seed: int) -> np.ndarray:
 
     # rliable's StratifiedBootstrap draws its indices from numpy's global generator (np.random.choice),
     # whatever random_state says: seed that, and give the caller's state back afterwards
-    state = np.random.get_state()
-    np.random.seed(seed)
+    state = np.random.get_state()  # noqa: NPY002  (the legacy global generator is what rliable draws from)
+    np.random.seed(seed)  # noqa: NPY002
     try:
         with warnings.catch_warnings():  # arch's notice that it will move from RandomState to Generator
             warnings.simplefilter("ignore", FutureWarning)
             _, ci = rly.get_interval_estimates({"x": data}, func, reps=reps, confidence_interval_size=CONFIDENCE,
                                                random_state=_rng(seed))
     finally:
-        np.random.set_state(state)
+        np.random.set_state(state)  # noqa: NPY002
     return np.asarray(ci["x"], float)
 
 
