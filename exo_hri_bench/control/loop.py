@@ -27,6 +27,7 @@ steady gait; E and the energy baseline restart at 0 there.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -160,6 +161,7 @@ class ClosedLoop:
                 raise ConfigError(f"segment_s ({length}) must be a whole number of agent periods ({AGENT_DT_S} s)")
         self.schedule = tuple(schedule)
         self.segment_s = lengths[0] if len(set(lengths)) == 1 and np.ndim(segment_s) == 0 else lengths
+        self._starts = [float(x) for x in metrics.segment_bounds(len(self.schedule), lengths)[0]]
         self.band = self.profile.band_rad_s if band_rad_s is None else float(band_rad_s)
         self.device.set_band(self.band)
         self.n_ticks = round(sum(lengths) / self.dt)
@@ -188,7 +190,10 @@ class ClosedLoop:
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""
         k = self.tick if tick is None else tick
-        return scheduled_frequency(self.schedule, self.segment_s, k * self.dt)
+        # metrics.segment_index's rule (a time at a change is the new segment's), in plain Python: once
+        # per agent period and per info(), on the step's path
+        i = bisect.bisect_right(self._starts, k * self.dt + 1e-9) - 1
+        return float(self.schedule[min(max(i, 0), len(self.schedule) - 1)])
 
     @property
     def time_s(self) -> float:
