@@ -191,7 +191,7 @@ def reproduce(
             m, traj = rollout(env, act, s)
             for key in rec:
                 rec[key].append(m[key])
-            if i == 0 and td3_seed in (None, seed):
+            if i == 0 and td3_seed in (None, training_seeds[0]):
                 examples[method] = traj
             bar.update(1)
         if method in also:
@@ -200,7 +200,7 @@ def reproduce(
             results[method] = rec
         else:
             results.setdefault("td3_seeds", {})[str(td3_seed)] = rec
-            if td3_seed == seed:
+            if td3_seed == training_seeds[0]:  # the paper's seed by default
                 results["td3"] = rec
     results["fixed_gain"] = {**results["fixed_gain"], "gain": fixed.gain,
                              "tuning_returns": {f"{g:.4g}": r for g, r in fixed.tuning.items()}}

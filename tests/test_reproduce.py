@@ -65,6 +65,15 @@ def _tiny_reproduce(out, scenario: str, *options: str):
     return res, json.loads((out / "results.json").read_text())
 
 
+def test_reproduce_trains_the_listed_seeds(tmp_path):
+    """--seed-list names the training seeds (the first is the one reported as td3); trials still
+    derive from --seed, so they match a run with the default seeds."""
+    _, d = _tiny_reproduce(tmp_path / "r", "weak", "--seed-list", "3,4")
+    assert sorted(d["td3_seeds"]) == ["3", "4"] and d["td3"] == d["td3_seeds"]["3"]
+    res = CliRunner().invoke(main, ["reproduce", "--scenario", "weak", "--seed-list", "3,x", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--seed-list" in res.output
+
+
 def test_reproduce_can_train_the_residual_learner(tmp_path):
     """--residual-j trains TD3 as the leaderboard's learners: before a gradient step it is the ACPG."""
     res, d = _tiny_reproduce(tmp_path / "r", "strong", "--td3-seeds", "1", "--residual-j", "25")
