@@ -103,13 +103,10 @@ class LoopConfig:
 NOISE_FIELDS = ("encoder_noise_rad", "torque_noise_nm", "tilt_noise_rad", "gyro_noise_rad_s", "accel_noise_m_s2")
 
 
-def scheduled_frequency(schedule, segment_s, t_s: float) -> float:
-    """The desired frequency a schedule asks for at time ``t_s`` (the last segment's after the schedule
-    ends); ``segment_s`` is one segment length or one per segment."""
-    if np.ndim(segment_s) == 0:
-        return float(schedule[min(int(t_s / segment_s + 1e-9), len(schedule) - 1)])
-    starts, _ = metrics.segment_bounds(len(schedule), segment_s)
-    return float(schedule[int(metrics.segment_index(t_s, starts))])
+def scheduled_frequency(schedule, segment_s: float, t_s: float) -> float:
+    """The desired frequency a schedule of ``segment_s``-long segments asks for at time ``t_s`` (the
+    last segment's after the schedule ends)."""
+    return float(schedule[min(int(t_s / segment_s + 1e-9), len(schedule) - 1)])
 
 
 def scale_servo_gains(physics, factor: float) -> None:

@@ -237,7 +237,7 @@ def frequency_metrics(t: np.ndarray, omega: np.ndarray, schedule: Sequence[float
     beyond ``band``, which a user who relaxes inside the band signals; the rest no observation
     carries), and per segment the overshoot (how far
     ω went past the band on the far side of the change, rad/s) and band exits after first entry
-    (oscillation), of a gait-frequency record: the paper's metrics (the score is :func:`wearer_metrics`').
+    (oscillation), of a gait-frequency record: the paper's metrics (the score is :func:`wearer_metrics`'s).
 
     ``t`` are the sample times (s from the episode start) and ``omega`` the gait frequency there;
     ``omega0``, when given, is ω at t = 0 and joins the record, so a start inside the band counts.

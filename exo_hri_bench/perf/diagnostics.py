@@ -99,8 +99,8 @@ def _desired_policy(env):
     return lambda obs, info: amap.for_energy(base.energy_for_frequency(info["omega_desired"]))
 
 
-def _episode(env, policy, seed: int) -> dict[str, Any]:
-    obs, info = env.reset(seed=seed)
+def _episode(env, policy, seed: int, options: dict | None = None) -> dict[str, Any]:
+    obs, info = env.reset(seed=seed, options=options)
     energy, omega, pushing, jump, total, done = [float(obs[0])], [float(obs[2])], [0.0], [0.0], 0.0, False
     true = [float(info.get("energy_true", obs[0]))]
     while not done:
@@ -448,7 +448,7 @@ def personalization_gap(task: str, episodes: int = 2, seed: int = 0, family: str
         seeds = _seeds(seed + 1000 * u, episodes)
         for j, v in enumerate(values):
             act = policy(env, v)
-            scores[u, j] = np.mean([_score_episode(env, act, s, u) for s in seeds])
+            scores[u, j] = np.mean([_episode(env, act, s, {"user_index": u})["score"] for s in seeds])
     env.close()
     best = int(np.argmax(scores.mean(axis=0)))
     own = scores.argmax(axis=1)
@@ -459,15 +459,6 @@ def personalization_gap(task: str, episodes: int = 2, seed: int = 0, family: str
             "users": [{"user": u, "strength": spec.heldout_users[u].body.strength, "own_best": values[int(own[u])],
                        "own_best_score": float(scores[u, own[u]]), "population_rule_score": float(scores[u, best]),
                        "gap": float(gaps[u])} for u in range(len(own))]}
-
-
-def _score_episode(env, act, seed: int, user: int) -> float:
-    obs, info = env.reset(seed=seed, options={"user_index": user})
-    done = False
-    while not done:
-        obs, _, term, trunc, info = env.step(act(obs, info))
-        done = term or trunc
-    return score_of(info["episode_metrics"])
 
 
 def _at_least(value: float | None, target: float) -> bool | None:

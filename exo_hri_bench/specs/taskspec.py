@@ -180,14 +180,18 @@ class TaskSpec:
         return max(self.segment_s, longest) * self.n_segments
 
     def episode(self, split: str, rng: np.random.Generator, start: float) -> EpisodeDraw:
-        """Everything an episode of ``split`` draws about what the user wants, from ``rng`` (or, on the
-        test split of a random schedule, from a child of it salted by the split, as :meth:`schedule`):
-        ω_d per segment, then the segments' lengths and the band where the task draws them."""
+        """Everything an episode of ``split`` draws about what the user wants: ω_d per segment, then
+        the segments' lengths and the band where the task draws them.
+
+        The test split draws from a child of ``rng`` salted by the split: with one user for both
+        splits (changing_intent) a seed would otherwise mean the same episode on both, and a
+        train/test comparison (``bench intent``, ``bench alignment``) would measure one split twice.
+        The training split draws from ``rng`` itself."""
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
         rs = self.random_schedule
         if rs is None:
-            return EpisodeDraw(self.schedule(split, rng, start), self.segment_s)
+            return EpisodeDraw(self.train_schedule if split == "train" else self.test_schedule, self.segment_s)
         if split == "test":
             rng = np.random.default_rng([int(rng.integers(2**63)), TEST_SALT])
         sched = rs.draw(rng, start)
@@ -195,19 +199,8 @@ class TaskSpec:
         return EpisodeDraw(sched, self.segment_s if lengths is None else lengths, rs.draw_band(rng))
 
     def schedule(self, split: str, rng: np.random.Generator, start: float) -> tuple[float, ...]:
-        """ω_d per segment for an episode of ``split`` (random schedules draw from ``rng``).
-
-        The test split draws its random schedule from a child of ``rng`` salted by the split: with
-        one user for both splits (changing_intent) a seed would otherwise mean the same episode on
-        both, and a train/test comparison (``bench intent``, ``bench alignment``) would measure one
-        split twice. The training split draws from ``rng`` itself, as before the salt."""
-        if split not in SPLITS:
-            raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
-        if self.random_schedule is not None:
-            if split == "test":
-                rng = np.random.default_rng([int(rng.integers(2**63)), TEST_SALT])
-            return self.random_schedule.draw(rng, start)
-        return self.train_schedule if split == "train" else self.test_schedule
+        """ω_d per segment for an episode of ``split``: :meth:`episode`'s schedule."""
+        return self.episode(split, rng, start).schedule
 
     def episode_user(self, split: str, rng: np.random.Generator, index: int | None = None) -> UserProfile:
         """The user of an episode: the task's user, a draw from the training distribution, or
