@@ -16,7 +16,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("model",),  # the MuJoCo scene
     ("user",),  # the simulated user
     ("estimation",),  # what a device can know
-    ("device",),  # the controller–plant boundary and the simulated device
+    ("device",),  # the controller–plant boundary: protocol, wire, supervisor, network, faults, recording
+    ("simulator",),  # the simulated device behind it: MuJoCo, the compiled plant and scoring, the emulator
     ("control",),  # the controller and its loop
     ("specs",),  # task definitions
     ("suite",),  # dm_control domain
@@ -103,3 +104,21 @@ def test_the_layer_check_catches_an_upward_import(tmp_path):
     deps = _imports(bad)
     assert "exo_hri_bench.control.loop" in deps
     assert LAYER_OF[_unit("exo_hri_bench.control.loop")] > LAYER_OF["model"]
+
+
+def test_an_episode_loads_no_network_code():
+    """Making and stepping a physics env imports nothing of the device link: no wire, supervisor,
+    network host, emulator or in-process link on the simulation's path."""
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym, numpy as np, exo_hri_bench\n"
+            "env = gym.make('ExoHRI/Indego-WeakMuscle-v3'); env.reset(seed=0); env.step(np.zeros(1, np.float32))\n"
+            "print(' '.join(m for m in sys.modules if m.startswith('exo_hri_bench')))")
+    loaded = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                timeout=300).stdout.split())
+    assert "exo_hri_bench.simulator.device" in loaded  # (the probe sees the env's modules)
+    network = {"exo_hri_bench.device.wire", "exo_hri_bench.device.supervisor", "exo_hri_bench.device.network",
+               "exo_hri_bench.device.faults", "exo_hri_bench.device.recording", "exo_hri_bench.simulator.endpoint",
+               "exo_hri_bench.simulator.link"}
+    assert not loaded & network, f"an episode loaded network code: {sorted(loaded & network)}"

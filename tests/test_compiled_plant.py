@@ -107,7 +107,7 @@ def test_the_struct_mirror_is_checked_field_by_field():
     fields of one type swapped — which a size check cannot see — is caught."""
     import ctypes
 
-    from exo_hri_bench.device import compiled_plant as cp
+    from exo_hri_bench.simulator import plant as cp
 
     assert cp.layout_mismatches(native.LIB, cp._Plant) == []
     fields = list(cp._Plant._fields_)

@@ -13,11 +13,11 @@ from oracle.plant import python_plant
 from exo_hri_bench.control.controller import IcpgController
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
 from exo_hri_bench.device.protocol import ExoDevice, exchange_by_sample
-from exo_hri_bench.device.simulated import SimulatedDevice
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.simulator.device import SimulatedDevice
 from exo_hri_bench.specs.taskspec import load_task
 from exo_hri_bench.user.interacting import InteractingUser
 

@@ -18,13 +18,13 @@ from exo_hri_bench.control.loop import LoopConfig
 from exo_hri_bench.deploy.cli import connect_cmd, serve_cmd
 from exo_hri_bench.deploy.keys import read_key, write_key
 from exo_hri_bench.device import wire
-from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
 from exo_hri_bench.device.network import DeviceError, DirectTransport, NetworkExo, UdpTransport, serve
 from exo_hri_bench.device.recording import SessionRecorder
-from exo_hri_bench.device.simulated import PhysicsDiverged, simulated_device
 from exo_hri_bench.device.supervisor import State
 from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.simulator.device import PhysicsDiverged, simulated_device
+from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
 from exo_hri_bench.specs.taskspec import load_task
 
 PSK = bytes(range(32))

@@ -187,8 +187,8 @@ def test_lag_metric_recovers_a_known_delay():
 
 
 def test_simulated_exo_interface():
-    from exo_hri_bench.device.simulated import SimulatedExo
     from exo_hri_bench.estimation.sensors import SensorModel
+    from exo_hri_bench.simulator.device import SimulatedExo
 
     physics = make_physics(SceneConfig())
     exo = SimulatedExo(physics, SensorModel(SensorConfig.noise_free(), np.random.default_rng(0)))

@@ -60,7 +60,7 @@ def test_the_compiled_plant_checks_its_step_counts_as_python_does():
     code = textwrap.dedent("""
         from exo_hri_bench import native
         from exo_hri_bench.envs.indego import IndegoEnv
-        from exo_hri_bench.device.compiled_plant import CompiledPlant
+        from exo_hri_bench.simulator.plant import CompiledPlant
         from exo_hri_bench.validation import ConfigError
         env = IndegoEnv("weak_muscle"); env.reset(seed=0)
         loop = env.task.loop

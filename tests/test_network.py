@@ -13,13 +13,14 @@ import pytest
 from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
 from exo_hri_bench.deploy.validate import _Monitor
 from exo_hri_bench.device import wire
-from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
 from exo_hri_bench.device.faults import LinkFaults
-from exo_hri_bench.device.network import DeviceError, DirectTransport, LoopLink, NetworkExo, UdpTransport, serve
-from exo_hri_bench.device.simulated import simulated_device
+from exo_hri_bench.device.network import DeviceError, DirectTransport, NetworkExo, UdpTransport, serve
 from exo_hri_bench.device.supervisor import State
 from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
+from exo_hri_bench.simulator.device import simulated_device
+from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
+from exo_hri_bench.simulator.link import LoopLink
 from exo_hri_bench.specs.taskspec import load_task
 
 PSK = bytes(range(32))

@@ -8,12 +8,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from exo_hri_bench.device.simulated import SimulatedExo
 from exo_hri_bench.device.supervisor import SafetyLimits, SafetySupervisor, State, gait_speed_limits
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg.cpg import ICPG, ICPGParams
 from exo_hri_bench.icpg.targets import fourier_to_exo_targets
 from exo_hri_bench.model.physics import make_physics
+from exo_hri_bench.simulator.device import SimulatedExo
 
 DT = 0.005
 

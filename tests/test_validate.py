@@ -112,10 +112,10 @@ def test_the_out_of_range_drill_commands_past_what_a_clip_absorbs():
 
     from exo_hri_bench.control.loop import LoopConfig
     from exo_hri_bench.deploy.validate import _drill_out_of_range
-    from exo_hri_bench.device.endpoint import device_limits
-    from exo_hri_bench.device.simulated import simulated_device
     from exo_hri_bench.model.physics import make_physics
     from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.simulator.device import simulated_device
+    from exo_hri_bench.simulator.endpoint import device_limits
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task("weak_muscle")

@@ -6,7 +6,7 @@ Per agent period (10 Hz; 20 sensor periods of 5 ms by default):
 1. the iCPG rolls out the period with the E_eff the agent set, and its Fourier references become the
    four motors' position commands;
 2. the controller hands them to the device in one block call, ``ExoDevice.exchange``, and gets the
-   period's sensor samples back — on the simulated device (:class:`~exo_hri_bench.device.simulated.
+   period's sensor samples back — on the simulated device (:class:`~exo_hri_bench.simulator.device.
    SimulatedDevice`) the user perceives the cadence (delayed), decides, solves for muscle
    excitations at 100 Hz, and MuJoCo steps with the drives' PD position servos (torque-limited);
 3. the Pinocchio estimator turns the samples into τ̂_HRI and the energy E(t) (eq. 3) — or, as an
@@ -18,8 +18,8 @@ reaches the device only through :class:`~exo_hri_bench.device.protocol.ExoDevice
 owns the simulated device and runs the simulated world through the two handles the device names as
 simulation-only — ``drive`` (the cadence the user perceives, their hidden desired frequency, the
 treadmill), given to the controller as its ``world`` hook, and ``truth`` (ground truth, read only to
-score). The plant's period and its scoring run in C (:mod:`exo_hri_bench.device.compiled_plant`,
-:mod:`exo_hri_bench.device.compiled_score`); their Python statements are the tests' oracle.
+score). The plant's period and its scoring run in C (:mod:`exo_hri_bench.simulator.plant`,
+:mod:`exo_hri_bench.simulator.score`); their Python statements are the tests' oracle.
 
 A *warm-up* walk (the relaxed user at Ω, ``warmup_s``) precedes every episode, so t = 0 finds a
 steady gait; E and the energy baseline restart at 0 there.
@@ -35,9 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exo_hri_bench.control.controller import IcpgController
-from exo_hri_bench.device.compiled_score import ENERGIES, CompiledScore
-from exo_hri_bench.device.network import DeviceError
-from exo_hri_bench.device.simulated import PhysicsDiverged, simulated_device
+from exo_hri_bench.device.protocol import DeviceError
 from exo_hri_bench.estimation.inverse_dynamics import SensorFault
 from exo_hri_bench.estimation.sensors import SensorConfig
 from exo_hri_bench.icpg import metrics
@@ -46,6 +44,8 @@ from exo_hri_bench.icpg.cpg import ICPGParams
 from exo_hri_bench.icpg.energy import StepDetector
 from exo_hri_bench.icpg.rewards import RewardConfig
 from exo_hri_bench.icpg.targets import walking_speed
+from exo_hri_bench.simulator.device import PhysicsDiverged, simulated_device
+from exo_hri_bench.simulator.score import ENERGIES, CompiledScore
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 

@@ -165,10 +165,10 @@ def _hmac_cost(n: int = 20000) -> dict:
 
 def _supervisor_cost(periods: int = 2000) -> dict:
     from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
-    from exo_hri_bench.device.endpoint import device_limits
     from exo_hri_bench.device.supervisor import SafetySupervisor
     from exo_hri_bench.model.physics import make_physics
     from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.simulator.endpoint import device_limits
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task("weak_muscle")

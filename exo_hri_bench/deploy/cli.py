@@ -106,11 +106,11 @@ def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     protocol, the safety supervisor and watchdog on the device side."""
     from exo_hri_bench.control.loop import LoopConfig
     from exo_hri_bench.deploy.host import task_intent
-    from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
     from exo_hri_bench.device.network import serve
-    from exo_hri_bench.device.simulated import simulated_device
     from exo_hri_bench.model.physics import make_physics
     from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.simulator.device import simulated_device
+    from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task(task)

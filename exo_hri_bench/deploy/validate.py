@@ -24,11 +24,11 @@ import numpy as np
 from baselines.base import AgentError, act
 from exo_hri_bench.control.loop import LoopConfig
 from exo_hri_bench.deploy import DECISION_DEADLINE_S, GROUPS
-from exo_hri_bench.device.endpoint import STALE_S
 from exo_hri_bench.device.faults import LinkFaults
-from exo_hri_bench.device.network import LoopLink
 from exo_hri_bench.device.supervisor import State
 from exo_hri_bench.icpg.agent import AGENT_DT_S
+from exo_hri_bench.simulator.endpoint import STALE_S
+from exo_hri_bench.simulator.link import LoopLink
 
 #: The pre-shared key of the validation's own loopback sessions (never a device's).
 _PSK = bytes(range(32))

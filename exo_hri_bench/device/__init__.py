@@ -1,3 +1,4 @@
-"""The controller–plant boundary: the ExoDevice protocol and the simulated device (MuJoCo, the user,
-the compiled plant) behind it.
+"""The controller–device boundary a hardware author implements and drives: the ExoDevice protocol,
+the wire format, the safety supervisor, the network host and server, link faults, recording. No
+simulator: that is :mod:`exo_hri_bench.simulator`.
 """

@@ -1,5 +1,6 @@
 """The host side of a networked exo (:class:`NetworkExo`), its transports, and the UDP server that puts
-a :class:`~exo_hri_bench.device.endpoint.DeviceEndpoint` on a port (``exo-hri-bench device serve``).
+a device side (an object with ``handle``, ``tick``, ``status``: the emulator's
+:class:`~exo_hri_bench.simulator.endpoint.DeviceEndpoint`) on a port (``exo-hri-bench device serve``).
 
 :class:`NetworkExo` is an :class:`~exo_hri_bench.device.protocol.ExoDevice` and a managed device
 (``configure``, ``activate``, ``deactivate``, ``stop``, ``clear_fault``, ``status``, as
@@ -34,19 +35,15 @@ from collections import deque
 import numpy as np
 
 from exo_hri_bench.device import wire
-from exo_hri_bench.device.endpoint import STATES, DeviceEndpoint, fault_name
 from exo_hri_bench.device.faults import FaultInjector, LinkFaults
-from exo_hri_bench.device.supervisor import State
+from exo_hri_bench.device.protocol import DeviceError
+from exo_hri_bench.device.supervisor import STATES, State, fault_name
 from exo_hri_bench.estimation.sensors import SensorSample
 
 #: Largest datagram either side reads (every packet of the protocol is smaller).
 MAX_DATAGRAM = 1024
 #: Lockstep: wall seconds without an authenticated packet before an ACTIVE exo's host is taken for gone.
 SILENCE_S = 10.0
-
-
-class DeviceError(RuntimeError):
-    """The device refused an operation, or did not answer."""
 
 
 class UdpTransport:
@@ -78,7 +75,7 @@ class UdpTransport:
 class DirectTransport:
     """The endpoint in this process: each packet sent is handled at once, its replies queued."""
 
-    def __init__(self, endpoint: DeviceEndpoint) -> None:
+    def __init__(self, endpoint) -> None:
         self.endpoint = endpoint
         self._inbox: deque[bytes] = deque()
 
@@ -369,7 +366,7 @@ class NetworkExo:
         return np.array((*p.q, *p.motor_torque, *p.imu)[: self.n_values])
 
 
-def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", duration_s: float | None = None,
+def serve(endpoint, port: int, *, host: str = "127.0.0.1", duration_s: float | None = None,
           stop=None, on_bound=None, silence_s: float = SILENCE_S, max_datagrams_per_period: int = 64,
           on_status=None, status_every_s: float = 10.0) -> dict:
     """Serve ``endpoint`` on UDP ``host:port`` until ``duration_s`` (wall) passes or ``stop()`` is true.
@@ -446,7 +443,7 @@ def serve(endpoint: DeviceEndpoint, port: int, *, host: str = "127.0.0.1", durat
             **endpoint.status()}
 
 
-def _answer(sock, endpoint: DeviceEndpoint, data: bytes, addr, peer) -> tuple:
+def _answer(sock, endpoint, data: bytes, addr, peer) -> tuple:
     """Handle one datagram and send its replies back: the host's address (this one if it
     authenticated, else ``peer``) and whether it did."""
     before = endpoint.accepted
@@ -456,7 +453,7 @@ def _answer(sock, endpoint: DeviceEndpoint, data: bytes, addr, peer) -> tuple:
     return (addr if authenticated else peer), authenticated
 
 
-def _hold_if_silent(sock, endpoint: DeviceEndpoint, peer, heard: float, silence_s: float) -> float:
+def _hold_if_silent(sock, endpoint, peer, heard: float, silence_s: float) -> float:
     """After ``silence_s`` without an authenticated packet since ``heard``, hold an ACTIVE exo (and
     tell ``peer``); the time the silence clock counts from next."""
     if time.monotonic() - heard < silence_s:
@@ -465,55 +462,3 @@ def _hold_if_silent(sock, endpoint: DeviceEndpoint, peer, heard: float, silence_
     if packet is not None and peer is not None:
         sock.sendto(packet, peer)
     return time.monotonic()
-
-
-class LoopLink:
-    """A :class:`~exo_hri_bench.control.loop.ClosedLoop` whose controller reaches its simulated device
-    through the wire: an endpoint (supervisor + protocol) around the loop's device, a
-    :class:`NetworkExo` to it over ``transport`` — ``"direct"`` (this process, no socket) or
-    ``"udp"`` (a server thread on 127.0.0.1) — set as the loop's ``link``. Lockstep."""
-
-    def __init__(self, loop, psk: bytes, *, transport: str = "direct", faults: LinkFaults | None = None,
-                 fault_seed: int = 0, limits=None) -> None:
-        import threading
-
-        from exo_hri_bench.device.endpoint import device_limits
-
-        if transport not in ("direct", "udp"):
-            raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
-        self.loop = loop
-        self.endpoint = DeviceEndpoint(loop.device, limits or device_limits(loop.device, loop.config.icpg), psk)
-        self._thread = None
-        if transport == "direct":
-            carrier = DirectTransport(self.endpoint)
-        else:
-            bound, self._stopping = [], threading.Event()
-            ready = threading.Event()
-
-            def run() -> None:
-                serve(self.endpoint, 0, stop=self._stopping.is_set,
-                      on_bound=lambda port: (bound.append(port), ready.set()))
-
-            self._thread = threading.Thread(target=run, daemon=True)
-            self._thread.start()
-            if not ready.wait(5.0):
-                raise DeviceError("the UDP server thread did not start")
-            carrier = UdpTransport(bound[0])
-        n_values = 12 if loop.physics.scene_config.mode == "treadmill" else 8
-        self.exo = NetworkExo(carrier, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
-                              fault_seed=fault_seed)
-        self.exo.connect()
-        loop.link = self.exo
-
-    def close(self) -> None:
-        self.loop.link = None
-        self.exo.close()
-        if self._thread is not None:
-            self._stopping.set()
-            self._thread.join(5.0)
-
-    def __enter__(self) -> LoopLink:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -254,3 +254,16 @@ class SafetySupervisor:
         """State, fault code, interventions per cause and how many periods since a command / a sample."""
         return {"state": self.state.value, "fault": self.fault_code, "interventions": dict(self.counts),
                 "periods_since_command": self._since_command, "periods_since_sample": self._since_sample}
+
+
+#: The state byte of SENSOR and STATUS packets: the index in this tuple.
+STATES = tuple(State)
+
+
+def fault_byte(code: str | None) -> int:
+    """The fault byte of SENSOR and STATUS packets: 0 none, else 1 + the cause's index in CAUSES."""
+    return 0 if code is None else 1 + CAUSES.index(code)
+
+
+def fault_name(byte: int) -> str | None:
+    return None if byte == 0 else (CAUSES[byte - 1] if byte <= len(CAUSES) else f"unknown({byte})")

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exo_hri_bench.device.simulated import SimulatedExo
 from exo_hri_bench.estimation.exo_dynamics import ExoDynamics, ModelMismatch
 from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator
 from exo_hri_bench.estimation.learned import LearnedEstimator
@@ -25,6 +24,7 @@ from exo_hri_bench.model.anthropometry import UserConfig
 from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
 from exo_hri_bench.perf.nominal_gait import NominalGait
+from exo_hri_bench.simulator.device import SimulatedExo
 from exo_hri_bench.user.interacting import GaitIntentUser, IntentConfig
 
 #: Users of the benchmark trials: strength factor and desired frequency (rad/s).

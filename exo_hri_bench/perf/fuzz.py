@@ -454,11 +454,11 @@ class _PacketRig:
 
         from exo_hri_bench.control.controller import IcpgController
         from exo_hri_bench.control.loop import LoopConfig
-        from exo_hri_bench.device.endpoint import DeviceEndpoint, device_limits
         from exo_hri_bench.device.network import NetworkExo, UdpTransport, serve
-        from exo_hri_bench.device.simulated import simulated_device
         from exo_hri_bench.model.physics import make_physics
         from exo_hri_bench.model.scene import SceneConfig
+        from exo_hri_bench.simulator.device import simulated_device
+        from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
         from exo_hri_bench.specs.taskspec import load_task
 
         self.psk = os.urandom(32)

@@ -1,6 +1,6 @@
 """The compiled plant (csrc/plant.c) and the period's compiled scoring (csrc/score.c) restated in
-Python: drop-in stand-ins for :class:`~exo_hri_bench.device.compiled_plant.CompiledPlant` and
-:class:`~exo_hri_bench.device.compiled_score.CompiledScore` that the tests put in their place.
+Python: drop-in stand-ins for :class:`~exo_hri_bench.simulator.plant.CompiledPlant` and
+:class:`~exo_hri_bench.simulator.score.CompiledScore` that the tests put in their place.
 
 The user (:class:`~exo_hri_bench.user.interacting.InteractingUser`'s configuration and episode
 state): every ``pulse_period`` physics steps they compare the cadence they perceived
@@ -197,6 +197,6 @@ class PythonScore:
 def python_plant():
     """Within the block, new :class:`ClosedLoop` s run this module's plant and score in place of C's
     (each keeps them after the block)."""
-    with mock.patch("exo_hri_bench.device.simulated.CompiledPlant", PythonPlant), \
+    with mock.patch("exo_hri_bench.simulator.device.CompiledPlant", PythonPlant), \
             mock.patch("exo_hri_bench.control.loop.CompiledScore", PythonScore):
         yield

@@ -1,7 +1,7 @@
 """The plant's inner loop compiled (``csrc/plant.c``): the simulated user (configured by
 :class:`~exo_hri_bench.user.interacting.InteractingUser`, which documents the behaviour) and MuJoCo for
 one agent period per call. This is the one implementation; its Python statement, the tests' oracle
-(tests/oracle/plant.py), drives :meth:`~exo_hri_bench.device.simulated.SimulatedExo.step_block` and
+(tests/oracle/plant.py), drives :meth:`~exo_hri_bench.simulator.device.SimulatedExo.step_block` and
 agrees with it bit for bit.
 
 The library (:mod:`exo_hri_bench.native`) calls MuJoCo through the function addresses of the

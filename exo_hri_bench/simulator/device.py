@@ -8,9 +8,9 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from exo_hri_bench.device.compiled_plant import CompiledPlant
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel, SensorSample
 from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
+from exo_hri_bench.simulator.plant import CompiledPlant
 
 
 class SimulatedExo:
@@ -245,7 +245,7 @@ class SimulatedDevice:
     """The simulated Indego with its wearer: an :class:`~exo_hri_bench.device.protocol.ExoDevice` whose
     :meth:`exchange` runs the whole plant — the user's muscles (configured by an
     :class:`~exo_hri_bench.user.interacting.InteractingUser`), MuJoCo's steps with the drives' PD
-    servos, the sensors — in C (:class:`~exo_hri_bench.device.compiled_plant.CompiledPlant`, the one
+    servos, the sensors — in C (:class:`~exo_hri_bench.simulator.plant.CompiledPlant`, the one
     implementation; its Python statement is the tests' oracle, tests/oracle/plant.py).
 
     Two things only a simulation has are kept off the protocol and named so:
@@ -306,7 +306,7 @@ class SimulatedDevice:
 
     def step_sample(self, joint_target: np.ndarray) -> tuple[float, np.ndarray]:
         """The next sensor period of the world the last :meth:`drive` described, for a device that
-        takes one command per period (the networked emulator, :mod:`exo_hri_bench.device.endpoint`):
+        takes one command per period (the networked emulator, :mod:`exo_hri_bench.simulator.endpoint`):
         the same plant, user and sensor noise as :meth:`exchange` of the whole period, one sample at a
         time, bit for bit — and the plant's buffers hold the period's samples so far, as after
         :meth:`exchange`, for scoring. Returns the sample's time and readings."""

@@ -23,11 +23,9 @@ from collections import OrderedDict
 import numpy as np
 
 from exo_hri_bench.device import wire
-from exo_hri_bench.device.simulated import PhysicsDiverged, SimulatedDevice
-from exo_hri_bench.device.supervisor import CAUSES, SafetyLimits, SafetySupervisor, State
+from exo_hri_bench.device.supervisor import STATES, SafetyLimits, SafetySupervisor, State, fault_byte
+from exo_hri_bench.simulator.device import PhysicsDiverged, SimulatedDevice
 
-#: The state byte of SENSOR and STATUS packets.
-STATES = tuple(State)
 #: Commands older than this (s) when they would act are stale (the issue's 20 ms).
 STALE_S = 0.020
 _REMEMBERED_SAMPLES = 256  # sample times kept for the staleness check (1.3 s at 200 Hz)
@@ -35,15 +33,6 @@ _REMEMBERED_NONCES = 4096  # HELLO nonces kept against replay
 _REMEMBERED_SESSIONS = 8  # ended sessions' keys kept to name their late packets old_session
 _COUNTS = ("stale", "unsupported_mode", "refused_operation", "no_session", "periods_without_command", "ticks",
            "busy_hello", "periods_without_world")
-
-
-def fault_byte(code: str | None) -> int:
-    """The fault byte of SENSOR and STATUS packets: 0 none, else 1 + the cause's index in CAUSES."""
-    return 0 if code is None else 1 + CAUSES.index(code)
-
-
-def fault_name(byte: int) -> str | None:
-    return None if byte == 0 else (CAUSES[byte - 1] if byte <= len(CAUSES) else f"unknown({byte})")
 
 
 class DeviceEndpoint:

@@ -12,9 +12,9 @@ import ctypes
 import numpy as np
 
 from exo_hri_bench import native
-from exo_hri_bench.device.compiled_plant import MAX_MUSCLES, MOTORS
 from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import pointer as _ptr
+from exo_hri_bench.simulator.plant import MAX_MUSCLES, MOTORS
 
 MAX_HUMAN = 8  # csrc/limits.h
 #: csrc/score.c's channel order (every record channel but ``t``, which reset fills).
@@ -37,7 +37,7 @@ class _ScoreBlock(ctypes.Structure):
 
 
 class CompiledScore:
-    """Scores the periods of a :class:`~exo_hri_bench.device.compiled_plant.CompiledPlant`'s loop: reads its
+    """Scores the periods of a :class:`~exo_hri_bench.simulator.plant.CompiledPlant`'s loop: reads its
     sample buffers, and the period's staged inputs (:meth:`run` copies them in)."""
 
     def __init__(self, plant, dt: float, muscle_act: np.ndarray, human_dof: np.ndarray) -> None:

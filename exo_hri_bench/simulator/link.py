@@ -1,0 +1,60 @@
+"""The simulated device reached through the wire, in this process: the emulator's device side
+(:class:`~exo_hri_bench.simulator.endpoint.DeviceEndpoint`: supervisor and protocol) around a simulated
+device, and the host's :class:`~exo_hri_bench.device.network.NetworkExo` to it, lockstep."""
+
+from __future__ import annotations
+
+import threading
+
+from exo_hri_bench.device.faults import LinkFaults
+from exo_hri_bench.device.network import DirectTransport, NetworkExo, UdpTransport, serve
+from exo_hri_bench.device.protocol import DeviceError
+from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
+
+
+class LoopLink:
+    """A :class:`~exo_hri_bench.control.loop.ClosedLoop` whose controller reaches its simulated device
+    through the wire: an endpoint (supervisor + protocol) around the loop's device, a
+    :class:`NetworkExo` to it over ``transport`` — ``"direct"`` (this process, no socket) or
+    ``"udp"`` (a server thread on 127.0.0.1) — set as the loop's ``link``. Lockstep."""
+
+    def __init__(self, loop, psk: bytes, *, transport: str = "direct", faults: LinkFaults | None = None,
+                 fault_seed: int = 0, limits=None) -> None:
+        if transport not in ("direct", "udp"):
+            raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
+        self.loop = loop
+        self.endpoint = DeviceEndpoint(loop.device, limits or device_limits(loop.device, loop.config.icpg), psk)
+        self._thread = None
+        if transport == "direct":
+            carrier = DirectTransport(self.endpoint)
+        else:
+            bound, self._stopping = [], threading.Event()
+            ready = threading.Event()
+
+            def run() -> None:
+                serve(self.endpoint, 0, stop=self._stopping.is_set,
+                      on_bound=lambda port: (bound.append(port), ready.set()))
+
+            self._thread = threading.Thread(target=run, daemon=True)
+            self._thread.start()
+            if not ready.wait(5.0):
+                raise DeviceError("the UDP server thread did not start")
+            carrier = UdpTransport(bound[0])
+        n_values = 12 if loop.physics.scene_config.mode == "treadmill" else 8
+        self.exo = NetworkExo(carrier, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
+                              fault_seed=fault_seed)
+        self.exo.connect()
+        loop.link = self.exo
+
+    def close(self) -> None:
+        self.loop.link = None
+        self.exo.close()
+        if self._thread is not None:
+            self._stopping.set()
+            self._thread.join(5.0)
+
+    def __enter__(self) -> LoopLink:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
