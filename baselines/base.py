@@ -18,6 +18,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from exo_hri_bench.control.runner import run_episode
 from exo_hri_bench.icpg.agent import ActionMap
 
 EnvFactory = Callable[[], Any]
@@ -132,14 +133,11 @@ def grid_search(env, candidates, policy_for, seeds, objective: str) -> tuple[flo
     best, table = (-np.inf, candidates[0]), {}
     for c in candidates:
         act = policy_for(c)
-        value = float(np.mean([episode_value(*_total_and_info(run_episode(env, act, s)), objective) for s in seeds]))
+        runs = [run_episode(env, act, s) for s in seeds]
+        value = float(np.mean([episode_value(r.total_reward, r.info, objective) for r in runs]))
         table[f"{c:.6g}"] = value
         best = max(best, (value, c))
     return float(best[1]), table
-
-
-def _total_and_info(result: tuple[float, int, dict]) -> tuple[float, dict]:
-    return result[0], result[2]
 
 
 def budgeted_grid(candidates: tuple[float, ...], per_candidate: int, budget_steps: int | None, horizon: int,
@@ -153,15 +151,3 @@ def budgeted_grid(candidates: tuple[float, ...], per_candidate: int, budget_step
     n = max(3, min(len(candidates), affordable // per))
     space = np.geomspace if spacing == "log" else np.linspace
     return tuple(float(c) for c in space(min(candidates), max(candidates), n)), per
-
-
-def run_episode(env, act: Callable[[np.ndarray, dict], np.ndarray], seed: int | None) -> tuple[float, int, dict]:
-    """One episode: total reward, steps, and the last step's info."""
-    obs, info = env.reset(seed=seed)
-    total, steps, done = 0.0, 0, False
-    while not done:
-        obs, r, term, trunc, info = env.step(act(obs, info))
-        total += r
-        steps += 1
-        done = term or trunc
-    return total, steps, info

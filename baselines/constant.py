@@ -52,10 +52,10 @@ class ConstantAgent(BaseAgent):
                              "cannot be constant)")
         env = env_factory()
         base = env.unwrapped
-        if getattr(base, "task", None) is not None and hasattr(base.task, "spec"):
+        if getattr(base, "task_spec", None) is not None:  # a physics task
             from baselines.open_loop import best_schedule
 
-            spec = base.task.spec
+            spec = base.task_spec
             rng = np.random.default_rng(seed)
             draws = [spec.episode("train", rng, base.icpg_params.omega_ss) for _ in range(DRAWS)]
             omega = float(best_schedule(draws, spec.duration_s, spec.duration_s)[0])

@@ -54,7 +54,7 @@ class OpenLoopAgent(BaseAgent):
         self.bind(env_factory)
         env = env_factory()
         base = env.unwrapped
-        spec, start = base.task.spec, base.icpg_params.omega_ss
+        spec, start = base.task_spec, base.icpg_params.omega_ss
         rng = np.random.default_rng(seed)
         draws = [spec.episode("train", rng, start) for _ in range(self.config["draws"])]
         omega = best_schedule(draws, spec.duration_s, self.config["bin_s"])

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.base import BaseAgent, run_episode
+from baselines.base import BaseAgent
+from exo_hri_bench.control.runner import run_episode
 
 
 class TemplateAgent(BaseAgent):
@@ -34,7 +35,7 @@ class TemplateAgent(BaseAgent):
         returns = {}
         for k in tries:
             self.state["k"] = float(k)
-            returns[str(k)] = run_episode(env, self.act, int(rng.integers(2**31)))[0]
+            returns[str(k)] = run_episode(env, self.act, int(rng.integers(2**31))).total_reward
         env.close()
         self.state = {"k": float(max(tries, key=lambda k: returns[str(k)])), "returns": returns}
 

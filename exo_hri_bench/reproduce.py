@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench import __version__
+from exo_hri_bench.control.runner import run_episode
 from exo_hri_bench.envs.paper import PaperEnv
 from exo_hri_bench.io import atomic_write
 from exo_hri_bench.specs.scenarios import PAPER_SCENARIOS
@@ -40,11 +41,7 @@ def trial_seeds(seed: int, trials: int) -> list[int]:
 
 def rollout(env: PaperEnv, act, seed: int) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One episode with policy ``act(obs) -> action``; returns its metrics and trajectory."""
-    obs, _ = env.reset(seed=seed)
-    info: dict[str, Any] = {}
-    truncated = terminated = False
-    while not (truncated or terminated):
-        obs, _, terminated, truncated, info = env.step(act(obs))
+    info = run_episode(env, lambda obs, info: act(obs), seed).info
     return info["episode_metrics"], env.trajectory()
 
 

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench import __version__
-from exo_hri_bench.control.loop import RECORD_CHANNELS
+from exo_hri_bench.control.episode import RECORD_CHANNELS
 from exo_hri_bench.io import atomic_write, jsonable
 from exo_hri_bench.plots import plot_rollout
 
@@ -39,6 +39,7 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
     the trained agent into folder ``save_agent`` when given (``validate --agent FOLDER`` reads it)."""
     from baselines.base import act, guarded
     from baselines.registry import make_agent
+    from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.envs.indego import IndegoEnv
 
     out = Path(out_dir)
@@ -49,29 +50,34 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
         policy.save(save_agent)
     env = IndegoEnv(task, split=split, action_mode=action_mode, user_index=user_index,
                     render_mode="rgb_array" if video else None)
-    obs, info = env.reset(seed=seed)
-    frames = [env.render()] if video else []
     every = max(1, round(10 / fps))
-    done, total, steps = False, 0.0, 0
-    while not done:
-        obs, r, term, trunc, info = env.step(act(policy, obs, info))
-        total += r
-        steps += 1
-        done = term or trunc
-        if video and steps % every == 0:
+    frames: list = []
+
+    class Frames:  # the reset's frame, then one every ``every`` agent steps
+        steps = 0
+
+        def on_reset(self, obs, info) -> None:
             frames.append(env.render())
-    record = env.task.loop.record()
+
+        def on_step(self, obs, reward, info) -> None:
+            self.steps += 1
+            if self.steps % every == 0:
+                frames.append(env.render())
+
+    result = run_episode(env, lambda obs, info: act(policy, obs, info), seed, observers=[Frames()] if video else ())
+    total, steps, info = result.total_reward, result.steps, result.info
+    record = env.episode.record()
     metrics = {
-        "task": task, "task_version": env.task.spec.version, "agent": agent,
+        "task": task, "task_version": env.task_spec.version, "agent": agent,
         "privileged": bool(getattr(policy, "privileged", False)), "split": split, "seed": seed,
         "budget_steps": budget_steps, "action_mode": action_mode, "package_version": __version__,
-        "user": {**env.task.profile.to_dict(), "band_rad_s": env.task.loop.band},
-        "schedule_rad_s": list(env.task.loop.schedule), "segment_s": env.task.loop.segment_s,
+        "user": {**env.profile.to_dict(), "band_rad_s": env.episode.band},
+        "schedule_rad_s": list(env.episode.schedule), "segment_s": env.episode.segment_s,
         "return": total, "steps": steps, **info["episode_metrics"],
     }
     write_timeseries(out / "timeseries.csv", record)
     atomic_write(out / "metrics.json", json.dumps(jsonable(metrics), indent=2))
-    plot_rollout(record, env.task.loop.band, out, f"{task} · {agent} · seed {seed}")
+    plot_rollout(record, env.episode.band, out, f"{task} · {agent} · seed {seed}")
     if video:
         import imageio.v2 as imageio
 

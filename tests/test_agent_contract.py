@@ -14,7 +14,7 @@ from baselines.acpg import ACPGAgent
 from baselines.base import AgentError
 from baselines.registry import agent_class
 from exo_hri_bench.cli import main
-from exo_hri_bench.deploy.validate import load_policy, run_episode
+from exo_hri_bench.deploy.validate import load_policy, run_trial
 
 
 @pytest.mark.parametrize("name, message", [
@@ -56,7 +56,7 @@ def test_an_agent_raising_in_act_is_an_agent_error():
     agent.train(lambda: __import__("exo_hri_bench.envs.indego", fromlist=["IndegoEnv"]).IndegoEnv("weak_muscle"),
                 0, 0)
     with pytest.raises(AgentError, match=r"act\(\) raised ZeroDivisionError: inside the agent"):
-        run_episode(agent, "weak_muscle", 0, link=None)
+        run_trial(agent, "weak_muscle", 0, link=None)
 
 
 def test_an_agent_raising_in_train_is_an_agent_error(monkeypatch):
@@ -73,7 +73,7 @@ def test_a_decision_past_the_deadline_stops_the_episode_within_seconds():
     agent.train(lambda: IndegoEnv("weak_muscle"), 0, 0)
     t0 = time.perf_counter()
     with pytest.raises(AgentError, match="deadline is 0.01 s"):
-        run_episode(agent, "weak_muscle", 0, link=None, decision_deadline_s=0.01)
+        run_trial(agent, "weak_muscle", 0, link=None, decision_deadline_s=0.01)
     assert time.perf_counter() - t0 < 30.0  # (the first decision stops it; slack for a loaded machine)
 
 
@@ -118,9 +118,9 @@ def test_a_slow_agent_keeps_lockstep_parity_over_udp():
 
     agent = Pauses()
     agent.train(lambda: IndegoEnv("weak_muscle"), 0, 0)
-    reference = run_episode(agent, "weak_muscle", 0, link=None, decision_deadline_s=5.0)
+    reference = run_trial(agent, "weak_muscle", 0, link=None, decision_deadline_s=5.0)
     Pauses.calls = 0
-    over_udp = run_episode(agent, "weak_muscle", 0, link="udp", decision_deadline_s=5.0)
+    over_udp = run_trial(agent, "weak_muscle", 0, link="udp", decision_deadline_s=5.0)
     for k, v in reference["record"].items():
         assert np.array_equal(v, over_udp["record"][k]), k
 

@@ -100,10 +100,10 @@ def test_no_import_cycles():
 def test_the_layer_check_catches_an_upward_import(tmp_path):
     """The check is not vacuous: an import of the controller from the model would be flagged."""
     bad = tmp_path / "bad.py"
-    bad.write_text("from exo_hri_bench.control.loop import ClosedLoop\n")
+    bad.write_text("from exo_hri_bench.control.episode import Episode\n")
     deps = _imports(bad)
-    assert "exo_hri_bench.control.loop" in deps
-    assert LAYER_OF[_unit("exo_hri_bench.control.loop")] > LAYER_OF["model"]
+    assert "exo_hri_bench.control.episode" in deps
+    assert LAYER_OF[_unit("exo_hri_bench.control.episode")] > LAYER_OF["model"]
 
 
 def test_an_episode_loads_no_network_code():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import exo_hri_bench  # noqa: F401
-from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.control.episode import Episode, LoopConfig
 from exo_hri_bench.estimation.exo_dynamics import ExoDynamics
 from exo_hri_bench.estimation.inverse_dynamics import InverseDynamicsEstimator, SensorFault
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
@@ -82,9 +82,9 @@ def test_block_estimator_and_block_sensors_equal_their_streaming_forms():
     assert np.array_equal(a, b)
 
 
-def _loop(profile: UserProfile, **cfg) -> ClosedLoop:
+def _loop(profile: UserProfile, **cfg) -> Episode:
     physics = make_physics(SceneConfig(user=profile.body))
-    return ClosedLoop(physics, profile, LoopConfig(**cfg), RewardConfig())
+    return Episode(physics, profile, LoopConfig(**cfg), RewardConfig())
 
 
 def test_ground_truth_energy_source_and_the_estimate_track_the_same_energy():

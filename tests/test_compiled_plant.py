@@ -9,7 +9,7 @@ import pytest
 from oracle.plant import PythonPlant, PythonScore, python_plant
 
 from exo_hri_bench import native
-from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.control.episode import Episode, LoopConfig
 from exo_hri_bench.model.physics import make_physics
 from exo_hri_bench.model.scene import SceneConfig
 from exo_hri_bench.specs.taskspec import load_task
@@ -25,7 +25,7 @@ def _episode(task, plant, max_rounds=None, schedule=(2.3, 1.0), segment_s=1.5, s
     spec = load_task(task)
     profile = spec.user if spec.user is not None else spec.heldout_users[0]
     with python_plant() if plant == "python" else contextlib.nullcontext():
-        loop = ClosedLoop(make_physics(SceneConfig(user=profile.body)), profile,
+        loop = Episode(make_physics(SceneConfig(user=profile.body)), profile,
                           LoopConfig(warmup_s=0.5, sensor_rate_hz=sensor_rate_hz), spec.reward_config())
     oracle = isinstance(loop.device.plant, PythonPlant) and isinstance(loop._score, PythonScore)
     assert oracle == (plant == "python")
@@ -95,7 +95,7 @@ def test_a_rebuilt_physics_is_refused_not_written_into():
     """The C loop holds MjData's addresses; after a rebuild they are freed, so running must raise."""
     spec = load_task("weak_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
-    loop = ClosedLoop(physics, spec.user, LoopConfig(warmup_s=0.1), spec.reward_config())
+    loop = Episode(physics, spec.user, LoopConfig(warmup_s=0.1), spec.reward_config())
     loop.reset((1.6,), 0.5, np.random.default_rng(0))
     physics.rebuild(SceneConfig(user=spec.user.body))
     with pytest.raises(RuntimeError, match="rebuilt"):

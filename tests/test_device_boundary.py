@@ -11,7 +11,7 @@ import numpy as np
 from oracle.plant import python_plant
 
 from exo_hri_bench.control.controller import IcpgController
-from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.control.episode import Episode, LoopConfig
 from exo_hri_bench.device.protocol import ExoDevice, exchange_by_sample
 from exo_hri_bench.estimation.sensors import SensorConfig, SensorModel
 from exo_hri_bench.icpg.rewards import RewardConfig
@@ -46,7 +46,7 @@ def test_the_loop_uses_only_the_protocol_and_the_named_simulation_handles():
     physics = make_physics(SceneConfig(user=spec.user.body))
     for oracle in (True, False):
         with python_plant() if oracle else contextlib.nullcontext():
-            loop = ClosedLoop(physics, spec.user, LoopConfig(warmup_s=0.2), RewardConfig())
+            loop = Episode(physics, spec.user, LoopConfig(warmup_s=0.2), RewardConfig())
         loop.device = Recorder(loop.device)
         loop.reset((2.0,), 1.0, np.random.default_rng(0))
         for _ in range(3):

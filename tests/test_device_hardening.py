@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.control.episode import LoopConfig
 from exo_hri_bench.deploy.cli import connect_cmd, serve_cmd
 from exo_hri_bench.deploy.keys import read_key, write_key
 from exo_hri_bench.device import wire
@@ -326,7 +326,7 @@ def test_serve_reports_progress_while_it_serves():
 def test_the_wearers_desired_gait_stays_on_the_emulator():
     """`device serve` keeps the task's schedule on its side; the host's WORLD packets carry none, and
     the simulated wearer still gets the schedule once the warm-up is over."""
-    from exo_hri_bench.control.loop import scheduled_frequency
+    from exo_hri_bench.control.episode import scheduled_frequency
     from exo_hri_bench.deploy.host import WARMUP_S, run_host, task_intent
 
     ep = _endpoint()

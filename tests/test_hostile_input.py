@@ -63,7 +63,7 @@ def test_the_compiled_plant_checks_its_step_counts_as_python_does():
         from exo_hri_bench.simulator.plant import CompiledPlant
         from exo_hri_bench.validation import ConfigError
         env = IndegoEnv("weak_muscle"); env.reset(seed=0)
-        loop = env.task.loop
+        loop = env.episode
         loop.device.user._every = 0
         try:
             CompiledPlant(loop.physics, loop.device.exo, loop.device.user, 20, ())

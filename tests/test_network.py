@@ -10,7 +10,7 @@ import threading
 import numpy as np
 import pytest
 
-from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.control.episode import Episode, LoopConfig
 from exo_hri_bench.deploy.validate import _Monitor
 from exo_hri_bench.device import wire
 from exo_hri_bench.device.faults import LinkFaults
@@ -27,12 +27,12 @@ PSK = bytes(range(32))
 SPEC = load_task("weak_muscle")
 
 
-def _loop(**config) -> ClosedLoop:
-    return ClosedLoop(make_physics(SceneConfig(user=SPEC.user.body)), SPEC.user, LoopConfig(**config),
+def _loop(**config) -> Episode:
+    return Episode(make_physics(SceneConfig(user=SPEC.user.body)), SPEC.user, LoopConfig(**config),
                       SPEC.reward_config())
 
 
-def _episode(loop: ClosedLoop, schedule=(1.7, 2.0), segment_s=1.5, seed=3, gain=2.0) -> dict:
+def _episode(loop: Episode, schedule=(1.7, 2.0), segment_s=1.5, seed=3, gain=2.0) -> dict:
     loop.reset(schedule, segment_s, np.random.default_rng(seed))
     while not loop.done:
         loop.run_agent_period(loop.energy_used * gain)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+from exo_hri_bench.control.episode import Episode, LoopConfig
 from exo_hri_bench.device.recording import (
     RecordingDevice,
     ReplayExo,
@@ -27,7 +27,7 @@ from exo_hri_bench.specs.taskspec import load_task
 def _record(path, periods: int = 12):
     spec = load_task("strong_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
-    loop = ClosedLoop(physics, spec.user, LoopConfig(warmup_s=0.5), RewardConfig())
+    loop = Episode(physics, spec.user, LoopConfig(warmup_s=0.5), RewardConfig())
     with SessionRecorder(path, {"task": "strong_muscle", "seed": "3"}) as rec:
         loop.device = RecordingDevice(loop.device, rec)
         loop.reset((2.0,), 2.0, np.random.default_rng(3))

@@ -84,7 +84,7 @@ def test_no_open_loop_policy_collects_the_population_score():
 
     env = IndegoEnv("population", split="test")
     amap = ActionMap.of(env)
-    n = len(env.task.spec.heldout_users)
+    n = len(env.task_spec.heldout_users)
 
     def sweep(obs, info):  # 1.0 → 2.5 rad/s over 30 s, whatever the wearer does
         return amap.for_energy(env.energy_for_frequency(1.0 + 1.5 * min(float(info["time_s"]) / 30.0, 1.0)))

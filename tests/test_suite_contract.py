@@ -90,21 +90,21 @@ def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(tas
     _, first = env.reset(seed=2)
     rng = np.random.default_rng(2)
     physics = env.physics
-    standing = env.task.profile.body.hip_height_m
+    standing = env.profile.body.hip_height_m
     low = np.inf
     steps, trunc = 0, False
     while not trunc:
         _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
         low = min(low, physics.pelvis_height())
         steps += 1
-    lengths = np.broadcast_to(first["segment_s"], (env.task.spec.n_segments,))
+    lengths = np.broadcast_to(first["segment_s"], (env.task_spec.n_segments,))
     assert steps == round(float(np.sum(lengths)) / 0.1) <= env.max_episode_steps  # this episode's drawn length
     assert info["physics_error"] is None
     assert 0.0 <= info["episode_metrics"]["wearer"]["score"] <= 100.0
     assert int(physics.data.warning.number.sum()) == 0
     assert low > 0.8 * standing  # the harness keeps the pelvis up: no fall
     m = info["episode_metrics"]
-    assert len(m["time_to_band_s"]) == env.task.spec.n_segments
+    assert len(m["time_to_band_s"]) == env.task_spec.n_segments
     for key in ("steady_iae", "user_effort_activation", "user_effort_work_j", "peak_interaction_torque_nm",
                 "smoothness_rms_omega_ddot"):
         assert np.isfinite(m[key]) and m[key] >= 0, key
@@ -166,8 +166,8 @@ def test_held_out_users_by_index_and_bad_indices():
     env = gym.make("ExoHRI/Indego-Cohort-Test-v3").unwrapped
     _, info = env.reset(seed=0, options={"user_index": 5})
     band = info["user"].pop("band_rad_s")  # the band is drawn per episode on a ranking task
-    assert 0.03 <= band <= 0.08 and band == env.task.loop.band
-    assert info["user"] == {k: v for k, v in env.task.spec.heldout_users[5].to_dict().items() if k != "band_rad_s"}
+    assert 0.03 <= band <= 0.08 and band == env.episode.band
+    assert info["user"] == {k: v for k, v in env.task_spec.heldout_users[5].to_dict().items() if k != "band_rad_s"}
     with pytest.raises(ConfigError, match="user_index"):
         env.reset(seed=0, options={"user_index": 8})
     with pytest.raises(ConfigError, match="split='test'"):
@@ -177,37 +177,45 @@ def test_held_out_users_by_index_and_bad_indices():
 def test_dm_control_env_refuses_bad_actions_before_anything_changes():
     env = suite.load("indego", "weak_muscle", task_kwargs={"random": 0})
     env.reset()
-    t0 = env.task.loop.time_s
+    t0 = env.task.episode.time_s
     with pytest.raises(ValueError, match="NaN"):
         env.step([np.nan])
     with pytest.raises(ValueError, match="shape"):
         env.step([0.1, 0.2])
-    assert env.task.loop.time_s == t0  # no period ran
+    assert env.task.episode.time_s == t0  # no period ran
     env.step([5.0])  # clipped to the box, not refused
-    assert env.task.e_eff == pytest.approx(env.task.effective_energy(1.0))
+    assert env.task.episode.e_eff == pytest.approx(env.task.e_eff_max_j)
 
 
 @pytest.mark.parametrize("mode", ["paper", "extended"])
 def test_gymnasium_steps_equal_the_dm_control_env_bit_for_bit(mode):
-    """The Gymnasium env steps the dm_control env's hooks without its observation dict: the same
-    observations (flattened, float32, clipped), rewards and end; a step after the end is refused."""
+    """The two adapters of one episode agree: the Gymnasium env's observations are the dm_control
+    env's, flattened to float32 and clipped; the same rewards and end; a step after the end is refused."""
     from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.suite.indego import OBSERVATION_KEYS
 
     gym_env = IndegoEnv("weak_muscle", split="test", observation_mode=mode)
-    twin = IndegoEnv("weak_muscle", split="test", observation_mode=mode)  # stepped the dm_control way
-    obs, _ = gym_env.reset(seed=5)
-    twin.reset(seed=5)
+    twin = suite.load("indego", "weak_muscle", task_kwargs={"split": "test", "observation_mode": mode, "random": 5})
+    obs, _ = gym_env.reset(seed=5)  # (gymnasium seeds the generator numpy.random.default_rng(5) would)
+    ts = twin.reset()
+    keys = [k for k, _ in OBSERVATION_KEYS[mode]]
+
+    def flat(observation):
+        joined = np.concatenate([observation[k] for k in keys]).astype(np.float32)
+        return np.clip(joined, gym_env.observation_space.low, gym_env.observation_space.high)
+
+    np.testing.assert_array_equal(obs, flat(ts.observation))
     rng = np.random.default_rng(0)
     steps = 0
-    for _ in range(twin.max_episode_steps + 1):  # (one more than the end, which must come first)
+    for _ in range(gym_env.max_episode_steps + 1):  # (one more than the end, which must come first)
         a = rng.uniform(-1, 1, size=1).astype(np.float32)
         steps += 1
         obs, r, term, trunc, info = gym_env.step(a)
-        ts = twin._env.step(a)
-        np.testing.assert_array_equal(obs, twin._flatten(ts.observation))
+        ts = twin.step(a)
+        np.testing.assert_array_equal(obs, flat(ts.observation))
         assert r == ts.reward and trunc == ts.last() and not term
         if trunc:
             break
-    assert trunc and steps == twin.max_episode_steps
+    assert trunc and steps == gym_env.max_episode_steps
     with pytest.raises(RuntimeError, match="reset"):
         gym_env.step(np.zeros(1, np.float32))

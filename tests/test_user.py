@@ -117,14 +117,14 @@ def test_a_push_produces_the_torque_the_user_asks_for(wanted):
     """On the treadmill, inside the device loop: the muscle torque the simulator produces follows the
     torque the user asked for. (A push that followed the limb's own velocity chattered through the
     neural delay; its produced and asked torque correlated at −0.4 while resisting.)"""
-    from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.control.episode import Episode, LoopConfig
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task("strong_muscle")
     physics = make_physics(SceneConfig(user=spec.user.body))
     # the oracle plant: its solver is the one spied on (the compiled loop gives the same numbers)
     with python_plant():
-        loop = ClosedLoop(physics, spec.user, LoopConfig(sensors="noise_free"), spec.reward_config())
+        loop = Episode(physics, spec.user, LoopConfig(sensors="noise_free"), spec.reward_config())
     asked, produced = [], []
     plant = loop.device.plant
 

@@ -110,7 +110,7 @@ def test_the_out_of_range_drill_commands_past_what_a_clip_absorbs():
     would be clipped and applied) the drill's command is beyond the range plus the tolerance."""
     from types import SimpleNamespace
 
-    from exo_hri_bench.control.loop import LoopConfig
+    from exo_hri_bench.control.episode import LoopConfig
     from exo_hri_bench.deploy.validate import _drill_out_of_range
     from exo_hri_bench.model.physics import make_physics
     from exo_hri_bench.model.scene import SceneConfig

@@ -3,14 +3,14 @@ position commands, and the Pinocchio estimator's HRI torque and energy (eq. 3) f
 
 The controller reaches the exoskeleton only through :class:`~exo_hri_bench.device.protocol.ExoDevice`
 (its block call, ``exchange``), so the same object drives the simulated device, a networked one or a
-replayed recording. What a simulation needs besides — the cadence its simulated user perceives, the
-treadmill, ground truth — is the harness's business (:mod:`exo_hri_bench.control.loop`): it may pass
-a ``world`` hook to :meth:`IcpgController.step`, called with the period's plan before the exchange,
-and the controller never looks at what it does.
+replayed recording. A period is :meth:`IcpgController.plan` then :meth:`IcpgController.execute`; what a
+simulation needs between the two — the cadence its simulated user perceives, the treadmill — and
+its ground truth are the episode's business (:mod:`exo_hri_bench.control.episode`).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,13 +42,17 @@ class Plan:
 @dataclass
 class Period:
     """One period as the controller lived it: its plan, the samples (times (n,), readings (n, k)),
-    and the estimator's τ̂_HRI (n, 4) and per-joint energy (n, 4) at each."""
+    the estimator's τ̂_HRI (n, 4) and per-joint energy (n, 4) at each, and the wall times (s) of its
+    three parts: planning, the device's exchange, and estimating from the samples."""
 
     plan: Plan
     t: np.ndarray
     values: np.ndarray
     tau_est: np.ndarray
     energy: np.ndarray
+    plan_s: float = 0.0
+    exchange_s: float = 0.0
+    estimate_s: float = 0.0
 
 
 class IcpgController:
@@ -75,15 +79,10 @@ class IcpgController:
         roll = self.cpg.rollout(e_eff, n, references=True)
         return Plan(e_eff, roll, fourier_to_exo_targets(roll["references"]))
 
-    def execute(self, device: ExoDevice, plan: Plan) -> Period:
+    def execute(self, device: ExoDevice, plan: Plan, plan_s: float = 0.0) -> Period:
         """Command ``plan`` on ``device`` and estimate the interaction from the samples it returns."""
+        t0 = time.perf_counter()
         t, values = device.exchange(plan.q_ref)
+        t1 = time.perf_counter()
         tau_est, _, energy = self.estimator.update_block(t, values)
-        return Period(plan, t, values, tau_est, energy)
-
-    def step(self, device: ExoDevice, e_eff: float, n: int, world=None) -> Period:
-        """One period: plan, let ``world(plan)`` (a simulation's hook, or ``None``) see it, execute."""
-        plan = self.plan(e_eff, n)
-        if world is not None:
-            world(plan)
-        return self.execute(device, plan)
+        return Period(plan, t, values, tau_est, energy, plan_s, t1 - t0, time.perf_counter() - t1)

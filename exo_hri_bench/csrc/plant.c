@@ -472,7 +472,7 @@ int exo_plant_run(exo_plant* p, int n, int relaxed, double omega_desired) {
     }
     p->out_pushing[i] = p->pulse_left > 0 ? p->direction : 0.0;  /* after the sample's last user step */
   }
-  /* ClosedLoop._period's divergence check: a new MuJoCo warning or a non-finite acceleration */
+  /* Episode._period's divergence check: a new MuJoCo warning or a non-finite acceleration */
   if (warning_count(p) > warned_before) return 1;
   for (int i = 0; i < p->nv; i++)
     if (!isfinite(p->qacc[i])) return 1;

@@ -1,4 +1,4 @@
-/* The end of ClosedLoop._period in C (exo_hri_bench/control/loop.py): the true interaction energy,
+/* The end of Episode._period in C (exo_hri_bench/control/episode.py): the true interaction energy,
  * the estimated energy's total, and the episode's scoring record for one agent period.
  *
  * The one implementation; its Python statement (tests/oracle/plant.py: PythonScore) is the same

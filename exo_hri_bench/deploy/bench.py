@@ -67,7 +67,7 @@ def _connect(port: int, key: bytes, lockstep: bool):
 
 def _pose(exo, seed: int = 0) -> tuple[np.ndarray, float]:
     from exo_hri_bench.control.controller import IcpgController
-    from exo_hri_bench.control.loop import LoopConfig
+    from exo_hri_bench.control.episode import LoopConfig
     from exo_hri_bench.specs.taskspec import load_task
 
     spec, config = load_task("weak_muscle"), LoopConfig()
@@ -164,7 +164,8 @@ def _hmac_cost(n: int = 20000) -> dict:
 
 
 def _supervisor_cost(periods: int = 2000) -> dict:
-    from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.control.episode import Episode, LoopConfig
+    from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.device.supervisor import SafetySupervisor
     from exo_hri_bench.model.physics import make_physics
     from exo_hri_bench.model.scene import SceneConfig
@@ -172,12 +173,10 @@ def _supervisor_cost(periods: int = 2000) -> dict:
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task("weak_muscle")
-    loop = ClosedLoop(make_physics(SceneConfig(user=spec.user.body)), spec.user, LoopConfig(warmup_s=0.0),
-                      spec.reward_config())
-    loop.reset((2.0,), periods * loop.dt, np.random.default_rng(0))
+    loop = Episode(make_physics(SceneConfig(user=spec.user.body)), spec.user, LoopConfig(warmup_s=0.0),
+                   spec.reward_config())
     t0 = time.perf_counter()
-    while not loop.done:
-        loop.run_agent_period(loop.energy_used)
+    run_episode(loop, lambda obs, info: obs[0], 0, {"schedule": (2.0,), "segment_s": periods * loop.dt})  # ACPG
     plant_period = (time.perf_counter() - t0) / periods
     targets = loop.record()["exo_q_ref"]
     sup = SafetySupervisor(device_limits(loop.device), loop.dt)

@@ -104,7 +104,7 @@ def keygen_cmd(out) -> None:
 def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     """Run the fake Indego on 127.0.0.1:PORT: the task's test user in the simulator behind the wire
     protocol, the safety supervisor and watchdog on the device side."""
-    from exo_hri_bench.control.loop import LoopConfig
+    from exo_hri_bench.control.episode import LoopConfig
     from exo_hri_bench.deploy.host import task_intent
     from exo_hri_bench.device.network import serve
     from exo_hri_bench.model.physics import make_physics

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from exo_hri_bench.control.controller import IcpgController
-from exo_hri_bench.control.loop import LoopConfig, scheduled_frequency
+from exo_hri_bench.control.episode import LoopConfig, scheduled_frequency
 from exo_hri_bench.icpg.agent import AGENT_DT_S
 from exo_hri_bench.icpg.targets import walking_speed
 

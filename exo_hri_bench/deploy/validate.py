@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from baselines.base import AgentError, act
-from exo_hri_bench.control.loop import LoopConfig
+from exo_hri_bench.control.episode import LoopConfig
+from exo_hri_bench.control.runner import run_episode
 from exo_hri_bench.deploy import DECISION_DEADLINE_S, GROUPS
 from exo_hri_bench.device.faults import LinkFaults
 from exo_hri_bench.device.supervisor import State
@@ -136,113 +137,117 @@ def _metrics(m: dict) -> dict:
             "physics_error": m.get("physics_error")}
 
 
-def run_episode(policy, task: str, seed: int, *, link: str | None = "direct", faults: LinkFaults | None = None,
-                loop: LoopConfig | None = None, split: str = "test", user_index: int | None = None,
-                record: str | Path | None = None, timing: bool = False,
-                decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
+def run_trial(policy, task: str, seed: int, *, link: str | None = "direct", faults: LinkFaults | None = None,
+              loop: LoopConfig | None = None, split: str = "test", user_index: int | None = None,
+              record: str | Path | None = None, timing: bool = False,
+              decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
     """One test episode of ``policy``; over a lockstep link unless ``link`` is None (in-process). An
     agent that raises, or takes longer than ``decision_deadline_s`` for one decision, stops it with an
     :class:`~baselines.base.AgentError`."""
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split=split, loop=loop, user_index=user_index)
-    obs, info = env.reset(seed=seed)
-    out: dict[str, Any] = {}
-    link_obj = monitor = recorder = None
-    if link is not None:
-        lp = env.task.loop
-        link_obj = LoopLink(lp, _PSK, transport=link, faults=faults, fault_seed=seed)
-        monitor = _Monitor(link_obj.endpoint)
-        if record is not None:
-            from exo_hri_bench.deploy.report import versions
-            from exo_hri_bench.device.recording import RecordingDevice, SessionRecorder
+    links: list[LoopLink] = []
+    monitors: list[_Monitor] = []
+    recorder = None
+    if record is not None and link is not None:
+        from exo_hri_bench.deploy.report import versions
+        from exo_hri_bench.device.recording import SessionRecorder
 
-            recorder = SessionRecorder(record, {"task": task, "seed": str(seed), "faults": repr(faults),
-                                                "loop": repr(loop), **versions()}, secrets=(_PSK,))
-            lp.link = RecordingDevice(link_obj.exo, recorder)
-        _watch_estimator_time(lp, out)
-        obs, info = env.reset(seed=seed)  # the same episode, now through the link
-    actions, agent_s = [], []
-    controller_s = _time_controller(env.task.loop) if timing else None
-    done, total = False, 0.0
+        recorder = SessionRecorder(record, {"task": task, "seed": str(seed), "faults": repr(faults),
+                                            "loop": repr(loop), **versions()}, secrets=(_PSK,))
+    if link is not None:
+        def through(episode):  # each user's episode reaches its simulated device over the wire
+            links.append(LoopLink(episode, _PSK, transport=link, faults=faults, fault_seed=seed))
+            monitors.append(_Monitor(links[-1].endpoint))
+            if recorder is None:
+                return links[-1].exo
+            from exo_hri_bench.device.recording import RecordingDevice
+
+            return RecordingDevice(links[-1].exo, recorder)
+
+        env.episodes.connect(through)
+    watch = _PeriodWatch()
+    decisions = _Decisions(policy, decision_deadline_s)
+    observers = [watch] + ([_Recorded(env, decisions, recorder)] if recorder is not None else [])
     try:
-        while not done:
-            t0 = time.perf_counter()
-            a = act(policy, obs, info)
-            agent_s.append(time.perf_counter() - t0)
-            if agent_s[-1] > decision_deadline_s:
-                raise AgentError(f"the agent took {agent_s[-1]:.2f} s for one decision; the deadline is "
-                                 f"{decision_deadline_s:g} s (--decision-deadline; a device decides every "
-                                 f"{AGENT_DT_S:g} s)")
-            actions.append(np.asarray(a, float).copy())
-            obs, r, term, trunc, info = env.step(a)
-            if recorder is not None:  # what the agent did and what the controller estimated, per period
-                lp, t_now = env.task.loop, env.task.loop.link.now()
-                recorder.write("/agent/action", t_now, {"action": actions[-1].tolist(), "e_eff": env.task.e_eff})
-                recorder.write("/controller/estimate", t_now,
-                               {"tau_hri": lp.tau_est.tolist(), "energy": lp.energy_used})
-            total += r
-            done = term or trunc
+        result = run_episode(env, decisions, seed, observers=observers)
     finally:
         if recorder is not None:
-            for e in link_obj.endpoint.supervisor.events:
+            for e in links[-1].endpoint.supervisor.events:
                 recorder.write("/safety/events", e.t, {"cause": e.cause, "values": e.values})
-            recorder.write("/exo/status", env.task.loop.device.now(), _jsonable(link_obj.endpoint.status()))
+            recorder.write("/exo/status", env.episode.device.now(), _jsonable(links[-1].endpoint.status()))
             recorder.close()
-    lp = env.task.loop
-    out.update({"return": total, "record": lp.record(), "actions": np.array(actions),
-                "metrics": _metrics(info["episode_metrics"]), "controller_error": lp.controller_error,
-                "agent_s": agent_s})
-    if controller_s is not None:  # the warm-up's periods first, then one per agent decision
-        out["controller_s"] = controller_s
-        out["ticks_per_period"] = lp.ticks_per_agent_step
-    if link_obj is not None:
+    ep = env.episode
+    out: dict[str, Any] = {"return": result.total_reward, "record": ep.record(), "actions": np.array(decisions.actions),
+                           "metrics": _metrics(result.info["episode_metrics"]), "controller_error": ep.controller_error,
+                           "agent_s": decisions.seconds, "time_backwards": watch.time_backwards}
+    if timing:  # one per agent decision
+        out["controller_s"] = {"plan": watch.plan_s, "estimate": watch.estimate_s}
+        out["ticks_per_period"] = ep.ticks_per_agent_step
+    if links:
+        link_obj = links[-1]
         out["device"] = link_obj.endpoint.status()
         out["host"] = link_obj.exo.status()
-        out["monitor"] = {"over_limit": monitor.over_limit, "stale_applied": monitor.stale_applied,
-                          "max_command_age_s": monitor.max_age_s, "states": monitor.states}
-        link_obj.close()
+        mon = monitors[-1]
+        out["monitor"] = {"over_limit": mon.over_limit, "stale_applied": mon.stale_applied,
+                          "max_command_age_s": mon.max_age_s, "states": mon.states}
+        for each in links:
+            each.close()
     env.close()
     return out
 
 
-def _watch_estimator_time(loop, out: dict) -> None:
-    """Count the blocks in which the estimator would see time repeat or go backwards."""
-    est = loop.controller.estimator
-    original = est.update_block
-    out["time_backwards"] = 0
-    last = [-np.inf]
+class _Decisions:
+    """The policy as :func:`run_episode` calls it, timed per decision against the deadline; the actions."""
 
-    def checked(t, values):
-        t = np.asarray(t, float)
+    def __init__(self, policy, deadline_s: float) -> None:
+        self.policy, self.deadline_s = policy, deadline_s
+        self.actions: list[np.ndarray] = []
+        self.seconds: list[float] = []
+
+    def __call__(self, obs, info):
+        t0 = time.perf_counter()
+        a = act(self.policy, obs, info)
+        self.seconds.append(time.perf_counter() - t0)
+        if self.seconds[-1] > self.deadline_s:
+            raise AgentError(f"the agent took {self.seconds[-1]:.2f} s for one decision; the deadline is "
+                             f"{self.deadline_s:g} s (--decision-deadline; a device decides every "
+                             f"{AGENT_DT_S:g} s)")
+        self.actions.append(np.asarray(a, float).copy())
+        return a
+
+
+class _PeriodWatch:
+    """An observer of the controller's periods: the blocks in which the estimator would see time
+    repeat or go backwards, and the wall time of the controller's own work (plan, estimate)."""
+
+    def __init__(self) -> None:
+        self.time_backwards, self._last = 0, -np.inf
+        self.plan_s: list[float] = []
+        self.estimate_s: list[float] = []
+
+    def on_period(self, episode, period) -> None:
+        t = period.t
         if len(t):
-            if not (t[0] > last[0] and np.all(np.diff(t) > 0)):
-                out["time_backwards"] += 1
-            last[0] = float(t[-1])
-        return original(t, values)
+            if not (t[0] > self._last and np.all(np.diff(t) > 0)):
+                self.time_backwards += 1
+            self._last = float(t[-1])
+        self.plan_s.append(period.plan_s)
+        self.estimate_s.append(period.estimate_s)
 
-    est.update_block = checked
 
+class _Recorded:
+    """An observer writing what the agent did and what the controller estimated, per agent step."""
 
-def _time_controller(loop) -> dict:
-    """Wall time of the controller's own work per period (plan and estimator), appended to lists."""
-    ctl, times = loop.controller, {"plan": [], "estimate": []}
-    plan, est = ctl.plan, ctl.estimator.update_block
+    def __init__(self, env, decisions: _Decisions, recorder) -> None:
+        self.env, self.decisions, self.recorder = env, decisions, recorder
 
-    def timed_plan(e_eff, n):
-        t0 = time.perf_counter()
-        p = plan(e_eff, n)
-        times["plan"].append(time.perf_counter() - t0)
-        return p
-
-    def timed_estimate(t, values):
-        t0 = time.perf_counter()
-        r = est(t, values)
-        times["estimate"].append(time.perf_counter() - t0)
-        return r
-
-    ctl.plan, ctl.estimator.update_block = timed_plan, timed_estimate
-    return times
+    def on_step(self, obs, reward, info) -> None:
+        ep = self.env.episode
+        t_now = ep.link.now()
+        self.recorder.write("/agent/action", t_now, {"action": self.decisions.actions[-1].tolist(), "e_eff": ep.e_eff})
+        self.recorder.write("/controller/estimate", t_now, {"tau_hri": ep.tau_est.tolist(), "energy": ep.energy_used})
 
 
 def _jsonable(x):
@@ -301,7 +306,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     out.mkdir(parents=True, exist_ok=True)
     if not (isinstance(decision_deadline_s, float | int) and 0 < decision_deadline_s < 3600):
         raise ValueError(f"decision_deadline_s must lie in (0, 3600) s (got {decision_deadline_s!r})")
-    episode = functools.partial(run_episode, decision_deadline_s=decision_deadline_s)
+    episode = functools.partial(run_trial, decision_deadline_s=decision_deadline_s)
     policy, described = load_policy(agent, task, budget_steps, seed)
     if getattr(policy, "privileged", False):  # it would pass here on hidden state no device carries
         raise ValueError(f"{described} is privileged (it reads the hidden desired gait, in training or acting): "
@@ -334,7 +339,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                         f"safety violations {sv}", "0 clips, 0 faults, 0 safety violations, still ACTIVE", bounded,
                         {"interventions": iv, "safety_violations": sv, "final_state": dev["state"]}))
 
-    # (group, name, run_episode's arguments): the link's faults, then the sensors' and the drives' errors
+    # (group, name, run_trial's arguments): the link's faults, then the sensors' and the drives' errors
     runs = [("latency", f"{d} ms one-way", {"faults": LinkFaults(delay_s=d / 1e3)}) for d in DELAYS_MS]
     runs += [("jitter", f"0–{j} ms jitter", {"faults": LinkFaults(jitter_s=j / 1e3)}) for j in JITTERS_MS]
     runs += [("loss", f"{p:.0%} random loss", {"faults": LinkFaults(loss=p)}) for p in LOSSES]
@@ -425,12 +430,10 @@ def _drill(policy, task: str, seed: int, name: str, drill, cause: str) -> Check:
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split="test")
-    obs, info = env.reset(seed=seed)
-    lp = env.task.loop
-    with LoopLink(lp, _PSK) as link:
-        obs, info = env.reset(seed=seed)
-        for _ in range(round(DRILL_AT_S / 0.1)):
-            obs, *_ = env.step(act(policy, obs, info))
+    links: list[LoopLink] = []
+    env.episodes.connect(lambda episode: links.append(LoopLink(episode, _PSK)) or links[-1].exo)
+    run_episode(env, lambda obs, info: act(policy, obs, info), seed, max_steps=round(DRILL_AT_S / AGENT_DT_S))
+    with links[-1] as link:
         ep, exo = link.endpoint, link.exo
         times = {}
         start = ep.device.now()

@@ -1,4 +1,5 @@
-"""Gymnasium envs over the dm_control ``indego`` tasks (one core: :mod:`exo_hri_bench.suite.indego`)."""
+"""The Gymnasium env of the physics tasks: an adapter of :class:`~exo_hri_bench.control.episode.Episode`
+(the dm_control task, :mod:`exo_hri_bench.suite.indego`, is the other)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from exo_hri_bench.control.loop import LoopConfig
-from exo_hri_bench.icpg.agent import E_EFF_MAX_J, GAIN_MAX, ActionMapped
+from exo_hri_bench.control.episode import LoopConfig
+from exo_hri_bench.icpg.agent import AGENT_DT_S, E_EFF_MAX_J, GAIN_MAX, ActionMapped
 from exo_hri_bench.icpg.rewards import RewardConfig
-from exo_hri_bench.suite.indego import OBSERVATION_KEYS, IndegoTask, checked_user_index
-from exo_hri_bench.validation import checked_action, require_instance
+from exo_hri_bench.specs import TASK_FILES
+from exo_hri_bench.specs.episodes import TaskEpisodes
+from exo_hri_bench.specs.taskspec import load_task
+from exo_hri_bench.suite.indego import OBSERVATION_KEYS, checked_task_args, checked_user_index
+from exo_hri_bench.validation import ConfigError, checked_action, require_instance
 
 #: Observation bounds per key (low, high); values are clipped into them (only a diverging simulation
 #: could leave them, and it ends the episode).
@@ -90,7 +94,7 @@ class IndegoEnv(ActionMapped, gym.Env):
     jumps, peak interaction torque, safety violations, smoothness, tracking error.
 
     **Arguments.** ``task``, ``split`` (``"train"``/``"test"``), ``action_mode``, ``observation_mode``
-    (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.control.loop.LoopConfig`: sensors,
+    (``"paper"``/``"extended"``), ``loop`` (:class:`~exo_hri_bench.control.episode.LoopConfig`: sensors,
     energy source ``"estimator"``/``"ground_truth"``), ``reward`` (:class:`RewardConfig`),
     ``e_eff_max_j``, ``gain_max``, ``user_index`` (a held-out cohort user), ``render_mode``
     (``"rgb_array"``), ``camera`` (``"side"``/``"front"``).
@@ -139,50 +143,52 @@ class IndegoEnv(ActionMapped, gym.Env):
                  observation_mode: str = "paper", loop: LoopConfig | None = None, reward: RewardConfig | None = None,
                  e_eff_max_j: float = E_EFF_MAX_J, gain_max: float = GAIN_MAX, user_index: int | None = None,
                  render_mode: str | None = None, camera: str = "side", width: int = 480, height: int = 360) -> None:
-        from exo_hri_bench import suite
-
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} (got {render_mode!r})")
-        # every argument, for pickling; the task's share of them is what IndegoTask's signature names
+        # every argument, for pickling
         self._args = {name: value for name, value in locals().items() if name in _ENV_ARGS}
-        task_kwargs = {name: self._args[name] for name in _TASK_ARGS}
-        self._env = suite.load("indego", task, task_kwargs=task_kwargs)
-        self.task = self._env.task
+        spec = load_task(task) if isinstance(task, str) and task in TASK_FILES else _unknown_task(task)
+        self.action_map, self.user_index = checked_task_args(spec, split, action_mode, observation_mode, loop, reward,
+                                                             e_eff_max_j, gain_max, user_index)
+        self.task_spec, self.split, self.observation_mode = spec, split, observation_mode
+        self.loop_config = loop or LoopConfig()
+        self.reward_config = reward or spec.reward_config()
+        self.episodes = TaskEpisodes(spec, split, self.loop_config, self.reward_config)
+        self.rng = np.random.default_rng()
         self.render_mode, self.camera, self.width, self.height = render_mode, camera, width, height
         self._keys = OBSERVATION_KEYS[observation_mode]
         low = np.concatenate([[_BOUNDS[k][0]] * w for k, w in self._keys]).astype(np.float32)
         high = np.concatenate([[_BOUNDS[k][1]] * w for k, w in self._keys]).astype(np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self._obs_names, self._obs_low, self._obs_high = tuple(k for k, _ in self._keys), low, high
-        if self.task.observation_mode == "paper" and self._obs_names != ("energy", "energy_avg", "omega", "omega_avg"):
-            raise RuntimeError(f"IndegoTask.paper_observation's order differs from the spec's {self._obs_names}")
+        self._obs_low, self._obs_high = low, high
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self.max_episode_steps = round(self.task.spec.duration_s / 0.1)
+        self.max_episode_steps = round(spec.duration_s / AGENT_DT_S)
         self._seeded = False
+        self._needs_reset = True
         self._unpickled_mid_episode = False
 
     @property
     def physics(self):
-        return self._env.physics
+        return self.episodes.physics
 
     @property
-    def action_map(self):
-        """The task's :class:`~exo_hri_bench.icpg.agent.ActionMap` (action ↔ E_eff)."""
-        return self.task.action_map
-
-    def action_for_energy(self, e_eff_j: float) -> np.ndarray:
-        """The ``energy``-mode action for E_eff = ``e_eff_j`` J (clipped to the box)."""
-        return self.task.action_for_energy(e_eff_j).astype(np.float32)
+    def episode(self):
+        """The episode in progress (:class:`~exo_hri_bench.control.episode.Episode`; None before the first reset)."""
+        return self.episodes.episode
 
     @property
-    def reward_config(self):
-        """The task's reward constants (:class:`~exo_hri_bench.icpg.rewards.RewardConfig`)."""
-        return self.task.reward_config
+    def profile(self):
+        """The user of the episode in progress (:class:`~exo_hri_bench.user.profile.UserProfile`)."""
+        return self.episodes.profile
 
     @property
     def icpg_params(self):
         """The iCPG's :class:`~exo_hri_bench.icpg.cpg.ICPGParams` (as ``PaperEnv.icpg_params``)."""
-        return self.task.loop_config.icpg
+        return self.loop_config.icpg
+
+    def action_for_energy(self, e_eff_j: float) -> np.ndarray:
+        """The ``energy``-mode action for E_eff = ``e_eff_j`` J (clipped to the box)."""
+        return self.action_map.energy_action(e_eff_j, np.float64).astype(np.float32)
 
     def energy_for_frequency(self, omega: float) -> float:
         """The constant E_eff (J) whose iCPG steady state is ``omega`` (for oracles)."""
@@ -194,46 +200,49 @@ class IndegoEnv(ActionMapped, gym.Env):
         require_instance(reward, RewardConfig, "IndegoEnv.with_reward's reward", optional=False)
         return IndegoEnv(**{**self._args, "reward": reward})
 
-    def _flatten(self, obs) -> np.ndarray:
-        # the task's entries are 1-D float arrays: cast to float32 while joining, then clip in place
-        # (np.clip's value, NaN passed through, without its Python layers)
-        flat = np.concatenate([obs[k] for k in self._obs_names], dtype=np.float32, casting="same_kind")
-        np.maximum(flat, self._obs_low, out=flat)
-        return np.minimum(flat, self._obs_high, out=flat)
+    def _observation(self, paper: list[float]) -> np.ndarray:
+        if self.observation_mode == "paper":
+            obs = np.array(paper, dtype=np.float32)
+        else:
+            extra = self.episode.extended_observation()
+            obs = np.concatenate([np.array(paper), *(extra[k] for k, _ in self._keys[4:])], dtype=np.float32,
+                                 casting="same_kind")
+        # np.clip's value, NaN passed through, without its Python layers
+        np.maximum(obs, self._obs_low, out=obs)
+        return np.minimum(obs, self._obs_high, out=obs)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if seed is not None or not self._seeded:
-            self.task.seed(self.np_random)  # one generator: the env's
+            self.rng = self.np_random  # one generator: the env's
             self._seeded = True
         if options and "user_index" in options:
-            self.task.user_index = checked_user_index(self.task.spec, self.task.split, options["user_index"],
-                                                      "options['user_index']")
-        ts = self._env.reset()
+            self.user_index = checked_user_index(self.task_spec, self.split, options["user_index"],
+                                                 "options['user_index']")
+        episode = self.episodes.reset(self.rng, self.user_index)
+        self._needs_reset = False
         self._unpickled_mid_episode = False
-        info = self.task.info()
-        info["user"] = {**self.task.profile.to_dict(), "band_rad_s": self.task.loop.band}
-        info["schedule_rad_s"] = list(self.task.loop.schedule)
-        info["segment_s"] = self.task.loop.segment_s
-        return self._flatten(ts.observation), info
+        info = episode.info()
+        info["user"] = {**self.profile.to_dict(), "band_rad_s": episode.band}
+        info["schedule_rad_s"] = list(episode.schedule)
+        info["segment_s"] = episode.segment_s
+        return self._observation(episode.paper_observation()), info
 
     def step(self, action):
-        a = checked_action(action, "IndegoEnv.step")
-        if self._unpickled_mid_episode and self._env.needs_reset:
-            raise RuntimeError("IndegoEnv.step: this env was unpickled from one in mid-episode; a pickle carries the "
-                               "arguments and the generator, not the simulator state: call reset() first")
-        # the dm_control env's step without its observation dict: the same hooks, the same numbers
-        reward, truncated = self._env.advance(a)
-        if self.task.observation_mode == "paper":
-            obs = np.array(self.task.paper_observation(), dtype=np.float32)  # as _flatten casts and joins
-            np.maximum(obs, self._obs_low, out=obs)
-            np.minimum(obs, self._obs_high, out=obs)
-        else:
-            obs = self._flatten(self.task.get_observation(self.physics))
-        info = self.task.info()
-        if truncated:
-            info["episode_metrics"] = self.task.episode_metrics()
-        return obs, float(reward), False, truncated, info
+        if self._needs_reset:
+            raise RuntimeError(
+                "IndegoEnv.step: this env was unpickled from one in mid-episode; a pickle carries the arguments "
+                "and the generator, not the simulator state: call reset() first" if self._unpickled_mid_episode
+                else "IndegoEnv.step: a step after the episode ended (its last step was taken): call reset() first"
+                if self._seeded else "IndegoEnv.step: a step before the first reset(): call reset() first")
+        a = float(checked_action(action, "IndegoEnv.step")[0])  # E_eff would be undefined otherwise
+        episode = self.episode
+        paper, _, info, done = episode.step(self.action_map.effective_energy(min(max(a, -1.0), 1.0),
+                                                                             episode.energy_used))
+        if done:
+            self._needs_reset = True
+            info["episode_metrics"] = episode.episode_metrics()
+        return self._observation(paper), episode.reward, False, done, info
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -241,22 +250,25 @@ class IndegoEnv(ActionMapped, gym.Env):
         return self.physics.render(height=self.height, width=self.width, camera_id=self.camera)
 
     def close(self) -> None:
-        self._env.physics.free()
+        self.physics.free()
         super().close()
 
     def __getstate__(self) -> dict:
-        return {"args": self._args, "rng": self.task.rng.bit_generator.state if self._seeded else None,
-                "mid_episode": not self._env.needs_reset}
+        return {"args": self._args, "rng": self.rng.bit_generator.state if self._seeded else None,
+                "mid_episode": not self._needs_reset}
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(**state["args"])
         self._unpickled_mid_episode = bool(state.get("mid_episode"))
         if state["rng"] is not None:
-            self.task.rng.bit_generator.state = state["rng"]
-            self._np_random = self.task.rng
+            self.rng.bit_generator.state = state["rng"]
+            self._np_random = self.rng
             self._seeded = True
 
 
-#: The env's arguments, and those it hands to the task (IndegoTask's, but the generator it seeds itself).
+def _unknown_task(task):
+    raise ConfigError(f"task must be one of {sorted(TASK_FILES)} (got {task!r})")
+
+
+#: The env's arguments (what a pickle carries).
 _ENV_ARGS = _parameters(IndegoEnv.__init__)
-_TASK_ARGS = tuple(n for n in _parameters(IndegoTask.__init__) if n not in ("spec", "random"))

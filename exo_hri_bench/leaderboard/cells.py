@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from exo_hri_bench import __version__
+from exo_hri_bench.control.runner import Trace, run_episode
 from exo_hri_bench.icpg.metrics import SCORE_VERSION, paper_score
 from exo_hri_bench.io import jsonable
 
@@ -98,16 +99,11 @@ def cohort_runs(task: str, seed: int, n_users: int, episodes: int) -> list[tuple
 
 
 def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, dict]:
-    obs, info = env.reset(seed=seed, options=options)
-    draw = {"schedule_rad_s": info["schedule_rad_s"], "segment_s": info["segment_s"],
-            "band_rad_s": info["user"]["band_rad_s"], "strength": info["user"]["body"]["strength"]}
-    total, done, omega, omega_d = 0.0, False, [], []
-    while not done:
-        obs, r, term, trunc, info = env.step(agent.act(obs, info))
-        total += r
-        omega.append(info["omega"])
-        omega_d.append(info["omega_desired"])
-        done = term or trunc
+    trace = Trace(("omega", "omega_desired"))
+    result = run_episode(env, agent.act, seed, options, observers=[trace])
+    first, info, total = trace.first, result.info, result.total_reward
+    draw = {"schedule_rad_s": first["schedule_rad_s"], "segment_s": first["segment_s"],
+            "band_rad_s": first["user"]["band_rad_s"], "strength": first["user"]["body"]["strength"]}
     m = info["episode_metrics"]
     w = m["wearer"]
     settled = [v for v in w["time_to_settle_s"] if v is not None]
@@ -126,7 +122,7 @@ def _episode(env, agent, seed: int, options: dict | None = None) -> tuple[dict, 
         "overshoot_rad_s": m["overshoot_rad_s"], "band_exits": m["band_exits"],
         "physics_error": m["physics_error"], "draw": draw,
     }
-    return row, {"omega": omega, "omega_desired": omega_d}
+    return row, {"omega": trace.series["omega"], "omega_desired": trace.series["omega_desired"]}
 
 
 def _mean(values) -> float | None:

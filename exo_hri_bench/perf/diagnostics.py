@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from exo_hri_bench.control.runner import run_episode
 from exo_hri_bench.icpg.metrics import score_of
 
 #: Issue #17's targets, which each split's result reports as met or not: intent observable (ROC AUC
@@ -99,22 +100,27 @@ def _desired_policy(env):
     return lambda obs, info: amap.for_energy(base.energy_for_frequency(info["omega_desired"]))
 
 
+class _Series:
+    """An observer of E, ω (the observation's), true E, the user's action and the detector's jump per
+    agent step, the reset's first (its action and jump 0)."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[float, float, float, float, float]] = []
+
+    def on_reset(self, obs, info) -> None:
+        self.rows = [(float(obs[0]), float(obs[2]), float(info.get("energy_true", obs[0])), 0.0, 0.0)]
+
+    def on_step(self, obs, reward, info) -> None:
+        self.rows.append((float(obs[0]), float(obs[2]), float(info.get("energy_true", obs[0])),
+                          float(info["user_pushing"]), float(info["energy_jump"])))
+
+
 def _episode(env, policy, seed: int, options: dict | None = None) -> dict[str, Any]:
-    obs, info = env.reset(seed=seed, options=options)
-    energy, omega, pushing, jump, total, done = [float(obs[0])], [float(obs[2])], [0.0], [0.0], 0.0, False
-    true = [float(info.get("energy_true", obs[0]))]
-    while not done:
-        obs, reward, terminated, truncated, info = env.step(policy(obs, info))
-        energy.append(float(obs[0]))
-        omega.append(float(obs[2]))
-        true.append(float(info.get("energy_true", obs[0])))
-        pushing.append(float(info["user_pushing"]))
-        jump.append(float(info["energy_jump"]))
-        total += reward
-        done = terminated or truncated
-    return {"energy": np.array(energy), "energy_true": np.array(true), "omega": np.array(omega),
-            "pushing": np.array(pushing), "jump": np.array(jump), "return": total,
-            "score": score_of(info["episode_metrics"])}
+    series = _Series()
+    result = run_episode(env, policy, seed, options, observers=[series])
+    energy, omega, true, pushing, jump = (np.array(c) for c in zip(*series.rows, strict=True))
+    return {"energy": energy, "energy_true": true, "omega": omega, "pushing": pushing, "jump": jump,
+            "return": result.total_reward, "score": score_of(result.info["episode_metrics"])}
 
 
 def pulse_windows(energy: np.ndarray, pushing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -346,12 +352,12 @@ def _heldout_policies(env, seed: int) -> list[tuple[str, Any]]:
         rng = np.random.default_rng([seed, int(sigma)])
         out.append((f"ACPG + N(0, {sigma:g} J)",
                     lambda o, i, r=rng, sd=sigma: amap.for_energy(float(o[0]) + sd * float(r.standard_normal()))))
-    if hasattr(base, "task"):  # the blind probes need a physics task's definition or training env
+    if hasattr(base, "task_spec"):  # the blind probes need a physics task's definition or training env
         from baselines.registry import make_agent
 
         for name in ("open_loop", "constant", "random"):
             agent = make_agent(name)
-            agent.train(lambda: make_env(base.task.spec.name, "train"), 0, seed)
+            agent.train(lambda: make_env(base.task_spec.name, "train"), 0, seed)
             out.append((name, agent.act))
     return out
 
@@ -437,7 +443,7 @@ def personalization_gap(task: str, episodes: int = 2, seed: int = 0, family: str
     if family not in GAP_FAMILIES:
         raise ValueError(f"family must be one of {sorted(GAP_FAMILIES)} (got {family!r})")
     env = make_env(task, "test")
-    spec = env.unwrapped.task.spec
+    spec = env.unwrapped.task_spec
     if spec.users is None:
         env.close()
         raise ValueError(f"task {task!r} has one user: the gap needs held-out users (population, cohort)")

@@ -37,10 +37,26 @@ def _pin_one_core() -> int | None:
         return None
 
 
+class _Clock:
+    """An observer that notes when an episode's reset ended and its last step did, and starts timing
+    ``mj_step`` (inside the compiled loop) at the reset's end."""
+
+    def __init__(self, env) -> None:
+        self.env, self.started, self.ended = env, 0.0, 0.0
+
+    def on_reset(self, obs, info) -> None:
+        self.env.episode.time_physics(True)
+        self.started = time.perf_counter()
+
+    def on_episode(self, info) -> None:
+        self.ended = time.perf_counter()
+
+
 def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps: int | None = None) -> dict:
     """Time ``episodes`` ACPG episodes of ``task`` (``steps`` agent steps each, default the whole
     episode) and the raw physics of the same model."""
     from baselines.acpg import ACPGAgent
+    from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.envs.indego import IndegoEnv
     from exo_hri_bench.perf.model_info import walker_step_us
 
@@ -50,21 +66,15 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     walker_before = walker_step_us()
     n_steps = steps or env.max_episode_steps
     env_s, phys_s, replay_s, reset_s, sim_s = [], [], [], [], 0.0
+    clock = _Clock(env)
     for ep in range(episodes):
         t0 = time.perf_counter()
-        obs, info = env.reset(seed=seed + ep)
-        reset_s.append(time.perf_counter() - t0)
-        loop = env.task.loop
-        loop.time_physics(True)  # time spent inside mj_step during the episode
-        t0 = time.perf_counter()
-        for _ in range(n_steps):
-            obs, r, term, trunc, info = env.step(agent.act(obs, info))
-            if trunc:
-                break
-        env_s.append(time.perf_counter() - t0)
-        phys_s.append(loop.physics_wall_s)
-        loop.time_physics(False)
-        sim_s = env.task.loop.time_s
+        run_episode(env, agent.act, seed + ep, observers=[clock], max_steps=n_steps)
+        reset_s.append(clock.started - t0)
+        env_s.append(clock.ended - clock.started)
+        phys_s.append(env.episode.physics_wall_s)
+        env.episode.time_physics(False)
+        sim_s = env.episode.time_s
         # and plain mj_step on a copy of the final state, controls held (no Python between steps)
         m, d = env.physics.model.ptr, env.physics.data.ptr
         scratch = mujoco.MjData(m)
@@ -96,77 +106,73 @@ def bench_env(task: str = "weak_muscle", episodes: int = 3, seed: int = 0, steps
     }
 
 
+class _Parts:
+    """An observer summing each period's parts (the controller's plan, the device's exchange, the
+    estimator) and timing the agent steps."""
+
+    def __init__(self) -> None:
+        self.plan = self.exchange = self.estimate = 0.0
+        self.steps, self.started, self.ended = 0, 0.0, 0.0
+
+    def on_reset(self, obs, info) -> None:
+        self.started = time.perf_counter()
+
+    def on_period(self, episode, period) -> None:
+        self.plan += period.plan_s
+        self.exchange += period.exchange_s
+        self.estimate += period.estimate_s
+
+    def on_step(self, obs, reward, info) -> None:
+        self.steps += 1
+
+    def on_episode(self, info) -> None:
+        self.ended = time.perf_counter()
+
+
 def period_breakdown(task: str = "weak_muscle", seed: int = 0) -> dict:
-    """Where an agent period goes: one ACPG episode of ``task`` with a wall clock around each main call
-    of the env step (µs per agent period, averaged over the episode's 300 or more periods).
-    ``mj_step`` is timed where it is made; ``plant_besides_mj_step`` is the rest of the plant loop (the
-    user, the samples); ``other_in_loop`` the device loop's own bookkeeping (energies, jump detector,
-    scoring record, checks); ``env_wrapper`` what the Gymnasium/dm_control step adds around the loop
-    and the task's hooks (the ACPG's own act included). ``icpg_rollout`` includes the joint references
-    of the rolled-out phases."""
+    """Where an agent period goes: one ACPG episode of ``task``, µs per agent period averaged over its
+    300 or more periods. ``mj_step`` is timed where it is made (inside the compiled plant);
+    ``plant_besides_mj_step`` is the rest of the device's exchange (the user, the samples, the sensor
+    noise); ``icpg_plan`` the controller's rollout and joint commands; ``estimator`` its estimate from
+    the samples; ``rest`` everything else of the step (scoring the period, the paper's state, the
+    reward, the observation, the env adapter and the ACPG's own act)."""
     from baselines.acpg import ACPGAgent
+    from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.envs.indego import IndegoEnv
 
     cpu = _pin_one_core()
     env = IndegoEnv(task, split="test")
     agent = ACPGAgent(env)
-    obs, info = env.reset(seed=seed)
-    loop, spent = env.task.loop, {}
+    parts = _Parts()
 
-    def clocked(obj, name, label):
-        inner = getattr(obj, name)
+    class PhysicsClock:  # mj_step's wall time from the reset's end
+        def on_reset(self, obs, info) -> None:
+            env.episode.time_physics(True)
 
-        def call(*args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return inner(*args, **kwargs)
-            finally:
-                spent[label] = spent.get(label, 0.0) + time.perf_counter() - t0
-        setattr(obj, name, call)
-
-    targets = [(loop, "_period", "device_loop"), (loop.estimator, "update_block", "estimator"),
-               (loop.device.exo, "read_block", "sensor_noise"), (loop.cpg, "rollout", "icpg_rollout"),
-               *[(env.task, hook, "task_hooks") for hook in ("before_step", "after_step", "get_observation",
-                                                              "get_reward")]]
-    dev = loop.device
-    targets.append((dev.plant, "run", "plant"))
-    for obj, name, label in targets:
-        clocked(obj, name, label)
-    loop.time_physics(True)
-    n = 0
-    t0 = time.perf_counter()
-    while True:
-        obs, _, _, truncated, info = env.step(agent.act(obs, info))
-        n += 1
-        if truncated:
-            break
-    total = time.perf_counter() - t0
-    us = {k: 1e6 * v / n for k, v in spent.items()}
-    mj = 1e6 * loop.physics_wall_s / n
-    parts = {"mj_step": mj, "plant_besides_mj_step": us["plant"] - mj}
-    inner = ("estimator", "sensor_noise", "icpg_rollout")
-    parts.update({k: us[k] for k in inner})
-    parts["other_in_loop"] = us["device_loop"] - us["plant"] - sum(us[k] for k in inner)
-    parts["task_hooks"] = us["task_hooks"]
-    parts["env_wrapper"] = 1e6 * total / n - us["device_loop"] - us["task_hooks"]
-    return {"task": task, "agent_periods": n,
-            "us_per_period": 1e6 * total / n, "parts_us": parts, "pinned_cpu": cpu}
+    run_episode(env, agent.act, seed, observers=[PhysicsClock(), parts])
+    n, total = parts.steps, parts.ended - parts.started
+    mj = 1e6 * env.episode.physics_wall_s / n
+    env.episode.time_physics(False)
+    us = {"mj_step": mj, "plant_besides_mj_step": 1e6 * parts.exchange / n - mj, "icpg_plan": 1e6 * parts.plan / n,
+          "estimator": 1e6 * parts.estimate / n}
+    us["rest"] = 1e6 * total / n - sum(us.values())
+    return {"task": task, "agent_periods": n, "us_per_period": 1e6 * total / n, "parts_us": us, "pinned_cpu": cpu}
 
 
 def behaviour_without_learning(task: str, episodes: int = 10, seed: int = 0) -> dict:
     """The ACPG (E_eff = E, no learning) on the test split of ``task``: per episode, time to band,
     overshoot and band exits per segment, and the estimated vs true energy at the end."""
     from baselines.acpg import ACPGAgent
-    from baselines.base import run_episode
+    from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split="test")
     agent = ACPGAgent(env)
     rows = []
     for ep in range(episodes):
-        _, _, info = run_episode(env, agent.act, seed + ep)
+        info = run_episode(env, agent.act, seed + ep).info
         m = info["episode_metrics"]
-        rows.append({"seed": seed + ep, "schedule_rad_s": list(env.task.loop.schedule),
+        rows.append({"seed": seed + ep, "schedule_rad_s": list(env.episode.schedule),
                      "time_to_band_s": m["time_to_band_s"], "overshoot_rad_s": m["overshoot_rad_s"],
                      "band_exits": m["band_exits"], "steady_iae": m["steady_iae"],
                      "energy_estimated_j": info["energy_estimated"], "energy_true_j": info["energy_true"]})
@@ -187,7 +193,8 @@ def push_energy(task: str = "strong_muscle", duration_s: float = 10.0, seed: int
     the user wants a much faster gait (assists every pulse) or a much slower one (resists every
     pulse). Per direction and sensor model: pulses, true and estimated interaction energy at the end,
     and the muscles' absolute work."""
-    from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+    from exo_hri_bench.control.episode import Episode, LoopConfig
+    from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.model.physics import make_physics
     from exo_hri_bench.model.scene import SceneConfig
     from exo_hri_bench.specs.taskspec import load_task
@@ -197,12 +204,10 @@ def push_energy(task: str = "strong_muscle", duration_s: float = 10.0, seed: int
     physics = make_physics(SceneConfig(user=profile.body))
     rows = {}
     for sensors in ("realistic", "noise_free"):
-        loop = ClosedLoop(physics, profile, LoopConfig(sensors=sensors), spec.reward_config())
+        loop = Episode(physics, profile, LoopConfig(sensors=sensors), spec.reward_config())
         omega = loop.config.icpg.omega_ss
         for label, wanted in (("assist", omega + 1.5), ("resist", omega - 1.0)):
-            loop.reset((wanted,), duration_s, np.random.default_rng(seed))
-            while not loop.done:
-                loop.run_agent_period(0.0)
+            run_episode(loop, lambda obs, info: 0.0, seed, {"schedule": (wanted,), "segment_s": duration_s})
             r = loop.record()
             active = (r["user_pushing"] != 0).astype(int)
             pulses = int(active[0] + np.sum(np.diff(active) == 1))

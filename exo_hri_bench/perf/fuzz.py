@@ -352,13 +352,12 @@ def _config_case(case) -> str:
         scene = from_dict(SceneConfig, d, source="fuzz")
     physics = make_physics(scene)
     if kind == "profile":  # the user acting on the physics, in the device loop: a few redundancy solves
-        from exo_hri_bench.control.loop import ClosedLoop, LoopConfig
+        from exo_hri_bench.control.episode import Episode, LoopConfig
+        from exo_hri_bench.control.runner import run_episode
         from exo_hri_bench.icpg.rewards import RewardConfig
 
-        loop = ClosedLoop(physics, profile, LoopConfig(warmup_s=0.0), RewardConfig())
-        loop.reset((2.0,), 0.2, np.random.default_rng(0))
-        while not loop.done:
-            loop.run_agent_period(0.0)
+        run_episode(Episode(physics, profile, LoopConfig(warmup_s=0.0), RewardConfig()), lambda obs, info: 0.0, 0,
+                    {"schedule": (2.0,), "segment_s": 0.2})
     else:
         for _ in range(50):
             physics.step()
@@ -453,7 +452,7 @@ class _PacketRig:
         import threading
 
         from exo_hri_bench.control.controller import IcpgController
-        from exo_hri_bench.control.loop import LoopConfig
+        from exo_hri_bench.control.episode import LoopConfig
         from exo_hri_bench.device.network import NetworkExo, UdpTransport, serve
         from exo_hri_bench.model.physics import make_physics
         from exo_hri_bench.model.scene import SceneConfig

@@ -13,10 +13,11 @@ from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
 
 
 class LoopLink:
-    """A :class:`~exo_hri_bench.control.loop.ClosedLoop` whose controller reaches its simulated device
-    through the wire: an endpoint (supervisor + protocol) around the loop's device, a
+    """An :class:`~exo_hri_bench.control.episode.Episode` whose controller reaches its simulated device
+    through the wire: an endpoint (supervisor + protocol) around the episode's device, a
     :class:`NetworkExo` to it over ``transport`` — ``"direct"`` (this process, no socket) or
-    ``"udp"`` (a server thread on 127.0.0.1) — set as the loop's ``link``. Lockstep."""
+    ``"udp"`` (a server thread on 127.0.0.1) — attached as the episode's device
+    (:meth:`Episode.attach`) until :meth:`close`. Lockstep."""
 
     def __init__(self, loop, psk: bytes, *, transport: str = "direct", faults: LinkFaults | None = None,
                  fault_seed: int = 0, limits=None) -> None:
@@ -44,10 +45,10 @@ class LoopLink:
         self.exo = NetworkExo(carrier, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
                               fault_seed=fault_seed)
         self.exo.connect()
-        loop.link = self.exo
+        loop.attach(self.exo)
 
     def close(self) -> None:
-        self.loop.link = None
+        self.loop.attach(None)
         self.exo.close()
         if self._thread is not None:
             self._stopping.set()

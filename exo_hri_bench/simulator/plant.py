@@ -107,7 +107,7 @@ def layout_mismatches(lib, structure) -> list[str]:
 
 
 class CompiledPlant:
-    """The user of a :class:`~exo_hri_bench.control.loop.ClosedLoop` and MuJoCo's stepping, in C.
+    """The user of a :class:`~exo_hri_bench.control.episode.Episode` and MuJoCo's stepping, in C.
 
     Holds preallocated buffers for blocks of up to ``n_max`` samples; :meth:`run` returns views of
     them, valid until the next call."""
@@ -276,7 +276,7 @@ class CompiledPlant:
         if row != self._row:
             self._point_outputs(row)
         if self.physics.data.ptr._address != self._p.d:  # C would write into freed memory
-            raise RuntimeError("the physics was rebuilt after this plant was made: make a new ClosedLoop")
+            raise RuntimeError("the physics was rebuilt after this plant was made: make a new Episode")
         self.targets[:n], self.omega[:n] = targets, omega
         relaxed = omega_desired is None
         self.diverged = bool(self._run(self._ref, n, int(relaxed), 0.0 if relaxed else float(omega_desired)))

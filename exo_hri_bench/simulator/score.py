@@ -81,7 +81,7 @@ class CompiledScore:
         return tuple(self.energies.tolist())
 
     def bind_record(self, record: dict[str, np.ndarray] | None) -> None:
-        """Write the periods into ``record`` (ClosedLoop's channels, C-ordered (n_ticks, width))."""
+        """Write the periods into ``record`` (Episode's channels, C-ordered (n_ticks, width))."""
         self._record = record  # kept alive while C writes into it
         if record is not None:
             for i, name in enumerate(CHANNELS):

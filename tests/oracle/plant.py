@@ -195,8 +195,8 @@ class PythonScore:
 
 @contextmanager
 def python_plant():
-    """Within the block, new :class:`ClosedLoop` s run this module's plant and score in place of C's
+    """Within the block, new :class:`Episode` s run this module's plant and score in place of C's
     (each keeps them after the block)."""
     with mock.patch("exo_hri_bench.simulator.device.CompiledPlant", PythonPlant), \
-            mock.patch("exo_hri_bench.control.loop.CompiledScore", PythonScore):
+            mock.patch("exo_hri_bench.control.episode.CompiledScore", PythonScore):
         yield

@@ -1,25 +1,21 @@
-"""The device loop of one episode: iCPG → joint references → PD servos, the user in the plant, and the
-HRI energy from the estimator — everything between two agent decisions.
+"""One episode of a physics task, owned by one object (:class:`Episode`): the exo's controller, the device
+it talks to, the simulated world and the scoring record, from the agent's E_eff to the next observation.
 
-Per agent period (10 Hz; 20 sensor periods of 5 ms by default):
+Per agent step (10 Hz; 20 sensor periods of 5 ms by default):
 
-1. the iCPG rolls out the period with the E_eff the agent set, and its Fourier references become the
-   four motors' position commands;
-2. the controller hands them to the device in one block call, ``ExoDevice.exchange``, and gets the
-   period's sensor samples back — on the simulated device (:class:`~exo_hri_bench.simulator.device.
-   SimulatedDevice`) the user perceives the cadence (delayed), decides, solves for muscle
-   excitations at 100 Hz, and MuJoCo steps with the drives' PD position servos (torque-limited);
-3. the Pinocchio estimator turns the samples into τ̂_HRI and the energy E(t) (eq. 3) — or, as an
-   option, the simulator's ground truth does.
+1. the controller (:class:`~exo_hri_bench.control.controller.IcpgController`) rolls the iCPG out over
+   the period with the E_eff the agent set and makes the four motors' position commands;
+2. the episode tells the simulated world what the user perceives (``drive``: the commanded cadence,
+   the hidden desired frequency, the treadmill), and the controller hands the commands to the device
+   in one block call, ``ExoDevice.exchange``, getting the period's sensor samples back;
+3. the controller's Pinocchio estimator turns the samples into τ̂_HRI and the energy E(t) (eq. 3);
+4. the episode scores the period from the simulator's ground truth (in C, :mod:`exo_hri_bench.simulator.score`),
+   updates the paper's state (E, E_avg, ω, ω_avg) and the reward's terms (eq. 11–13).
 
-Steps 1 and 3 are the controller (:class:`~exo_hri_bench.control.controller.IcpgController`), which
-reaches the device only through :class:`~exo_hri_bench.device.protocol.ExoDevice`
-(``tests/test_device_boundary.py`` checks it). This module is the simulation harness around it: it
-owns the simulated device and runs the simulated world through the two handles the device names as
-simulation-only — ``drive`` (the cadence the user perceives, their hidden desired frequency, the
-treadmill), given to the controller as its ``world`` hook, and ``truth`` (ground truth, read only to
-score). The plant's period and its scoring run in C (:mod:`exo_hri_bench.simulator.plant`,
-:mod:`exo_hri_bench.simulator.score`); their Python statements are the tests' oracle.
+The device is the simulated one (:class:`~exo_hri_bench.simulator.device.SimulatedDevice`), or a device
+that reaches it — a network link, a recorder around one — given with :meth:`Episode.attach`. Observers
+(:class:`~exo_hri_bench.control.runner.Observer`) see every period; :func:`~exo_hri_bench.control.
+runner.run_episode`, the one episode loop, shows them the agent steps and the episode's end too.
 
 A *warm-up* walk (the relaxed user at Ω, ``warmup_s``) precedes every episode, so t = 0 finds a
 steady gait; E and the energy baseline restart at 0 there.
@@ -30,19 +26,21 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from exo_hri_bench.control.controller import IcpgController
+from exo_hri_bench.control.controller import IcpgController, Period
 from exo_hri_bench.device.protocol import DeviceError
 from exo_hri_bench.estimation.inverse_dynamics import SensorFault
 from exo_hri_bench.estimation.sensors import SensorConfig
 from exo_hri_bench.icpg import metrics
-from exo_hri_bench.icpg.agent import AGENT_DT_S
+from exo_hri_bench.icpg.agent import AGENT_DT_S, PaperState
 from exo_hri_bench.icpg.cpg import ICPGParams
 from exo_hri_bench.icpg.energy import StepDetector
-from exo_hri_bench.icpg.rewards import RewardConfig
+from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.icpg.targets import walking_speed
 from exo_hri_bench.simulator.device import PhysicsDiverged, simulated_device
 from exo_hri_bench.simulator.score import ENERGIES, CompiledScore
@@ -51,12 +49,8 @@ from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
 SENSOR_MODELS = ("realistic", "noise_free")
-#: Where the plant's inner loop (the user's steps and MuJoCo's) runs: in C (csrc/plant.c), the one
-#: implementation; ``auto`` and ``compiled`` both name it (``auto`` kept for configurations written
-#: before the Python twin moved to the tests' oracle, tests/oracle/plant.py).
-PLANTS = ("auto", "compiled")
 
-#: Per-sample channels of the episode record (:meth:`ClosedLoop.record`); arrays are (n, width).
+#: Per-sample channels of the episode record (:meth:`Episode.record`); arrays are (n, width).
 RECORD_CHANNELS: dict[str, int] = {
     "t": 1, "omega": 1, "omega_desired": 1, "rho": 1, "omega_ddot": 1, "energy": 1, "energy_true": 1,
     "e_eff": 1, "user_pushing": 1, "activation_sq": 1, "human_power": 6, "exo_q": 4, "exo_q_ref": 4,
@@ -74,7 +68,6 @@ class LoopConfig:
     #: Settling before an episode; the loop records it, so the bound caps its memory.
     warmup_s: float = bounded(2.0, 0.0, 60.0, "s")
     icpg: ICPGParams = field(default_factory=ICPGParams)
-    plant: str = "auto"
     #: Robustness checks (``exo-hri-bench validate``): every sensor noise σ times this factor, the
     #: motor-current torque reading's gain error, and the drives' PD gains (kp and kv) times a factor.
     sensor_noise_scale: float = bounded(1.0, 0.0, 100.0)
@@ -85,7 +78,6 @@ class LoopConfig:
         require_choice(self, "sensors", SENSOR_MODELS)
         require_choice(self, "energy_source", ENERGY_SOURCES)
         check_bounds(self)
-        require_choice(self, "plant", PLANTS)
         if not isinstance(self.icpg, ICPGParams):
             raise ConfigError("LoopConfig.icpg must be an ICPGParams")
 
@@ -117,9 +109,15 @@ def scale_servo_gains(physics, factor: float) -> None:
     m.actuator_biasprm[motors, 2] *= factor
 
 
-class ClosedLoop:
-    """The simulation harness: the controller, the simulated device and the scoring record, for
-    episodes of one user on one compiled physics."""
+class Episode:
+    """Episodes of one user on one compiled physics: the controller, the device, the simulated world,
+    the paper's state, the reward's terms and the scoring record.
+
+    :meth:`reset` starts one from a draw (the schedule, its segments, the band) and a generator and
+    returns the first observation; :meth:`step` holds E_eff for one agent step and returns the
+    observation, the reward's terms, the step's info and whether the episode ended. The Gymnasium
+    env and the dm_control task are adapters around it (the action ↔ E_eff map is theirs).
+    """
 
     def __init__(self, physics, profile: UserProfile, config: LoopConfig, reward: RewardConfig) -> None:
         self.physics, self.profile, self.config = physics, profile, config
@@ -135,20 +133,40 @@ class ClosedLoop:
         self.device = simulated_device(physics, profile, sens)
         # and the period's end (energies, scoring record) from the plant's buffers, in C too
         self._score = CompiledScore(self.device.plant, self.dt, physics.indices.muscle_act, physics.indices.human_dof)
-        #: The device the controller talks to: the simulated device itself, or a link to it (a
-        #: :class:`~exo_hri_bench.device.network.NetworkExo` whose endpoint wraps :attr:`device`).
-        self.link = None
+        self._via = None  # the attached device (attach); None: the simulated device itself
+        self._period_hooks: tuple = ()
         self.controller_error: str | None = None
         self.reward_config = reward
         self._jump = StepDetector(reward.jump_delay_s, reward.jump_threshold_j, self.dt, reward.jump_delay_cycles)
         self._leg_length = profile.body.hip_height_m
+        self._state = PaperState()
+        self.e_eff = 0.0
+        self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
+        self._q_seen: np.ndarray | None = None
+
+    # -------------------------------------------------------------------------- the device
+    def attach(self, device) -> None:
+        """The device the controller talks to from the next :meth:`reset` on: an
+        :class:`~exo_hri_bench.device.protocol.ExoDevice` that reaches this episode's simulated device
+        (a network link to its emulator, a recorder around one; :mod:`exo_hri_bench.simulator.link`),
+        or ``None`` for the simulated device itself. Scoring always reads the simulator's truth."""
+        self._via = device
+
+    @property
+    def link(self):
+        """The attached device, or ``None`` (the controller talks to :attr:`device` directly)."""
+        return self._via
+
+    def observe(self, observers) -> None:
+        """The observers whose ``on_period`` hook sees every period from now on (replacing the last ones)."""
+        self._period_hooks = tuple(o.on_period for o in observers if hasattr(o, "on_period"))
 
     # ------------------------------------------------------------------------------- episode
     def reset(self, schedule: tuple[float, ...], segment_s, rng: np.random.Generator,
-              band_rad_s: float | None = None) -> None:
-        """Start an episode: pose on the gait, seed sensor noise and user from ``rng``, warm up.
-        ``segment_s`` is one segment length or one per segment; ``band_rad_s`` the user's band this
-        episode (their profile's when None)."""
+              band_rad_s: float | None = None) -> list[float]:
+        """Start an episode: pose on the gait, seed sensor noise and user from ``rng``, warm up; the
+        first observation (E, E_avg, ω, ω_avg). ``segment_s`` is one segment length or one per
+        segment; ``band_rad_s`` the user's band this episode (their profile's when None)."""
         lengths = (float(segment_s),) * len(schedule) if np.ndim(segment_s) == 0 else tuple(map(float, segment_s))
         if len(lengths) != len(schedule):
             raise ConfigError(f"segment_s must be one length or {len(schedule)} of them (got {len(lengths)})")
@@ -164,9 +182,10 @@ class ClosedLoop:
         self.n_ticks = round(sum(lengths) / self.dt)
         q, v = self.controller.reset()
         self.device.begin_episode(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
-        if self.link is not None:
-            self.link.arm()  # the networked device: to ACTIVE at the pose, last episode's samples forgotten
+        if self._via is not None:
+            self._via.arm()  # the networked device: to ACTIVE at the pose, last episode's samples forgotten
         self.controller_error = None
+        self._q_seen = None
         self._last_estimate = (np.zeros(4), np.zeros(4))  # τ̂ and per-joint E before the first sample
         self.user_pushing = 0.0
         self.physics_error: str | None = None
@@ -183,6 +202,56 @@ class ClosedLoop:
         self._rec = {k: np.zeros((self.n_ticks, w)) for k, w in RECORD_CHANNELS.items()}
         self._rec["t"][:, 0] = (np.arange(self.n_ticks) + 1) * self.dt  # the time after each tick
         self._score.bind_record(self._rec)
+        self._state.reset(0.0, self.cpg.state.omega)
+        self._omega_before = self.cpg.state.omega  # ω at the last agent step: R_F's Δω
+        self.e_eff = 0.0
+        self.reward_terms = dict.fromkeys(TERM_NAMES, 0.0)
+        return self.paper_observation()
+
+    def step(self, e_eff: float) -> tuple[list[float], dict[str, float], dict[str, Any], bool]:
+        """Hold ``e_eff`` (J) for one agent step: the observation (E, E_avg, ω, ω_avg), the reward's
+        terms (their sum is the reward), the step's :meth:`info`, and whether the episode ended (its
+        duration, or the simulation diverged, or the device stopped answering)."""
+        self.e_eff = e_eff
+        self.run_agent_period(e_eff)
+        rc, s = self.reward_config, self.cpg.state
+        e = self.energy_used
+        e_avg, w_avg = self._state.update(e, s.omega)
+        # only the privileged tracking reward reads ω_d: the default one needs no lookup per step
+        omega_d = self.desired_frequency(max(self.tick - 1, 0)) if rc.privileged else None
+        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self.jump, rc, omega_d,
+                                         omega_step=s.omega - self._omega_before)
+        self._omega_before = s.omega
+        return [e, e_avg, s.omega, w_avg], self.reward_terms, self.info(), self.done
+
+    @property
+    def reward(self) -> float:
+        """The last step's reward: the sum of :attr:`reward_terms`."""
+        return total_reward(self.reward_terms)
+
+    def paper_observation(self) -> list[float]:
+        """The paper's observation now: E, E_avg, ω, ω_avg."""
+        return [self.energy_used, self._state.energy_avg, self.cpg.state.omega, self._state.omega_avg]
+
+    def extended_observation(self) -> dict[str, np.ndarray]:
+        """What the device adds to the paper's observation: the last encoder sample the controller got
+        (the true angles before any), the estimator's joint velocities, the gait phase, ρ, τ̂_HRI."""
+        phase = self.cpg.gait_phase
+        q = self._q_seen if self._q_seen is not None else self.physics.exo_joint_angles()
+        return {"exo_joint_angles": np.array(q, dtype=float), "exo_joint_velocities": self.estimator.joint_velocities,
+                "cpg_phase": np.array([math.sin(phase), math.cos(phase)]), "rho": np.array([self.cpg.state.rho]),
+                "tau_hri": np.array(self.tau_est, dtype=float)}
+
+    def info(self) -> dict[str, Any]:
+        """Per-step diagnostics (hidden state included: for metrics and oracles, not for agents)."""
+        s = self.cpg.state
+        return {
+            "time_s": self.time_s, "omega": s.omega, "omega_desired": self.desired_frequency(max(self.tick - 1, 0)),
+            "rho": s.rho, "energy": self.energy_used, "energy_estimated": self.energy, "energy_true": self.energy_true,
+            "e_eff": self.e_eff, "user_pushing": self.user_pushing, "energy_jump": self.jump,
+            "physics_error": self.physics_error,
+            **{f"reward_{k}": v for k, v in self.reward_terms.items()},
+        }
 
     def desired_frequency(self, tick: int | None = None) -> float:
         """ω_d (hidden from the agent) at a tick of the episode."""
@@ -222,25 +291,31 @@ class ClosedLoop:
         n = self.ticks_per_agent_step
         if self._rec is not None:
             n = min(n, self.n_ticks - self.tick)
-        device = self.device if self.link is None else self.link
+        device = self.device if self._via is None else self._via
         s = self.cpg.state
         belt = walking_speed(self._leg_length, s.omega, s.rho)  # the treadmill matches the gait at its start
-
-        def world(plan) -> None:  # the simulated world: the user perceives the gait the controller commands
-            device.drive(plan.omega, omega_d, belt)  # (over a link: the emulator's WORLD packet)
-
         start = device.now()
         try:
-            period = self.controller.step(device, e_eff, n, world)
+            t0 = time.perf_counter()
+            plan = self.controller.plan(e_eff, n)
+            plan_s = time.perf_counter() - t0
+            # the simulated world: the user perceives the gait the controller commands (over a link:
+            # the emulator's WORLD packet)
+            device.drive(plan.omega, omega_d, belt)
+            period = self.controller.execute(device, plan, plan_s)
         except PhysicsDiverged as exc:
             raise PhysicsDiverged(f"simulation diverged near t = {self.time_s:.2f} s ({exc})") from None
         if len(period.t) != n:
             period = self._hold_missing(period, n, start)
+        if len(period.t):
+            self._q_seen = period.values[-1, :4]
         self._last_estimate = (period.tau_est[-1], period.energy[-1])
+        for hook in self._period_hooks:
+            hook(self, period)
         self.user_pushing = float(self.device.truth.pushing[-1])
         self._score_period(n, e_eff, omega_d, period)
 
-    def _hold_missing(self, period, n: int, start: float):
+    def _hold_missing(self, period: Period, n: int, start: float) -> Period:
         """A period in which samples were lost on a link: the estimate at each of its ``n`` sensor
         periods is the newest one the controller had by then (its last sample's, held)."""
         tau, energy = np.empty((n, 4)), np.empty((n, 4))
@@ -252,7 +327,8 @@ class ClosedLoop:
                 last_tau, last_energy = period.tau_est[j], period.energy[j]
                 j += 1
             tau[i], energy[i] = last_tau, last_energy
-        return type(period)(period.plan, period.t, period.values, tau, energy)
+        return Period(period.plan, period.t, period.values, tau, energy, period.plan_s, period.exchange_s,
+                      period.estimate_s)
 
     def _score_period(self, n: int, e_eff: float, omega_d: float | None, period) -> None:
         """The period's energies and scoring record from the device's ground truth (csrc/score.c)."""
