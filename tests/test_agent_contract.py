@@ -102,6 +102,7 @@ def test_output_paths_that_cannot_be_written_are_usage_errors(argv):
     assert res.exit_code == 2 and "Invalid value for '--out'" in res.output, res.output
 
 
+@pytest.mark.slow
 def test_a_slow_agent_keeps_lockstep_parity_over_udp():
     """Lockstep waits for its host: a decision that takes longer than a second leaves the episode
     identical to the in-process one (the device never advances on its own)."""
@@ -125,6 +126,7 @@ def test_a_slow_agent_keeps_lockstep_parity_over_udp():
         assert np.array_equal(v, over_udp["record"][k]), k
 
 
+@pytest.mark.slow
 def test_rollout_says_what_it_trains_before_it_starts(tmp_path):
     res = CliRunner().invoke(main, ["rollout", "--task", "weak_muscle", "--agent", "acpg", "--out", str(tmp_path),
                                     "--no-video"])

@@ -106,6 +106,7 @@ def test_the_layer_check_catches_an_upward_import(tmp_path):
     assert LAYER_OF[_unit("exo_hri_bench.control.episode")] > LAYER_OF["model"]
 
 
+@pytest.mark.slow
 def test_an_episode_loads_no_network_code():
     """Making and stepping a physics env imports nothing of the device link: no wire, supervisor,
     network host, emulator or in-process link on the simulation's path."""

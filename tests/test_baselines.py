@@ -10,6 +10,7 @@ from exo_hri_bench.envs.paper import PaperEnv
 from exo_hri_bench.validation import ConfigError
 
 
+@pytest.mark.slow
 def test_td3_save_load_gives_identical_actions(tmp_path):
     agent = TD3Agent(TD3Config(seed=3, learning_starts=20, batch_size=16)).train(lambda: PaperEnv("strong"), 60)
     agent.save(tmp_path / "td3")
@@ -24,6 +25,7 @@ def test_td3_save_load_gives_identical_actions(tmp_path):
         TD3Config(gamma=1.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["energy", "gain"])
 def test_an_untrained_residual_learner_is_the_acpg_and_its_correction_is_bounded(mode):
     """The residual learners' output layer starts at 0, so before any gradient step the policy acts
@@ -87,6 +89,7 @@ def test_acpg_passes_the_users_energy_through():
     assert ACPGAgent(gain_env).act(np.zeros(4, np.float32))[0] == 0.0  # gain_max ** 0 = 1
 
 
+@pytest.mark.slow
 def test_the_score_tuned_yardsticks_pick_by_the_leaderboards_score():
     """fixed_gain_score and constant maximize the score (from the episode metrics) on the training
     split; on the weak user the score prefers a smaller gain than the reward does."""
@@ -135,6 +138,7 @@ def test_training_leaves_no_log_folders_behind(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_the_open_loop_probe_reads_the_clock_only():
     """best_schedule picks, per time bin, the frequency in band for most of the draws' scored time;
     the agent's action depends on info['time_s'] alone; the constant on a physics task is the same
@@ -158,6 +162,7 @@ def test_the_open_loop_probe_reads_the_clock_only():
     assert "omega_rad_s" in const.state["tuning"] and 1.0 <= const.state["tuning"]["omega_rad_s"] <= 2.5
 
 
+@pytest.mark.slow
 def test_the_affine_probe_tunes_gain_and_offset_together():
     from baselines.affine import GAINS, OFFSETS_J, AffineAgent
 

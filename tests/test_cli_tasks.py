@@ -11,6 +11,7 @@ from click.testing import CliRunner
 from exo_hri_bench.cli import main
 
 
+@pytest.mark.slow
 def test_rollout_writes_series_metrics_plots(tmp_path):
     out = tmp_path / "ro"
     res = CliRunner().invoke(main, ["rollout", "--task", "cohort", "--agent", "acpg", "--user", "2", "--out",
@@ -31,6 +32,7 @@ def test_rollout_writes_series_metrics_plots(tmp_path):
     assert bad.exit_code == 2 and "valid" in bad.output
 
 
+@pytest.mark.slow
 def test_bench_env_prints_the_contract_keys():
     res = CliRunner().invoke(main, ["bench", "env", "--task", "strong_muscle", "--episodes", "1", "--steps", "20",
                                     "--json"])
@@ -62,6 +64,7 @@ def test_bench_env_breakdown_accounts_for_the_period():
     assert sum(parts.values()) == pytest.approx(d["us_per_period"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_leaderboard_cli_and_its_errors(tmp_path):
     res = CliRunner().invoke(main, ["leaderboard", "--agents", "acpg,random", "--tasks", "strong_muscle",
                                     "--seeds", "1", "--budget", "0", "--eval-episodes", "1", "--workers", "1",

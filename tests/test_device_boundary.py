@@ -74,7 +74,7 @@ def test_the_controller_uses_only_the_protocol():
         device.drive(plan.omega, 2.0, 1.0)  # the test plays the world, outside the recorder
         period = controller.execute(seen, plan)
         assert period.t.shape == (20,) and period.tau_est.shape == (20, 4)
-        np.testing.assert_array_equal(period.values, device.exo.read_block()[1])
+        np.testing.assert_array_equal(period.values, device.read_block()[1])
     assert seen.used == {"exchange"}, seen.used
 
 

@@ -252,6 +252,7 @@ def test_serve_refuses_a_nan_duration(tmp_path):
     assert res.exit_code == 2 and "not a finite number" in res.output
 
 
+@pytest.mark.slow
 def test_connect_to_no_server_is_a_clear_error(tmp_path):
     res = CliRunner().invoke(connect_cmd, ["--port", str(_free_port()), "--key-file", _key_file(tmp_path),
                                            "--seconds", "0.5"])
@@ -272,6 +273,7 @@ def test_a_server_that_dies_mid_session_is_a_device_error():
     exo.close()
 
 
+@pytest.mark.slow
 def test_connect_in_the_wrong_mode_exits_non_zero(tmp_path):
     server = _Served(_endpoint(lockstep=True))
     try:
@@ -351,6 +353,7 @@ def test_the_wearers_desired_gait_stays_on_the_emulator():
     assert all(d is None for t, d in felt if t < WARMUP_S - 1e-9)
 
 
+@pytest.mark.slow
 def test_a_realtime_flood_is_counted_and_the_clock_goes_on():
     ep = _endpoint(lockstep=False)
     server = _Served(ep, duration_s=1.0)

@@ -25,6 +25,7 @@ def test_roc_auc_on_known_samples():
     assert dg.roc_auc(np.array([]), np.array([1.0])) is None
 
 
+@pytest.mark.slow
 def test_the_reduced_envs_intent_is_observable():
     res = dg.intent_observability("paper_strong", episodes=1, seed=0, window="pulse")
     for split in ("train", "test"):
@@ -35,6 +36,7 @@ def test_the_reduced_envs_intent_is_observable():
         assert r["auc_push_vs_relax_true_energy"] == 1.0  # no estimator: the observed E is the true one
 
 
+@pytest.mark.slow
 def test_alignment_sweeps_27_policies_on_both_splits():
     res = dg.reward_alignment("paper_strong", episodes=1, seed=0)
     for split in ("train", "test"):
@@ -44,6 +46,7 @@ def test_alignment_sweeps_27_policies_on_both_splits():
         assert r["best_score"] == max(scores.values()) and scores[r["best_by_score"]] == r["best_score"]
 
 
+@pytest.mark.slow
 def test_the_reduced_weak_reward_ranks_the_sweep_about_like_the_score():
     """Weak v1's calibration (tasks/paper/weak.json) was made under score version 1, where the reward
     with interaction following ranked the 27-policy sweep as the score did (Spearman >= 0.8 on both
@@ -55,6 +58,7 @@ def test_the_reduced_weak_reward_ranks_the_sweep_about_like_the_score():
     assert res["splits"]["train"]["meets_target"] is False and res["splits"]["test"]["meets_target"] is True
 
 
+@pytest.mark.slow
 def test_the_target_verdict_follows_the_number():
     assert dg._at_least(0.8, dg.ALIGNMENT_SPEARMAN_TARGET) is True
     assert dg._at_least(0.79, dg.ALIGNMENT_SPEARMAN_TARGET) is False
@@ -64,6 +68,7 @@ def test_the_target_verdict_follows_the_number():
         assert r["meets_target"] == (r["spearman"] >= dg.ALIGNMENT_SPEARMAN_TARGET)
 
 
+@pytest.mark.slow
 def test_the_residual_family_is_the_acpg_and_offsets_around_it():
     res = dg.reward_alignment("paper_strong", episodes=1, seed=0, family="residual")
     rows = {p["policy"]: p for p in res["splits"]["test"]["policies"]}
@@ -108,6 +113,7 @@ def test_youden_threshold_separates_interaction_from_relaxing():
     assert dg.youden_threshold(np.array([]), np.array([1.0])) == (None, None)
 
 
+@pytest.mark.slow
 def test_the_shipped_detector_sees_the_weak_users_pushes():
     """weak_muscle's calibration (one-cycle detector, its ε_E): the target AUC ≥ 0.9 holds on the
     training split."""
@@ -117,6 +123,7 @@ def test_the_shipped_detector_sees_the_weak_users_pushes():
     assert r["detector"]["detection_rate"]["push"] > 0.8 and r["detector"]["false_alarm_rate"] < 0.1
 
 
+@pytest.mark.slow
 def test_the_heldout_family_and_the_rewards_regret():
     """The held-out family (no reward constant was chosen on it) on the reduced env: its fixed
     policies (the blind probes need a physics task), each split's Spearman and the regret, the score
@@ -145,6 +152,7 @@ def test_learned_checkpoints_are_frozen_copies_along_one_run():
         dg.reward_alignment("paper_strong", family="learned")
 
 
+@pytest.mark.slow
 def test_the_personalization_gap_compares_each_user_with_the_population(monkeypatch):
     monkeypatch.setitem(dg.GAP_FAMILIES, "gain", (0.3, 3.0))
     res = dg.personalization_gap("cohort", episodes=1, seed=0, family="gain")

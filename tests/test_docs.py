@@ -59,6 +59,7 @@ def test_set_up_and_main_job_are_run_by_ci_verbatim():
     assert "exo-hri-bench reproduce --scenario weak --out runs/weak" in by_ci
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [c for c in _commands(README) if c not in _ci_lines()])
 def test_readme_command_runs(command, tmp_path):
     """The README's other commands, run as written in a scratch folder."""
@@ -74,6 +75,7 @@ def test_readme_command_runs(command, tmp_path):
 _SNIPPETS = [(p.name, i, code) for p in (README, *DOCS) for i, code in enumerate(_blocks(p, "python"))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("doc", "index", "code"), _SNIPPETS, ids=[f"{d}-{i}" for d, i, _ in _SNIPPETS])
 def test_python_snippet_runs(doc, index, code, tmp_path):
     """Every Python snippet of the README and docs/, as written, in a fresh interpreter."""

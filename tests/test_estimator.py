@@ -69,6 +69,7 @@ def test_perfect_model_and_true_accelerations_recover_ground_truth_exactly():
     assert np.max(np.abs(physics.interaction_torques())) > 1.0  # the cuffs do carry load
 
 
+@pytest.mark.slow
 def test_noise_free_and_realistic_errors_are_within_their_bounds():
     noise_free = trial_metrics(run_trial(TRIAL_USERS["weak"], SensorConfig.noise_free(), duration_s=4.0))
     realistic = trial_metrics(run_trial(TRIAL_USERS["weak"], SensorConfig.realistic(), duration_s=4.0, seed=3))
@@ -120,6 +121,7 @@ def test_energy_integral_matches_an_analytic_case():
     assert np.max(np.abs(out.torque - torque_amp * np.sin(w * T))) < 0.05
 
 
+@pytest.mark.slow
 def test_model_mismatch_degrades_accuracy_monotonically():
     errors = [trial_metrics(run_trial(TRIAL_USERS["strong"], SensorConfig.noise_free(), duration_s=3.0,
                                       mismatch=ModelMismatch(mass_error_pct=p, com_error_pct=p)))["nrmse"]
@@ -155,6 +157,7 @@ def test_bad_samples_raise_clear_errors_and_lose_nothing():
         floating.update(SensorSample(0.0, z, z))
 
 
+@pytest.mark.slow
 def test_learned_estimator_trains_on_other_users_and_generalizes():
     import subprocess
     import sys

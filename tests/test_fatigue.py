@@ -27,6 +27,7 @@ def _tired():
     return m, trace
 
 
+@pytest.mark.slow
 def test_sustained_full_effort_fatigues():
     m, trace = _tired()
     assert all(b < a for a, b in zip(trace[1:], trace[2:], strict=False))  # keeps declining
@@ -34,6 +35,7 @@ def test_sustained_full_effort_fatigues():
     assert m.active[0] + m.resting[0] + m.fatigued[0] == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_rest_recovers_r_times_faster_than_light_work():
     cfg = FatigueConfig()
     rested, _ = _tired()
@@ -47,6 +49,7 @@ def test_rest_recovers_r_times_faster_than_light_work():
     assert (f0 - rested.fatigued[0]) > 10 * (f0 - working.fatigued[0])
 
 
+@pytest.mark.slow
 def test_low_effort_barely_fatigues():
     m = MuscleFatigue(1)
     a = _run(m, np.full(1, 0.1), 120.0)

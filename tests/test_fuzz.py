@@ -18,6 +18,7 @@ FEW = settings(max_examples=60, deadline=None, database=None, derandomize=True,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface", fuzz.SURFACES)
 def test_no_input_crashes_hangs_or_leaks_a_nan(surface):
     """In-process: each case is ok or a clear error (run_case classifies the rest as uncaught or
@@ -58,6 +59,7 @@ class _NaNEnv:
         return [float("nan")], 0.0, False, False, {}
 
 
+@pytest.mark.slow
 def test_isolated_runner_counts_crashes_and_hangs(monkeypatch):
     """A case that kills its process is a crash, one that never returns a hang; the runner goes on."""
     runner = fuzz.IsolatedRunner(timeout_s=3.0, cli_parser=parse_command)
@@ -82,6 +84,7 @@ class _SlowToUnpickle:
         return (_slow_start_parser, ())
 
 
+@pytest.mark.slow
 def test_a_slow_worker_start_is_not_a_hang():
     """The time limit counts from the worker's ready signal: a start slower than the limit (the CLI's
     imports on a busy machine) neither turns the first case nor the case after a hang into a hang."""
@@ -94,6 +97,7 @@ def test_a_slow_worker_start_is_not_a_hang():
         runner.close()
 
 
+@pytest.mark.slow
 def test_fuzz_counts_add_up():
     res = fuzz.fuzz(8, seed=0, timeout_s=120, surfaces=("action", "cli"), cli_parser=parse_command)
     assert res["cases"] == 8 and sum(res["totals"].values()) == 8

@@ -62,6 +62,7 @@ def _numbers(episode: dict) -> np.ndarray:
                                         for x in (step[key] if isinstance(step[key], list) else [step[key]])])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_golden_episode(env_id):
     got = _record(env_id)

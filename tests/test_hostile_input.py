@@ -52,6 +52,7 @@ def test_a_vanishing_solve_rate_is_refused_at_load():
         parse_task(_patched(_task(), "user.rate_hz", 1e-300), source="fuzz.json")
 
 
+@pytest.mark.slow
 def test_the_compiled_plant_checks_its_step_counts_as_python_does():
     """A user whose clock would divide by zero in C is refused by the compiled plant with the Python
     user's error (run in a child: a regression would be a SIGFPE)."""
@@ -66,7 +67,7 @@ def test_the_compiled_plant_checks_its_step_counts_as_python_does():
         loop = env.episode
         loop.device.user._every = 0
         try:
-            CompiledPlant(loop.physics, loop.device.exo, loop.device.user, 20, ())
+            CompiledPlant(loop.physics, loop.device, loop.device.user, 20, ())
         except ConfigError as exc:
             print("refused:", exc)
     """)
@@ -218,6 +219,7 @@ TINY = dict(tasks=["weak_muscle"], seeds=1, budget_steps=0, eval_episodes=1, wor
             plots=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbage", "list", "episodes", "folder", "edited"])
 def test_a_damaged_cell_is_named_moved_aside_and_recomputed(damage, tmp_path, caplog):
     out = tmp_path / "lb"
@@ -278,6 +280,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, signal.SIGINT])
 def test_workers_die_with_their_parent(sig, tmp_path):

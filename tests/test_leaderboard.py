@@ -48,6 +48,7 @@ def test_the_paper_score_is_kept_for_the_reproduction():
     assert paper_score([1.0, None], 0.5) == pytest.approx(100 * (0.25 + 0.5 * np.exp(-1)))
 
 
+@pytest.mark.slow
 def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
     board = lb.run_leaderboard(["acpg", "template"], out_dir=tmp_path / "a", **TINY)
     for name in ("leaderboard.md", "leaderboard.csv", "leaderboard.json", "index.html",
@@ -77,6 +78,7 @@ def test_tiny_leaderboard_resume_and_reproducibility(tmp_path, monkeypatch):
     assert doc["rows"][0]["agent"] == "acpg"
 
 
+@pytest.mark.slow
 def test_a_failing_agent_is_a_failed_cell_and_the_rest_completes(tmp_path):
     board = lb.run_leaderboard(["acpg", f"{__name__}:NaNAgent"], out_dir=tmp_path, **TINY)
     rows = {r["agent"]: r for r in board["rows"]}
@@ -94,6 +96,7 @@ def test_unknown_names_list_the_valid_ones(tmp_path):
         lb.run_leaderboard(["acpg"], out_dir=tmp_path, backend="slurm", **TINY)
 
 
+@pytest.mark.slow
 def test_local_pool_and_ray_give_identical_numbers(tmp_path):
     pytest.importorskip("ray")
     kw = {**TINY, "workers": 2}
@@ -104,6 +107,7 @@ def test_local_pool_and_ray_give_identical_numbers(tmp_path):
     assert all(r["failed_cells"] == 0 for r in local["rows"])
 
 
+@pytest.mark.slow
 def test_seeds_are_a_count_or_a_list(tmp_path):
     board = lb.run_leaderboard(["acpg"], out_dir=tmp_path, **{**TINY, "seeds": [7, 3], "plots": False})
     assert board["provenance"]["seeds"] == [7, 3] and board["rows"][0]["seeds"] == [3, 7]
@@ -147,6 +151,7 @@ def _board(rows):
         "config_hash": "h", "task_versions": {"t": 0}}}
 
 
+@pytest.mark.slow
 def test_the_board_says_who_clears_every_probe():
     from baselines.registry import PROBES
 
@@ -204,6 +209,7 @@ def test_held_out_users_are_strata_of_the_bootstrap():
     assert row["score"] == pytest.approx(50.0) and row["score_ci_low"] == row["score_ci_high"] == row["score"]
 
 
+@pytest.mark.slow
 def test_several_budgets_give_sample_efficiency_columns_and_plots(tmp_path):
     board = lb.run_leaderboard(["acpg", "offset"], ["weak_muscle"], 1, tmp_path, budget_steps=0, workers=1,
                                eval_episodes=1, progress=False, budgets=[600, 0])
@@ -231,6 +237,7 @@ def test_cohort_cells_meet_every_held_out_user_equally_often():
     assert len(lb.cohort_runs("cohort", 3, 8, 1)) == 8  # never fewer than one round
 
 
+@pytest.mark.slow
 def test_the_seed_options_make_the_seed_list(tmp_path):
     from click.testing import CliRunner
 
@@ -257,6 +264,7 @@ def test_the_command_line_defaults_are_the_library_defaults():
     assert defaults["eval_episodes"] == lb.EVAL_EPISODES and defaults["budget_steps"] == lb.DEFAULT_BUDGET
 
 
+@pytest.mark.slow
 def test_intervals_are_the_same_in_every_process_and_leave_numpys_generator_alone():
     """rliable's bootstrap draws from numpy's global generator whatever its random_state says: the
     interval must still be a function of the data (here in a fresh interpreter too), and the caller's

@@ -28,6 +28,7 @@ def _cell_path(out):
     return next((out / "cells").glob("acpg__*.json"))
 
 
+@pytest.mark.slow
 def test_an_honest_board_verifies(board):
     res = lb.verify_board(board, 1)
     assert res["verified"] and res["counts"]["identical"] == 1

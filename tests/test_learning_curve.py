@@ -84,6 +84,7 @@ def test_parse_budgets_refuses_bad_lists():
             parse_budgets(bad)
 
 
+@pytest.mark.slow
 def test_reproduce_at_several_budgets_writes_the_curve(tmp_path):
     out = tmp_path / "curve"
     res = CliRunner().invoke(main, ["reproduce", "--scenario", "strong", "--out", str(out), "--trials", "2",

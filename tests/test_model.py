@@ -32,6 +32,7 @@ def suspended():
     ("height", "mass", "sex", "strength"),
     list(itertools.product((1.56, 1.9), (45.0, 130.0), ("male", "female"), (0.25, 1.5))),
 )
+@pytest.mark.slow
 def test_scene_compiles_over_a_grid_of_users(height, mass, sex, strength):
     physics = make_physics(SceneConfig(user=UserConfig(height_m=height, mass_kg=mass, sex=sex, strength=strength)))
     physics.forward()
@@ -357,6 +358,7 @@ def test_integrator_is_configurable_and_validated():
         SceneConfig(integrator="verlet")
 
 
+@pytest.mark.slow
 def test_default_integrator_converges_at_first_order_to_a_fine_reference():
     """Halving the step halves the error against a 0.5 ms reference: the 5 ms default sits on the
     asymptotic branch (its error is discretization, not instability) — bench integrator's premise."""

@@ -44,6 +44,7 @@ def reference() -> dict:
     return _episode(_loop())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("transport", ["direct", "udp"])
 def test_lockstep_over_the_wire_equals_the_in_process_episode_bit_for_bit(reference, transport):
     loop = _loop()
@@ -138,6 +139,7 @@ def test_a_nan_command_faults_and_is_never_applied():
     link.close()
 
 
+@pytest.mark.slow
 def test_a_lossy_jittery_link_for_60_s_applies_no_stale_or_over_limit_command():
     loop = _loop()
     faults = LinkFaults(loss=0.2, delay_s=0.010, jitter_s=0.030)
@@ -160,6 +162,7 @@ def test_a_lossy_jittery_link_for_60_s_applies_no_stale_or_over_limit_command():
     assert host["samples_missed"] > 0.15 * host["samples_received"]
 
 
+@pytest.mark.slow
 def test_a_short_loss_keeps_the_device_active_and_the_estimator_fed():
     loop = _loop()
     with LoopLink(loop, PSK, faults=LinkFaults(loss=0.05), fault_seed=1) as link:
@@ -205,6 +208,7 @@ def test_authenticated_but_malformed_world_and_episode_packets_are_rejected():
     link.close()
 
 
+@pytest.mark.slow
 def test_a_wrong_key_gets_no_session_and_a_new_session_locks_out_the_old_one():
     loop = _loop(warmup_s=0.0)
     device = loop.device
@@ -243,6 +247,7 @@ def test_a_standalone_server_walks_a_host_over_udp_in_lockstep():
     assert ep.counts["ticks"] == 300 and all(np.isfinite(res["energy"]))
 
 
+@pytest.mark.slow
 def test_a_realtime_server_paces_the_host_at_the_sensor_rate():
     from exo_hri_bench.deploy.host import run_host
 
@@ -262,6 +267,7 @@ def test_a_realtime_server_paces_the_host_at_the_sensor_rate():
     assert result["periods"] > 0 and len(result["lateness_s"]) == result["periods"]
 
 
+@pytest.mark.slow
 def test_the_device_benchmark_runs_against_a_server_process():
     from exo_hri_bench.deploy.bench import bench_device
 

@@ -90,6 +90,7 @@ def test_privilege_is_marked_validated_and_kept_off_a_device(tmp_path):
     assert not (tmp_path / "report" / "report.json").exists()
 
 
+@pytest.mark.slow
 def test_a_privileged_learners_leaderboard_cell_is_a_bound_and_its_saved_agent_is_refused(tmp_path):
     from exo_hri_bench.deploy.validate import validate
     from exo_hri_bench.leaderboard.cells import Cell, run_cell

@@ -16,6 +16,7 @@ from exo_hri_bench.envs.registration import ENV_IDS
 SMALL = {"width": 96, "height": 64}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_render_convention(env_id, tmp_path):
     env = gym.make(env_id, render_mode="rgb_array", **SMALL)

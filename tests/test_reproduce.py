@@ -9,6 +9,7 @@ from click.testing import CliRunner
 from exo_hri_bench.cli import main
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["weak", "strong"])
 def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
     out = tmp_path / scenario
@@ -46,6 +47,7 @@ def test_reproduce_smoke_writes_results_schema(tmp_path, scenario):
         assert all(v is None for seg in data["acpg"]["time_to_band_s"] for v in seg)
 
 
+@pytest.mark.slow
 def test_reproduce_is_deterministic(tmp_path):
     args = ["reproduce", "--scenario", "strong", "--trials", "1", "--train-steps", "70", "--no-progress", "--no-plots"]
     runs = []
@@ -65,6 +67,7 @@ def _tiny_reproduce(out, scenario: str, *options: str):
     return res, json.loads((out / "results.json").read_text())
 
 
+@pytest.mark.slow
 def test_reproduce_trains_the_listed_seeds(tmp_path):
     """--seed-list names the training seeds (the first is the one reported as td3); trials still
     derive from --seed, so they match a run with the default seeds."""
@@ -74,6 +77,7 @@ def test_reproduce_trains_the_listed_seeds(tmp_path):
     assert res.exit_code == 2 and "--seed-list" in res.output
 
 
+@pytest.mark.slow
 def test_reproduce_can_train_the_residual_learner(tmp_path):
     """--residual-j trains TD3 as the leaderboard's learners: before a gradient step it is the ACPG."""
     res, d = _tiny_reproduce(tmp_path / "r", "strong", "--td3-seeds", "1", "--residual-j", "25")
@@ -98,6 +102,7 @@ def test_assets_and_tasks_ship_as_package_data():
     assert resources.files("exo_hri_bench.tasks").joinpath("paper", "weak.json").is_file()
 
 
+@pytest.mark.slow
 def test_reproduce_trains_other_learners_beside_td3(tmp_path):
     """--also sac,ppo: the same seeds and budget; each seed's summary and the median kept."""
     out = tmp_path / "r"
@@ -110,6 +115,7 @@ def test_reproduce_trains_other_learners_beside_td3(tmp_path):
     assert bad.exit_code == 2 and "each once" in bad.output
 
 
+@pytest.mark.slow
 def test_other_learners_act_as_td3_does(tmp_path):
     """--also learners take TD3's action: E_eff itself by default, the residual with --residual-j. At
     40 steps SAC has not updated (learning_starts 100): as a residual it is the ACPG exactly, acting on

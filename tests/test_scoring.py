@@ -73,6 +73,7 @@ def _episodes(env, act, n):
     return float(np.mean(scores)), float(np.mean(old))
 
 
+@pytest.mark.slow
 def test_no_open_loop_policy_collects_the_population_score():
     """On the ranking task's held-out users, the tuned open-loop probe and a slow sweep through the
     whole range (the clock-only policy that gamed score version 1) stay below 10 % of the

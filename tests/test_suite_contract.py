@@ -37,6 +37,7 @@ def test_every_task_has_a_gymnasium_id_and_a_benchmark_tag():
         suite.load("cheetah", "run")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", TASKS)
 def test_dm_control_specs_match_and_observations_are_finite(task):
     env = suite.load("indego", task, task_kwargs={"random": 0, "observation_mode": "extended"})
@@ -55,6 +56,7 @@ def test_dm_control_specs_match_and_observations_are_finite(task):
         assert np.isfinite(ts.reward)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", TASKS)
 def test_gymnasium_contract(task):
     from gymnasium.utils.env_checker import check_env
@@ -74,6 +76,7 @@ def test_gymnasium_contract(task):
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", TASKS)
 def test_same_seed_same_rollout_bit_for_bit_and_other_seeds_differ(task):
     env = gym.make(INDEGO_IDS[task]).unwrapped
@@ -84,6 +87,7 @@ def test_same_seed_same_rollout_bit_for_bit_and_other_seeds_differ(task):
     assert not np.array_equal(o1, o3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", TASKS)
 def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(task):
     env = gym.make(INDEGO_IDS[task]).unwrapped
@@ -119,6 +123,7 @@ def test_pickling_keeps_arguments_and_generator():
     assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", TASKS)
 def test_vector_envs(task):
     from stable_baselines3.common.env_util import make_vec_env
@@ -160,6 +165,7 @@ def test_invalid_task_arguments_name_the_argument(kwargs, field):
         gym.make("ExoHRI/Indego-WeakMuscle-v3", **kwargs)
 
 
+@pytest.mark.slow
 def test_held_out_users_by_index_and_bad_indices():
     from exo_hri_bench.validation import ConfigError
 
@@ -187,6 +193,7 @@ def test_dm_control_env_refuses_bad_actions_before_anything_changes():
     assert env.task.episode.e_eff == pytest.approx(env.task.e_eff_max_j)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["paper", "extended"])
 def test_gymnasium_steps_equal_the_dm_control_env_bit_for_bit(mode):
     """The two adapters of one episode agree: the Gymnasium env's observations are the dm_control

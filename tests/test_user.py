@@ -38,6 +38,7 @@ def _interaction_energy(strength: float, desired: float, torque: float = 25.0, s
     return energy, pushes
 
 
+@pytest.mark.slow
 def test_users_assist_when_too_slow_resist_when_too_fast_and_relax_in_band():
     passive, p0 = _interaction_energy(1.0, desired=1.5)  # Ω = 1.5 is inside the band: relaxed
     assist, p1 = _interaction_energy(1.0, desired=2.0)
@@ -46,6 +47,7 @@ def test_users_assist_when_too_slow_resist_when_too_fast_and_relax_in_band():
     assert assist > passive + 5.0 > resist + 10.0  # J over 6 s
 
 
+@pytest.mark.slow
 def test_a_weak_user_cannot_push_as_hard_as_a_strong_one():
     passive, _ = _interaction_energy(1.0, desired=1.5)
     strong, _ = _interaction_energy(1.0, desired=2.0, torque=60.0)
@@ -53,6 +55,7 @@ def test_a_weak_user_cannot_push_as_hard_as_a_strong_one():
     assert strong - passive > 2.0 * (weak - passive) > 0.0
 
 
+@pytest.mark.slow
 def test_a_fatiguing_user_delivers_less_and_less():
     """Continuous maximal pushing for 60 s: with 3CC-r fatigue the activation reaching the muscles falls
     from the first 10 s to the last, ends well below a fresh user's in the same trial, and their

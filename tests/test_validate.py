@@ -25,6 +25,7 @@ class FullThrottle:
         return np.array([1.0], np.float32)
 
 
+@pytest.mark.slow
 def test_the_acpg_passes_parity_bounds_drills_and_timing(tmp_path):
     report = validate("acpg", "weak_muscle", tmp_path, groups=("fault drill",), cohort_users=0)
     assert report["passed"], [c for c in report["checks"] if not c["passed"]]
@@ -43,6 +44,7 @@ def test_the_acpg_passes_parity_bounds_drills_and_timing(tmp_path):
     assert doc["versions"]["exo_hri_bench"] and doc["seed"] == 0 and not doc["recordings"]
 
 
+@pytest.mark.slow
 def test_a_policy_that_leaves_the_safe_range_fails_and_its_run_is_recorded(tmp_path):
     report = validate(FullThrottle(), "weak_muscle", tmp_path, groups=())
     assert not report["passed"]
@@ -61,6 +63,7 @@ def test_a_policy_that_leaves_the_safe_range_fails_and_its_run_is_recorded(tmp_p
     assert "**FAILED**" in (tmp_path / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_the_command_exits_by_its_verdict_and_refuses_unknown_groups(tmp_path):
     runner = CliRunner()
     res = runner.invoke(main, ["validate", "--agent", "acpg", "--out", str(tmp_path), "--checks", "fault drill",
@@ -94,6 +97,7 @@ def test_key_files_are_checked(tmp_path):
     assert res.exit_code == 2 and "owner only" in res.output
 
 
+@pytest.mark.slow
 def test_a_leaderboard_saved_agent_is_validated_from_its_folder(tmp_path):
     from exo_hri_bench.leaderboard import run_leaderboard
 

@@ -13,16 +13,15 @@ from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_SPANNED
 from exo_hri_bench.simulator.plant import CompiledPlant
 
 
-class SimulatedExo:
-    """:class:`~exo_hri_bench.device.protocol.ExoDevice` over an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics`.
+class SampledDevice:
+    """What the simulated devices share: the exo's drives (their servo law, the hip module's joints),
+    the device clock, and the samples of the last block, delivered as a device delivers them.
 
     A sample describes the instant a sensor period begins and is delivered when the period ends (one
     sample of bus latency, as on a fieldbus): encoders and IMU tilt and rate at that instant, the motor
     torque the drive produces there for the command in force — the PD servo's own law clipped at the
     motor limit, which is what a current sensor reports — and the hip module's linear acceleration at
     that instant, taken from the step the simulator computes from it. No simulator force enters.
-    ``advance`` steps the physics one sensor period; the caller does the rest of the plant (the user)
-    in between.
     """
 
     def __init__(self, physics, sensors: SensorModel) -> None:
@@ -44,11 +43,9 @@ class SimulatedExo:
         if min(jids) >= 0:
             self._root = (np.array([m.jnt_qposadr[j] for j in jids]), np.array([m.jnt_dofadr[j] for j in jids]))
         self._offsets = np.empty(0)  # sample times within a block, dt · k
-        self.reset()
-        #: Benchmarks set this to accumulate the wall time spent inside ``mj_step`` (s).
-        self.physics_wall_s: float | None = None
+        self.restart_clock()
 
-    def reset(self) -> None:
+    def restart_clock(self) -> None:
         """Restart the device clock and forget the last samples (a new episode)."""
         self._t = 0.0
         self._block: dict | None = None
@@ -71,12 +68,6 @@ class SimulatedExo:
     def now(self) -> float:
         return self._t
 
-    def motor_torque(self) -> np.ndarray:
-        """τ = clip(kp·(q* − q) − kv·q̇): the position servo's output for the present command (itself held
-        to the joint's command range, as the drive does) and state."""
-        d = self.physics.data
-        return self._servo(self.physics.exo_joint_angles(), self.physics.exo_joint_velocities(), d.ctrl[self._motors])
-
     def read(self) -> SensorSample:
         """The sample taken at the start of the last period (raises before the first ``advance``)."""
         t, values = self.read_block()
@@ -95,6 +86,71 @@ class SimulatedExo:
 
     def write(self, joint_targets: np.ndarray) -> None:
         self.physics.set_exo_targets(joint_targets)
+
+    def take_samples(self, true: np.ndarray, truth: np.ndarray, v: np.ndarray, qvel: np.ndarray,
+                     probes: dict[str, np.ndarray], origin: float | None = None, first: int = 0) -> None:
+        """Deliver a block of samples: true sensor values (n, 8 or 12), the cuffs' torque on the exo
+        joints (n, 4), exo joint velocities (n, 4), the whole ``qvel`` and the probed arrays. Their
+        times are ``origin`` (the clock now, by default) + dt · (``first`` + k): a block delivered in
+        pieces is stamped as the whole block would be."""
+        n, dt = len(true), self.sensors.config.dt
+        if len(self._offsets) < first + n:  # dt · k, kept
+            self._offsets = dt * np.arange(first + n)
+        t = (self._t if origin is None else origin) + self._offsets[first:first + n]
+        self._t = float(t[-1]) + dt
+        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probes}
+        self._measured = None
+
+    @property
+    def servo_law(self) -> dict[str, np.ndarray]:
+        """The drives' position-servo law, per motor: ``gain``, ``bias`` (3), ``limit`` and
+        ``ctrl_range`` (2 each) — what :meth:`motor_torque` evaluates."""
+        return {"gain": self._gain, "bias": self._bias, "limit": self._limit, "ctrl_range": self._ctrl_range}
+
+    @property
+    def root_joints(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(qpos addresses, dof addresses) of the hip module's x, z, pitch joints; ``None`` if fixed."""
+        return self._root
+
+    def ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """Simulation only, for scoring: the cuffs' torque on the exo joints and the joint velocities at
+        the instant of the last sample (what a device can never read)."""
+        tau, v = self.ground_truth_block()
+        return tau[-1], v[-1]
+
+    def probe_block(self, name: str) -> np.ndarray:
+        """Simulation only: ``MjData.<name>`` at each sample of the last block (``qvel`` always)."""
+        return self._block["qvel"] if name == "qvel" else self._block["probes"][name]
+
+    def true_joint_angles_block(self) -> np.ndarray:
+        """Simulation only: the exo joint angles (rad, before sensor noise) at the last block's samples."""
+        return self._block["true"][:, :4]
+
+    def ground_truth_block(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ground_truth` for every sample of the last block, (n, 4) each."""
+        return self._block["truth"], self._block["v"]
+
+
+class SimulatedExo(SampledDevice):
+    """:class:`~exo_hri_bench.device.protocol.ExoDevice` over an :class:`~exo_hri_bench.model.physics.ExoHRIPhysics`,
+    stepped from Python: ``advance`` steps the physics one sensor period and the caller does the rest
+    of the plant (a user in Python) in between. For what the compiled plant does not hold — the
+    estimation probes' gait-following user — and as the tests' oracle of the compiled loop."""
+
+    def __init__(self, physics, sensors: SensorModel) -> None:
+        super().__init__(physics, sensors)
+        #: Benchmarks set this to accumulate the wall time spent inside ``mj_step`` (s).
+        self.physics_wall_s: float | None = None
+
+    def reset(self) -> None:
+        """Restart the device clock and forget the last samples (a new episode)."""
+        self.restart_clock()
+
+    def motor_torque(self) -> np.ndarray:
+        """τ = clip(kp·(q* − q) − kv·q̇): the position servo's output for the present command (itself held
+        to the joint's command range, as the drive does) and state."""
+        d = self.physics.data
+        return self._servo(self.physics.exo_joint_angles(), self.physics.exo_joint_velocities(), d.ctrl[self._motors])
 
     def advance(self, each_physics_step: Callable[[int], None] | None = None) -> None:
         """Take a sample of the present instant and step the plant one sensor period, calling
@@ -188,60 +244,18 @@ class SimulatedExo:
             truth = dense_truth
         return true, truth, v, qvel, raw["probes"]
 
-    def take_samples(self, true: np.ndarray, truth: np.ndarray, v: np.ndarray, qvel: np.ndarray,
-                     probes: dict[str, np.ndarray], origin: float | None = None, first: int = 0) -> None:
-        """Deliver a block of samples: true sensor values (n, 8 or 12), the cuffs' torque on the exo
-        joints (n, 4), exo joint velocities (n, 4), the whole ``qvel`` and the probed arrays. Their
-        times are ``origin`` (the clock now, by default) + dt · (``first`` + k): a block delivered in
-        pieces is stamped as the whole block would be."""
-        n, dt = len(true), self.sensors.config.dt
-        if len(self._offsets) < first + n:  # dt · k, kept
-            self._offsets = dt * np.arange(first + n)
-        t = (self._t if origin is None else origin) + self._offsets[first:first + n]
-        self._t = float(t[-1]) + dt
-        self._block = {"t": t, "true": true, "truth": truth, "v": v, "qvel": qvel, "probes": probes}
-        self._measured = None
-
-    @property
-    def servo_law(self) -> dict[str, np.ndarray]:
-        """The drives' position-servo law, per motor: ``gain``, ``bias`` (3), ``limit`` and
-        ``ctrl_range`` (2 each) — what :meth:`motor_torque` evaluates."""
-        return {"gain": self._gain, "bias": self._bias, "limit": self._limit, "ctrl_range": self._ctrl_range}
-
-    @property
-    def root_joints(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(qpos addresses, dof addresses) of the hip module's x, z, pitch joints; ``None`` if fixed."""
-        return self._root
-
     def _servo(self, q: np.ndarray, v: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
         cmd = np.clip(ctrl, self._ctrl_range[:, 0], self._ctrl_range[:, 1])
         tau = self._gain * cmd + self._bias[:, 0] + self._bias[:, 1] * q + self._bias[:, 2] * v
         return np.clip(tau, self._limit[:, 0], self._limit[:, 1])
 
-    def ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
-        """Simulation only, for scoring: the cuffs' torque on the exo joints and the joint velocities at
-        the instant of the last sample (what a device can never read)."""
-        tau, v = self.ground_truth_block()
-        return tau[-1], v[-1]
-
-    def probe_block(self, name: str) -> np.ndarray:
-        """Simulation only: ``MjData.<name>`` at each sample of the last block (``qvel`` always)."""
-        return self._block["qvel"] if name == "qvel" else self._block["probes"][name]
-
-    def true_joint_angles_block(self) -> np.ndarray:
-        """Simulation only: the exo joint angles (rad, before sensor noise) at the last block's samples."""
-        return self._block["true"][:, :4]
-
-    def ground_truth_block(self) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`ground_truth` for every sample of the last block, (n, 4) each."""
-        return self._block["truth"], self._block["v"]
 
 
 class PhysicsDiverged(RuntimeError):
     """The simulation produced a MuJoCo warning or a non-finite state."""
 
 
-class SimulatedDevice:
+class SimulatedDevice(SampledDevice):
     """The simulated Indego with its wearer: an :class:`~exo_hri_bench.device.protocol.ExoDevice` whose
     :meth:`exchange` runs the whole plant — the user's muscles (configured by an
     :class:`~exo_hri_bench.user.interacting.InteractingUser`), MuJoCo's steps with the drives' PD
@@ -259,11 +273,11 @@ class SimulatedDevice:
     """
 
     def __init__(self, physics, user, sensors: SensorModel, n_max: int, probes: tuple[str, ...] = ()) -> None:
-        self.physics, self.user = physics, user
-        self.exo = SimulatedExo(physics, sensors)  # checks the sensor period against the physics step
+        super().__init__(physics, sensors)  # checks the sensor period against the physics step
+        self.user = user
         self.dt = sensors.config.dt
         self._probes = tuple(probes)
-        self.plant = CompiledPlant(physics, self.exo, user, n_max, self._probes)
+        self.plant = CompiledPlant(physics, self, user, n_max, self._probes)
         self.truth = SimulationTruth(self)
         d = physics.data.ptr
         idx = physics.indices
@@ -273,20 +287,6 @@ class SimulatedDevice:
         self._row = 0  # the next period step_sample runs
 
     # ------------------------------------------------------------------------- ExoDevice
-    @property
-    def rate_hz(self) -> float:
-        return self.exo.rate_hz
-
-    @property
-    def has_sample(self) -> bool:
-        return self.exo.has_sample
-
-    def now(self) -> float:
-        return self.exo.now()
-
-    def read(self) -> SensorSample:
-        return self.exo.read()
-
     def write(self, joint_targets: np.ndarray) -> None:
         self.exchange(np.asarray(joint_targets, float)[None])
 
@@ -299,10 +299,10 @@ class SimulatedDevice:
         omega, omega_d = self._drive
         self._drive = None
         out = self.plant.run(joint_targets, omega, omega_d)  # the gait's motion and the checks below included
-        self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
+        self.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"])
         self.truth.pushing = out["pushing"]
         self._check_diverged()
-        return self.exo.read_block()
+        return self.read_block()
 
     def step_sample(self, joint_target: np.ndarray) -> tuple[float, np.ndarray]:
         """The next sensor period of the world the last :meth:`drive` described, for a device that
@@ -317,13 +317,13 @@ class SimulatedDevice:
         if row >= len(omega):
             raise RuntimeError(f"step_sample beyond the {len(omega)} periods the last drive() described")
         if row == 0:
-            self._origin = self.exo.now()
+            self._origin = self.now()
         out = self.plant.run(np.asarray(joint_target, float)[None], omega[row:row + 1], omega_d, row=row)
         self._row = row + 1
-        self.exo.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"], self._origin, row)
+        self.take_samples(out["true"], out["truth"], out["v"], out["qvel"], out["probes"], self._origin, row)
         self.truth.pushing = self.plant.out["pushing"][: row + 1]
         self._check_diverged()
-        t, values = self.exo.read_block()  # one (1, width) noise draw: the block's draws, in turn
+        t, values = self.read_block()  # one (1, width) noise draw: the block's draws, in turn
         return float(t[0]), values[0]
 
     @property
@@ -349,7 +349,7 @@ class SimulatedDevice:
     def begin_episode(self, q: np.ndarray, v: np.ndarray, omega: float, rng: np.random.Generator) -> None:
         """A new episode from ``rng`` (simulation only): the sensor noise's generator seeded from it,
         then :meth:`reset` with it — the draws an episode's world makes, in their order."""
-        self.exo.sensors.rng = np.random.default_rng(rng.integers(2**63))
+        self.sensors.rng = np.random.default_rng(rng.integers(2**63))
         self.reset(q, v, omega, rng)
 
     def reset(self, q: np.ndarray, v: np.ndarray, omega: float, rng: np.random.Generator) -> None:
@@ -365,7 +365,7 @@ class SimulatedDevice:
         d.qvel[idx.human_dof[HUMAN_SPANNED]] = v[EXO_OF_SPANNED]
         ph.set_exo_targets(q)
         mujoco.mj_forward(m, d)
-        self.exo.reset()
+        self.restart_clock()
         self.user.reset(omega, rng)
         self.plant.reset(q)
         self._drive = None
@@ -395,7 +395,7 @@ class SimulationTruth:
     """Ground truth of the last exchange of a :class:`SimulatedDevice`, for scoring only."""
 
     def __init__(self, device: SimulatedDevice) -> None:
-        self._exo = device.exo
+        self._exo = device
         self.device = device
         #: The user's action at each period of the last exchange: +1 push, −1 resist, 0 relaxed.
         self.pushing = np.zeros(0)

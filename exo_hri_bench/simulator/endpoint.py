@@ -290,4 +290,4 @@ def device_limits(device: SimulatedDevice, icpg=None) -> SafetyLimits:
     from exo_hri_bench.device.supervisor import gait_speed_limits
     from exo_hri_bench.icpg.cpg import ICPGParams
 
-    return SafetyLimits.from_servo_law(device.exo.servo_law, gait_speed_limits(icpg or ICPGParams()))
+    return SafetyLimits.from_servo_law(device.servo_law, gait_speed_limits(icpg or ICPGParams()))

@@ -1,8 +1,8 @@
 """The plant's inner loop compiled (``csrc/plant.c``): the simulated user (configured by
 :class:`~exo_hri_bench.user.interacting.InteractingUser`, which documents the behaviour) and MuJoCo for
 one agent period per call. This is the one implementation; its Python statement, the tests' oracle
-(tests/oracle/plant.py), drives :meth:`~exo_hri_bench.simulator.device.SimulatedExo.step_block` and
-agrees with it bit for bit.
+(tests/oracle/plant.py), steps :class:`~exo_hri_bench.simulator.device.SimulatedExo` and agrees with
+it bit for bit.
 
 The library (:mod:`exo_hri_bench.native`) calls MuJoCo through the function addresses of the
 ``libmujoco`` the bindings loaded, so it needs no MuJoCo headers and cannot pick up another MuJoCo
@@ -112,7 +112,7 @@ class CompiledPlant:
     Holds preallocated buffers for blocks of up to ``n_max`` samples; :meth:`run` returns views of
     them, valid until the next call."""
 
-    def __init__(self, physics, exo, user, n_max: int, probes: tuple[str, ...]) -> None:
+    def __init__(self, physics, device, user, n_max: int, probes: tuple[str, ...]) -> None:
         if not native.available():
             raise RuntimeError(native.WHY_NOT)
         lib, libmujoco = native.LIB, native.libmujoco()
@@ -143,7 +143,7 @@ class CompiledPlant:
             setattr(p, name, _ptr(getattr(d, name)))
         for name in ("moment_rownnz", "moment_rowadr", "moment_colind"):
             setattr(p, name, _ptr(getattr(d, name), _I))
-        p.nv, p.steps_per_sample = m.nv, exo.steps_per_sample
+        p.nv, p.steps_per_sample = m.nv, device.steps_per_sample
         warnings = d.warning.number  # a strided int view into mjData's warning structs
         p.warnings = ctypes.cast(warnings.__array_interface__["data"][0], _I)
         p.n_warnings, p.warnings_stride = len(warnings), warnings.strides[0] // warnings.itemsize
@@ -152,17 +152,17 @@ class CompiledPlant:
         self.diverged = False
         p.motors[:] = [int(a) for a in idx.motors]
         p.human_dof[:] = [int(j) for j in idx.human_dof]
-        # what each sample reads: the same quantities as SimulatedExo.block_samples
+        # what each sample reads: the quantities SimulatedExo.block_samples states in Python
         p.exo_qpos[:], p.exo_dof[:] = idx.exo_qpos.tolist(), idx.exo_dof.tolist()
-        servo = exo.servo_law
+        servo = device.servo_law
         for j in range(MOTORS):
             p.servo_gain[j] = servo["gain"][j]
             p.servo_bias[j][:] = servo["bias"][j].tolist()
             p.servo_limit[j][:] = servo["limit"][j].tolist()
             p.ctrl_range[j][:] = servo["ctrl_range"][j].tolist()
-        p.has_root = int(exo.root_joints is not None)
-        if exo.root_joints is not None:
-            qadr, vadr = exo.root_joints
+        p.has_root = int(device.root_joints is not None)
+        if device.root_joints is not None:
+            qadr, vadr = device.root_joints
             p.root_qpos, p.root_dof[:] = int(qadr[2]), [int(vadr[2]), int(vadr[0]), int(vadr[1])]
         p.n_cuffs = len(idx.cuffs)
         for c, t in enumerate(idx.cuffs):
@@ -198,7 +198,7 @@ class CompiledPlant:
         # per-call inputs and outputs
         self.targets, self.omega = np.empty((n_max, MOTORS)), np.empty(n_max)
         # the gait's motion (user.gait_motion): each target's change over the sensor period
-        p.sample_dt = exo.sensors.config.dt
+        p.sample_dt = device.sensors.config.dt
         p.spanned_human[:], p.spanned_exo[:] = HUMAN_SPANNED.tolist(), EXO_OF_SPANNED.tolist()
         self.out = {"true": np.empty((n_max, 12 if p.has_root else 8)), "truth": np.empty((n_max, MOTORS)),
                     "v": np.empty((n_max, MOTORS)), "qvel": np.empty((n_max, m.nv)), "pushing": np.empty(n_max)}

@@ -93,7 +93,10 @@ class PythonUser:
 class PythonPlant:
     """:class:`CompiledPlant`'s interface (``run``, ``reset``, ``diverged``, ``fallbacks``, timing)."""
 
-    def __init__(self, physics, exo, user, n_max: int, probes: tuple[str, ...]) -> None:
+    def __init__(self, physics, device, user, n_max: int, probes: tuple[str, ...]) -> None:
+        from exo_hri_bench.simulator.device import SimulatedExo
+
+        exo = SimulatedExo(physics, device.sensors)  # the Python stepping of the device's drives and samples
         self.physics, self.exo, self.user, self.n_max, self.probes = physics, exo, user, n_max, tuple(probes)
         self._warnings = physics.data.ptr.warning.number
         self.diverged, self.fallbacks, self.last = False, 0, None
