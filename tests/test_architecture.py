@@ -19,7 +19,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("device",),  # the controller–plant boundary: protocol, wire, supervisor, network, faults, recording
     ("simulator",),  # the simulated device behind it: MuJoCo, the compiled plant and scoring, the emulator
     ("control",),  # the controller and its loop
-    ("specs",),  # task definitions
+    ("specs", "provenance"),  # task definitions; what a result records of where it came from
     ("suite",),  # dm_control domain
     ("envs",),  # Gymnasium ids
     ("leaderboard",),
@@ -114,7 +114,7 @@ def test_an_episode_loads_no_network_code():
     import sys
 
     code = ("import sys, gymnasium as gym, numpy as np, exo_hri_bench\n"
-            "env = gym.make('ExoHRI/Indego-WeakMuscle-v3'); env.reset(seed=0); env.step(np.zeros(1, np.float32))\n"
+            "env = gym.make('ExoHRI/Indego-WeakMuscle-v4'); env.reset(seed=0); env.step(np.zeros(1, np.float32))\n"
             "print(' '.join(m for m in sys.modules if m.startswith('exo_hri_bench')))")
     loaded = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                                 timeout=300).stdout.split())

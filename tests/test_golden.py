@@ -82,7 +82,7 @@ def test_golden_episode(env_id):
 
 def test_the_golden_comparison_catches_a_small_change():
     """Across versions the check still fails on a change far below any physics effect (1e-6)."""
-    want = json.loads(GOLDEN.read_text())["ExoHRI/Indego-WeakMuscle-v3"]
+    want = json.loads(GOLDEN.read_text())["ExoHRI/Indego-WeakMuscle-v4"]
     nudged = json.loads(json.dumps(want))
     nudged["steps"][10]["energy"] *= 1 + 1e-6
     with pytest.raises(AssertionError):

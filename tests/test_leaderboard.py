@@ -119,18 +119,19 @@ def test_seeds_are_a_count_or_a_list(tmp_path):
 
 
 def test_a_physics_change_invalidates_stored_cells(monkeypatch):
+    from exo_hri_bench import provenance
     from exo_hri_bench.model import scene
 
     cell = lb.Cell(agent="acpg", task="weak_muscle", seed=0)
     before = cell.config_hash()
     original = scene.build_scene
     monkeypatch.setattr(scene, "build_scene", lambda cfg=None: original(scene.SceneConfig(integrator="implicitfast")))
-    lb.model_digest.cache_clear()
+    provenance.model_digest.cache_clear()
     try:
         assert cell.config_hash() != before
     finally:
         monkeypatch.undo()
-        lb.model_digest.cache_clear()
+        provenance.model_digest.cache_clear()
     assert cell.config_hash() == before
 
 

@@ -115,7 +115,7 @@ def test_a_full_episode_of_random_actions_has_no_warning_no_fall_and_metrics(tas
 
 
 def test_pickling_keeps_arguments_and_generator():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v3", observation_mode="extended").unwrapped
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v4", observation_mode="extended").unwrapped
     o1, r1 = _rollout(env, seed=9, n=5)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.observation_space == env.observation_space
@@ -144,7 +144,7 @@ def test_vector_envs(task):
 
 
 def test_rendering_gives_frames():
-    env = gym.make("ExoHRI/Indego-WeakMuscle-v3", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("ExoHRI/Indego-WeakMuscle-v4", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
     frame = env.render()
@@ -162,7 +162,7 @@ def test_invalid_task_arguments_name_the_argument(kwargs, field):
     from exo_hri_bench.validation import ConfigError
 
     with pytest.raises(ConfigError, match=field):
-        gym.make("ExoHRI/Indego-WeakMuscle-v3", **kwargs)
+        gym.make("ExoHRI/Indego-WeakMuscle-v4", **kwargs)
 
 
 @pytest.mark.slow

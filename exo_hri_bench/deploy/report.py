@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import platform
 from pathlib import Path
 
 from exo_hri_bench import __version__
 from exo_hri_bench.io import atomic_write, jsonable
+from exo_hri_bench.provenance import record
 
 DISCLAIMER = ("An engineering aid before a first session with a person, not a certification: passing shows "
               "that nothing here broke the policy, never that it is safe on a wearer.")
@@ -20,13 +20,9 @@ def _seconds(ttb) -> str:
 
 
 def versions() -> dict:
-    import mujoco
-    import pinocchio
-
-    from exo_hri_bench.leaderboard.cells import _git_commit
-
-    return {"exo_hri_bench": __version__, "mujoco": mujoco.__version__, "pinocchio": pinocchio.__version__,
-            "python": platform.python_version(), "git_commit": _git_commit()}
+    """The report's provenance: every version, the commit, the model's digest (:mod:`exo_hri_bench.provenance`)."""
+    rec = record()
+    return {**rec["versions"], "git_commit": rec["git_commit"], "model_digest": rec["model_digest"]}
 
 
 def write_report(out: Path, checks: list, run: dict) -> dict:

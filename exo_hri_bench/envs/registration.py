@@ -5,37 +5,49 @@ from __future__ import annotations
 import gymnasium as gym
 
 from exo_hri_bench.icpg.rewards import RewardConfig
+from exo_hri_bench.specs import TASK_FILES, file_version
 
-#: The reward the reduced scenarios had at v0: the package defaults, eq. (11)-(13) without R_F.
-PAPER_V0_REWARD = RewardConfig()
+#: ``ExoHRI/PaperWeak-v0`` is frozen: the weak scenario under eq. (11)-(13) alone, with these numbers
+#: (the package defaults when it was made), whatever the defaults become.
+PAPER_V0_REWARD = RewardConfig(
+    k_energy=1e-05, k_omega=1.0, k_omega_ddot=0.01, safety_penalty=5.0, jump_penalty=2.0, jump_threshold_j=0.01,
+    jump_delay_s=0.05, jump_delay_cycles=0.0, jump_detector="absolute", omega_min=1.0, omega_max=2.6,
+    rho_min=29.324379357041096, rho_max=40.32102161593151, k_follow=0.0, kind="icpg", k_tracking=1.0)
 
-#: The physics tasks' id names and versions. A version counts changes to what an id means (the task
-#: file, the reward, the score); every earlier version raises Gymnasium's deprecation error naming
-#: this one. v3 / Fatigue v2 / Population v0: score version 2 (docs/scoring.md); Cohort v3 also
-#: draws change times and bands per episode over a wider frequency range.
-PHYSICS_IDS: dict[str, tuple[str, int]] = {
-    "population": ("Population", 0),
-    "cohort": ("Cohort", 3),
-    "weak_muscle": ("WeakMuscle", 3),
-    "strong_muscle": ("StrongMuscle", 3),
-    "changing_intent": ("ChangingIntent", 3),
-    "fatigue": ("Fatigue", 2),
+#: The physics tasks' id names. An id's version is its task file's ``version`` (docs/tasks.md: the
+#: version policy); every earlier version of a name raises Gymnasium's deprecation error naming the
+#: current one.
+PHYSICS_NAMES: dict[str, str] = {
+    "population": "Population",
+    "cohort": "Cohort",
+    "weak_muscle": "WeakMuscle",
+    "strong_muscle": "StrongMuscle",
+    "changing_intent": "ChangingIntent",
+    "fatigue": "Fatigue",
 }
+#: Task name -> (id name, version from the task file).
+PHYSICS_IDS: dict[str, tuple[str, int]] = {task: (name, file_version("indego", TASK_FILES[task]))
+                                           for task, name in PHYSICS_NAMES.items()}
+#: The reduced env's scenarios: id name -> (scenario, version from tasks/paper/<scenario>.json).
+PAPER_IDS: dict[str, tuple[str, int]] = {name: (scenario, file_version("paper", f"{scenario}.json"))
+                                         for name, scenario in (("PaperWeak", "weak"), ("PaperStrong", "strong"))}
 
 _INDEGO = "exo_hri_bench.envs.indego:IndegoEnv"
+_PAPER = "exo_hri_bench.envs.paper:PaperEnv"
 #: id -> (entry point, default kwargs). Each physics task has two ids: ``ExoHRI/Indego-<Task>-vN``
 #: (the training split) and ``ExoHRI/Indego-<Task>-Test-vN`` (the evaluation split: held-out users
 #: and the test stream of schedules), so a script that takes only an id can train on one and
 #: evaluate on the other.
 ENV_IDS: dict[str, tuple[str, dict]] = {
-    "ExoHRI/PaperWeak-v1": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak"}),
-    # v0: the weak scenario under eq. (11)-(13) alone (weak v1 added interaction following, R_F)
-    "ExoHRI/PaperWeak-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "weak", "reward": PAPER_V0_REWARD}),
-    "ExoHRI/PaperStrong-v0": ("exo_hri_bench.envs.paper:PaperEnv", {"scenario": "strong"}),
+    **{f"ExoHRI/{name}-v{v}": (_PAPER, {"scenario": scenario}) for name, (scenario, v) in PAPER_IDS.items()},
+    # frozen: kept beside PaperWeak's current version, with its reward stated above
+    "ExoHRI/PaperWeak-v0": (_PAPER, {"scenario": "weak", "reward": PAPER_V0_REWARD}),
     **{f"ExoHRI/Indego-{name}-v{v}": (_INDEGO, {"task": task}) for task, (name, v) in PHYSICS_IDS.items()},
     **{f"ExoHRI/Indego-{name}-Test-v{v}": (_INDEGO, {"task": task, "split": "test"})
        for task, (name, v) in PHYSICS_IDS.items()},
 }
+#: Ids kept at an older version than their file's, with their numbers frozen in this module.
+FROZEN_IDS = ("ExoHRI/PaperWeak-v0",)
 #: The physics ids of the training split (dm_control task name -> Gymnasium id), and of the test split.
 INDEGO_IDS: dict[str, str] = {task: f"ExoHRI/Indego-{name}-v{v}" for task, (name, v) in PHYSICS_IDS.items()}
 INDEGO_TEST_IDS: dict[str, str] = {task: f"ExoHRI/Indego-{name}-Test-v{v}" for task, (name, v) in PHYSICS_IDS.items()}

@@ -29,7 +29,7 @@ import importlib
 #: does not import the statistics and plotting stack.
 _WHERE = {
     **dict.fromkeys(("BACKENDS", "DEFAULT_BUDGET", "EVAL_EPISODES", "INTERVAL_METRICS", "ROW_METRICS", "SEEDS", "Cell",
-                     "cohort_runs", "content_digest", "load_cell", "model_digest", "run_cell", "validate_names",
+                     "cohort_runs", "content_digest", "load_cell", "run_cell", "validate_names",
                      "with_digest"), "exo_hri_bench.leaderboard.cells"),
     **dict.fromkeys(("RAY_CONNECT_TIMEOUT_S", "check_ray_address", "run_leaderboard"),
                     "exo_hri_bench.leaderboard.execution"),

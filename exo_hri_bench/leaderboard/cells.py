@@ -3,13 +3,11 @@ with a digest of its content and reloaded only when its configuration and digest
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import logging
 import math
 import os
-import subprocess
 import traceback
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
@@ -22,6 +20,7 @@ from exo_hri_bench import __version__
 from exo_hri_bench.control.runner import Trace, run_episode
 from exo_hri_bench.icpg.metrics import SCORE_VERSION, paper_score
 from exo_hri_bench.io import jsonable
+from exo_hri_bench.provenance import git_commit, model_digest
 
 log = logging.getLogger(__name__)
 
@@ -68,20 +67,6 @@ class Cell:
 
     def config_hash(self) -> str:
         return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()[:16]
-
-
-@functools.cache
-def model_digest() -> str:
-    """Digest of the default scene's compiled MJCF and the MuJoCo version: a change to the model
-    files, the scene builder's output or the engine (an integrator, a stiffness) invalidates stored
-    cells. Changes to the library's Python (the user, the loop) are not seen: each cell records its
-    git commit, and the board lists the commits its cells came from."""
-    import mujoco
-
-    from exo_hri_bench.model.scene import build_scene
-
-    text = build_scene().to_xml_string() + mujoco.__version__
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _eval_seeds(task: str, seed: int, n: int) -> list[int]:
@@ -141,7 +126,7 @@ def run_cell(cell: Cell, agents_dir: str | None = None) -> dict[str, Any]:
     from exo_hri_bench.specs.taskspec import load_task
 
     out: dict[str, Any] = {"cell": asdict(cell), "key": cell.key, "config_hash": cell.config_hash(),
-                           "git_commit": _git_commit(), "status": "ok", "error": None, "episodes": [],
+                           "git_commit": git_commit(), "status": "ok", "error": None, "episodes": [],
                            "trajectory": None}
     t0 = time.perf_counter()
     try:
@@ -246,11 +231,3 @@ def load_cell(path: Path, cell: Cell) -> dict | None:
         log.warning("leaderboard cell %s is %s: moved to %s and recomputed", path, why, dest)
         return None
     return res if res["config_hash"] == cell.config_hash() else None
-
-
-def _git_commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                              cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"

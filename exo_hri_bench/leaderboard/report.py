@@ -13,23 +13,16 @@ from typing import Any
 
 import numpy as np
 
-from exo_hri_bench import __version__
 from exo_hri_bench.io import atomic_write, jsonable
-from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, INTERVAL_METRICS, ROW_METRICS, Cell, _git_commit, bad_scores
+from exo_hri_bench.leaderboard.cells import DEFAULT_BUDGET, INTERVAL_METRICS, ROW_METRICS, Cell, bad_scores
 from exo_hri_bench.plots import plot_leaderboard
+from exo_hri_bench.provenance import record
 
 log = logging.getLogger(__name__)
 
 
 def provenance(cells: list[Cell], seeds: list[int]) -> dict[str, Any]:
-    import mujoco
-
-    from exo_hri_bench.icpg.metrics import SCORE_VERSION
-    from exo_hri_bench.specs.taskspec import load_task
-
-    tasks = sorted({c.task for c in cells})
-    return {"package_version": __version__, "git_commit": _git_commit(), "mujoco_version": mujoco.__version__,
-            "score_version": SCORE_VERSION, "task_versions": {t: load_task(t).version for t in tasks},
+    return {**record({c.task for c in cells}),
             "seeds": list(seeds), "budget_steps": cells[0].budget_steps if cells else None,
             "budgets": sorted({c.budget_steps for c in cells}),
             "eval_episodes": cells[0].eval_episodes if cells else None,

@@ -11,3 +11,12 @@ TASK_FILES = {
     "cohort": "cohort.json",
     "population": "population.json",
 }
+
+
+def file_version(folder: str, filename: str) -> int:
+    """The ``version`` a task data file (``tasks/<folder>/<filename>``) states, read without
+    validating the rest (the Gymnasium ids are made from it at import)."""
+    import json
+    from importlib import resources
+
+    return int(json.loads(resources.files("exo_hri_bench.tasks").joinpath(folder, filename).read_text())["version"])
