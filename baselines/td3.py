@@ -3,8 +3,8 @@
 Paper: seed 10, 64 random start steps, Gaussian exploration noise σ = 0.1, batch 512, γ = 0.99,
 τ = 0.005, target policy noise 0.2, policy delay 2. The paper gives no network size; ours is two
 hidden layers of 64 for actor and critics, sized for a 4-number observation and 1 action (SB3's
-default for TD3, [400, 300], was sized for MuJoCo locomotion's tens of inputs, and trained 5.7 times
-slower here: 17.9 against 102 env steps per second, paired, on the reduced env). Everything else the
+default for TD3, [400, 300], was sized for MuJoCo locomotion's tens of inputs and trains several times
+slower on the reduced env). Everything else the
 paper does not name keeps stable-baselines3's default (learning rate 1e-3, target noise clip 0.5,
 one gradient step per env step). Observation standardization and threading:
 :mod:`baselines.sb3_agents`.

@@ -45,6 +45,12 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     lib.exo_measure.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double, DOUBLES]
     lib.exo_icpg_block.restype = None
     lib.exo_icpg_block.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_int]  # cpg._IcpgBlock
+    lib.exo_limit.restype = ctypes.c_int
+    lib.exo_limit.argtypes = [ctypes.c_char_p]
+    lib.exo_score_channel.restype = ctypes.c_char_p
+    lib.exo_score_channel.argtypes = [ctypes.c_int]
+    lib.exo_score_energy.restype = ctypes.c_char_p
+    lib.exo_score_energy.argtypes = [ctypes.c_int]
     lib.exo_fourier_references.restype = None
     lib.exo_fourier_references.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, *[DOUBLES] * 6]
     return lib, None
@@ -54,6 +60,24 @@ LIB, WHY_NOT = _load()
 if LIB is None:
     raise ImportError(f"exo_hri_bench's compiled core did not load: {WHY_NOT}. Reinstall with a C compiler "
                       "(gcc or clang) present: pip install -e .")
+
+
+def limit(name: str) -> int:
+    """A capacity of the compiled structs (``csrc/limits.h``) by name: ``max_muscles``, ``joints``,
+    ``motors``, ``max_probes``, ``max_cuffs``, ``max_human``."""
+    value = LIB.exo_limit(name.encode())
+    if value < 0:
+        raise KeyError(f"csrc/limits.h defines no capacity {name!r}")
+    return value
+
+
+def names(getter) -> tuple[str, ...]:
+    """The names a C name table returns by index (``exo_score_channel``, ``exo_score_energy``), in order."""
+    out, i = [], 0
+    while (name := getter(i)) is not None:
+        out.append(name.decode())
+        i += 1
+    return tuple(out)
 
 
 def available() -> bool:
@@ -75,8 +99,8 @@ _FLOAT64 = np.dtype(np.float64)
 
 def ref(a: np.ndarray):
     """A ctypes argument for a ``DOUBLES`` parameter from a C-contiguous float64 array, made per call:
-    a ``c_double`` over the array's buffer (≈ 0.7 µs here; ``ndarray.ctypes`` costs ≈ 3–5 µs), or,
-    for a read-only array, its data pointer."""
+    a ``c_double`` over the array's buffer (several times cheaper than ``ndarray.ctypes``), or, for
+    a read-only array, its data pointer."""
     if a.dtype != _FLOAT64 or not a.flags.c_contiguous:
         raise TypeError(f"native code needs a contiguous float64 array, got {a.dtype} "
                         f"(contiguous: {a.flags.c_contiguous})")

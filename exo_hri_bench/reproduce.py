@@ -5,7 +5,7 @@ training seed — ``td3_seeds`` of them, the paper's seed first (10, 11, …) �
 baseline's one gain on the same schedule, then runs ``trials`` test trials of the ACPG (E_eff = E),
 the fixed gain and each trained TD3 on the test schedule. All methods and TD3 seeds meet the same
 users: trial ``i`` uses the same env seed for each. ``results.json`` keeps every TD3 seed's trials
-and summary, and the median over seeds; ``td3`` itself is the paper's seed (as before). Trial seeds
+and summary, and the median over seeds; ``td3`` itself is the paper's seed. Trial seeds
 derive from the one ``seed`` through :class:`numpy.random.SeedSequence`.
 """
 
@@ -125,9 +125,7 @@ def reproduce(
     correction of ``residual_j`` joules at most around the ACPG (:mod:`baselines.sb3_agents`).
     ``also`` names further learners (:data:`OTHER_LEARNERS`, SB3's defaults as registered) trained
     beside TD3 on the same seeds and budget and acting as TD3 does (E_eff itself, or the same
-    residual); ``results["learners"]`` keeps each seed's summary and the median over seeds. (Until
-    package 0.15.0 they always acted as a 25 J residual, whatever TD3 did: on the weak user that
-    caps E_eff below what a 2.0 rad/s band needs.)"""
+    residual); ``results["learners"]`` keeps each seed's summary and the median over seeds."""
     from baselines.acpg import ACPGAgent
     from baselines.fixed_gain import FixedGainAgent
     from baselines.td3 import TD3Agent, TD3Config

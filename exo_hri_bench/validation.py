@@ -180,6 +180,10 @@ def require_action_scales(owner: str, e_eff_max_j: float, gain_max: float) -> No
 def checked_action(action: Any, owner: str):
     """``action`` as a float64 array of shape (1,); raises ``ValueError`` naming ``owner`` (e.g.
     ``"IndegoEnv.step"``) for another shape or a NaN/inf, before anything in the env changes."""
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # an agent's usual
+        if not math.isfinite(action[0]):
+            raise ValueError(f"{owner}: action contains NaN or inf ({action!r})")
+        return action.astype(np.float64)
     try:
         raw = np.asarray(action)
     except (TypeError, ValueError) as exc:

@@ -104,7 +104,7 @@ def test_fourier_output_equals_reference_curve():
         assert q[0] == pytest.approx(HIP(2 * np.pi * si), abs=1e-12)
         assert q[2] == pytest.approx(KNEE(2 * np.pi * si), abs=1e-12)
         assert q[1] == pytest.approx(HIP(2 * np.pi * si + np.pi), abs=1e-12)
-    # REFERENCE.md §3 table (rounded to 0.1°; its knee entry at s = 0.7 is 0.08° off the fit itself).
+    # The Neo_Exos gait table (rounded to 0.1°; its knee entry at s = 0.7 is 0.08° off the fit itself).
     assert np.degrees(HIP(0.0)) == pytest.approx(26.9, abs=0.06)
     assert np.degrees(HIP(2 * np.pi * 0.5)) == pytest.approx(-8.1, abs=0.06)
     assert np.degrees(KNEE(2 * np.pi * 0.7)) == pytest.approx(-69.9, abs=0.15)

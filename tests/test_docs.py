@@ -114,3 +114,31 @@ def test_the_parse_check_catches_a_wrong_command(args, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises((AssertionError, click.ClickException)):
         check_parses(args, "made up")
+
+
+_DATED = re.compile(r"\b[Pp]ackage \d+\.\d+(\.\d+)?\b|\b\d{1,2} (January|February|March|April|May|June|July|August|"
+                    r"September|October|November|December)\b|\b20\d\d-\d\d-\d\d\b|\bon this (2-core )?machine\b")
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=[p.name for p in DOCS])
+def test_docs_hold_no_dated_measurement_sittings(doc):
+    """docs/ say what things are and how to use them; measured numbers live in generated result files
+    (docs/results/) that they link to, not in prose tied to a package version or a date."""
+    hits = [m.group(0) for m in _DATED.finditer(doc.read_text())]
+    assert not hits, f"{doc.name} reads as a lab notebook: {hits[:5]}"
+
+
+def test_the_dated_check_sees_a_sitting():
+    assert _DATED.search("Measured on 16 December with package 0.10.0")
+
+
+_LINK = re.compile(r"\]\(([^)#\s]+)(#[^)\s]*)?\)")
+
+
+@pytest.mark.parametrize("doc", [README, *DOCS], ids=[p.name for p in (README, *DOCS)])
+def test_relative_links_resolve(doc):
+    """Every relative link of the README and docs/ names a file that exists (results files included)."""
+    links = [m.group(1) for m in _LINK.finditer(doc.read_text())]
+    local = [t for t in links if not t.startswith(("http://", "https://", "mailto:"))]
+    missing = [t for t in local if not (doc.parent / t).exists()]
+    assert not missing, f"{doc.name} links to missing files: {missing}"

@@ -115,7 +115,7 @@ def test_random_commands_for_10s_give_no_warning_and_no_fall(mode):
 
 
 def test_segment_masses_match_de_leva_within_one_percent():
-    # de Leva 1996 via REFERENCE.md §4, mass fractions of body mass.
+    # de Leva 1996, mass fractions of body mass.
     fractions = {"male": {"thigh": 0.1416, "shank": 0.0433, "foot": 0.0137},
                  "female": {"thigh": 0.1478, "shank": 0.0481, "foot": 0.0129}}
     for sex, mass in (("male", 82.0), ("female", 61.0)):
@@ -127,7 +127,7 @@ def test_segment_masses_match_de_leva_within_one_percent():
         total = sum(m.body_mass[i] for i in range(m.nbody) if m.id2name(i, "body").startswith("human/"))
         assert total == pytest.approx(mass, rel=1e-9)
         exo = sum(m.body_mass[i] for i in range(m.nbody) if m.id2name(i, "body").startswith("indego/"))
-        assert 11.0 < exo < 13.5  # REFERENCE.md §2: 26 lb ≈ 11.8–13 kg
+        assert 11.0 < exo < 13.5  # FDA 510(k) K152416 / Parker et al.: 26 lb ≈ 11.8–13 kg
 
 
 def test_every_moment_arm_has_the_right_sign_over_the_joint_range(suspended):
@@ -210,7 +210,7 @@ def test_max_isometric_ankle_dorsiflexion_in_published_range(suspended):
 
 
 def test_max_isometric_ankle_plantarflexion_in_published_range(suspended):
-    # (SOL 4000 N and GAS 1500 N at their REFERENCE mid-range ankle arm, 4 cm: ≈205 N·m; at 5 cm, ≈256.)
+    # (SOL 4000 N and GAS 1500 N at their published mid-range ankle arm, 4 cm: ≈205 N·m; at 5 cm, ≈256.)
     assert 136.4 - 2 * 43.5 <= max_isometric_torques(suspended)["ankle_plantarflexion"] <= 136.4 + 2 * 43.5
 
 
@@ -342,7 +342,7 @@ def test_optional_ankle_foot_orthosis():
     assert all(abs(physics.cuff_tension(n)) < 1e-9 for n in physics.cuff_names)
     assert m.nv == 19  # two passive AFO ankles on top of the default 17 DOFs
     exo = sum(m.body_mass[i] for i in range(m.nbody) if m.body(i).name.startswith("indego/"))
-    assert 12.0 < exo < 13.0  # REFERENCE.md §2: 26 lb ≈ 11.8–13 kg, with the orthoses
+    assert 12.0 < exo < 13.0  # FDA 510(k) K152416 / Parker et al.: 26 lb ≈ 11.8–13 kg, with the orthoses
     # Dorsiflexing the human foot stretches the foot strap: the AFO follows through its cuff.
     ankle = physics.indices.human_qpos[HUMAN_JOINT_ORDER.index("left_ankle")]
     d.qpos[ankle] = 0.2

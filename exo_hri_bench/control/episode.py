@@ -43,19 +43,18 @@ from exo_hri_bench.icpg.energy import StepDetector
 from exo_hri_bench.icpg.rewards import TERM_NAMES, RewardConfig, reward_terms, total_reward
 from exo_hri_bench.icpg.targets import walking_speed
 from exo_hri_bench.simulator.device import PhysicsDiverged, simulated_device
-from exo_hri_bench.simulator.score import ENERGIES, CompiledScore
+from exo_hri_bench.simulator.score import CHANNELS, ENERGIES, CompiledScore
 from exo_hri_bench.user.profile import UserProfile
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds, require_choice
 
 ENERGY_SOURCES = ("estimator", "ground_truth")
 SENSOR_MODELS = ("realistic", "noise_free")
 
-#: Per-sample channels of the episode record (:meth:`Episode.record`); arrays are (n, width).
-RECORD_CHANNELS: dict[str, int] = {
-    "t": 1, "omega": 1, "omega_desired": 1, "rho": 1, "omega_ddot": 1, "energy": 1, "energy_true": 1,
-    "e_eff": 1, "user_pushing": 1, "activation_sq": 1, "human_power": 6, "exo_q": 4, "exo_q_ref": 4,
-    "tau_hri_true": 4, "tau_hri_est": 4,
-}
+#: Each record channel's width (1 unless named).
+_WIDTHS = {"human_power": 6, "exo_q": 4, "exo_q_ref": 4, "tau_hri_true": 4, "tau_hri_est": 4}
+#: Per-sample channels of the episode record (:meth:`Episode.record`) and their widths; arrays are
+#: (n, width). ``t``, then the compiled scoring's channels in its order (csrc/score.c states it).
+RECORD_CHANNELS: dict[str, int] = {"t": 1, **{name: _WIDTHS.get(name, 1) for name in CHANNELS}}
 
 
 @dataclass(frozen=True)
@@ -143,6 +142,7 @@ class Episode:
         self.e_eff = 0.0
         self.reward_terms: dict[str, float] = dict.fromkeys(TERM_NAMES, 0.0)
         self._q_seen: np.ndarray | None = None
+        self._step_jump = (-1, 0.0)  # (tick, jump) of the last step
 
     # -------------------------------------------------------------------------- the device
     def attach(self, device) -> None:
@@ -206,6 +206,7 @@ class Episode:
         self._omega_before = self.cpg.state.omega  # ω at the last agent step: R_F's Δω
         self.e_eff = 0.0
         self.reward_terms = dict.fromkeys(TERM_NAMES, 0.0)
+        self._step_jump = (-1, 0.0)  # (tick, jump) of the last step
         return self.paper_observation()
 
     def step(self, e_eff: float) -> tuple[list[float], dict[str, float], dict[str, Any], bool]:
@@ -219,8 +220,9 @@ class Episode:
         e_avg, w_avg = self._state.update(e, s.omega)
         # only the privileged tracking reward reads ω_d: the default one needs no lookup per step
         omega_d = self.desired_frequency(max(self.tick - 1, 0)) if rc.privileged else None
-        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self.jump, rc, omega_d,
-                                         omega_step=s.omega - self._omega_before)
+        self._step_jump = (self.tick, self._jump.jump_at(s.omega))  # read again by info()
+        self.reward_terms = reward_terms(e, e_avg, s.omega, w_avg, s.omega_ddot, s.rho, self._step_jump[1], rc,
+                                         omega_d, omega_step=s.omega - self._omega_before)
         self._omega_before = s.omega
         return [e, e_avg, s.omega, w_avg], self.reward_terms, self.info(), self.done
 
@@ -248,7 +250,8 @@ class Episode:
         return {
             "time_s": self.time_s, "omega": s.omega, "omega_desired": self.desired_frequency(max(self.tick - 1, 0)),
             "rho": s.rho, "energy": self.energy_used, "energy_estimated": self.energy, "energy_true": self.energy_true,
-            "e_eff": self.e_eff, "user_pushing": self.user_pushing, "energy_jump": self.jump,
+            "e_eff": self.e_eff, "user_pushing": self.user_pushing,
+            "energy_jump": self._step_jump[1] if self._step_jump[0] == self.tick else self.jump,
             "physics_error": self.physics_error,
             **{f"reward_{k}": v for k, v in self.reward_terms.items()},
         }

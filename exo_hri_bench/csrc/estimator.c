@@ -1,4 +1,4 @@
-/* InverseDynamicsEstimator.update_block in C (exo_hri_bench/estimator.py): the block's checks and
+/* InverseDynamicsEstimator.update_block in C (exo_hri_bench/estimation/inverse_dynamics.py): the block's checks and
  * Kalman differentiators (exo_estimator_filter), and, from Pinocchio's batched RNEA, the interaction
  * torque, the joint velocity and the streamed energy per joint (exo_estimator_energy). The one
  * implementation; its numpy statement is the tests' oracle (tests/oracle/estimator.py: the same
@@ -9,7 +9,7 @@
 
 enum { JOINTS = 4 };
 
-/* A block's arguments, laid out by estimator.py's _EstimatorBlock (set once per block length, but
+/* A block's arguments, laid out by inverse_dynamics.py's _EstimatorBlock (set once per block length, but
  * ``t``, ``values`` and ``t_last``, set per call).
  * rnea: (nv, n) column-major (Pinocchio's output); dof: each channel's DOF, the joints' first; y: (n, n_y)
  * filter output rows whose columns ``torque_col`` .. +3 hold damping * qdot - tau_motor and the next four qdot;

@@ -1,4 +1,4 @@
-/* ICPG.rollout in C: eq. (2) of the paper for n steps with E_eff held (exo_hri_bench/cpg.py).
+/* ICPG.rollout in C: eq. (2) of the paper for n steps with E_eff held (exo_hri_bench/icpg/cpg.py).
  *
  * The one implementation of the rollout; its Python statement from eq. (2)'s per-term functions is
  * the tests' oracle (tests/oracle/icpg.py, compared at 1e-9 in tests/test_cpg.py). sin and log come

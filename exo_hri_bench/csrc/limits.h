@@ -1,5 +1,5 @@
-/* Capacities shared by the compiled plant and the compiled score (one definition; the Python mirrors
-   take theirs from device/compiled_plant.py, and the struct checks at load catch any disagreement). */
+/* Capacities shared by the compiled plant and the compiled score: their one definition. Python reads
+   them by name (exo_limit in plant.c; native.limit). */
 #ifndef EXO_LIMITS_H
 #define EXO_LIMITS_H
 #define EXO_MAX_MUSCLES 64

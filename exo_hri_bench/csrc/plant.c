@@ -1,8 +1,8 @@
 /* The plant's inner loop in C: the simulated user and MuJoCo, one agent period per call.
  *
- * Why: per 5 ms physics step the Python loop (the user's pulse logic, the 100 Hz muscle-redundancy
- * solve, the sample copies) cost about twice MuJoCo's own mj_step (`bench env`, issue #5). This is
- * the one implementation; its Python statement is the tests' oracle (tests/oracle/plant.py and
+ * Why C: per 5 ms physics step the user's pulse logic, the 100 Hz muscle-redundancy solve and the
+ * sample copies would otherwise cost more than MuJoCo's own mj_step (`bench env`). This is the one
+ * implementation; its Python statement is the tests' oracle (tests/oracle/plant.py and
  * redundancy.py, operation for operation, so whole episodes compare bit for bit in
  * tests/test_compiled_plant.py).
  *
@@ -10,7 +10,7 @@
  * the mjData arrays this loop touches (MuJoCo never moves them) and the two MuJoCo functions it
  * calls (mj_step, mju_muscleGain), so the library works with whatever MuJoCo the bindings loaded.
  * Built by setup.py (-ffp-contract=off: no fused multiply-add, so the arithmetic rounds as Python's).
- * Loaded with ctypes (exo_hri_bench/native.py); exo_hri_bench/compiled_plant.py mirrors the struct below.
+ * Loaded with ctypes (exo_hri_bench/native.py); exo_hri_bench/simulator/plant.py mirrors the struct below.
  */
 #include <stddef.h>
 #include <math.h>
@@ -77,7 +77,7 @@ typedef struct {
   double excitation[EXO_MAX_MUSCLES];
   double desired_torque[EXO_JOINTS];
   int warm[EXO_MAX_MUSCLES];  /* active-set state per muscle: 0 free, -1 lower, +1 upper bound */
-  /* ---- the gait's motion as the user feels it (user.gait_motion): the targets' change over a
+  /* ---- the gait's motion as the user feels it (the oracle's gait_motion): the targets' change over a
    * sensor period, human joint spanned_human[k] moved by exo joint spanned_exo[k], ankles 0 */
   double prev_target[EXO_MOTORS], sample_dt;
   int spanned_human[EXO_MOTORS], spanned_exo[EXO_MOTORS];
@@ -107,7 +107,17 @@ static long warning_count(const exo_plant* p) {
 
 int exo_plant_sizeof(void) { return (int)sizeof(exo_plant); }
 
-/* The layout, field by field, for the Python side's check (compiled_plant.py compares every ctypes
+/* The capacities of limits.h by name, for the Python side (its one source of them); -1 if unknown. */
+static const struct { const char* name; int value; } LIMITS[] = {
+    {"max_muscles", EXO_MAX_MUSCLES}, {"joints", EXO_JOINTS}, {"motors", EXO_MOTORS},
+    {"max_probes", EXO_MAX_PROBES}, {"max_cuffs", EXO_MAX_CUFFS}, {"max_human", EXO_MAX_HUMAN}};
+int exo_limit(const char* name) {
+  for (size_t i = 0; i < sizeof(LIMITS) / sizeof(LIMITS[0]); i++)
+    if (strcmp(LIMITS[i].name, name) == 0) return LIMITS[i].value;
+  return -1;
+}
+
+/* The layout, field by field, for the Python side's check (simulator/plant.py compares every ctypes
    field's offset and size with these by name, so two swapped fields of one type are caught too). */
 #define F(name) {#name, (int)offsetof(exo_plant, name), (int)sizeof(((exo_plant*)0)->name)}
 static const struct { const char* name; int offset, size; } PLANT_FIELDS[] = {

@@ -11,15 +11,25 @@
 #include "limits.h"
 enum { MOTORS = EXO_MOTORS, MAX_HUMAN = EXO_MAX_HUMAN, MAX_MUSCLES = EXO_MAX_MUSCLES };
 
-/* Channel order of RECORD_CHANNELS in closed_loop.py (t, written at reset, is not here). */
-enum {
-  R_OMEGA, R_OMEGA_DESIRED, R_RHO, R_OMEGA_DDOT, R_ENERGY, R_ENERGY_TRUE, R_E_EFF, R_USER_PUSHING,
-  R_ACTIVATION_SQ, R_HUMAN_POWER, R_EXO_Q, R_EXO_Q_REF, R_TAU_HRI_TRUE, R_TAU_HRI_EST, R_COUNT
-};
-
-/* Energies carried across periods: [e_est_raw, e_true_raw, p_true_last, e_base, e_true_base, energy,
- * energy_true] (the last two: the period's final baseline-relative values). */
-enum { E_EST_RAW, E_TRUE_RAW, P_TRUE_LAST, E_BASE, E_TRUE_BASE, E_ENERGY, E_ENERGY_TRUE, E_COUNT };
+/* The episode record's channels, in order (t, written at reset, is not here): stated once, here;
+ * Python reads the names with exo_score_channel (control/episode.py: RECORD_CHANNELS). */
+#define RECORD_CHANNELS(X) X(OMEGA, omega) X(OMEGA_DESIRED, omega_desired) X(RHO, rho) \
+  X(OMEGA_DDOT, omega_ddot) X(ENERGY, energy) X(ENERGY_TRUE, energy_true) X(E_EFF, e_eff) \
+  X(USER_PUSHING, user_pushing) X(ACTIVATION_SQ, activation_sq) X(HUMAN_POWER, human_power) \
+  X(EXO_Q, exo_q) X(EXO_Q_REF, exo_q_ref) X(TAU_HRI_TRUE, tau_hri_true) X(TAU_HRI_EST, tau_hri_est)
+/* Energies carried across periods (the last two: the period's final baseline-relative values);
+ * Python reads the names with exo_score_energy (simulator/score.py: ENERGIES). */
+#define CARRIED_ENERGIES(X) X(EST_RAW, e_est_raw) X(TRUE_RAW, e_true_raw) X(P_TRUE_LAST, p_true_last) \
+  X(BASE, e_base) X(TRUE_BASE, e_true_base) X(ENERGY, energy) X(ENERGY_TRUE, energy_true)
+#define AS_RECORD(id, name) R_##id,
+#define AS_ENERGY(id, name) E_##id,
+#define AS_NAME(id, name) #name,
+enum { RECORD_CHANNELS(AS_RECORD) R_COUNT };
+enum { CARRIED_ENERGIES(AS_ENERGY) E_COUNT };
+static const char* const CHANNEL_NAMES[] = {RECORD_CHANNELS(AS_NAME)};
+static const char* const ENERGY_NAMES[] = {CARRIED_ENERGIES(AS_NAME)};
+const char* exo_score_channel(int i) { return (i >= 0 && i < R_COUNT) ? CHANNEL_NAMES[i] : 0; }
+const char* exo_score_energy(int i) { return (i >= 0 && i < E_COUNT) ? ENERGY_NAMES[i] : 0; }
 
 typedef struct {
   double* rec[R_COUNT];  /* the record's channels, (n_ticks, width) each, C order */
@@ -41,7 +51,7 @@ int exo_score_sizeof(void) { return (int)sizeof(ScoreBlock); }
 void exo_score_block(ScoreBlock* s, int n, int tick, int record, double e_eff, double omega_desired) {
   double* en = s->energies;
   double half = 0.5 * s->dt;
-  double e_true = en[E_TRUE_RAW], prev = en[P_TRUE_LAST], e_est = en[E_EST_RAW], prod[MOTORS];
+  double e_true = en[E_TRUE_RAW], prev = en[E_P_TRUE_LAST], e_est = en[E_EST_RAW], prod[MOTORS];
   for (int k = 0; k < n; k++) {
     /* p_true = np.add.reduce(tau_true * v_true, axis=1); e_true = continue_energy(p_true, ...) */
     for (int j = 0; j < MOTORS; j++) prod[j] = s->truth[MOTORS * k + j] * s->v[MOTORS * k + j];
@@ -79,5 +89,5 @@ void exo_score_block(ScoreBlock* s, int n, int tick, int record, double e_eff, d
     }
     en[E_ENERGY] = e_rel, en[E_ENERGY_TRUE] = e_true_rel;
   }
-  en[E_EST_RAW] = e_est, en[E_TRUE_RAW] = e_true, en[P_TRUE_LAST] = prev;
+  en[E_EST_RAW] = e_est, en[E_TRUE_RAW] = e_true, en[E_P_TRUE_LAST] = prev;
 }

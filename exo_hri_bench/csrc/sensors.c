@@ -1,4 +1,4 @@
-/* SensorModel.measure in C (exo_hri_bench/sensors.py), on the block's standard normals drawn in Python
+/* SensorModel.measure in C (exo_hri_bench/estimation/sensors.py), on the block's standard normals drawn in Python
  * from the episode's generator: reading = true + sigma * z (written over z), the torque gain error,
  * then encoder quantization round(x / step) * step on the four angles (rint: half to even, as numpy's
  * round). The numpy statement is the tests' oracle (tests/oracle/sensors.py: the same operations in

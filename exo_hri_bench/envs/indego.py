@@ -104,37 +104,11 @@ class IndegoEnv(ActionMapped, gym.Env):
     was mid-episode.
 
     **Cost.** One step is 100 ms of simulation: 20 physics steps of 5 ms with the user, the sensors and
-    the estimator between them, in the compiled loop. Measured as a ratio in one run (``exo-hri-bench
-    bench env``), an episode costs about 1.4–1.6 times the ``mj_step`` time of its own model; absolute
-    rates depend on the machine (docs/performance.md).
+    the estimator between them, in the compiled loop; ``exo-hri-bench bench env`` measures it against
+    the ``mj_step`` time of its own model (docs/performance.md).
 
-    **Version history.** v0: initial release. Package 0.3.0 (the loop compiled) changed results only
-    in the last bits (≤ 4e−14 relative in the leaderboard's metrics). Package 0.3.1 (more of the
-    period compiled, explicit foot contacts) changed no number: every leaderboard cell is the same.
-    Package 0.4.0 (the estimator's filters sample by sample, the references' harmonics by recurrence)
-    changes results in the last bits again; the physics and the task definitions are unchanged.
-    Package 0.5.0 changes the physics: the muscles' paths run through pulley sites instead of
-    wrapping cylinders (moment arms now vary with the joint angle), so results before 0.5.0 are not
-    comparable; a leaderboard records the package version and the model's digest with every cell.
-    Package 0.6.0 changes the physics again: the soleus' and gastrocnemius' ankle moment arm is
-    REFERENCE's mid-range 4 cm (was 5 cm), which brings the plantarflexors' peak torque into the
-    published healthy range (205 N·m, was 256); results before 0.6.0 are not comparable. The ids keep
-    ``-v0`` (the project has not had a release; the task files are unchanged).
-    Package 0.7.0 validates its inputs more strictly (actions must be one real number; config numbers
-    real and within stated ranges) and changes no result.
-    **v1** (package 0.8.0): the reward's interaction detector spans one gait cycle with ε_E calibrated
-    per task, so returns (not scores) change; the physics and the users are 0.7.0's. The ``-v0`` ids
-    are gone (Gymnasium names the version to use).
-    **StrongMuscle v2** (package 0.10.0): strong_muscle's reward constants K_E = 1e-4 1/J² and
-    P_E = 8 (were 1e-5 and 2), under which the reward ranks the alignment sweep like the score
-    (docs/calibration.md); returns change, not the physics, the user, the observations or scores.
-    **WeakMuscle v2** (package 0.10.0): weak_muscle's interaction term is graded, P_E·|ΔE|/ε_E,
-    instead of P_E per detection (docs/calibration.md); returns change, nothing else.
-    **ChangingIntent v2, Cohort v2** (package 0.12.0): the test split draws its random schedules from
-    a generator salted by the split (``TaskSpec.schedule``); before, a seed gave changing_intent's
-    test split the training split's schedules. Training episodes are unchanged; test episodes and
-    their scores change. Package 0.12.0 is tested with MuJoCo 4.2.0, which moves results from 4.1.0's
-    in the last bits (≤ 3e−13 over the golden episodes).
+    **Versions.** The id's ``-vN`` is the task file's ``version``; the policy and what each version
+    changed: docs/tasks.md and the CHANGELOG.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -72,10 +72,10 @@ class PaperEnv(ActionMapped, gym.Env):
     agent's E_eff — at ``metadata["render_fps"]`` = 10 frames per simulated second, one per step, so
     ``gymnasium.wrappers.RecordVideo`` records in real time. ``None`` renders nothing.
 
-    **Version history.** v0: initial release. Package 0.7.0 refuses actions that are not one real
-    number and scenarios outside stated ranges; no result changes. ``ExoHRI/PaperWeak-v1`` (package
-    0.14.0): the weak scenario's reward gains R_F (observations, dynamics and metrics unchanged);
-    ``ExoHRI/PaperWeak-v0`` stays registered with the paper's reward, ``RewardConfig()``.
+    **Versions.** The id's ``-vN`` is the scenario file's ``version`` (docs/tasks.md).
+    ``ExoHRI/PaperWeak-v1``'s reward adds interaction following, R_F, to eq. (11)–(13);
+    ``ExoHRI/PaperWeak-v0`` is frozen with eq. (11)–(13) alone, its numbers written out in
+    :data:`exo_hri_bench.envs.registration.PAPER_V0_REWARD`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / AGENT_DT_S)}

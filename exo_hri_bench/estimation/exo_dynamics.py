@@ -3,7 +3,7 @@
 The exo-only tree comes from :func:`exo_hri_bench.model.exo.load_indego` — the same MJCF, fitted to
 the same user, that the simulator attaches to the scene — written to a file and parsed by
 ``pinocchio.buildModelFromMJCF``, which reads only the first body under ``<worldbody>`` (so the
-exo must be its own tree; REFERENCE.md §6). In the treadmill mode the scene gives the exo's hip
+exo must be its own tree). In the treadmill mode the scene gives the exo's hip
 module sagittal root joints (x, z, pitch); the same joints are added here, so the Pinocchio model
 has the simulator's exo DOFs in the same order.
 

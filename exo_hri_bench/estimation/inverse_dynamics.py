@@ -66,7 +66,7 @@ class Estimate:
         return float(self.energy.sum())
 
 
-_address, _over = ctypes.addressof, ctypes.c_double.from_buffer  # an array's address, ≈ 0.8 µs
+_address, _over = ctypes.addressof, ctypes.c_double.from_buffer  # an array's address, cheaply
 _I, _D, _DP, _IP = ctypes.c_int, ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
 

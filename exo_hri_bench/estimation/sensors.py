@@ -1,9 +1,9 @@
 """What a real Indego senses, synthesized from the simulator with noise and quantization models.
 
 Joint encoders (hip and knee angles), motor torque from current, and an IMU on the hip module
-(tilt, pitch rate, linear acceleration after the device's own fusion) — REFERENCE.md §2 lists joint
+(tilt, pitch rate, linear acceleration after the device's own fusion) — the FDA 510(k) summary K152416 lists joint
 angles, gyros and accelerometers. The sampling rate is 200 Hz by default (the Indego research
-logging rate, REFERENCE.md §2). Noise levels are **assumptions** of a typical 14-bit absolute
+logging rate of published research data). Noise levels are **assumptions** of a typical 14-bit absolute
 encoder, a current-sensed motor torque and a MEMS IMU.
 """
 

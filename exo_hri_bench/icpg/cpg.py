@@ -65,7 +65,7 @@ class ICPGParams:
     ψ_ω and ψ_ρ are the paper's simulation values (Sec. IV). Every other value is unpublished (they
     are in the paywalled ACPG papers of Sharifi et al.) and is an **assumption** of this project,
     chosen so that gait frequencies of 1.5–2.3 rad/s are natural and ω_max is reachable only through
-    the barrier (REFERENCE.md §1).
+    the barrier.
 
     Units: ω in rad/s (rate of the gait phase), ρ in degrees of peak-to-peak hip excursion (ρ = the
     nominal 36.6° reproduces the reference gait; the knee scales with the same factor), E in J.

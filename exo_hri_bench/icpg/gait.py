@@ -1,6 +1,7 @@
 """The nominal (normal) walking gait as an 8-harmonic Fourier series per joint.
 
-Coefficients: shared/REFERENCE.md §3 (Neo_Exos controller's gait table), radians, with
+Coefficients: the open-source Neo_Exos exoskeleton controller's gait table (its header of gait
+coefficients), radians, with
 ``q(s) = a0 + Σ_k a_k cos(2πks) + b_k sin(2πks)`` and ``s`` the gait-cycle fraction in [0, 1).
 Knee flexion is *negative* in this fit; the package keeps that convention for the exo's Fourier
 references and converts where a model uses positive knee flexion.
@@ -12,13 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# REFERENCE.md §3 (hip).
+# Neo_Exos gait table (hip).
 HIP_A0 = 0.187072145486077
 HIP_A = (0.308750228166298, -0.0301760062107781, 0.00505607355750842, 0.00159201009938250,
          -0.00281684827129251, 0.00129439626305321, -0.00504290840263287, 0.00382003697292678)
 HIP_B = (-0.0917919985841033, -0.0229946587230083, 0.0228749586595578, -8.60002514422098e-05,
          0.00199416878210645, -0.00444905211999233, 0.00132143317171056, 0.000876821564775400)
-# REFERENCE.md §3 (knee).
+# Neo_Exos gait table (knee).
 KNEE_A0 = -0.475945721635276
 KNEE_A = (0.0985635337735540, 0.278740647777703, 0.0286360377526829, 0.0250057934881560,
           0.0219855831069594, 0.000554154299564611, 0.00690268692893109, 0.000709369274812899)

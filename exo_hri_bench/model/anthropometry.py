@@ -1,6 +1,6 @@
 """Parameterized users: anthropometry (de Leva 1996) and muscle strength, as a validated config.
 
-Segment fractions are from shared/REFERENCE.md §4 (de Leva 1996, adjusted Zatsiorsky). de Leva gives
+Segment fractions are from de Leva (1996), adjusted Zatsiorsky–Seluyanov parameters. de Leva gives
 segment-length-to-stature ratios for males only in that table; the same ratios are used for females
 (**assumption**), while masses, centres of mass and radii of gyration use the sex-specific values.
 The pelvis carries the rest of the body (head, arms, trunk): the human's total mass is exactly M.
@@ -15,7 +15,7 @@ from exo_hri_bench.validation import ConfigError, bounded, check_bounds, from_di
 
 SEXES = ("male", "female")
 
-# REFERENCE.md §4: mass/M, COM/L (from proximal joint), r_g sagittal / transverse / longitudinal (per L).
+# de Leva (1996): mass/M, COM/L (from proximal joint), r_g sagittal / transverse / longitudinal (per L).
 _DE_LEVA = {
     "male": {
         "thigh": (0.1416, 0.4095, 0.329, 0.329, 0.149),
@@ -28,7 +28,7 @@ _DE_LEVA = {
         "foot": (0.0129, 0.4014, 0.299, 0.279, 0.139),
     },
 }
-# REFERENCE.md §4: segment length / stature (male).
+# de Leva (1996): segment length / stature (male).
 _LENGTH_RATIO = {"thigh": 0.2425, "shank": 0.2493, "foot": 0.1482}
 #: Height of the ankle joint above the sole, as a fraction of stature. Assumption (≈ 0.039 H, Winter).
 ANKLE_HEIGHT_RATIO = 0.039

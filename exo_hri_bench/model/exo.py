@@ -1,6 +1,7 @@
 """The Indego exoskeleton (``assets/mjcf/indego.xml``), fitted to a user within its adjustment range.
 
-Facts (REFERENCE.md §2): five modules, powered sagittal hips and knees, ≈ 12 kg (26 lb). Every other
+Facts (the FDA 510(k) summary K152416; Parker et al.): five modules, powered sagittal hips and knees,
+≈ 12 kg (26 lb). Every other
 number here is an **assumption** (no public Indego model exists), kept in this one place:
 """
 
@@ -16,9 +17,9 @@ from exo_hri_bench.validation import ConfigError
 
 EXO_SIDES = ("left", "right")
 EXO_JOINTS = ("hip", "knee")
-#: Motor peak torque (N·m); REFERENCE.md §2 gives "of the order of 40–60 N·m" (assumption).
+#: Motor peak torque (N·m); no public source gives it: an **assumption** of the order of 40–60 N·m.
 MOTOR_TORQUE_LIMIT_NM = 50.0
-#: Segment masses (kg): REFERENCE.md §2's assumed 2.5 kg thighs and 1.2 kg shanks; the hip module
+#: Segment masses (kg): **assumed** 2.5 kg thighs and 1.2 kg shanks (no public source); the hip module
 #: (battery, processor) takes the rest of the 26 lb ≈ 11.8 kg total.
 HIP_MODULE_MASS_KG = 4.4
 #: Thigh and shank link-length adjustment ranges (m): those of users of about 1.55–1.91 m with de
@@ -30,7 +31,7 @@ THIGH_CUFF_FRACTION = 0.5
 SHANK_CUFF_FRACTION = 0.4
 #: Link centre of mass as a fraction of its length (assumption).
 LINK_COM_FRACTION = 0.4
-#: Optional passive ankle-foot orthosis (Indego is used with a carbon-fibre AFO, REFERENCE.md §2):
+#: Optional passive ankle-foot orthosis (Indego is used with a carbon-fibre AFO, Parker et al.):
 #: mass per side (kg), ankle stiffness (N·m/rad) and damping (N·m·s/rad). Assumptions.
 AFO_MASS_KG = 0.35
 AFO_STIFFNESS = 8.0

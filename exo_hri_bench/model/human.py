@@ -4,7 +4,7 @@ Built with ``dm_control.mjcf`` from a :class:`UserConfig` (no XML templating). F
 z up, hinges about y; hip flexion, knee flexion and ankle dorsiflexion are positive. Contacts: two
 spheres per foot (heel, toe) on primitive geoms only. Muscles are ``general`` actuators of muscle
 type with explicit forces, so strength scales them (MuJoCo's automatic ``force = -1`` would ignore a
-strength factor, REFERENCE.md §5). The strength factor scales the *active* force (gainprm[2]) only;
+strength factor, Geyer & Herr 2010). The strength factor scales the *active* force (gainprm[2]) only;
 passive tissue force (biasprm[2]) stays at the healthy F_max — weakness here is neural, not a
 change of tissue.
 """
@@ -39,7 +39,7 @@ HUMAN_JOINTS: tuple[str, ...] = ("hip", "knee", "ankle")
 @dataclass(frozen=True)
 class JointProperties:
     """Range (rad) and passive properties of a human joint (assumptions). Ranges cover walking with a
-    wide margin (gait uses about −10..30° hip, 0..70° knee, −20..15° ankle; REFERENCE.md §3). Every
+    wide margin (gait uses about −10..30° hip, 0..70° knee, −20..15° ankle: the Neo_Exos controller's gait table). Every
     muscle's pulley is placed over the whole range (pulleys.py), so its moment arm keeps its sign there."""
 
     range: tuple[float, float]

@@ -1,9 +1,10 @@
 """The nine muscles per leg (Geyer & Herr 2010 / Song & Geyer 2015 set) and their paths.
 
-Values: shared/REFERENCE.md §5 (F_max N, moment arms m). Each muscle is a MuJoCo muscle on a spatial
+Values: the reflex-model muscle set of Geyer & Herr (2010) and Song & Geyer (2015) (F_max N, moment
+arms m). Each muscle is a MuJoCo muscle on a spatial
 tendon through sites: at every joint it crosses, a pulley site (pulleys.py) on one side of the joint
 and a far site on the other, placed so the moment arm equals the published value (mid-range where
-REFERENCE gives a range) at the middle of the joint range, with the sign set by the side
+the source gives a range) at the middle of the joint range, with the sign set by the side
 (anterior/posterior) the path passes, and falls to the same fraction of it at both ends of the range
 (≈ 0.5 at the hip and knee, ≈ 0.8 at the ankle for this geometry). Geyer & Herr hold the arms
 constant; real ones vary with the angle much like this, and the paths need no wrapping cylinders.
@@ -74,8 +75,8 @@ MUSCLES: tuple[MuscleSpec, ...] = (
 
 MUSCLE_NAMES: tuple[str, ...] = tuple(m.name for m in MUSCLES)
 
-#: MuJoCo muscle shape parameters (MuJoCo defaults, REFERENCE.md §5): operating range of normalized
-#: length, lmin, lmax, vmax (L0/s), fpmax, fvmax; activation/deactivation time constants (s).
+#: MuJoCo muscle shape parameters (the defaults of MuJoCo's documentation, modeling chapter): operating
+#: range of normalized length, lmin, lmax, vmax (L0/s), fpmax, fvmax; activation/deactivation time constants (s).
 MUSCLE_RANGE = (0.75, 1.05)
 MUSCLE_LMIN, MUSCLE_LMAX, MUSCLE_VMAX, MUSCLE_FPMAX, MUSCLE_FVMAX = 0.5, 1.6, 1.5, 1.3, 1.2
 MUSCLE_TIMECONST = (0.01, 0.04)

@@ -8,7 +8,7 @@ joint range and falls towards both ends, without the cylinder wrapping that woul
 
 The pulley is placed by solving two conditions (two unknowns: its distance and its angle):
 
-* the moment arm at the middle of the joint's range equals the published value (REFERENCE.md §5,
+* the moment arm at the middle of the joint's range equals the published value (Geyer & Herr 2010,
   scaled to the user's stature);
 * the moment arms at the two ends of the range are equal, so the arm falls symmetrically.
 

@@ -15,8 +15,8 @@ Modes:
 
 The only contacts are the feet's heel and toe spheres on the belt. The scene declares them as explicit
 contact pairs with the parameters MuJoCo would mix from the two geoms, and takes those geoms out of
-the broad phase, which then has nothing to test (``mj_collision`` 4.1 → 2.5 µs per step here; the
-same contacts in the same order, so the same trajectory bit for bit — tests/test_model.py).
+the broad phase, which then has nothing to test (``mj_collision`` costs less; the same contacts in
+the same order, so the same trajectory bit for bit — tests/test_model.py).
 """
 
 from __future__ import annotations
@@ -53,9 +53,10 @@ SUSPENDED_CLEARANCE_M = 0.25
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """The simulated set-up. Cuff values: REFERENCE.md §6 quotes 1500 N/m (damping 10) and 1e4 N/m
-    for published exo-on-leg models; 3000 N/m with 30 N·s/m (damping ratio ≈ 0.25 on a shank link)
-    is this project's **assumption**, as are the harness values."""
+    """The simulated set-up. Cuff values: published exo–leg couplings use 1500 N/m (damping 10; an open
+    exo-on-leg MuJoCo model) and 1e4 N/m (a musculoskeletal exo study's bushings); 3000 N/m with
+    30 N·s/m (damping ratio ≈ 0.25 on a shank link) is this project's **assumption**, as are the harness
+    values."""
 
     user: UserConfig = field(default_factory=UserConfig)
     mode: str = "treadmill"

@@ -12,11 +12,10 @@ faster than walking). Both are medians over repeats, on one core (the process is
 OS allows). Resets (a 2 s warm-up walk, and for cohorts a recompile) are reported on their own, not in
 the ratio.
 
-The machine's speed changes from hour to hour on a shared host (dm_control's walker has taken 7 to
-39 µs per step on machines like this one), so every run also times that yardstick, before and after
-the episodes: ``walker_mj_step_us`` is the mean of the two medians and ``cost_in_walker_steps`` the
-env's wall time per physics step in walker steps, which moves less with the machine than
-``realtime_factor`` does (16 December: 2.4–3.6 walker steps while real time ran 47–96×; docs/performance.md).
+The machine's speed changes from hour to hour on a shared host, so every run also times dm_control's
+walker as a yardstick, before and after the episodes: ``walker_mj_step_us`` is the mean of the two
+medians and ``cost_in_walker_steps`` the env's wall time per physics step in walker steps, which
+moves less with the machine than ``realtime_factor`` does.
 """
 
 from __future__ import annotations

@@ -24,8 +24,9 @@ from exo_hri_bench.native import pointer as _ptr
 from exo_hri_bench.user.interacting import check_step_counts
 from exo_hri_bench.user.redundancy import bounded_least_squares
 
-#: Capacities of the C structs (csrc/limits.h; the layout check at load catches a disagreement).
-MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = 64, 6, 4, 4, 16
+#: Capacities of the C structs, as csrc/limits.h defines them.
+MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = (native.limit(n) for n in ("max_muscles", "joints", "motors",
+                                                                             "max_probes", "max_cuffs"))
 _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
 
 
@@ -197,7 +198,7 @@ class CompiledPlant:
         p.seen, p.queue = _ptr(self._seen), _ptr(self._queue)
         # per-call inputs and outputs
         self.targets, self.omega = np.empty((n_max, MOTORS)), np.empty(n_max)
-        # the gait's motion (user.gait_motion): each target's change over the sensor period
+        # the gait's motion as the user feels it: each target's change over the sensor period
         p.sample_dt = device.sensors.config.dt
         p.spanned_human[:], p.spanned_exo[:] = HUMAN_SPANNED.tolist(), EXO_OF_SPANNED.tolist()
         self.out = {"true": np.empty((n_max, 12 if p.has_root else 8)), "truth": np.empty((n_max, MOTORS)),

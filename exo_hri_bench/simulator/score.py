@@ -16,12 +16,11 @@ from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import pointer as _ptr
 from exo_hri_bench.simulator.plant import MAX_MUSCLES, MOTORS
 
-MAX_HUMAN = 8  # csrc/limits.h
-#: csrc/score.c's channel order (every record channel but ``t``, which reset fills).
-CHANNELS = ("omega", "omega_desired", "rho", "omega_ddot", "energy", "energy_true", "e_eff", "user_pushing",
-            "activation_sq", "human_power", "exo_q", "exo_q_ref", "tau_hri_true", "tau_hri_est")
-#: csrc/score.c's carried energies.
-ENERGIES = ("e_est_raw", "e_true_raw", "p_true_last", "e_base", "e_true_base", "energy", "energy_true")
+MAX_HUMAN = native.limit("max_human")
+#: The record's channels in csrc/score.c's order (every one but ``t``, which reset fills), read from C.
+CHANNELS = native.names(native.LIB.exo_score_channel)
+#: csrc/score.c's carried energies, read from C.
+ENERGIES = native.names(native.LIB.exo_score_energy)
 _STAGED = ("omega", "rho", "omega_ddot", "q_ref", "tau_est", "energy_est")
 
 

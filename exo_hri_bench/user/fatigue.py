@@ -10,7 +10,7 @@ C; active units fatigue at rate F, fatigued units recover at rate R, r times fas
     Ṁ_A = C − F·M_A,   Ṁ_R = −C + R_r·M_F,   Ṁ_F = F·M_A − R_r·M_F,   R_r = r·R at rest, else R
 
 and the activation the muscle actually gets is M_A. Constants: F = 0.00912 s⁻¹, R = 9.4e−5 s⁻¹, r = 150
-(MyoSuite's values, REFERENCE.md §5); L_D = L_R = 10 s⁻¹. Integrated with explicit Euler (stable for
+(MyoSuite's values); L_D = L_R = 10 s⁻¹. Integrated with explicit Euler (stable for
 L·dt < 1) and renormalized so the fractions stay in [0, 1] and sum to 1.
 """
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exo_hri_bench.icpg.gait import HIP, KNEE
-from exo_hri_bench.model.physics import EXO_OF_SPANNED, HUMAN_JOINT_ORDER, HUMAN_SPANNED
+from exo_hri_bench.model.physics import HUMAN_JOINT_ORDER
 from exo_hri_bench.user.fatigue import FatigueConfig, MuscleFatigue
 from exo_hri_bench.user.redundancy import MuscleRedundancySolver
 from exo_hri_bench.validation import ConfigError, bounded, check_bounds
@@ -106,16 +106,6 @@ def pulse_direction(seen: float, desired: float, band: float) -> float:
     inside. The reduced env's user and this one share it; the compiled plant (csrc/plant.c) states it
     in C, held to this by the plant tests."""
     return 1.0 if seen < desired - band else -1.0 if seen > desired + band else 0.0
-
-
-def gait_motion(exo_velocity: np.ndarray) -> np.ndarray:
-    """The gait's joint velocities as an interacting user feels them, HUMAN_JOINT_ORDER (…, 6), from
-    the exo's reference joint velocities in joints.JOINTS order (…, 4): hips and knees as the exo moves
-    them (the cuffs keep the limbs on the exo), ankles 0."""
-    v = np.asarray(exo_velocity, float)
-    out = np.zeros(v.shape[:-1] + (len(HUMAN_JOINT_ORDER),))
-    out[..., HUMAN_SPANNED] = v[..., EXO_OF_SPANNED]
-    return out
 
 
 @dataclass(frozen=True)
