@@ -18,11 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from exo_hri_bench import __version__
+from exo_hri_bench import __version__, provenance
 from exo_hri_bench.control.runner import run_episode
 from exo_hri_bench.envs.paper import PaperEnv
 from exo_hri_bench.io import atomic_write
-from exo_hri_bench.provenance import record
 from exo_hri_bench.specs.scenarios import PAPER_SCENARIOS
 from exo_hri_bench.stats import median_reached
 
@@ -164,7 +163,7 @@ def reproduce(
         "scenario": scenario,
         "seed": seed,
         "package_version": __version__,
-        "provenance": record(),
+        "provenance": provenance.record(),
         "train_steps": steps,
         "action_mode": action_mode,
         "td3_residual_j": residual_j,

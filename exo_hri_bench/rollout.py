@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from exo_hri_bench import provenance
 from exo_hri_bench.control.episode import RECORD_CHANNELS
 from exo_hri_bench.io import atomic_write, jsonable
 from exo_hri_bench.plots import plot_rollout
@@ -69,7 +70,7 @@ def rollout(task: str, agent: str, out_dir: str | Path, seed: int = 0, split: st
     metrics = {
         "task": task, "task_version": env.task_spec.version, "agent": agent,
         "privileged": bool(getattr(policy, "privileged", False)), "split": split, "seed": seed,
-        "budget_steps": budget_steps, "action_mode": action_mode, "provenance": record([task]),
+        "budget_steps": budget_steps, "action_mode": action_mode, "provenance": provenance.record([task]),
         "user": {**env.profile.to_dict(), "band_rad_s": env.episode.band},
         "schedule_rad_s": list(env.episode.schedule), "segment_s": env.episode.segment_s,
         "return": total, "steps": steps, **info["episode_metrics"],
