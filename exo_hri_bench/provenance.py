@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import platform
 import subprocess
 from importlib import metadata
@@ -39,6 +40,15 @@ def versions() -> dict[str, str]:
     return out
 
 
+def machine() -> dict:
+    """What ran it: the platform string and the CPUs this process may use (speed results name it)."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count()
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": cpus}
+
+
 @functools.cache
 def model_digest() -> str:
     """Digest of the default scene's compiled MJCF and the MuJoCo version: a change to the model
@@ -65,12 +75,12 @@ def task_versions(tasks) -> dict[str, dict]:
 
 def record(tasks=()) -> dict:
     """The provenance of a result over physics ``tasks``: ``package_version``, ``git_commit``,
-    ``mujoco_version``, ``versions`` (every dependency's), ``model_digest``, ``score_version`` and
+    ``mujoco_version``, ``versions`` (every dependency's), ``machine``, ``model_digest``, ``score_version`` and
     ``task_versions`` (name → version; ``task_digests`` name → digest)."""
     from exo_hri_bench.icpg.metrics import SCORE_VERSION
 
     v, tv = versions(), task_versions(tasks)
     return {"package_version": __version__, "git_commit": git_commit(), "mujoco_version": v["mujoco"],
-            "versions": v, "model_digest": model_digest(), "score_version": SCORE_VERSION,
+            "versions": v, "machine": machine(), "model_digest": model_digest(), "score_version": SCORE_VERSION,
             "task_versions": {k: t["version"] for k, t in tv.items()},
             "task_digests": {k: t["digest"] for k, t in tv.items()}}

@@ -182,8 +182,9 @@ class Episode:
         self.n_ticks = round(sum(lengths) / self.dt)
         q, v = self.controller.reset()
         self.device.begin_episode(q, v, self.cpg.state.omega, rng)  # posed on the gait, the user on the exo
-        if self._via is not None:
-            self._via.arm()  # the networked device: to ACTIVE at the pose, last episode's samples forgotten
+        arm = getattr(self._via, "arm", None)
+        if arm is not None:  # a managed device (networked): to ACTIVE at the pose, last samples forgotten
+            arm()
         self.controller_error = None
         self._q_seen = None
         self._last_estimate = (np.zeros(4), np.zeros(4))  # τ̂ and per-joint E before the first sample
