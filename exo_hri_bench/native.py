@@ -10,6 +10,7 @@ raises an ImportError that says so.
 from __future__ import annotations
 
 import ctypes
+import functools
 import glob
 import importlib.util
 import os
@@ -28,23 +29,25 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
         lib = ctypes.CDLL(spec.origin)
     except OSError as exc:
         return None, f"exo_hri_bench._native does not load: {exc}"
-    lib.exo_plant_sizeof.restype = ctypes.c_int
+    lib.exo_struct_size.restype = ctypes.c_int
+    lib.exo_struct_size.argtypes = [ctypes.c_char_p]
+    lib.exo_struct_field.restype = ctypes.c_char_p
+    lib.exo_struct_field.argtypes = [ctypes.c_char_p, ctypes.c_int, INTS, INTS, INTS, ctypes.POINTER(ctypes.c_char)]
     lib.exo_icpg_param_count.restype = ctypes.c_int
     lib.exo_icpg_rollout.restype = None
     lib.exo_icpg_rollout.argtypes = [DOUBLES, ctypes.c_int, INTS, INTS, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_int,
                                      DOUBLES, DOUBLES, DOUBLES, DOUBLES]
-    lib.exo_score_sizeof.restype = ctypes.c_int
     lib.exo_score_block.restype = None
     lib.exo_score_block.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double,
                                     ctypes.c_double]
     lib.exo_estimator_energy.restype = None
-    lib.exo_estimator_energy.argtypes = [ctypes.c_void_p]  # estimator._EstimatorBlock
+    lib.exo_estimator_energy.argtypes = [ctypes.c_void_p]  # structure("estimator")
     lib.exo_estimator_filter.restype = ctypes.c_int
     lib.exo_estimator_filter.argtypes = [ctypes.c_void_p]
     lib.exo_measure.restype = None
     lib.exo_measure.argtypes = [ctypes.c_int, ctypes.c_int, DOUBLES, DOUBLES, ctypes.c_double, ctypes.c_double, DOUBLES]
     lib.exo_icpg_block.restype = None
-    lib.exo_icpg_block.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_int]  # cpg._IcpgBlock
+    lib.exo_icpg_block.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_int]  # structure("icpg")
     lib.exo_limit.restype = ctypes.c_int
     lib.exo_limit.argtypes = [ctypes.c_char_p]
     lib.exo_score_channel.restype = ctypes.c_char_p
@@ -69,6 +72,50 @@ def limit(name: str) -> int:
     if value < 0:
         raise KeyError(f"csrc/limits.h defines no capacity {name!r}")
     return value
+
+
+#: A field's kind in a C table (csrc/reflect.h) -> its ctypes element type.
+_KINDS = {"d": ctypes.c_double, "i": ctypes.c_int, "l": ctypes.c_long, "D": DOUBLES, "I": INTS, "A": DOUBLES,
+          "p": ctypes.c_void_p}
+
+
+@functools.cache
+def structure(name: str) -> type[ctypes.Structure]:
+    """The ctypes type of the C struct ``name`` (``plant``, ``score``, ``estimator``, ``icpg``), built
+    from the field table the C side states (csrc/reflect.h): the one statement of each layout."""
+    size = LIB.exo_struct_size(name.encode())
+    if size < 0:
+        raise KeyError(f"the compiled library states no struct {name!r}")
+    rows, i = [], 0
+    while True:
+        off, sz, cols, kind = ctypes.c_int(), ctypes.c_int(), ctypes.c_int(), ctypes.c_char()
+        field = LIB.exo_struct_field(name.encode(), i, ctypes.byref(off), ctypes.byref(sz), ctypes.byref(cols),
+                                     ctypes.byref(kind))
+        if field is None:
+            break
+        rows.append((field.decode(), off.value, sz.value, cols.value, kind.value.decode()))
+        i += 1
+    return build_structure(name, rows, size)
+
+
+def build_structure(name: str, rows, size: int) -> type[ctypes.Structure]:
+    """A ctypes Structure from C's (field, offset, size, columns, kind) rows; a RuntimeError if ctypes
+    would lay it out otherwise than the compiler did (a kind or size the table states wrongly)."""
+    fields = []
+    for field, _, sz, cols, kind in rows:
+        elem = _KINDS[kind]
+        count = sz // ctypes.sizeof(elem)
+        fields.append((field, elem if cols == 0 else elem * count if cols == 1 else (elem * cols) * (count // cols)))
+    doc = f"csrc's struct {name!r}, built from its table."
+    cls = type(f"C_{name}", (ctypes.Structure,), {"_fields_": fields, "__doc__": doc})
+    bad = [f"{field}: C (offset, size) {(off, sz)}, ctypes {(getattr(cls, field).offset, getattr(cls, field).size)}"
+           for field, off, sz, _, _ in rows if (getattr(cls, field).offset, getattr(cls, field).size) != (off, sz)]
+    if ctypes.sizeof(cls) != size:
+        bad.insert(0, f"size {size} in C, {ctypes.sizeof(cls)} in ctypes")
+    if bad:
+        raise RuntimeError(f"struct {name!r}: ctypes does not lay out the C table as the compiler did: "
+                           f"{'; '.join(bad[:3])}; reinstall (pip install -e .)")
+    return cls
 
 
 def names(getter) -> tuple[str, ...]:

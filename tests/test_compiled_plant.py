@@ -95,19 +95,21 @@ def test_a_rebuilt_physics_is_refused_not_written_into():
         loop.run_agent_period(0.0)
 
 
-def test_the_struct_mirror_is_checked_field_by_field():
-    """The ctypes mirror of the C plant struct agrees with C by name, offset and size; a mirror with two
-    fields of one type swapped — which a size check cannot see — is caught."""
+@pytest.mark.parametrize("name", ["plant", "score", "estimator", "icpg"])
+def test_each_struct_is_built_from_the_table_c_states(name):
+    """The ctypes type of each compiled struct comes from C's own field table (csrc/reflect.h): every
+    field at the offset and of the size the compiler gave it, and the same total size."""
     import ctypes
 
-    from exo_hri_bench.simulator import plant as cp
+    cls = native.structure(name)
+    assert ctypes.sizeof(cls) == native.LIB.exo_struct_size(name.encode()) > 0
+    assert len(cls._fields_) > 5
 
-    assert cp.layout_mismatches(native.LIB, cp._Plant) == []
-    fields = list(cp._Plant._fields_)
-    i, j = next((a, b) for a in range(len(fields)) for b in range(a + 1, len(fields))
-                if fields[a][1] == fields[b][1] and fields[a][1] is ctypes.c_double)
-    fields[i], fields[j] = fields[j], fields[i]
-    swapped = type("Swapped", (ctypes.Structure,), {"_fields_": fields})
-    assert ctypes.sizeof(swapped) == ctypes.sizeof(cp._Plant)
-    bad = cp.layout_mismatches(native.LIB, swapped)
-    assert any(fields[i][0] in b for b in bad) and any(fields[j][0] in b for b in bad)
+
+def test_a_table_that_misstates_a_field_is_refused():
+    """A row whose size or kind disagrees with the compiler's layout (here a double stated as an int,
+    which moves every later field) is caught when the type is built, before any C call."""
+    rows = [("a", 0, 8, 0, "d"), ("b", 8, 4, 0, "i"), ("c", 16, 8, 0, "d")]
+    assert native.build_structure("ok", rows, 24)  # the layout a C compiler gives {double; int; double}
+    with pytest.raises(RuntimeError, match="does not lay out"):
+        native.build_structure("bad", [("a", 0, 8, 0, "i"), *rows[1:]], 24)

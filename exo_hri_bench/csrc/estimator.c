@@ -6,6 +6,7 @@
  * tests/test_estimator.py). */
 
 #include <math.h>
+#include "reflect.h"
 
 enum { JOINTS = 4 };
 
@@ -23,6 +24,36 @@ typedef struct {
   const int *meas, *dof;
   double *x, *y, *gaps, *last_power, *energy, *tau, *vel, *energy_out;
 } EstimatorBlock;
+
+/* The struct's layout for Python (reflect.h). */
+const exo_field EXO_ESTIMATOR_FIELDS[] = {
+    EXO_FIELD(EstimatorBlock, n, 'i', 0),
+    EXO_FIELD(EstimatorBlock, width, 'i', 0),
+    EXO_FIELD(EstimatorBlock, first, 'i', 0),
+    EXO_FIELD(EstimatorBlock, channels, 'i', 0),
+    EXO_FIELD(EstimatorBlock, nv, 'i', 0),
+    EXO_FIELD(EstimatorBlock, floating, 'i', 0),
+    EXO_FIELD(EstimatorBlock, n_y, 'i', 0),
+    EXO_FIELD(EstimatorBlock, torque_col, 'i', 0),
+    EXO_FIELD(EstimatorBlock, t, 'p', 0),
+    EXO_FIELD(EstimatorBlock, values, 'p', 0),
+    EXO_FIELD(EstimatorBlock, t_last, 'd', 0),
+    EXO_FIELD(EstimatorBlock, timeout, 'd', 0),
+    EXO_FIELD(EstimatorBlock, coef, 'D', 0),
+    EXO_FIELD(EstimatorBlock, damping, 'D', 0),
+    EXO_FIELD(EstimatorBlock, rnea, 'D', 0),
+    EXO_FIELD(EstimatorBlock, meas, 'I', 0),
+    EXO_FIELD(EstimatorBlock, dof, 'I', 0),
+    EXO_FIELD(EstimatorBlock, x, 'D', 0),
+    EXO_FIELD(EstimatorBlock, y, 'D', 0),
+    EXO_FIELD(EstimatorBlock, gaps, 'D', 0),
+    EXO_FIELD(EstimatorBlock, last_power, 'D', 0),
+    EXO_FIELD(EstimatorBlock, energy, 'D', 0),
+    EXO_FIELD(EstimatorBlock, tau, 'D', 0),
+    EXO_FIELD(EstimatorBlock, vel, 'D', 0),
+    EXO_FIELD(EstimatorBlock, energy_out, 'D', 0)
+};
+const exo_struct EXO_ESTIMATOR_STRUCT = {"estimator", EXO_ESTIMATOR_FIELDS, (int)(sizeof(EXO_ESTIMATOR_FIELDS) / sizeof(EXO_ESTIMATOR_FIELDS[0])), (int)sizeof(EstimatorBlock)};
 
 void exo_estimator_energy(const EstimatorBlock* b) {
   const int n = b->n, nv = b->nv, n_y = b->n_y, torque_col = b->torque_col;

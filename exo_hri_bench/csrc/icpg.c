@@ -5,6 +5,7 @@
  * from the C library, no fused multiply-add.
  */
 #include <math.h>
+#include "reflect.h"
 
 #include "numpy_sum.h"
 
@@ -104,6 +105,27 @@ typedef struct {
   const double *a, *b, *xi;
   double* refs;
 } IcpgBlock;
+
+/* The struct's layout for Python (reflect.h). */
+const exo_field EXO_ICPG_FIELDS[] = {
+    EXO_FIELD(IcpgBlock, p, 'D', 0),
+    EXO_FIELD(IcpgBlock, n_pairs, 'i', 0),
+    EXO_FIELD(IcpgBlock, pair_i, 'I', 0),
+    EXO_FIELD(IcpgBlock, pair_j, 'I', 0),
+    EXO_FIELD(IcpgBlock, pair_off, 'D', 0),
+    EXO_FIELD(IcpgBlock, s, 'D', 0),
+    EXO_FIELD(IcpgBlock, out_w, 'D', 0),
+    EXO_FIELD(IcpgBlock, out_wdd, 'D', 0),
+    EXO_FIELD(IcpgBlock, out_r, 'D', 0),
+    EXO_FIELD(IcpgBlock, out_phase, 'D', 0),
+    EXO_FIELD(IcpgBlock, n_joints, 'i', 0),
+    EXO_FIELD(IcpgBlock, n_harm, 'i', 0),
+    EXO_FIELD(IcpgBlock, a, 'D', 0),
+    EXO_FIELD(IcpgBlock, b, 'D', 0),
+    EXO_FIELD(IcpgBlock, xi, 'D', 0),
+    EXO_FIELD(IcpgBlock, refs, 'D', 0)
+};
+const exo_struct EXO_ICPG_STRUCT = {"icpg", EXO_ICPG_FIELDS, (int)(sizeof(EXO_ICPG_FIELDS) / sizeof(EXO_ICPG_FIELDS[0])), (int)sizeof(IcpgBlock)};
 
 void exo_icpg_block(const IcpgBlock* k, double e_eff, int n, int references) {
   exo_icpg_rollout(k->p, k->n_pairs, k->pair_i, k->pair_j, k->pair_off, k->s, e_eff, n, k->out_w, k->out_wdd,

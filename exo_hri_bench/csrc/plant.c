@@ -10,7 +10,7 @@
  * the mjData arrays this loop touches (MuJoCo never moves them) and the two MuJoCo functions it
  * calls (mj_step, mju_muscleGain), so the library works with whatever MuJoCo the bindings loaded.
  * Built by setup.py (-ffp-contract=off: no fused multiply-add, so the arithmetic rounds as Python's).
- * Loaded with ctypes (exo_hri_bench/native.py); exo_hri_bench/simulator/plant.py mirrors the struct below.
+ * Loaded with ctypes (exo_hri_bench/native.py), which builds the struct below from its table (reflect.h).
  */
 #include <stddef.h>
 #include <math.h>
@@ -18,6 +18,7 @@
 #include <time.h>
 
 #include "limits.h"
+#include "reflect.h"
 
 typedef void (*mj_step_fn)(const void* m, void* d);
 typedef double (*muscle_gain_fn)(double len, double vel, const double* lengthrange, double acc0,
@@ -105,7 +106,6 @@ static long warning_count(const exo_plant* p) {
   return total;
 }
 
-int exo_plant_sizeof(void) { return (int)sizeof(exo_plant); }
 
 /* The capacities of limits.h by name, for the Python side (its one source of them); -1 if unknown. */
 static const struct { const char* name; int value; } LIMITS[] = {
@@ -117,119 +117,107 @@ int exo_limit(const char* name) {
   return -1;
 }
 
-/* The layout, field by field, for the Python side's check (simulator/plant.py compares every ctypes
-   field's offset and size with these by name, so two swapped fields of one type are caught too). */
-#define F(name) {#name, (int)offsetof(exo_plant, name), (int)sizeof(((exo_plant*)0)->name)}
-static const struct { const char* name; int offset, size; } PLANT_FIELDS[] = {
-    F(mj_step),
-    F(muscle_gain),
-    F(fallback),
-    F(m),
-    F(d),
-    F(qpos),
-    F(qvel),
-    F(ctrl),
-    F(qacc),
-    F(ten_length),
-    F(ten_velocity),
-    F(ten_J),
-    F(actuator_length),
-    F(actuator_velocity),
-    F(actuator_moment),
-    F(moment_rownnz),
-    F(moment_rowadr),
-    F(moment_colind),
-    F(nv),
-    F(steps_per_sample),
-    F(motors),
-    F(human_dof),
-    F(exo_qpos),
-    F(exo_dof),
-    F(servo_gain),
-    F(servo_bias),
-    F(servo_limit),
-    F(ctrl_range),
-    F(has_root),
-    F(root_qpos),
-    F(root_dof),
-    F(n_cuffs),
-    F(cuffs),
-    F(cuff_stiffness),
-    F(cuff_damping),
-    F(cuff_jac),
-    F(n_muscles),
-    F(muscles),
-    F(leg),
-    F(lengthrange),
-    F(acc0),
-    F(prm),
-    F(f0),
-    F(capacity),
-    F(acting),
-    F(effort_nm),
-    F(velocity_scale),
-    F(effort_weight),
-    F(band),
-    F(dt),
-    F(every),
-    F(period),
-    F(pulse),
-    F(perception),
-    F(neural),
-    F(max_rounds),
-    F(fatigue_on),
-    F(fatigue_rate),
-    F(recovery_rate),
-    F(rest_recovery),
-    F(develop_gain),
-    F(relax_gain),
-    F(fat_active),
-    F(fat_resting),
-    F(fat_fatigued),
-    F(k),
-    F(next_pulse),
-    F(pulse_left),
-    F(direction),
-    F(seen),
-    F(seen_head),
-    F(queue),
-    F(queue_head),
-    F(excitation),
-    F(desired_torque),
-    F(warm),
-    F(prev_target),
-    F(sample_dt),
-    F(spanned_human),
-    F(spanned_exo),
-    F(targets),
-    F(omega),
-    F(out_true),
-    F(out_truth),
-    F(out_v),
-    F(out_qvel),
-    F(out_pushing),
-    F(n_probes),
-    F(probe_src),
-    F(probe_size),
-    F(probe_out),
-    F(timed),
-    F(physics_wall_s),
-    F(fallbacks),
-    F(warnings),
-    F(n_warnings),
-    F(warnings_stride)
+/* The struct's layout for Python (reflect.h): the ctypes mirror is built from this table. */
+const exo_field EXO_PLANT_FIELDS[] = {
+    EXO_FIELD(exo_plant, mj_step, 'p', 0),
+    EXO_FIELD(exo_plant, muscle_gain, 'p', 0),
+    EXO_FIELD(exo_plant, fallback, 'p', 0),
+    EXO_FIELD(exo_plant, m, 'p', 0),
+    EXO_FIELD(exo_plant, d, 'p', 0),
+    EXO_FIELD(exo_plant, qpos, 'D', 0),
+    EXO_FIELD(exo_plant, qvel, 'D', 0),
+    EXO_FIELD(exo_plant, ctrl, 'D', 0),
+    EXO_FIELD(exo_plant, qacc, 'D', 0),
+    EXO_FIELD(exo_plant, ten_length, 'D', 0),
+    EXO_FIELD(exo_plant, ten_velocity, 'D', 0),
+    EXO_FIELD(exo_plant, ten_J, 'D', 0),
+    EXO_FIELD(exo_plant, actuator_length, 'D', 0),
+    EXO_FIELD(exo_plant, actuator_velocity, 'D', 0),
+    EXO_FIELD(exo_plant, actuator_moment, 'D', 0),
+    EXO_FIELD(exo_plant, moment_rownnz, 'I', 0),
+    EXO_FIELD(exo_plant, moment_rowadr, 'I', 0),
+    EXO_FIELD(exo_plant, moment_colind, 'I', 0),
+    EXO_FIELD(exo_plant, nv, 'i', 0),
+    EXO_FIELD(exo_plant, steps_per_sample, 'i', 0),
+    EXO_FIELD(exo_plant, motors, 'i', 1),
+    EXO_FIELD(exo_plant, human_dof, 'i', 1),
+    EXO_FIELD(exo_plant, exo_qpos, 'i', 1),
+    EXO_FIELD(exo_plant, exo_dof, 'i', 1),
+    EXO_FIELD(exo_plant, servo_gain, 'd', 1),
+    EXO_FIELD(exo_plant, servo_bias, 'd', 3),
+    EXO_FIELD(exo_plant, servo_limit, 'd', 2),
+    EXO_FIELD(exo_plant, ctrl_range, 'd', 2),
+    EXO_FIELD(exo_plant, has_root, 'i', 0),
+    EXO_FIELD(exo_plant, root_qpos, 'i', 0),
+    EXO_FIELD(exo_plant, root_dof, 'i', 1),
+    EXO_FIELD(exo_plant, n_cuffs, 'i', 0),
+    EXO_FIELD(exo_plant, cuffs, 'i', 1),
+    EXO_FIELD(exo_plant, cuff_stiffness, 'd', 1),
+    EXO_FIELD(exo_plant, cuff_damping, 'd', 1),
+    EXO_FIELD(exo_plant, cuff_jac, 'i', 4),
+    EXO_FIELD(exo_plant, n_muscles, 'i', 0),
+    EXO_FIELD(exo_plant, muscles, 'i', 1),
+    EXO_FIELD(exo_plant, leg, 'i', 1),
+    EXO_FIELD(exo_plant, lengthrange, 'd', 2),
+    EXO_FIELD(exo_plant, acc0, 'd', 1),
+    EXO_FIELD(exo_plant, prm, 'd', 9),
+    EXO_FIELD(exo_plant, f0, 'd', 1),
+    EXO_FIELD(exo_plant, capacity, 'd', 1),
+    EXO_FIELD(exo_plant, acting, 'd', 1),
+    EXO_FIELD(exo_plant, effort_nm, 'd', 0),
+    EXO_FIELD(exo_plant, velocity_scale, 'd', 0),
+    EXO_FIELD(exo_plant, effort_weight, 'd', 0),
+    EXO_FIELD(exo_plant, band, 'd', 0),
+    EXO_FIELD(exo_plant, dt, 'd', 0),
+    EXO_FIELD(exo_plant, every, 'i', 0),
+    EXO_FIELD(exo_plant, period, 'i', 0),
+    EXO_FIELD(exo_plant, pulse, 'i', 0),
+    EXO_FIELD(exo_plant, perception, 'i', 0),
+    EXO_FIELD(exo_plant, neural, 'i', 0),
+    EXO_FIELD(exo_plant, max_rounds, 'i', 0),
+    EXO_FIELD(exo_plant, fatigue_on, 'i', 0),
+    EXO_FIELD(exo_plant, fatigue_rate, 'd', 0),
+    EXO_FIELD(exo_plant, recovery_rate, 'd', 0),
+    EXO_FIELD(exo_plant, rest_recovery, 'd', 0),
+    EXO_FIELD(exo_plant, develop_gain, 'd', 0),
+    EXO_FIELD(exo_plant, relax_gain, 'd', 0),
+    EXO_FIELD(exo_plant, fat_active, 'D', 0),
+    EXO_FIELD(exo_plant, fat_resting, 'D', 0),
+    EXO_FIELD(exo_plant, fat_fatigued, 'D', 0),
+    EXO_FIELD(exo_plant, k, 'l', 0),
+    EXO_FIELD(exo_plant, next_pulse, 'l', 0),
+    EXO_FIELD(exo_plant, pulse_left, 'i', 0),
+    EXO_FIELD(exo_plant, direction, 'd', 0),
+    EXO_FIELD(exo_plant, seen, 'D', 0),
+    EXO_FIELD(exo_plant, seen_head, 'i', 0),
+    EXO_FIELD(exo_plant, queue, 'D', 0),
+    EXO_FIELD(exo_plant, queue_head, 'i', 0),
+    EXO_FIELD(exo_plant, excitation, 'd', 1),
+    EXO_FIELD(exo_plant, desired_torque, 'd', 1),
+    EXO_FIELD(exo_plant, warm, 'i', 1),
+    EXO_FIELD(exo_plant, prev_target, 'd', 1),
+    EXO_FIELD(exo_plant, sample_dt, 'd', 0),
+    EXO_FIELD(exo_plant, spanned_human, 'i', 1),
+    EXO_FIELD(exo_plant, spanned_exo, 'i', 1),
+    EXO_FIELD(exo_plant, targets, 'D', 0),
+    EXO_FIELD(exo_plant, omega, 'D', 0),
+    EXO_FIELD(exo_plant, out_true, 'D', 0),
+    EXO_FIELD(exo_plant, out_truth, 'D', 0),
+    EXO_FIELD(exo_plant, out_v, 'D', 0),
+    EXO_FIELD(exo_plant, out_qvel, 'D', 0),
+    EXO_FIELD(exo_plant, out_pushing, 'D', 0),
+    EXO_FIELD(exo_plant, n_probes, 'i', 0),
+    EXO_FIELD(exo_plant, probe_src, 'A', 1),
+    EXO_FIELD(exo_plant, probe_size, 'i', 1),
+    EXO_FIELD(exo_plant, probe_out, 'A', 1),
+    EXO_FIELD(exo_plant, timed, 'i', 0),
+    EXO_FIELD(exo_plant, physics_wall_s, 'd', 0),
+    EXO_FIELD(exo_plant, fallbacks, 'l', 0),
+    EXO_FIELD(exo_plant, warnings, 'I', 0),
+    EXO_FIELD(exo_plant, n_warnings, 'i', 0),
+    EXO_FIELD(exo_plant, warnings_stride, 'i', 0)
 };
-#undef F
-
-int exo_plant_field_count(void) { return (int)(sizeof(PLANT_FIELDS) / sizeof(PLANT_FIELDS[0])); }
-
-/* Offset and size of field i; its name is returned. */
-const char* exo_plant_field(int i, int* offset, int* size) {
-  if (i < 0 || i >= exo_plant_field_count()) return 0;
-  *offset = PLANT_FIELDS[i].offset;
-  *size = PLANT_FIELDS[i].size;
-  return PLANT_FIELDS[i].name;
-}
+const exo_struct EXO_PLANT_STRUCT = {"plant", EXO_PLANT_FIELDS, (int)(sizeof(EXO_PLANT_FIELDS) / sizeof(EXO_PLANT_FIELDS[0])), (int)sizeof(exo_plant)};
 
 static double now_s(void) {
   struct timespec ts;

@@ -9,6 +9,7 @@
 #include "numpy_sum.h"
 
 #include "limits.h"
+#include "reflect.h"
 enum { MOTORS = EXO_MOTORS, MAX_HUMAN = EXO_MAX_HUMAN, MAX_MUSCLES = EXO_MAX_MUSCLES };
 
 /* The episode record's channels, in order (t, written at reset, is not here): stated once, here;
@@ -45,7 +46,33 @@ typedef struct {
   int muscle_act[MAX_MUSCLES], human_dof[MAX_HUMAN];
 } ScoreBlock;
 
-int exo_score_sizeof(void) { return (int)sizeof(ScoreBlock); }
+/* The struct's layout for Python (reflect.h). */
+const exo_field EXO_SCORE_FIELDS[] = {
+    EXO_FIELD(ScoreBlock, rec, 'A', 1),
+    EXO_FIELD(ScoreBlock, dt, 'd', 0),
+    EXO_FIELD(ScoreBlock, energies, 'D', 0),
+    EXO_FIELD(ScoreBlock, omega, 'D', 0),
+    EXO_FIELD(ScoreBlock, rho, 'D', 0),
+    EXO_FIELD(ScoreBlock, omega_ddot, 'D', 0),
+    EXO_FIELD(ScoreBlock, q_ref, 'D', 0),
+    EXO_FIELD(ScoreBlock, tau_est, 'D', 0),
+    EXO_FIELD(ScoreBlock, energy_est, 'D', 0),
+    EXO_FIELD(ScoreBlock, true_values, 'D', 0),
+    EXO_FIELD(ScoreBlock, truth, 'D', 0),
+    EXO_FIELD(ScoreBlock, v, 'D', 0),
+    EXO_FIELD(ScoreBlock, qvel, 'D', 0),
+    EXO_FIELD(ScoreBlock, act, 'D', 0),
+    EXO_FIELD(ScoreBlock, qfrc, 'D', 0),
+    EXO_FIELD(ScoreBlock, pushing, 'D', 0),
+    EXO_FIELD(ScoreBlock, true_width, 'i', 0),
+    EXO_FIELD(ScoreBlock, nv, 'i', 0),
+    EXO_FIELD(ScoreBlock, n_act, 'i', 0),
+    EXO_FIELD(ScoreBlock, n_muscles, 'i', 0),
+    EXO_FIELD(ScoreBlock, n_human, 'i', 0),
+    EXO_FIELD(ScoreBlock, muscle_act, 'i', 1),
+    EXO_FIELD(ScoreBlock, human_dof, 'i', 1)
+};
+const exo_struct EXO_SCORE_STRUCT = {"score", EXO_SCORE_FIELDS, (int)(sizeof(EXO_SCORE_FIELDS) / sizeof(EXO_SCORE_FIELDS[0])), (int)sizeof(ScoreBlock)};
 
 /* One period of n samples starting at ``tick``; ``record`` 0 in the warm-up (energies only). */
 void exo_score_block(ScoreBlock* s, int n, int tick, int record, double e_eff, double omega_desired) {

@@ -70,13 +70,8 @@ _address, _over = ctypes.addressof, ctypes.c_double.from_buffer  # an array's ad
 _I, _D, _DP, _IP = ctypes.c_int, ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
 
-class _EstimatorBlock(ctypes.Structure):
-    """csrc/estimator.c's ``EstimatorBlock``: one block length's arguments (the same field order)."""
-
-    _fields_ = [*[(f, _I) for f in ("n", "width", "first", "channels", "nv", "floating", "n_y", "torque_col")],
-                ("t", ctypes.c_void_p), ("values", ctypes.c_void_p), ("t_last", _D), ("timeout", _D),
-                ("coef", _DP), ("damping", _DP), ("rnea", _DP), ("meas", _IP), ("dof", _IP),
-                *[(f, _DP) for f in ("x", "y", "gaps", "last_power", "energy", "tau", "vel", "energy_out")]]
+#: ``EstimatorBlock`` of csrc/estimator.c, built from the table C states (csrc/reflect.h).
+_EstimatorBlock = native.structure("estimator")
 
 
 class InverseDynamicsEstimator:

@@ -49,13 +49,8 @@ _TWO_PI = 2.0 * math.pi
 _DP, _IP = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
 
-class _IcpgBlock(ctypes.Structure):
-    """csrc/icpg.c's ``IcpgBlock``: the rollout's and the references' arguments (the same field order)."""
-
-    _fields_ = [("p", _DP), ("n_pairs", ctypes.c_int), ("pair_i", _IP), ("pair_j", _IP), ("pair_off", _DP),
-                *[(f, _DP) for f in ("s", "out_w", "out_wdd", "out_r", "out_phase")],
-                ("n_joints", ctypes.c_int), ("n_harm", ctypes.c_int), ("a", _DP), ("b", _DP), ("xi", _DP),
-                ("refs", _DP)]
+#: ``IcpgBlock`` of csrc/icpg.c, built from the table C states (csrc/reflect.h).
+_IcpgBlock = native.structure("icpg")
 
 
 @dataclass(frozen=True)

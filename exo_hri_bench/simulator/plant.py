@@ -12,7 +12,6 @@ version.
 from __future__ import annotations
 
 import ctypes
-import functools
 
 import numpy as np
 
@@ -30,46 +29,8 @@ MAX_MUSCLES, JOINTS, MOTORS, MAX_PROBES, MAX_CUFFS = (native.limit(n) for n in (
 _FALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, _D, _D, ctypes.c_double, ctypes.c_int, _D)
 
 
-class _Plant(ctypes.Structure):
-    """Mirror of ``exo_plant`` in csrc/plant.c (field for field; the size is checked at load)."""
-
-    _fields_ = [
-        ("mj_step", ctypes.c_void_p), ("muscle_gain", ctypes.c_void_p), ("fallback", _FALLBACK),
-        ("m", ctypes.c_void_p), ("d", ctypes.c_void_p),
-        *[(name, _D) for name in ("qpos", "qvel", "ctrl", "qacc", "ten_length", "ten_velocity", "ten_J",
-                                  "actuator_length", "actuator_velocity", "actuator_moment")],
-        ("moment_rownnz", _I), ("moment_rowadr", _I), ("moment_colind", _I),
-        ("nv", ctypes.c_int), ("steps_per_sample", ctypes.c_int),
-        ("motors", ctypes.c_int * MOTORS), ("human_dof", ctypes.c_int * JOINTS),
-        ("exo_qpos", ctypes.c_int * MOTORS), ("exo_dof", ctypes.c_int * MOTORS),
-        ("servo_gain", ctypes.c_double * MOTORS), ("servo_bias", (ctypes.c_double * 3) * MOTORS),
-        ("servo_limit", (ctypes.c_double * 2) * MOTORS), ("ctrl_range", (ctypes.c_double * 2) * MOTORS),
-        ("has_root", ctypes.c_int), ("root_qpos", ctypes.c_int), ("root_dof", ctypes.c_int * 3),
-        ("n_cuffs", ctypes.c_int), ("cuffs", ctypes.c_int * MAX_CUFFS), ("cuff_stiffness", ctypes.c_double * MAX_CUFFS),
-        ("cuff_damping", ctypes.c_double * MAX_CUFFS), ("cuff_jac", (ctypes.c_int * MOTORS) * MAX_CUFFS),
-        ("n_muscles", ctypes.c_int), ("muscles", ctypes.c_int * MAX_MUSCLES), ("leg", ctypes.c_int * MAX_MUSCLES),
-        ("lengthrange", (ctypes.c_double * 2) * MAX_MUSCLES), ("acc0", ctypes.c_double * MAX_MUSCLES),
-        ("prm", (ctypes.c_double * 9) * MAX_MUSCLES), ("f0", ctypes.c_double * MAX_MUSCLES),
-        ("capacity", ctypes.c_double * MAX_MUSCLES), ("acting", ctypes.c_double * JOINTS),
-        *[(name, ctypes.c_double) for name in ("effort_nm", "velocity_scale", "effort_weight", "band", "dt")],
-        *[(name, ctypes.c_int) for name in ("every", "period", "pulse", "perception", "neural", "max_rounds")],
-        ("fatigue_on", ctypes.c_int),
-        *[(name, ctypes.c_double) for name in ("fatigue_rate", "recovery_rate", "rest_recovery", "develop_gain",
-                                               "relax_gain")],
-        ("fat_active", _D), ("fat_resting", _D), ("fat_fatigued", _D),
-        ("k", ctypes.c_long), ("next_pulse", ctypes.c_long), ("pulse_left", ctypes.c_int),
-        ("direction", ctypes.c_double),
-        ("seen", _D), ("seen_head", ctypes.c_int), ("queue", _D), ("queue_head", ctypes.c_int),
-        ("excitation", ctypes.c_double * MAX_MUSCLES), ("desired_torque", ctypes.c_double * JOINTS),
-        ("warm", ctypes.c_int * MAX_MUSCLES),
-        ("prev_target", ctypes.c_double * MOTORS), ("sample_dt", ctypes.c_double),
-        ("spanned_human", ctypes.c_int * MOTORS), ("spanned_exo", ctypes.c_int * MOTORS),
-        *[(name, _D) for name in ("targets", "omega", "out_true", "out_truth", "out_v", "out_qvel", "out_pushing")],
-        ("n_probes", ctypes.c_int), ("probe_src", _D * MAX_PROBES), ("probe_size", ctypes.c_int * MAX_PROBES),
-        ("probe_out", _D * MAX_PROBES),
-        ("timed", ctypes.c_int), ("physics_wall_s", ctypes.c_double), ("fallbacks", ctypes.c_long),
-        ("warnings", _I), ("n_warnings", ctypes.c_int), ("warnings_stride", ctypes.c_int),
-    ]
+#: ``exo_plant`` of csrc/plant.c, built from the table C states (csrc/reflect.h).
+_Plant = native.structure("plant")
 
 
 @_FALLBACK
@@ -82,31 +43,6 @@ def _scipy_fallback(a_ptr, b_ptr, reg, n, out_ptr):
     return 0
 
 
-@functools.cache
-def _c_layout(lib) -> tuple[int, dict[str, tuple[int, int]]]:
-    """The C struct's size and each field's (offset, size) by name, as csrc/plant.c reports them."""
-    lib.exo_plant_field.restype = ctypes.c_char_p
-    lib.exo_plant_field.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
-    fields = {}
-    for i in range(lib.exo_plant_field_count()):
-        off, size = ctypes.c_int(), ctypes.c_int()
-        name = lib.exo_plant_field(i, ctypes.byref(off), ctypes.byref(size)).decode()
-        fields[name] = (off.value, size.value)
-    return lib.exo_plant_sizeof(), fields
-
-
-def layout_mismatches(lib, structure) -> list[str]:
-    """Where the ctypes ``structure`` differs from the C struct: its size, and every field by name,
-    offset and size (two swapped fields of one type included). Empty when they agree."""
-    size, c_fields = _c_layout(lib)
-    out = [] if size == ctypes.sizeof(structure) else [f"size {size} in C, {ctypes.sizeof(structure)} in Python"]
-    py = {name: (getattr(structure, name).offset, getattr(structure, name).size) for name, *_ in structure._fields_}
-    for name in sorted(set(py) | set(c_fields)):
-        if py.get(name) != c_fields.get(name):
-            out.append(f"{name}: C (offset, size) {c_fields.get(name)}, Python {py.get(name)}")
-    return out
-
-
 class CompiledPlant:
     """The user of a :class:`~exo_hri_bench.control.episode.Episode` and MuJoCo's stepping, in C.
 
@@ -117,10 +53,6 @@ class CompiledPlant:
         if not native.available():
             raise RuntimeError(native.WHY_NOT)
         lib, libmujoco = native.LIB, native.libmujoco()
-        bad = layout_mismatches(lib, _Plant)
-        if bad:
-            raise RuntimeError(f"exo_hri_bench._native does not match the Python mirror of its struct "
-                               f"({'; '.join(bad[:3])}); reinstall (pip install -e .)")
         self._run = lib.exo_plant_run
         self._run.argtypes = [ctypes.POINTER(_Plant), ctypes.c_int, ctypes.c_int, ctypes.c_double]
         self._run.restype = ctypes.c_int
@@ -137,7 +69,7 @@ class CompiledPlant:
         self._ref = ctypes.byref(p)
         p.mj_step = ctypes.cast(libmujoco.mj_step, ctypes.c_void_p).value
         p.muscle_gain = ctypes.cast(libmujoco.mju_muscleGain, ctypes.c_void_p).value
-        p.fallback = _scipy_fallback
+        p.fallback = ctypes.cast(_scipy_fallback, ctypes.c_void_p).value  # (the module keeps the callback alive)
         p.m, p.d = m._address, d._address
         for name in ("qpos", "qvel", "ctrl", "qacc", "ten_length", "ten_velocity", "ten_J", "actuator_length",
                      "actuator_velocity", "actuator_moment"):

@@ -12,7 +12,6 @@ import ctypes
 import numpy as np
 
 from exo_hri_bench import native
-from exo_hri_bench.native import DOUBLES as _D
 from exo_hri_bench.native import pointer as _ptr
 from exo_hri_bench.simulator.plant import MAX_MUSCLES, MOTORS
 
@@ -24,15 +23,8 @@ ENERGIES = native.names(native.LIB.exo_score_energy)
 _STAGED = ("omega", "rho", "omega_ddot", "q_ref", "tau_est", "energy_est")
 
 
-class _ScoreBlock(ctypes.Structure):
-    """Mirror of ``ScoreBlock`` in csrc/score.c (field for field; the size is checked)."""
-
-    _fields_ = [
-        ("rec", _D * len(CHANNELS)), ("dt", ctypes.c_double), ("energies", _D),
-        *[(name, _D) for name in (*_STAGED, "true_values", "truth", "v", "qvel", "act", "qfrc", "pushing")],
-        *[(name, ctypes.c_int) for name in ("true_width", "nv", "n_act", "n_muscles", "n_human")],
-        ("muscle_act", ctypes.c_int * MAX_MUSCLES), ("human_dof", ctypes.c_int * MAX_HUMAN),
-    ]
+#: ``ScoreBlock`` of csrc/score.c, built from the table C states (csrc/reflect.h).
+_ScoreBlock = native.structure("score")
 
 
 class CompiledScore:
@@ -41,8 +33,6 @@ class CompiledScore:
 
     def __init__(self, plant, dt: float, muscle_act: np.ndarray, human_dof: np.ndarray) -> None:
         lib = native.LIB
-        if lib.exo_score_sizeof() != ctypes.sizeof(_ScoreBlock):
-            raise RuntimeError("exo_hri_bench._native is stale (ScoreBlock); reinstall (pip install -e .)")
         if len(muscle_act) > MAX_MUSCLES or len(human_dof) > MAX_HUMAN:
             raise ValueError(f"the compiled score takes at most {MAX_MUSCLES} muscles and {MAX_HUMAN} human DOFs")
         s = self._s = _ScoreBlock()
