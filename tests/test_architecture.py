@@ -123,3 +123,35 @@ def test_an_episode_loads_no_network_code():
                "exo_hri_bench.device.faults", "exo_hri_bench.device.recording", "exo_hri_bench.simulator.endpoint",
                "exo_hri_bench.simulator.link"}
     assert not loaded & network, f"an episode loaded network code: {sorted(loaded & network)}"
+
+
+def test_a_step_crosses_three_objects_between_the_env_and_the_compiled_plant():
+    """Traced: the Python frames between ``IndegoEnv.step`` and ``CompiledPlant.run`` belong to three
+    objects — the episode, the controller and the simulated device — and no other."""
+    import sys
+
+    import numpy as np
+
+    from exo_hri_bench.envs.indego import IndegoEnv
+    from exo_hri_bench.simulator.plant import CompiledPlant
+
+    env = IndegoEnv("weak_muscle")
+    env.reset(seed=0)
+    chains = []
+
+    def profile(frame, event, arg):
+        if event == "call" and frame.f_code is CompiledPlant.run.__code__:
+            chain, f = [], frame.f_back
+            while f is not None and f.f_code is not IndegoEnv.step.__code__:
+                chain.append(f.f_locals.get("self"))
+                f = f.f_back
+            chains.append(chain if f is not None else None)
+
+    sys.setprofile(profile)
+    try:
+        env.step(np.zeros(1, np.float32))
+    finally:
+        sys.setprofile(None)
+    assert chains and all(c is not None for c in chains), "the plant ran outside the env's step"
+    crossed = {id(o): type(o).__name__ for c in chains for o in c if o is not None}
+    assert sorted(crossed.values()) == ["Episode", "IcpgController", "SimulatedDevice"], crossed

@@ -171,3 +171,16 @@ def test_the_c_rollout_follows_eq2_step_by_step():
     assert max(seen_omega) > p.omega_threshold and min(seen_omega) < 0.5  # the barrier and the floor were hit
     clone = pickle.loads(pickle.dumps(fast))
     np.testing.assert_array_equal(clone.rollout(10.0, 20)["phase"], fast.rollout(10.0, 20)["phase"])
+
+
+def test_the_joint_references_equal_their_numpy_statement_bit_for_bit():
+    """Eq. (4) in C (csrc/icpg.c) against its numpy statement (tests/oracle/icpg.py), exactly: any
+    phase, one state or a block, a scalar ρ or one per row."""
+    from oracle import icpg as oracle
+
+    cpg = ICPG(ICPGParams())
+    rng = np.random.default_rng(3)
+    phase, rho = rng.uniform(-50, 50, size=(64, 4)), rng.uniform(0, 60, size=64)
+    np.testing.assert_array_equal(cpg.joint_references(phase, rho), oracle.joint_references(cpg, phase, rho))
+    np.testing.assert_array_equal(cpg.joint_references(phase[3], 37.5), oracle.joint_references(cpg, phase[3], 37.5))
+    np.testing.assert_array_equal(cpg.joint_references(), oracle.joint_references(cpg, cpg.state.phase, cpg.state.rho))

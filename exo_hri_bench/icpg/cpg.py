@@ -291,12 +291,18 @@ class ICPG:
 
     def joint_references(self, phase: np.ndarray | None = None, rho: float | np.ndarray | None = None) -> np.ndarray:
         """Eq. (4): reference joint angles (rad), order ``JOINTS``; ``phase`` of shape (4,) or (n, 4)
-        with ``rho`` scalar or (n,) gives (4,) or (n, 4)."""
+        with ``rho`` scalar or (n,) gives (4,) or (n, 4). In C (csrc/icpg.c, as the rollout's
+        references; the numpy statement is the tests' oracle, tests/oracle/icpg.py)."""
         phi = self.state.phase if phase is None else np.asarray(phase, float)
         r = self.state.rho if rho is None else np.asarray(rho, float)
-        cos_h, sin_h = harmonics(phi, self._a.shape[1])
-        series = np.sum(self._a * cos_h + self._b * sin_h, axis=-1)
-        return self._xi + (r[..., None] if np.ndim(r) else r) * series
+        rows = np.ascontiguousarray(np.atleast_2d(phi), dtype=float)
+        n = len(rows)
+        rhos = np.ascontiguousarray(np.broadcast_to(np.asarray(r, float), (n,)), dtype=float)
+        out = np.empty((n, len(JOINTS)))
+        ptr = native.pointer
+        native.LIB.exo_fourier_references(n, len(JOINTS), self._a.shape[1], ptr(rows), ptr(rhos), ptr(self._a),
+                                          ptr(self._b), ptr(self._xi), ptr(out))
+        return out[0] if np.ndim(phi) == 1 else out
 
     def joint_reference_velocities(self) -> np.ndarray:
         """Time derivative of eq. (4) along the current state (rad/s), for PD feed-forward."""

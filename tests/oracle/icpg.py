@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from exo_hri_bench.icpg.cpg import ICPG, amplitude_acceleration, frequency_acceleration, phase_velocity
+from exo_hri_bench.icpg.cpg import ICPG, amplitude_acceleration, frequency_acceleration, harmonics, phase_velocity
 
 #: Absolute tolerance of a block of up to ~50 steps against C (rad/s, deg, rad): the rounding of a
 #: few hundred operations, far below any physical effect (measured over the test's 300 blocks: 0, the
@@ -44,5 +44,14 @@ def rollout(cpg: ICPG, e_eff: float, n: int) -> dict[str, np.ndarray]:
         s.phase = s.phase + dt * phase_velocity(s.phase, s.omega, p)
         s.omega_ddot = w_dd
         out["omega"][k], out["omega_ddot"][k], out["rho"][k], out["phase"][k] = s.omega, w_dd, s.rho, s.phase
-    out["references"] = cpg.joint_references(out["phase"], out["rho"]) if n else np.empty((0, 4))
+    out["references"] = joint_references(cpg, out["phase"], out["rho"]) if n else np.empty((0, 4))
     return out
+
+
+def joint_references(cpg: ICPG, phase: np.ndarray, rho) -> np.ndarray:
+    """Eq. (4) in numpy: ξ + ρ · Σ_h (a_h cos hφ + b_h sin hφ), the harmonics by the angle-addition
+    recurrence (``harmonics``) — what csrc/icpg.c computes, in the same order."""
+    phi, r = np.asarray(phase, float), np.asarray(rho, float)
+    cos_h, sin_h = harmonics(phi, cpg._a.shape[1])
+    series = np.sum(cpg._a * cos_h + cpg._b * sin_h, axis=-1)
+    return cpg._xi + (r[..., None] if np.ndim(r) else r) * series
