@@ -267,3 +267,35 @@ def test_the_physics_env_computes_interaction_following_as_the_reduced_one_does(
     assert credited > 5
     base.close()
     follow.close()
+
+
+def _time_to_band_by_sample(t, omega, omega_d, band, segment_starts, hold_s=1.0):
+    """The rule stated sample by sample (the test's oracle of metrics.time_to_band)."""
+    t, inside = np.asarray(t, float), metrics.in_band(omega, omega_d, band)
+    bounds, out, eps = list(segment_starts) + [np.inf], [], 1e-9
+    for start, end in zip(bounds[:-1], bounds[1:], strict=True):
+        result = entry = None
+        for k in np.flatnonzero((t >= start - eps) & (t < end - eps)):
+            if inside[k]:
+                entry = t[k] if entry is None else entry
+                if t[k] - entry >= hold_s - eps:
+                    result = float(entry - start)
+                    break
+            else:
+                entry = None
+        out.append(result)
+    return out
+
+
+def test_time_to_band_equals_its_sample_by_sample_statement():
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        n = int(rng.integers(0, 400))
+        t = np.arange(1, n + 1) * 0.05
+        omega = 1.8 + np.cumsum(rng.normal(0, 0.03, n))
+        schedule = rng.uniform(1.6, 2.0, 3)
+        starts = [0.0, float(rng.uniform(1, 8)), float(rng.uniform(9, 15))]
+        omega_d = schedule[np.searchsorted(starts, t, side="right") - 1] if n else np.empty(0)
+        band, hold = float(rng.uniform(0.02, 0.2)), float(rng.choice([0.0, 0.5, 1.0]))
+        assert metrics.time_to_band(t, omega, omega_d, band, starts, hold) == \
+            _time_to_band_by_sample(t, omega, omega_d, band, starts, hold)

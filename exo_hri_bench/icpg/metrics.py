@@ -134,18 +134,12 @@ def time_to_band(
     eps = 1e-9
     for start, end in zip(bounds[:-1], bounds[1:], strict=True):
         idx = np.flatnonzero((t >= start - eps) & (t < end - eps))
-        result = None
-        entry = None
-        for k in idx:
-            if inside[k]:
-                if entry is None:
-                    entry = t[k]
-                if t[k] - entry >= hold_s - eps:
-                    result = float(entry - start)
-                    break
-            else:
-                entry = None
-        out.append(result)
+        ins, ts = inside[idx], t[idx]
+        # each in-band run's entry: the time of its first sample, carried along the run
+        begins = ins & ~np.concatenate(([False], ins[:-1]))
+        entry = ts[np.maximum.accumulate(np.where(begins, np.arange(len(ins)), 0))] if len(ins) else ts
+        held = np.flatnonzero(ins & (ts - entry >= hold_s - eps))
+        out.append(float(entry[held[0]] - start) if len(held) else None)
     return out
 
 
