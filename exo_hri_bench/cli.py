@@ -569,6 +569,40 @@ def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, 
     click.echo(f"wrote {Path(out_dir) / 'leaderboard.md'}, leaderboard.csv, leaderboard.json, index.html")
 
 
+@main.command("personalize")
+@click.option("--agents", default="acpg,cmaes,bo", show_default=True, callback=_names("algorithm"),
+              help="Personalization algorithms (acpg, cmaes, bo, or module:Class); the population policy "
+                   "(fixed) and the best-in-hindsight bound are always added.")
+@click.option("--task", type=click.Choice(["population", "cohort"]), default="population", show_default=True)
+@click.option("--trials", type=click.IntRange(1, 100), default=4, show_default=True,
+              help="Trials (episodes) with each wearer.")
+@click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True)
+@click.option("--score-episodes", type=click.IntRange(1, 100), default=2, show_default=True,
+              help="Fresh episodes of the wearer that score the policy after each trial.")
+@click.option("--users", default=None, help="Held-out wearers' indices, comma-separated (default: all).")
+@click.option("--workers", type=click.IntRange(1, 256), default=2, show_default=True)
+@click.option("--out", "out_dir", callback=_out_dir, required=True)
+def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers, out_dir) -> None:
+    """The personalization track: each algorithm gets a few trials with each held-out wearer and is
+    scored after each; against the population policy and each wearer's best in hindsight."""
+    from exo_hri_bench.personalize.track import run_track
+    from exo_hri_bench.validation import distinct_ints
+
+    try:
+        user_list = None if users is None else distinct_ints(users, 0, 999, "--users")
+        report = run_track(agents, task, out_dir, trials=trials, seeds=seeds, score_episodes=score_episodes,
+                           users=user_list, workers=workers)
+    except (ValueError, ImportError) as exc:
+        _fail(str(exc))
+    for name, a in report["agents"].items():
+        v, lo, hi = a["score"][-1]
+        sv = a["share_of_hindsight"][-1][0]
+        click.echo(f"{name:<12} after {trials} trials ({a['minutes'][-1]:.1f} min): score {v:.1f} "
+                   f"[{lo:.1f}, {hi:.1f}], {sv:.0%} of best in hindsight; wearers at 90 % within 4 trials: "
+                   f"{a['wearers_within_target']}/{len(report['users'])}")
+    click.echo(f"wrote {Path(out_dir) / 'personalize.md'}, personalize.json, personalize.png")
+
+
 def _verify(out_dir: str, n: int) -> None:
     from exo_hri_bench.leaderboard import verify_board
 

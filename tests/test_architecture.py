@@ -23,6 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("suite",),  # dm_control domain
     ("envs",),  # Gymnasium ids
     ("leaderboard",),
+    ("personalize",),  # the personalization track: a few trials with each held-out wearer
     ("perf",),  # probes and diagnostics
     ("deploy",),  # toward a device: the pre-hardware validation, host sessions, key files
     ("cli", "reproduce", "learning_curve", "rollout"),  # the applications

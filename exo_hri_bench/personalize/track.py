@@ -1,0 +1,216 @@
+"""The personalization track: every algorithm on every held-out wearer of a task over seeds, the
+best-in-hindsight reference per wearer, and the statistics (``exo-hri-bench personalize``).
+
+The unit of an algorithm's statistics is a (seed, wearer) run of the protocol
+(:func:`~exo_hri_bench.personalize.protocol.run_wearer`); intervals are rliable's stratified bootstrap
+over seeds within wearers (:mod:`exo_hri_bench.leaderboard.intervals`), as on the leaderboard.
+
+*Best in hindsight* of a wearer is the best affine rule E_eff = g·E + c of :data:`HINDSIGHT_GRID`,
+picked by that wearer's own score on the protocol's scoring episodes: it reads the score, so it is a
+bound, not a competitor. *The population policy* is the same grid's best rule on the training
+wearers (scored on training-split episodes): the same parametrisation with no trial with the wearer.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_hri_bench import provenance
+from exo_hri_bench.io import atomic_write, jsonable
+
+#: θ = (log₂ g, c / 100 J) of the hindsight and population grids: 6 gains × 5 offsets.
+HINDSIGHT_GRID = tuple(itertools.product((-2.0, -1.0, 0.0, 1.0, 2.0, 3.0), (-0.5, 0.0, 0.3, 0.6, 1.0)))
+#: The share of best-in-hindsight a method must reach, and within how many trials (the issue's target).
+TARGET_SHARE, TARGET_TRIALS = 0.9, 4
+POPULATION_EPISODES = 2
+
+
+def _env(task: str, split: str):
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    return IndegoEnv(task, split=split)
+
+
+def _score(env, theta, seeds, options) -> float:
+    from exo_hri_bench.control.runner import run_episode
+    from exo_hri_bench.personalize.algorithms import affine
+
+    g, c = affine(theta)
+    amap = env.action_map
+
+    def policy(obs, info):
+        return amap.for_effective_energy(g * float(obs[0]) + c, float(obs[0]))
+
+    return float(np.mean([run_episode(env, policy, s, options).info["episode_metrics"]["wearer"]["score"]
+                          for s in seeds]))
+
+
+def _hindsight_job(task: str, user: int, score_episodes: int) -> dict:
+    from exo_hri_bench.personalize.protocol import scoring_seeds
+
+    env = _env(task, "test")
+    seeds = scoring_seeds(user, score_episodes)
+    table = {f"{a:g},{b:g}": _score(env, (a, b), seeds, {"user_index": user}) for a, b in HINDSIGHT_GRID}
+    best = max(table, key=table.get)
+    env.close()
+    return {"user_index": user, "best": table[best], "best_theta": best, "table": table}
+
+
+def population_theta(task: str, seed: int) -> tuple[float, float]:
+    """The grid's best rule on the training wearers (training-split episodes, score)."""
+    env = _env(task, "train")
+    seeds = list(map(int, np.random.SeedSequence([seed, 7]).generate_state(POPULATION_EPISODES)))
+    scores = {theta: _score(env, theta, seeds, None) for theta in HINDSIGHT_GRID}
+    env.close()
+    return max(scores, key=scores.get)
+
+
+def _protocol_job(task: str, name: str, user: int, seed: int, trials: int, score_episodes: int,
+                  config: dict) -> dict:
+    from exo_hri_bench.personalize.protocol import run_wearer
+
+    env = _env(task, "test")
+    algorithm = make_personalizer(name, **config)
+    out = run_wearer(algorithm, env, user, seed, trials, score_episodes)
+    env.close()
+    return {"agent": name, **out}
+
+
+def make_personalizer(name: str, **config):
+    """A registered algorithm (:data:`~exo_hri_bench.personalize.algorithms.ALGORITHMS`) or
+    ``module:Class`` (a third party's, following :class:`~exo_hri_bench.personalize.protocol.Personalizer`)."""
+    from exo_hri_bench.personalize.algorithms import ALGORITHMS
+
+    if name in ALGORITHMS:
+        return ALGORITHMS[name](**config)
+    if ":" in name:
+        import importlib
+
+        module, cls = name.split(":", 1)
+        obj = getattr(importlib.import_module(module), cls)(**config)
+        missing = [m for m in ("start", "begin_trial", "act", "end_trial") if not callable(getattr(obj, m, None))]
+        if missing:
+            raise ValueError(f"{name} is not a personalization algorithm: it lacks {missing}")
+        return obj
+    raise ValueError(f"unknown personalization algorithm {name!r}; registered: {sorted(ALGORITHMS)} or module:Class")
+
+
+def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int = TARGET_TRIALS, seeds: int = 3,
+              score_episodes: int = 2, users: list[int] | None = None, workers: int = 2) -> dict:
+    """Every algorithm of ``agents`` (plus ``fixed``, the population policy, and the hindsight bound)
+    on the held-out wearers of ``task``; writes ``personalize.json``, ``personalize.md`` and
+    ``personalize.png`` into ``out_dir`` and returns the report."""
+    from exo_hri_bench.specs.taskspec import load_task
+
+    for name in agents:
+        make_personalizer(name)  # a bad name fails before any episode runs
+    spec = load_task(task)
+    if spec.users is None:
+        raise ValueError(f"task {task!r} has one user: the personalization track needs held-out wearers")
+    users = list(range(len(spec.heldout_users))) if users is None else list(users)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    seed_list = list(range(seeds))
+    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+        pop = {s: pool.submit(population_theta, task, s) for s in seed_list}
+        hind = [pool.submit(_hindsight_job, task, u, score_episodes) for u in users]
+        jobs = [pool.submit(_protocol_job, task, name, u, s, trials, score_episodes, {})
+                for name in agents for u in users for s in seed_list]
+        thetas = {s: f.result() for s, f in pop.items()}
+        jobs += [pool.submit(_protocol_job, task, "fixed", u, s, trials, score_episodes, {"theta": thetas[s]})
+                 for u in users for s in seed_list]
+        runs = [f.result() for f in jobs]
+        hindsight = [f.result() for f in hind]
+    report = summarize(runs, hindsight, users, seed_list, trials)
+    report.update({"task": task, "trials": trials, "seeds": seed_list, "score_episodes": score_episodes,
+                   "users": users, "population_theta": {str(s): list(t) for s, t in thetas.items()},
+                   "provenance": provenance.record([task])})
+    atomic_write(out / "personalize.json", json.dumps(jsonable({**report, "runs": runs, "hindsight": hindsight}),
+                                                      indent=2))
+    atomic_write(out / "personalize.md", markdown(report))
+    _plot(report, out / "personalize.png")
+    return report
+
+
+def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: list[int], trials: int) -> dict:
+    """Per algorithm: the mean score after each trial with its interval over (seeds within wearers),
+    the share of best-in-hindsight, and the minutes to reach :data:`TARGET_SHARE` of it."""
+    from exo_hri_bench.leaderboard.intervals import estimate
+
+    best = {(h["user_index"], s): h["best"] for h in hindsight for s in seeds}
+    by_agent: dict[str, dict] = {}
+    for name in dict.fromkeys(r["agent"] for r in runs):
+        mine = {(r["user_index"], r["seed"]): r for r in runs if r["agent"] == name}
+        per_k, share_k = [], []
+        for k in range(trials + 1):
+            m = np.array([[mine[(u, s)]["scores"][k] for u in users] for s in seeds])
+            sh = np.array([[mine[(u, s)]["scores"][k] / max(best[(u, s)], 1e-9) for u in users] for s in seeds])
+            per_k.append(estimate(m, seed=k))
+            share_k.append(estimate(sh, seed=k))
+        reach = {}
+        for u in users:
+            times = []
+            for s in seeds:
+                r = mine[(u, s)]
+                hit = [k for k, v in enumerate(r["scores"]) if v >= TARGET_SHARE * best[(u, s)]]
+                times.append(r["minutes"][hit[0]] if hit else None)
+            reach[str(u)] = times
+        within = [all(t is not None and t <= mine[(u, s)]["minutes"][TARGET_TRIALS] + 1e-9
+                      for t, s in zip(reach[str(u)], seeds, strict=True)) for u in users]
+        by_agent[name] = {"score": per_k, "share_of_hindsight": share_k,
+                          "minutes": [float(np.mean([mine[(u, s)]["minutes"][k] for u in users for s in seeds]))
+                                      for k in range(trials + 1)],
+                          "minutes_to_target": reach, "every_wearer_within_target": bool(all(within)),
+                          "wearers_within_target": int(sum(within))}
+    hb = np.array([[best[(u, seeds[0])] for u in users]])
+    return {"agents": by_agent, "hindsight": estimate(hb), "target": {"share": TARGET_SHARE, "trials": TARGET_TRIALS}}
+
+
+def markdown(report: dict) -> str:
+    """The report as a page: score after each trial [95 % interval], and the target's verdict."""
+    k = report["trials"]
+    lines = [f"# Personalization track: {report['task']}", "",
+             f"{len(report['users'])} held-out wearers × {len(report['seeds'])} seeds; {k} trials (one episode "
+             f"each); scores on {report['score_episodes']} fresh episodes per wearer after each trial. Best "
+             f"in hindsight (per wearer, by its own score): {report['hindsight'][0]:.1f}.", "",
+             "| algorithm | " + " | ".join(f"after {i}" for i in range(k + 1)) + " | wearers ≥ 90 % within "
+             f"{TARGET_TRIALS} trials |", "|---|" + "---|" * (k + 2)]
+    for name, a in report["agents"].items():
+        cells = [f"{v:.1f} [{lo:.1f}, {hi:.1f}]" if v is not None else "–" for v, lo, hi in a["score"]]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {a['wearers_within_target']}/{len(report['users'])} |")
+    lines += ["", "Minutes of walking before each score: " + ", ".join(
+        f"{m:.2f}" for m in next(iter(report["agents"].values()))["minutes"]) + ".", ""]
+    return "\n".join(lines)
+
+
+def _plot(report: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, a in report["agents"].items():
+        x = a["minutes"]
+        y = [v[0] for v in a["share_of_hindsight"]]
+        lo = [v[1] for v in a["share_of_hindsight"]]
+        hi = [v[2] for v in a["share_of_hindsight"]]
+        ax.plot(x, y, marker="o", label=name)
+        ax.fill_between(x, lo, hi, alpha=0.2)
+    ax.axhline(TARGET_SHARE, color="k", ls="--", lw=1)
+    ax.set_xlabel("minutes of walking with the wearer")
+    ax.set_ylabel("score / best in hindsight")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def load(path: str | Path) -> dict[str, Any]:
+    return json.loads(Path(path).read_text())

@@ -1,0 +1,75 @@
+"""The personalization protocol: what an algorithm may see, what it is told, how it is scored, and
+that the optimizers are deterministic in their seed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exo_hri_bench.envs.indego import IndegoEnv
+from exo_hri_bench.personalize.protocol import DEPLOYABLE_INFO, run_wearer
+from exo_hri_bench.personalize.track import make_personalizer
+
+
+class Spy:
+    """A third-party algorithm (module:Class): the ACPG, recording what it is shown."""
+
+    name = "spy"
+
+    def __init__(self) -> None:
+        self.info_keys, self.outcomes, self.context, self.trials = set(), [], None, []
+
+    def start(self, context):
+        self.context, self.map = context, context["action_map"]
+
+    def begin_trial(self, trial):
+        self.trials.append(trial)
+
+    def act(self, obs, info):
+        self.info_keys |= set(info)
+        return self.map.for_gain(1.0, float(obs[0]))
+
+    def end_trial(self, outcome):
+        self.outcomes.append(outcome)
+
+
+class NotAnAlgorithm:
+    def act(self, obs, info):
+        return obs
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = IndegoEnv("population", split="test")
+    yield e
+    e.close()
+
+
+@pytest.mark.slow
+def test_an_algorithm_sees_only_what_a_device_has_and_is_scored_after_each_trial(env):
+    spy = Spy()
+    run = run_wearer(spy, env, user_index=3, seed=0, trials=2, score_episodes=1)
+    assert spy.info_keys and spy.info_keys <= set(DEPLOYABLE_INFO)  # never ω_d, the score or the wearer
+    assert "omega_desired" not in spy.info_keys and spy.trials == [0, 1]
+    assert set(spy.context) >= {"task", "trials", "trial_s", "action_map", "seed"}
+    assert [o["trial"] for o in spy.outcomes] == [0, 1]
+    assert all(set(o) == {"trial", "return", "interaction_work_j", "duration_s"} for o in spy.outcomes)
+    assert len(run["scores"]) == 3 and run["minutes"][0] == 0.0 and np.all(np.diff(run["minutes"]) > 0)
+    # the ACPG does not adapt: its score is the same before and after the trials (paired scoring episodes)
+    assert run["scores"][0] == run["scores"][1] == run["scores"][2]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["cmaes", "bo"])
+def test_an_optimizer_is_deterministic_in_its_seed(env, name):
+    a = run_wearer(make_personalizer(name), env, user_index=1, seed=4, trials=2, score_episodes=1)
+    b = run_wearer(make_personalizer(name), env, user_index=1, seed=4, trials=2, score_episodes=1)
+    assert a["scores"] == b["scores"] and a["outcomes"] == b["outcomes"]
+
+
+def test_a_third_party_algorithm_loads_by_module_and_class_and_a_bad_one_is_refused():
+    assert type(make_personalizer("test_personalize:Spy")).__name__ == "Spy"
+    with pytest.raises(ValueError, match="lacks"):
+        make_personalizer("test_personalize:NotAnAlgorithm")
+    with pytest.raises(ValueError, match="unknown personalization algorithm"):
+        make_personalizer("annealing")
