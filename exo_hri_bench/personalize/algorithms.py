@@ -170,7 +170,7 @@ class BOPersonalizer(_Optimizer):
     def _begin(self) -> None:
         import optuna
 
-        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        optuna.logging.set_verbosity(optuna.logging.ERROR)  # (its notice that greenlet would parallelize)
         self._study = optuna.create_study(direction="maximize",
                                           sampler=optuna.samplers.GPSampler(seed=self._seed, n_startup_trials=2))
         self._study.enqueue_trial({"log2_gain": 0.0, "offset": 0.0})
