@@ -73,3 +73,17 @@ def test_a_third_party_algorithm_loads_by_module_and_class_and_a_bad_one_is_refu
         make_personalizer("test_personalize:NotAnAlgorithm")
     with pytest.raises(ValueError, match="unknown personalization algorithm"):
         make_personalizer("annealing")
+
+
+def test_the_summary_counts_minutes_to_ninety_percent_of_best_in_hindsight():
+    from exo_hri_bench.personalize.track import summarize
+
+    minutes = [0.0, 0.5, 1.0, 1.5, 2.0]
+    runs = [{"agent": "a", "user_index": u, "seed": s, "minutes": minutes,
+             "scores": [10.0, 50.0, 95.0 if u == 0 else 60.0, 95.0 if u == 0 else 70.0, 96.0 if u == 0 else 80.0]}
+            for u in (0, 1) for s in (0, 1)]
+    hindsight = [{"user_index": 0, "best": 100.0}, {"user_index": 1, "best": 100.0}]
+    rep = summarize(runs, hindsight, [0, 1], [0, 1], trials=4)["agents"]["a"]
+    assert rep["minutes_to_target"] == {"0": [1.0, 1.0], "1": [None, None]}  # 95 ≥ 90 at trial 2; 80 never
+    assert rep["wearers_within_target"] == 1 and not rep["every_wearer_within_target"]
+    assert rep["score"][0][0] == 10.0 and rep["share_of_hindsight"][4][0] == pytest.approx(0.88)
