@@ -6,8 +6,8 @@ The unit of an algorithm's statistics is a (seed, wearer) run of the protocol
 over seeds within wearers (:mod:`exo_hri_bench.leaderboard.intervals`), as on the leaderboard.
 
 *Best in hindsight* of a wearer is the best affine rule E_eff = g·E + c of :data:`HINDSIGHT_GRID`,
-picked by that wearer's own score on the protocol's scoring episodes: it reads the score, so it is a
-bound, not a competitor. *The population policy* is the same grid's best rule on the training
+picked by that wearer's own score on episodes of theirs kept for choosing, and scored on the
+protocol's scoring episodes: it reads the score, so it is a bound, not a competitor. *The population policy* is the same grid's best rule on the training
 wearers (scored on training-split episodes): the same parametrisation with no trial with the wearer.
 """
 
@@ -29,6 +29,8 @@ HINDSIGHT_GRID = tuple(itertools.product((-2.0, -1.0, 0.0, 1.0, 2.0, 3.0), (-0.5
 #: The share of best-in-hindsight a method must reach, and within how many trials (the issue's target).
 TARGET_SHARE, TARGET_TRIALS = 0.9, 4
 POPULATION_EPISODES = 2
+#: Episodes of the wearer each grid rule is scored on to choose their best in hindsight.
+HINDSIGHT_EPISODES = 3
 
 
 def _env(task: str, split: str):
@@ -52,14 +54,20 @@ def _score(env, theta, seeds, options) -> float:
 
 
 def _hindsight_job(task: str, user: int, score_episodes: int) -> dict:
+    """The wearer's best rule of the grid, chosen on episodes of their own kept for choosing, then
+    scored on the protocol's scoring episodes: choosing and scoring on the same few episodes would
+    credit the rule that was luckiest on them (a maximum over 30 noisy means is biased upward)."""
     from exo_hri_bench.personalize.protocol import scoring_seeds
 
     env = _env(task, "test")
-    seeds = scoring_seeds(user, score_episodes)
-    table = {f"{a:g},{b:g}": _score(env, (a, b), seeds, {"user_index": user}) for a, b in HINDSIGHT_GRID}
+    options = {"user_index": user}
+    choosing = list(map(int, np.random.SeedSequence([user, 3]).generate_state(HINDSIGHT_EPISODES)))
+    table = {(a, b): _score(env, (a, b), choosing, options) for a, b in HINDSIGHT_GRID}
     best = max(table, key=table.get)
+    score = _score(env, best, scoring_seeds(user, score_episodes), options)
     env.close()
-    return {"user_index": user, "best": table[best], "best_theta": best, "table": table}
+    return {"user_index": user, "best": score, "best_theta": list(best), "chosen_on": table[best],
+            "table": {f"{a:g},{b:g}": v for (a, b), v in table.items()}}
 
 
 def population_theta(task: str, seed: int) -> tuple[float, float]:
