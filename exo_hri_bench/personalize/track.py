@@ -7,8 +7,9 @@ over seeds within wearers (:mod:`exo_hri_bench.leaderboard.intervals`), as on th
 
 *Best in hindsight* of a wearer is the best affine rule E_eff = g·E + c of :data:`HINDSIGHT_GRID`,
 picked by that wearer's own score on episodes of theirs kept for choosing, and scored on the
-protocol's scoring episodes: it reads the score, so it is a bound, not a competitor. *The population policy* is the same grid's best rule on the training
-wearers (scored on training-split episodes): the same parametrisation with no trial with the wearer.
+protocol's scoring episodes: it reads the score, so it is a bound, not a competitor. *The population
+policy* is the same grid's best rule on the training wearers (scored on training-split episodes):
+the same parametrisation with no trial with the wearer.
 """
 
 from __future__ import annotations
