@@ -1,7 +1,7 @@
 """The boundary between the exo's controller and the plant: read sensors, write joint commands, a clock.
 
 A controller (iCPG, estimator, agent) talks to an :class:`ExoDevice` only, so the same code can run
-on the simulator (:class:`~exo_hri_bench.simulator.device.SimulatedExo`) and later on hardware
+on the simulator (:class:`~exo_hri_bench.simulator.device.SimulatedDevice`) and later on hardware
 behind the same three calls. Names follow ros2_control's state/command interfaces: position and
 effort are read, position is commanded.
 """
