@@ -87,3 +87,23 @@ def test_the_summary_counts_minutes_to_ninety_percent_of_best_in_hindsight():
     assert rep["minutes_to_target"] == {"0": [1.0, 1.0], "1": [None, None]}  # 95 ≥ 90 at trial 2; 80 never
     assert rep["wearers_within_target"] == 1 and not rep["every_wearer_within_target"]
     assert rep["score"][0][0] == 10.0 and rep["share_of_hindsight"][4][0] == pytest.approx(0.88)
+
+
+@pytest.mark.slow
+def test_the_command_writes_the_track_and_refuses_a_bad_algorithm(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from exo_hri_bench.cli import main
+
+    res = CliRunner().invoke(main, ["personalize", "--agents", "acpg,bo", "--task", "population", "--trials", "1",
+                                    "--seeds", "1", "--score-episodes", "1", "--users", "2", "--workers", "2",
+                                    "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    report = json.loads((tmp_path / "personalize.json").read_text())
+    assert set(report["agents"]) == {"acpg", "bo", "fixed"} and (tmp_path / "personalize.png").exists()
+    assert report["cost"]["episodes"] > 0 and report["cost"]["episodes_per_s"] > 0
+    assert report["hindsight"][0] >= 0 and len(report["runs"]) == 3
+    bad = CliRunner().invoke(main, ["personalize", "--agents", "annealing", "--out", str(tmp_path / "x")])
+    assert bad.exit_code != 0 and "unknown personalization algorithm" in bad.output

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -80,6 +81,20 @@ def population_theta(task: str, seed: int) -> tuple[float, float]:
     return max(scores, key=scores.get)
 
 
+def _one_episode_s(task: str, user: int) -> float:
+    """The wall time of one ACPG episode of the task's held-out wearer (after a first, warming one)."""
+    from exo_hri_bench.control.runner import run_episode
+
+    env = _env(task, "test")
+    amap = env.action_map
+    policy = lambda obs, info: amap.for_gain(1.0, float(obs[0]))  # noqa: E731
+    run_episode(env, policy, 0, {"user_index": user})
+    t0 = time.perf_counter()
+    run_episode(env, policy, 1, {"user_index": user})
+    env.close()
+    return time.perf_counter() - t0
+
+
 def _protocol_job(task: str, name: str, user: int, seed: int, trials: int, score_episodes: int,
                   config: dict) -> dict:
     from exo_hri_bench.personalize.protocol import run_wearer
@@ -126,6 +141,8 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     seed_list = list(range(seeds))
+    one_episode_s = _one_episode_s(task, users[0])
+    t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
         pop = {s: pool.submit(population_theta, task, s) for s in seed_list}
         hind = [pool.submit(_hindsight_job, task, u, score_episodes) for u in users]
@@ -136,12 +153,20 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
                  for u in users for s in seed_list]
         runs = [f.result() for f in jobs]
         hindsight = [f.result() for f in hind]
+    wall_s = time.perf_counter() - t0
+    episodes = (len(seed_list) * len(HINDSIGHT_GRID) * POPULATION_EPISODES
+                + len(users) * (len(HINDSIGHT_GRID) * HINDSIGHT_EPISODES + score_episodes)
+                + len(runs) * (trials + (trials + 1) * score_episodes))
     report = summarize(runs, hindsight, users, seed_list, trials)
+    report["cost"] = {"episodes": episodes, "wall_s": wall_s, "workers": workers, "one_episode_s": one_episode_s,
+                      "episodes_per_s": episodes / wall_s,
+                      # > 1: the pool runs episodes faster than one process does them one after another
+                      "speedup_over_one_process": episodes * one_episode_s / wall_s}
     report.update({"task": task, "trials": trials, "seeds": seed_list, "score_episodes": score_episodes,
                    "users": users, "population_theta": {str(s): list(t) for s, t in thetas.items()},
                    "provenance": provenance.record([task])})
-    atomic_write(out / "personalize.json", json.dumps(jsonable({**report, "runs": runs, "hindsight": hindsight}),
-                                                      indent=2))
+    atomic_write(out / "personalize.json", json.dumps(jsonable({**report, "runs": runs,
+                                                                "hindsight_per_wearer": hindsight}), indent=2))
     atomic_write(out / "personalize.md", markdown(report))
     _plot(report, out / "personalize.png")
     return report
@@ -170,7 +195,8 @@ def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: 
                 hit = [k for k, v in enumerate(r["scores"]) if v >= TARGET_SHARE * best[(u, s)]]
                 times.append(r["minutes"][hit[0]] if hit else None)
             reach[str(u)] = times
-        within = [all(t is not None and t <= mine[(u, s)]["minutes"][TARGET_TRIALS] + 1e-9
+        last = min(TARGET_TRIALS, trials)  # (fewer trials than the target's: within those run)
+        within = [all(t is not None and t <= mine[(u, s)]["minutes"][last] + 1e-9
                       for t, s in zip(reach[str(u)], seeds, strict=True)) for u in users]
         by_agent[name] = {"score": per_k, "share_of_hindsight": share_k,
                           "minutes": [float(np.mean([mine[(u, s)]["minutes"][k] for u in users for s in seeds]))
@@ -194,7 +220,13 @@ def markdown(report: dict) -> str:
         cells = [f"{v:.1f} [{lo:.1f}, {hi:.1f}]" if v is not None else "–" for v, lo, hi in a["score"]]
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {a['wearers_within_target']}/{len(report['users'])} |")
     lines += ["", "Minutes of walking before each score: " + ", ".join(
-        f"{m:.2f}" for m in next(iter(report["agents"].values()))["minutes"]) + ".", ""]
+        f"{m:.2f}" for m in next(iter(report["agents"].values()))["minutes"]) + "."]
+    c = report.get("cost")
+    if c:
+        lines += ["", f"Cost: {c['episodes']} episodes in {c['wall_s']:.0f} s on {c['workers']} workers, "
+                  f"{c['episodes_per_s']:.2f} episodes/s; one episode alone {c['one_episode_s']:.2f} s, so the pool "
+                  f"ran {c['speedup_over_one_process']:.2f}× one process."]
+    lines.append("")
     return "\n".join(lines)
 
 
