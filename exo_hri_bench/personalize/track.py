@@ -32,7 +32,7 @@ HINDSIGHT_GRID = tuple(itertools.product((-2.0, -1.0, 0.0, 1.0, 2.0, 3.0), (-0.5
 TARGET_SHARE, TARGET_TRIALS = 0.9, 4
 POPULATION_EPISODES = 2
 #: Episodes of the wearer each grid rule is scored on to choose their best in hindsight.
-HINDSIGHT_EPISODES = 3
+HINDSIGHT_EPISODES = 4
 
 
 def _env(task: str, split: str):
