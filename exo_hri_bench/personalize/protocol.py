@@ -11,9 +11,9 @@ trial's length. It acts from what a device sees: the observation and the deploya
 
 Before the first trial and after each one the algorithm's current policy is scored on the same
 fresh episodes of that wearer (``score_episodes`` of them, :func:`scoring_seeds`: the same draws for
-every algorithm, seed and trial, so a change of score is a change of policy). ``act`` must not learn: the
-scoring episodes call it too. Between ``begin_trial`` and ``end_trial`` it acts with what it wants
-to try; outside a trial, with the policy it stands by — the one scored.
+every algorithm, seed and trial, so a change of score is a change of policy). Between
+``begin_trial`` and ``end_trial`` the algorithm acts with what it wants to try and may learn as it
+walks; outside a trial ``act`` is the policy it stands by, the one scored, and must not learn.
 """
 
 from __future__ import annotations
@@ -41,7 +41,8 @@ class Personalizer(Protocol):
         ``seed``."""
 
     def act(self, obs: np.ndarray, info: dict[str, float]) -> np.ndarray:
-        """The action for an observation; ``info`` holds only :data:`DEPLOYABLE_INFO`. Must not learn."""
+        """The action for an observation; ``info`` holds only :data:`DEPLOYABLE_INFO`. It may learn
+        inside a trial; outside one it is the policy being scored and must not."""
 
     def begin_trial(self, trial: int) -> None:
         """Trial ``trial`` (0, 1, …) begins: until its end, act with what the algorithm wants to try
