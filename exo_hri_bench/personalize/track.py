@@ -174,19 +174,22 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
 
 def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: list[int], trials: int) -> dict:
     """Per algorithm: the mean score after each trial with its interval over (seeds within wearers),
-    the share of best-in-hindsight, and the minutes to reach :data:`TARGET_SHARE` of it."""
+    that mean as a share of the wearers' mean best in hindsight, and per wearer the minutes to reach
+    :data:`TARGET_SHARE` of their own best in hindsight."""
     from exo_hri_bench.leaderboard.intervals import estimate
 
     best = {(h["user_index"], s): h["best"] for h in hindsight for s in seeds}
+    hind_mean = max(float(np.mean([h["best"] for h in hindsight])), 1e-9)
     by_agent: dict[str, dict] = {}
     for name in dict.fromkeys(r["agent"] for r in runs):
         mine = {(r["user_index"], r["seed"]): r for r in runs if r["agent"] == name}
         per_k, share_k = [], []
         for k in range(trials + 1):
             m = np.array([[mine[(u, s)]["scores"][k] for u in users] for s in seeds])
-            sh = np.array([[mine[(u, s)]["scores"][k] / max(best[(u, s)], 1e-9) for u in users] for s in seeds])
             per_k.append(estimate(m, seed=k))
-            share_k.append(estimate(sh, seed=k))
+            # the mean score over the mean best in hindsight (a per-wearer ratio explodes where a wearer's
+            # best scores near 0 on the scoring episodes)
+            share_k.append(estimate(m / hind_mean, seed=k))
         reach = {}
         for u in users:
             times = []
