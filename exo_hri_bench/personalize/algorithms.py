@@ -65,8 +65,13 @@ class _Affine:
         self._rule = affine(self.theta)
 
     def act(self, obs, info) -> np.ndarray:
-        g, c = self._rule
+        g, c = self._active
         return self._map.for_effective_energy(g * float(obs[0]) + c, float(obs[0]))
+
+    @property
+    def _active(self) -> tuple[float, float]:
+        """The rule acted by now: the standing one (an optimizer's trials walk their proposal)."""
+        return self._rule
 
     def begin_trial(self, trial: int) -> None:
         pass
@@ -105,10 +110,6 @@ class _Optimizer(_Affine):
         self._set(self._best[1])
         self._map = context["action_map"]
         self._proposal = self._propose()
-
-    def act(self, obs, info) -> np.ndarray:
-        g, c = self._active
-        return self._map.for_effective_energy(g * float(obs[0]) + c, float(obs[0]))
 
     @property
     def _active(self) -> tuple[float, float]:

@@ -19,7 +19,6 @@ import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -254,7 +253,3 @@ def _plot(report: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def load(path: str | Path) -> dict[str, Any]:
-    return json.loads(Path(path).read_text())
