@@ -571,8 +571,8 @@ def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, 
 
 @main.command("personalize")
 @click.option("--agents", default="acpg,cmaes,bo", show_default=True, callback=_names("algorithm"),
-              help="Personalization algorithms (acpg, cmaes, bo, or module:Class); the population policy "
-                   "(fixed) and the best-in-hindsight bound are always added.")
+              help="Personalization algorithms (acpg, cmaes, bo, td3_scratch, td3_ft, sac_ft, ppo_ft, or "
+                   "module:Class); the population policy (fixed) and the best-in-hindsight bound are always added.")
 @click.option("--task", type=click.Choice(["population", "cohort"]), default="population", show_default=True)
 @click.option("--trials", type=click.IntRange(1, 100), default=4, show_default=True,
               help="Trials (episodes) with each wearer.")
@@ -581,8 +581,10 @@ def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, 
               help="Fresh episodes of the wearer that score the policy after each trial.")
 @click.option("--users", default=None, help="Held-out wearers' indices, comma-separated (default: all).")
 @click.option("--workers", type=click.IntRange(1, 256), default=2, show_default=True)
+@click.option("--pretrain-steps", type=click.IntRange(1, 10**7), default=None,
+              help="Training-wearer steps that pretrain a *_ft learner (default: the leaderboard's budget).")
 @click.option("--out", "out_dir", callback=_out_dir, required=True)
-def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers, out_dir) -> None:
+def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers, pretrain_steps, out_dir) -> None:
     """The personalization track: each algorithm gets a few trials with each held-out wearer and is
     scored after each; against the population policy and each wearer's best in hindsight."""
     from exo_hri_bench.personalize.track import run_track
@@ -591,7 +593,7 @@ def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers,
     try:
         user_list = None if users is None else distinct_ints(users, 0, 999, "--users")
         report = run_track(agents, task, out_dir, trials=trials, seeds=seeds, score_episodes=score_episodes,
-                           users=user_list, workers=workers)
+                           users=user_list, workers=workers, pretrain_steps=pretrain_steps)
     except (ValueError, ImportError) as exc:
         _fail(str(exc))
     for name, a in report["agents"].items():
@@ -600,6 +602,10 @@ def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers,
         click.echo(f"{name:<12} after {trials} trials ({a['minutes'][-1]:.1f} min): score {v:.1f} "
                    f"[{lo:.1f}, {hi:.1f}], {sv:.0%} of best in hindsight; wearers at 90 % within 4 trials: "
                    f"{a['wearers_within_target']}/{len(report['users'])}")
+    g = report["grid_by_return"]
+    click.echo(f"{'by return':<12} exhaustive grid search by the return: score {g['score'][0]:.1f}, "
+               f"{g['share_of_hindsight']:.0%} of best in hindsight; wearers at 90 %: "
+               f"{g['wearers_at_target']}/{len(report['users'])}")
     click.echo(f"wrote {Path(out_dir) / 'personalize.md'}, personalize.json, personalize.png")
 
 

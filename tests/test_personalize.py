@@ -51,7 +51,7 @@ def test_an_algorithm_sees_only_what_a_device_has_and_is_scored_after_each_trial
     run = run_wearer(spy, env, user_index=3, seed=0, trials=2, score_episodes=1)
     assert spy.info_keys and spy.info_keys <= set(DEPLOYABLE_INFO)  # never ω_d, the score or the wearer
     assert "omega_desired" not in spy.info_keys and spy.trials == [0, 1]
-    assert set(spy.context) >= {"task", "trials", "trial_s", "action_map", "seed"}
+    assert set(spy.context) >= {"task", "trials", "trial_s", "action_map", "seed", "observation_size"}
     assert [o["trial"] for o in spy.outcomes] == [0, 1]
     assert all(set(o) == {"trial", "return", "interaction_work_j", "duration_s"} for o in spy.outcomes)
     assert len(run["scores"]) == 3 and run["minutes"][0] == 0.0 and np.all(np.diff(run["minutes"]) > 0)
@@ -82,8 +82,13 @@ def test_the_summary_counts_minutes_to_ninety_percent_of_best_in_hindsight():
     runs = [{"agent": "a", "user_index": u, "seed": s, "minutes": minutes,
              "scores": [10.0, 50.0, 95.0 if u == 0 else 60.0, 95.0 if u == 0 else 70.0, 96.0 if u == 0 else 80.0]}
             for u in (0, 1) for s in (0, 1)]
-    hindsight = [{"user_index": 0, "best": 100.0}, {"user_index": 1, "best": 100.0}]
-    rep = summarize(runs, hindsight, [0, 1], [0, 1], trials=4)["agents"]["a"]
+    hindsight = [{"user_index": 0, "best": 100.0, "by_return": 95.0},
+                 {"user_index": 1, "best": 100.0, "by_return": 40.0}]
+    full = summarize(runs, hindsight, [0, 1], [0, 1], trials=4)
+    rep = full["agents"]["a"]
+    # the exhaustive search by the return: wearer 0 at 95 % of their best, wearer 1 at 40 %
+    assert full["grid_by_return"]["wearers_at_target"] == 1
+    assert full["grid_by_return"]["share_of_hindsight"] == pytest.approx(0.675)
     assert rep["minutes_to_target"] == {"0": [1.0, 1.0], "1": [None, None]}  # 95 ≥ 90 at trial 2; 80 never
     assert rep["wearers_within_target"] == 1 and not rep["every_wearer_within_target"]
     assert rep["score"][0][0] == 10.0 and rep["share_of_hindsight"][4][0] == pytest.approx(0.88)
@@ -107,3 +112,76 @@ def test_the_command_writes_the_track_and_refuses_a_bad_algorithm(tmp_path):
     assert report["hindsight"][0] >= 0 and len(report["runs"]) == 3
     bad = CliRunner().invoke(main, ["personalize", "--agents", "annealing", "--out", str(tmp_path / "x")])
     assert bad.exit_code != 0 and "unknown personalization algorithm" in bad.output
+
+
+def test_an_optimizer_starts_from_the_population_policy_it_is_given():
+    """Before any trial the HILO optimizers stand by the context's population θ (or the ACPG
+    without one), and their first proposal is that point (BO enqueues it, CMA-ES centres on it)."""
+    from exo_hri_bench.personalize.algorithms import affine
+
+    amap = IndegoEnv("population", split="test").action_map
+    for name in ("cmaes", "bo"):
+        a = make_personalizer(name)
+        a.start({"seed": 0, "action_map": amap, "population_theta": [1.0, 0.3]})
+        assert a._rule == affine([1.0, 0.3])
+        b = make_personalizer(name)
+        b.start({"seed": 0, "action_map": amap})
+        assert b._rule == affine([0.0, 0.0])
+    bo = make_personalizer("bo")
+    bo.start({"seed": 0, "action_map": amap, "population_theta": [1.0, 0.3]})
+    assert np.allclose(bo._proposal, [1.0, 0.3])
+
+
+def test_a_fine_tuned_learner_needs_its_pretrained_agent_and_a_scratch_one_refuses_one():
+    with pytest.raises(ValueError, match="needs pretrained"):
+        make_personalizer("td3_ft")
+    with pytest.raises(ValueError, match="takes no pretrained"):
+        make_personalizer("td3_scratch", pretrained="somewhere")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["td3_ft", "sac_ft", "ppo_ft"])
+def test_a_fine_tuned_learner_learns_inside_trials_only_and_is_deterministic(env, name, tmp_path):
+    """It learns from the trial's steps (its policy's parameters change over a trial), not while it is
+    scored (they do not change over the scoring episodes), and the same seed gives the same run."""
+    import torch
+
+    from exo_hri_bench.personalize.algorithms import LEARNERS
+    from exo_hri_bench.personalize.learners import pretrain
+
+    folder = pretrain(LEARNERS[name][0], "population", 0, tmp_path / "agent", steps=200)
+
+    def params(alg):
+        return torch.cat([p.detach().flatten().clone() for p in alg._model.policy.parameters()])
+
+    alg = make_personalizer(name, pretrained=folder)
+    seen = []
+
+    class Watch:  # parameters before the run, after its first scoring, after the trial
+        def __getattr__(self, item):
+            return getattr(alg, item)
+
+        def begin_trial(self, trial):
+            seen.append(params(alg))
+            alg.begin_trial(trial)
+
+        def end_trial(self, outcome):
+            alg.end_trial(outcome)
+            seen.append(params(alg))
+
+    first = run_wearer(Watch(), env, user_index=0, seed=0, trials=1, score_episodes=1)
+    start = make_personalizer(name, pretrained=folder)
+    start.start({"seed": 0, "action_map": env.action_map, "observation_size": 4})
+    assert torch.equal(params(start), seen[0])  # scoring before the trial changed nothing
+    assert not torch.equal(seen[0], seen[1])    # the trial did
+    again = run_wearer(make_personalizer(name, pretrained=folder), env, user_index=0, seed=0, trials=1,
+                       score_episodes=1)
+    assert again["scores"] == first["scores"] and again["outcomes"] == first["outcomes"]
+
+
+@pytest.mark.slow
+def test_the_papers_td3_from_scratch_starts_at_the_acpg_and_learns_from_the_wearer(env):
+    acpg = run_wearer(make_personalizer("acpg"), env, user_index=2, seed=0, trials=1, score_episodes=1)
+    td3 = run_wearer(make_personalizer("td3_scratch"), env, user_index=2, seed=0, trials=1, score_episodes=1)
+    assert td3["scores"][0] == acpg["scores"][0]  # its output layer starts at zero: the ACPG
+    assert td3["outcomes"][0]["return"] != acpg["outcomes"][0]["return"]  # it explored in the trial

@@ -6,6 +6,8 @@ c / 100 J) in the box [−3, 3] × [−1, 1] (g from 1/8 to 8, c from −100 to 
 ACPG. Between trials the human-in-the-loop optimizers propose the next θ from the trials' outcomes
 (one trial per evaluation, as the HILO studies evaluate one controller setting per bout of walking),
 and the policy scored after a trial is the best θ the outcomes have shown so far (the incumbent).
+They start from the population policy when the protocol's context gives one (``population_theta``:
+what was learned on the training wearers), else from the ACPG.
 
 * :class:`ACPGPersonalizer` — no adaptation (E_eff = E).
 * :class:`FixedPersonalizer` — one θ for every wearer, chosen before any wearer is met: the
@@ -105,7 +107,10 @@ class _Optimizer(_Affine):
 
     def start(self, context: dict[str, Any]) -> None:
         self._seed = int(context["seed"])
-        self._best = (-math.inf, np.zeros(2))  # the ACPG until a trial says better
+        # where the search starts, and the policy until a trial says better: the population policy
+        # when the protocol gives one (what was learned on the training wearers), else the ACPG
+        self._x0 = np.clip(np.asarray(context.get("population_theta", (0.0, 0.0)), float), LOW, HIGH)
+        self._best = (-math.inf, self._x0.copy())
         self._begin()
         self._set(self._best[1])
         self._map = context["action_map"]
@@ -131,7 +136,7 @@ class _Optimizer(_Affine):
 
 
 class CMAESPersonalizer(_Optimizer):
-    """CMA-ES over θ from the ACPG (x0 = 0, σ0 = 1 in θ's units), population 4, bounded to the box."""
+    """CMA-ES over θ from the start point (x0; σ0 = 1 in θ's units), population 4, bounded to the box."""
 
     name = "cmaes"
 
@@ -142,7 +147,7 @@ class CMAESPersonalizer(_Optimizer):
     def _begin(self) -> None:
         import cma
 
-        self._es = cma.CMAEvolutionStrategy([0.0, 0.0], self.sigma0, {
+        self._es = cma.CMAEvolutionStrategy(self._x0.tolist(), self.sigma0, {
             "bounds": [LOW.tolist(), HIGH.tolist()], "popsize": self.popsize, "seed": self._seed + 1,
             "verbose": -9, "verb_log": 0, "verb_disp": 0})
         self._pending: list[np.ndarray] = []
@@ -164,7 +169,7 @@ class CMAESPersonalizer(_Optimizer):
 
 class BOPersonalizer(_Optimizer):
     """GP Bayesian optimization over θ (Optuna's GPSampler, expected improvement), its first
-    evaluation the ACPG (θ = 0), seeded."""
+    evaluation the start point, seeded."""
 
     name = "bo"
 
@@ -174,7 +179,7 @@ class BOPersonalizer(_Optimizer):
         optuna.logging.set_verbosity(optuna.logging.ERROR)  # (its notice that greenlet would parallelize)
         self._study = optuna.create_study(direction="maximize",
                                           sampler=optuna.samplers.GPSampler(seed=self._seed, n_startup_trials=2))
-        self._study.enqueue_trial({"log2_gain": 0.0, "offset": 0.0})
+        self._study.enqueue_trial({"log2_gain": float(self._x0[0]), "offset": float(self._x0[1])})
         self._trial = None
 
     def _propose(self) -> np.ndarray:
@@ -190,3 +195,5 @@ class BOPersonalizer(_Optimizer):
 
 ALGORITHMS = {"acpg": ACPGPersonalizer, "fixed": FixedPersonalizer, "cmaes": CMAESPersonalizer,
               "bo": BOPersonalizer}
+#: The reinforcement learners (:mod:`exo_hri_bench.personalize.learners`): name -> (algorithm, pretrained).
+LEARNERS = {"td3_scratch": ("td3", False), "td3_ft": ("td3", True), "sac_ft": ("sac", True), "ppo_ft": ("ppo", True)}

@@ -37,8 +37,8 @@ class Personalizer(Protocol):
 
     def start(self, context: dict[str, Any]) -> None:
         """A new wearer: ``context`` holds ``task``, ``trials`` (K), ``trial_s`` (a trial's longest
-        length), ``action_map`` (:class:`~exo_hri_bench.icpg.agent.ActionMap`: action ↔ E_eff) and
-        ``seed``."""
+        length), ``action_map`` (:class:`~exo_hri_bench.icpg.agent.ActionMap`: action ↔ E_eff),
+        ``observation_size`` and ``seed``."""
 
     def act(self, obs: np.ndarray, info: dict[str, float]) -> np.ndarray:
         """The action for an observation; ``info`` holds only :data:`DEPLOYABLE_INFO`. It may learn
@@ -50,6 +50,10 @@ class Personalizer(Protocol):
 
     def end_trial(self, outcome: dict[str, float]) -> None:
         """A trial ended: ``return``, ``interaction_work_j``, ``duration_s``, ``trial`` (its index)."""
+
+    # Optional: ``observe(obs, reward, info)``, called after each step of a trial with the next
+    # observation, the step's reward under the task's deployable reward and the deployable info
+    # (a learner's transitions: the action it returned, then this).
 
 
 def scoring_seeds(user_index: int, n: int) -> list[int]:
@@ -63,11 +67,13 @@ def deployable(info: dict) -> dict[str, float]:
     return {k: info[k] for k in DEPLOYABLE_INFO if k in info}
 
 
-class _Work:
-    """An observer summing |ΔE| of the estimator's energy over a trial (the exo's own measurement)."""
+class _Trial:
+    """An observer of a trial: sums |ΔE| of the estimator's energy (the exo's own measurement) and
+    hands each step to the algorithm's optional ``observe``."""
 
-    def __init__(self) -> None:
+    def __init__(self, algorithm) -> None:
         self.work, self._last = 0.0, None
+        self._observe = getattr(algorithm, "observe", None)
 
     def on_reset(self, obs, info) -> None:
         self.work, self._last = 0.0, float(info["energy"])
@@ -76,6 +82,8 @@ class _Work:
         e = float(info["energy"])
         self.work += abs(e - self._last)
         self._last = e
+        if self._observe is not None:
+            self._observe(obs, float(reward), deployable(info))
 
 
 def run_wearer(algorithm: Personalizer, env, user_index: int, seed: int, trials: int, score_episodes: int,
@@ -92,13 +100,14 @@ def run_wearer(algorithm: Personalizer, env, user_index: int, seed: int, trials:
                               for s in score_seeds]))
 
     algorithm.start({"task": env.task_spec.name, "trials": trials, "trial_s": env.task_spec.duration_s,
-                     "action_map": env.action_map, "seed": seed, **(context or {})})
+                     "action_map": env.action_map, "seed": seed,
+                     "observation_size": int(env.observation_space.shape[0]), **(context or {})})
     scores, outcomes, minutes = [score()], [], [0.0]
     for k, s in enumerate(trial_seeds):
-        work = _Work()
+        trial = _Trial(algorithm)
         algorithm.begin_trial(k)
-        result = run_episode(env, policy, s, options, observers=[work])
-        outcome = {"trial": k, "return": result.total_reward, "interaction_work_j": work.work,
+        result = run_episode(env, policy, s, options, observers=[trial])
+        outcome = {"trial": k, "return": result.total_reward, "interaction_work_j": trial.work,
                    "duration_s": float(result.info["time_s"])}
         outcomes.append(outcome)
         algorithm.end_trial(outcome)

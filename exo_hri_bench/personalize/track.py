@@ -40,7 +40,8 @@ def _env(task: str, split: str):
     return IndegoEnv(task, split=split)
 
 
-def _score(env, theta, seeds, options) -> float:
+def _score(env, theta, seeds, options, with_return: bool = False):
+    """The mean score of rule θ over the episodes of ``seeds`` (and, ``with_return``, its mean return)."""
     from exo_hri_bench.control.runner import run_episode
     from exo_hri_bench.personalize.algorithms import affine
 
@@ -50,25 +51,35 @@ def _score(env, theta, seeds, options) -> float:
     def policy(obs, info):
         return amap.for_effective_energy(g * float(obs[0]) + c, float(obs[0]))
 
-    return float(np.mean([run_episode(env, policy, s, options).info["episode_metrics"]["wearer"]["score"]
-                          for s in seeds]))
+    results = [run_episode(env, policy, s, options) for s in seeds]
+    score = float(np.mean([r.info["episode_metrics"]["wearer"]["score"] for r in results]))
+    return (score, float(np.mean([r.total_reward for r in results]))) if with_return else score
 
 
 def _hindsight_job(task: str, user: int, score_episodes: int) -> dict:
     """The wearer's best rule of the grid, chosen on episodes of their own kept for choosing, then
     scored on the protocol's scoring episodes: choosing and scoring on the same few episodes would
-    credit the rule that was luckiest on them (a maximum over 30 noisy means is biased upward)."""
+    credit the rule that was luckiest on them (a maximum over 30 noisy means is biased upward).
+
+    Beside it, the rule an exhaustive search by the *deployable return* picks on the same choosing
+    episodes (:data:`HINDSIGHT_EPISODES` trials of each of the 30 rules, far more walking than any
+    method's K trials), scored the same way: the most an optimizer of the return over this
+    parametrisation can reach, a bound on the HILO baselines that reads no score."""
     from exo_hri_bench.personalize.protocol import scoring_seeds
 
     env = _env(task, "test")
     options = {"user_index": user}
     choosing = list(map(int, np.random.SeedSequence([user, 3]).generate_state(HINDSIGHT_EPISODES)))
-    table = {(a, b): _score(env, (a, b), choosing, options) for a, b in HINDSIGHT_GRID}
-    best = max(table, key=table.get)
-    score = _score(env, best, scoring_seeds(user, score_episodes), options)
+    table = {(a, b): _score(env, (a, b), choosing, options, with_return=True) for a, b in HINDSIGHT_GRID}
+    best = max(table, key=lambda t: table[t][0])
+    by_return = max(table, key=lambda t: table[t][1])
+    scoring = scoring_seeds(user, score_episodes)
+    score = _score(env, best, scoring, options)
+    score_by_return = score if by_return == best else _score(env, by_return, scoring, options)
     env.close()
-    return {"user_index": user, "best": score, "best_theta": list(best), "chosen_on": table[best],
-            "table": {f"{a:g},{b:g}": v for (a, b), v in table.items()}}
+    return {"user_index": user, "best": score, "best_theta": list(best), "chosen_on": table[best][0],
+            "by_return": score_by_return, "by_return_theta": list(by_return),
+            "table": {f"{a:g},{b:g}": {"score": v[0], "return": v[1]} for (a, b), v in table.items()}}
 
 
 def population_theta(task: str, seed: int) -> tuple[float, float]:
@@ -95,23 +106,33 @@ def _one_episode_s(task: str, user: int) -> float:
 
 
 def _protocol_job(task: str, name: str, user: int, seed: int, trials: int, score_episodes: int,
-                  config: dict) -> dict:
+                  config: dict, context: dict) -> dict:
     from exo_hri_bench.personalize.protocol import run_wearer
 
     env = _env(task, "test")
     algorithm = make_personalizer(name, **config)
-    out = run_wearer(algorithm, env, user, seed, trials, score_episodes)
+    out = run_wearer(algorithm, env, user, seed, trials, score_episodes, context)
     env.close()
     return {"agent": name, **out}
 
 
 def make_personalizer(name: str, **config):
-    """A registered algorithm (:data:`~exo_hri_bench.personalize.algorithms.ALGORITHMS`) or
-    ``module:Class`` (a third party's, following :class:`~exo_hri_bench.personalize.protocol.Personalizer`)."""
-    from exo_hri_bench.personalize.algorithms import ALGORITHMS
+    """A registered algorithm (:data:`~exo_hri_bench.personalize.algorithms.ALGORITHMS`, or a learner
+    of :data:`~exo_hri_bench.personalize.algorithms.LEARNERS`; a fine-tuned one needs ``pretrained=``,
+    a folder) or ``module:Class`` (a third party's, following
+    :class:`~exo_hri_bench.personalize.protocol.Personalizer`)."""
+    from exo_hri_bench.personalize.algorithms import ALGORITHMS, LEARNERS
 
     if name in ALGORITHMS:
         return ALGORITHMS[name](**config)
+    if name in LEARNERS:
+        from exo_hri_bench.personalize.learners import RLPersonalizer
+
+        algorithm, pretrained = LEARNERS[name]
+        if pretrained != ("pretrained" in config):
+            raise ValueError(f"{name}: " + ("needs pretrained=FOLDER (an agent pretrained on the training wearers)"
+                                            if pretrained else "learns from scratch and takes no pretrained="))
+        return RLPersonalizer(algorithm, name=name, **config)
     if ":" in name:
         import importlib
 
@@ -121,18 +142,24 @@ def make_personalizer(name: str, **config):
         if missing:
             raise ValueError(f"{name} is not a personalization algorithm: it lacks {missing}")
         return obj
-    raise ValueError(f"unknown personalization algorithm {name!r}; registered: {sorted(ALGORITHMS)} or module:Class")
+    raise ValueError(f"unknown personalization algorithm {name!r}; registered: {sorted(ALGORITHMS) + sorted(LEARNERS)} "
+                     "or module:Class")
 
 
 def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int = TARGET_TRIALS, seeds: int = 3,
-              score_episodes: int = 2, users: list[int] | None = None, workers: int = 2) -> dict:
+              score_episodes: int = 2, users: list[int] | None = None, workers: int = 2,
+              pretrain_steps: int | None = None) -> dict:
     """Every algorithm of ``agents`` (plus ``fixed``, the population policy, and the hindsight bound)
     on the held-out wearers of ``task``; writes ``personalize.json``, ``personalize.md`` and
-    ``personalize.png`` into ``out_dir`` and returns the report."""
+    ``personalize.png`` into ``out_dir`` and returns the report. A fine-tuned learner (``*_ft``) is
+    pretrained once per seed on the training wearers (``pretrain_steps``, default the board's budget),
+    saved under ``out_dir/pretrained/``, and every wearer of that seed starts from a copy."""
+    from exo_hri_bench.personalize.algorithms import LEARNERS
+    from exo_hri_bench.personalize.learners import PRETRAIN_STEPS, pretrain
     from exo_hri_bench.specs.taskspec import load_task
 
-    for name in agents:
-        make_personalizer(name)  # a bad name fails before any episode runs
+    for name in agents:  # a bad name fails before any episode runs
+        make_personalizer(name, **({"pretrained": "-"} if LEARNERS.get(name, ("", False))[1] else {}))
     spec = load_task(task)
     if spec.users is None:
         raise ValueError(f"task {task!r} has one user: the personalization track needs held-out wearers")
@@ -140,25 +167,38 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     seed_list = list(range(seeds))
+    steps = PRETRAIN_STEPS if pretrain_steps is None else int(pretrain_steps)
+    tuned = [n for n in agents if LEARNERS.get(n, ("", False))[1]]
     one_episode_s = _one_episode_s(task, users[0])
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
         pop = {s: pool.submit(population_theta, task, s) for s in seed_list}
+        pre = {(LEARNERS[n][0], s): pool.submit(pretrain, LEARNERS[n][0], task, s,
+                                                out / "pretrained" / f"{LEARNERS[n][0]}_seed{s}", steps)
+               for n in tuned for s in seed_list}
         hind = [pool.submit(_hindsight_job, task, u, score_episodes) for u in users]
-        jobs = [pool.submit(_protocol_job, task, name, u, s, trials, score_episodes, {})
-                for name in agents for u in users for s in seed_list]
         thetas = {s: f.result() for s, f in pop.items()}
-        jobs += [pool.submit(_protocol_job, task, "fixed", u, s, trials, score_episodes, {"theta": thetas[s]})
-                 for u in users for s in seed_list]
+
+        def job(name, u, s, config):
+            context = {"population_theta": list(thetas[s])}
+            return pool.submit(_protocol_job, task, name, u, s, trials, score_episodes, config, context)
+
+        jobs = [job(n, u, s, {}) for n in agents if n not in tuned for u in users for s in seed_list]
+        jobs += [job("fixed", u, s, {"theta": thetas[s]}) for u in users for s in seed_list]
+        folders = {k: f.result() for k, f in pre.items()}
+        jobs += [job(n, u, s, {"pretrained": folders[(LEARNERS[n][0], s)]}) for n in tuned for u in users
+                 for s in seed_list]
         runs = [f.result() for f in jobs]
         hindsight = [f.result() for f in hind]
     wall_s = time.perf_counter() - t0
     episodes = (len(seed_list) * len(HINDSIGHT_GRID) * POPULATION_EPISODES
-                + len(users) * (len(HINDSIGHT_GRID) * HINDSIGHT_EPISODES + score_episodes)
+                + len(users) * len(HINDSIGHT_GRID) * HINDSIGHT_EPISODES
+                + sum(score_episodes * (1 + (h["by_return_theta"] != h["best_theta"])) for h in hindsight)
                 + len(runs) * (trials + (trials + 1) * score_episodes))
     report = summarize(runs, hindsight, users, seed_list, trials)
     report["cost"] = {"episodes": episodes, "wall_s": wall_s, "workers": workers, "one_episode_s": one_episode_s,
-                      "episodes_per_s": episodes / wall_s,
+                      "episodes_per_s": episodes / wall_s, "pretrain_steps": steps if tuned else 0,
+                      "pretrained_agents": len(pre),
                       # > 1: the pool runs episodes faster than one process does them one after another
                       "speedup_over_one_process": episodes * one_episode_s / wall_s}
     report.update({"task": task, "trials": trials, "seeds": seed_list, "score_episodes": score_episodes,
@@ -206,7 +246,12 @@ def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: 
                           "minutes_to_target": reach, "every_wearer_within_target": bool(all(within)),
                           "wearers_within_target": int(sum(within))}
     hb = np.array([[best[(u, seeds[0])] for u in users]])
-    return {"agents": by_agent, "hindsight": estimate(hb), "target": {"share": TARGET_SHARE, "trials": TARGET_TRIALS}}
+    by_return = {h["user_index"]: h["by_return"] for h in hindsight}
+    br = np.array([[by_return[u] for u in users]])
+    return {"agents": by_agent, "hindsight": estimate(hb), "target": {"share": TARGET_SHARE, "trials": TARGET_TRIALS},
+            "grid_by_return": {"score": estimate(br), "share_of_hindsight": float(br.mean() / hind_mean),
+                               "wearers_at_target": int(sum(by_return[u] >= TARGET_SHARE * best[(u, seeds[0])]
+                                                            for u in users))}}
 
 
 def markdown(report: dict) -> str:
@@ -221,6 +266,13 @@ def markdown(report: dict) -> str:
     for name, a in report["agents"].items():
         cells = [f"{v:.1f} [{lo:.1f}, {hi:.1f}]" if v is not None else "–" for v, lo, hi in a["score"]]
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {a['wearers_within_target']}/{len(report['users'])} |")
+    g = report.get("grid_by_return")
+    if g:
+        lines += ["", "Exhaustive search by the return (each wearer's 30 grid rules, "
+                  f"{HINDSIGHT_EPISODES} trials each, "
+                  f"the best return kept; a bound on optimizers of the return over this parametrisation): score "
+                  f"{g['score'][0]:.1f}, {g['share_of_hindsight']:.0%} of best in hindsight; wearers at "
+                  f"{TARGET_SHARE:.0%} of theirs: {g['wearers_at_target']}/{len(report['users'])}."]
     lines += ["", "Minutes of walking before each score: " + ", ".join(
         f"{m:.2f}" for m in next(iter(report["agents"].values()))["minutes"]) + "."]
     c = report.get("cost")
