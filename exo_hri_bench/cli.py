@@ -535,9 +535,20 @@ def rollout_cmd(task, agent, out_dir, seed, split, user_index, budget_steps, act
 @click.option("--verify", "verify_n", type=click.IntRange(1, 10**6), default=None,
               help="Instead: recompute N cells of the board in --out, chosen at random, and compare their scores "
                    "with the stored ones (exits 1 if any differs).")
+@click.option("--track", type=click.Choice(["generalization", "personalization"]), default="generalization",
+              show_default=True,
+              help="generalization: train on training wearers, score on held-out ones. personalization: "
+                   "--agents are personalization algorithms (as `personalize`), each given --trials with every "
+                   "held-out wearer of each task; --seeds, --workers, --out as here.")
+@click.option("--trials", type=click.IntRange(1, 100), default=4, show_default=True,
+              help="Trials with each wearer (personalization track).")
+@click.option("--score-episodes", type=click.IntRange(1, 100), default=4, show_default=True,
+              help="Episodes scoring each wearer's policy after each trial (personalization track).")
 def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, budgets, eval_episodes, out_dir,
-                    backend, workers, address, no_progress, no_plots, save_agents, verify_n) -> None:
-    """Train every agent on every task's training users, score on held-out users, write the tables."""
+                    backend, workers, address, no_progress, no_plots, save_agents, verify_n, track, trials,
+                    score_episodes) -> None:
+    """Train every agent on every task's training users, score on held-out users, write the tables
+    (or, ``--track personalization``, the personalization track over the tasks)."""
     from exo_hri_bench.leaderboard import run_leaderboard
 
     if verify_n is not None:
@@ -545,6 +556,9 @@ def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, 
         return
     if agents is None or tasks is None:
         raise click.UsageError("--agents and --tasks are required (unless --verify)")
+    if track == "personalization":
+        _personalization_board(agents, tasks, seeds, trials, score_episodes, workers, out_dir)
+        return
 
     try:
         board = run_leaderboard(agents, tasks, training_seeds(seeds, seed_offset, seed_list), out_dir,
@@ -607,6 +621,21 @@ def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers,
                f"{g['share_of_hindsight']:.0%} of best in hindsight; wearers at 90 %: "
                f"{g['wearers_at_target']}/{len(report['users'])}")
     click.echo(f"wrote {Path(out_dir) / 'personalize.md'}, personalize.json, personalize.png")
+
+
+def _personalization_board(agents, tasks, seeds, trials, score_episodes, workers, out_dir) -> None:
+    from exo_hri_bench.personalize.track import run_board
+
+    try:
+        board = run_board(agents, tasks, out_dir, trials=trials, seeds=seeds, score_episodes=score_episodes,
+                          workers=workers or 2)
+    except (ValueError, ImportError) as exc:
+        _fail(str(exc))
+    for r in board["rows"]:
+        click.echo(f"{r['task']:<12} {r['agent']:<26} score {r['score']:.1f} [{r['score_ci_low']:.1f}, "
+                   f"{r['score_ci_high']:.1f}]  {r['share_of_hindsight']:.0%} of best in hindsight; wearers at 90 %: "
+                   f"{r['wearers_within_target']}/{r['wearers']}")
+    click.echo(f"wrote {Path(out_dir) / 'personalization.md'}, personalization.json and a folder per task")
 
 
 def _verify(out_dir: str, n: int) -> None:

@@ -185,3 +185,38 @@ def test_the_papers_td3_from_scratch_starts_at_the_acpg_and_learns_from_the_wear
     td3 = run_wearer(make_personalizer("td3_scratch"), env, user_index=2, seed=0, trials=1, score_episodes=1)
     assert td3["scores"][0] == acpg["scores"][0]  # its output layer starts at zero: the ACPG
     assert td3["outcomes"][0]["return"] != acpg["outcomes"][0]["return"]  # it explored in the trial
+
+
+def test_the_leaderboard_hands_the_personalization_track_its_options(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from exo_hri_bench.cli import main
+    from exo_hri_bench.personalize import track
+
+    seen = {}
+
+    def fake(agents, tasks, out_dir, **kw):
+        seen.update(agents=agents, tasks=tasks, **kw)
+        return {"rows": []}
+
+    monkeypatch.setattr(track, "run_board", fake)
+    res = CliRunner().invoke(main, ["leaderboard", "--track", "personalization", "--agents", "acpg,bo", "--tasks",
+                                    "population,cohort", "--seeds", "2", "--trials", "3", "--score-episodes", "2",
+                                    "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert seen == {"agents": ["acpg", "bo"], "tasks": ["population", "cohort"], "trials": 3, "seeds": 2,
+                    "score_episodes": 2, "workers": 2}
+
+
+@pytest.mark.slow
+def test_the_personalization_board_tables_every_task_with_its_bounds(tmp_path):
+    import json
+
+    from exo_hri_bench.personalize.track import run_board
+
+    run_board(["acpg"], ["population"], tmp_path, trials=1, seeds=1, score_episodes=1, users=[2], workers=2)
+    board = json.loads((tmp_path / "personalization.json").read_text())
+    names = [r["agent"] for r in board["rows"]]
+    assert names == ["acpg", "fixed", "grid by return (bound)", "best in hindsight (bound)"]
+    assert (tmp_path / "population" / "personalize.json").exists()
+    assert "| population | acpg | 1 |" in (tmp_path / "personalization.md").read_text()

@@ -305,3 +305,47 @@ def _plot(report: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def run_board(agents: list[str], tasks: list[str], out_dir: str | Path, **track) -> dict:
+    """The personalization track of the leaderboard (``leaderboard --track personalization``):
+    :func:`run_track` on each task into ``out_dir/<task>/``, and one table over the tasks,
+    ``out_dir/personalization.md`` (+ ``.json``): per algorithm and task, the score after the last
+    trial [95 % interval], its share of best in hindsight, and the wearers at 90 % of theirs within
+    :data:`TARGET_TRIALS` trials."""
+    out = Path(out_dir)
+    reports = {task: run_track(agents, task, out / task, **track) for task in tasks}
+    rows = []
+    for task, rep in reports.items():
+        n = len(rep["users"])
+        for name, a in rep["agents"].items():
+            v, lo, hi = a["score"][-1]
+            rows.append({"task": task, "agent": name, "trials": rep["trials"], "score": v, "score_ci_low": lo,
+                         "score_ci_high": hi, "share_of_hindsight": a["share_of_hindsight"][-1][0],
+                         "wearers_within_target": a["wearers_within_target"], "wearers": n})
+        g = rep["grid_by_return"]
+        rows.append({"task": task, "agent": "grid by return (bound)",
+                     "trials": len(HINDSIGHT_GRID) * HINDSIGHT_EPISODES,
+                     "score": g["score"][0], "score_ci_low": g["score"][1], "score_ci_high": g["score"][2],
+                     "share_of_hindsight": g["share_of_hindsight"], "wearers_within_target": g["wearers_at_target"],
+                     "wearers": n})
+        h = rep["hindsight"]
+        rows.append({"task": task, "agent": "best in hindsight (bound)", "trials": None, "score": h[0],
+                     "score_ci_low": h[1], "score_ci_high": h[2], "share_of_hindsight": 1.0,
+                     "wearers_within_target": n, "wearers": n})
+    lines = ["# Leaderboard: the personalization track", "",
+             "Per task, every algorithm after its trials with each held-out wearer: the mean score "
+             "[95 % interval over seeds within wearers], its share of the wearers' mean best in hindsight, and "
+             f"the wearers at {TARGET_SHARE:.0%} of their own best within {TARGET_TRIALS} trials. The two bounds "
+             "read more than a method may (the score; 30 rules' trials).", "",
+             "| task | algorithm | trials | score | share of best in hindsight | wearers at 90 % |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        trials = "–" if r["trials"] is None else str(r["trials"])
+        lines.append(f"| {r['task']} | {r['agent']} | {trials} | {r['score']:.1f} [{r['score_ci_low']:.1f}, "
+                     f"{r['score_ci_high']:.1f}] | {r['share_of_hindsight']:.0%} | "
+                     f"{r['wearers_within_target']}/{r['wearers']} |")
+    board = {"rows": rows, "tasks": tasks, "provenance": provenance.record(tasks)}
+    atomic_write(out / "personalization.json", json.dumps(jsonable(board), indent=2))
+    atomic_write(out / "personalization.md", "\n".join(lines) + "\n")
+    return board
