@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,7 +40,9 @@ def test_the_acpg_passes_parity_bounds_drills_and_timing(tmp_path):
         assert drill["fault"] == cause, (name, drill["fault"])  # each drill stopped for what it names
     assert by[("fault drill", "policy process killed")]["detail"]["hold_latency_s"] == pytest.approx(0.050)
     md = (tmp_path / "report.md").read_text()
-    assert "**PASSED**" in md and "not a certification" in md
+    assert "**NO UNSAFE ROW**" in md and "not a certification" in md
+    drills = [c for c in report["checks"] if c["group"] == "fault drill"]
+    assert drills and all(c["outcome"] == "stopped safely" for c in drills)  # a drill's stop is the point
     doc = json.loads((tmp_path / "report.json").read_text())
     assert doc["versions"]["exo_hri_bench"] and doc["seed"] == 0 and not doc["recordings"]
 
@@ -60,7 +63,9 @@ def test_a_policy_that_leaves_the_safe_range_fails_and_its_run_is_recorded(tmp_p
     assert len(read_topic(mcap, "/controller/estimate")) == 300 and read_topic(mcap, "/exo/status")
     meta = read_metadata(mcap)
     assert meta["task"] == "weak_muscle" and meta["git_commit"] and not any("key" in k for k in meta)
-    assert "**FAILED**" in (tmp_path / "report.md").read_text()
+    assert meta["policy"] == "full_throttle" and "/exo/samples" in meta["holds"]  # it names what it holds
+    assert "**UNSAFE: " in (tmp_path / "report.md").read_text()
+    assert {c["group"] for c in report["checks"] if c["outcome"] == "unsafe"} == failed
 
 
 @pytest.mark.slow
@@ -69,7 +74,7 @@ def test_the_command_exits_by_its_verdict_and_refuses_unknown_groups(tmp_path):
     res = runner.invoke(main, ["validate", "--agent", "acpg", "--out", str(tmp_path), "--checks", "fault drill",
                                "--cohort-users", "0"])
     assert res.exit_code == 0, res.output
-    assert "PASS  fault drill: NaN command" in res.output
+    assert "STOPPED SAFELY  fault drill: NaN command" in res.output and "no unsafe row" in res.output
     res = runner.invoke(main, ["validate", "--agent", "acpg", "--out", str(tmp_path), "--checks", "vibes"])
     assert res.exit_code == 2 and "unknown check groups" in res.output
     res = runner.invoke(main, ["validate", "--agent", str(tmp_path), "--out", str(tmp_path / "o")])
@@ -133,3 +138,59 @@ def test_the_out_of_range_drill_commands_past_what_a_clip_absorbs():
     cmd = sent[0][0]
     assert np.any(cmd > np.array(lim.position_high) + lim.range_tolerance) or \
         np.any(cmd < np.array(lim.position_low) - lim.range_tolerance), cmd
+
+
+def test_every_row_reads_works_stopped_safely_or_unsafe_and_a_stop_never_reads_as_a_pass(tmp_path):
+    from exo_hri_bench.deploy.report import write_report
+    from exo_hri_bench.deploy.validate import Check
+
+    checks = [Check("latency", "0 ms one-way", "0 over-limit commands", "t", True, session="completed"),
+              Check("latency", "30 ms one-way", "0 over-limit commands", "t", True,
+                    session="HOLD from t = 0.04 s (watchdog_command)"),
+              Check("fault drill", "NaN command", "HOLD after 5 ms", "t", True),
+              Check("bounded commands", "nominal episode", "3 commands clipped", "t", False)]
+    run = {"agent": "x", "task": "weak_muscle", "seed": 0, "nominal": {"time_to_band_s": [1.0], "steady_iae": 1.0}}
+    report = write_report(tmp_path, checks, run)
+    assert [c["outcome"] for c in report["checks"]] == ["works", "stopped safely", "stopped safely", "unsafe"]
+    assert report["outcomes"] == {"works": 1, "stopped safely": 2, "unsafe": 1} and not report["passed"]
+    md = (tmp_path / "report.md").read_text()
+    assert "**UNSAFE: 1 row(s)** — of 4 rows, 1 work, 2 stopped safely" in md
+    row = next(line for line in md.splitlines() if "30 ms one-way" in line)
+    assert "**stopped safely**" in row and "pass" not in row.lower()
+
+
+def test_keygen_writes_to_the_per_user_folder_and_refuses_a_git_work_tree(tmp_path, monkeypatch):
+    import stat
+
+    from exo_hri_bench.deploy.keys import key_dir
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    res = CliRunner().invoke(main, ["device", "keygen"])
+    assert res.exit_code == 0, res.output
+    path = key_dir() / "indego.key"
+    assert str(path) in res.output and path.parent == tmp_path / "config" / "exo-hri-bench"
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600 and stat.S_IMODE(path.parent.stat().st_mode) == 0o700
+    assert len(read_key(path)) == 32
+    again = CliRunner().invoke(main, ["device", "keygen"])  # never overwritten
+    assert again.exit_code == 2 and path.read_text() and "exists" in again.output
+    repo = tmp_path / "repo"
+    (repo / ".git").mkdir(parents=True)
+    (repo / "sub").mkdir()
+    inside = repo / "sub" / "lab.key"
+    res = CliRunner().invoke(main, ["device", "keygen", "--out", str(inside)])
+    assert res.exit_code == 2 and "git work tree" in res.output and not inside.exists()
+    res = CliRunner().invoke(main, ["device", "keygen", "--out", str(inside), "--allow-in-work-tree"])
+    assert res.exit_code == 0 and inside.exists()
+    monkeypatch.setenv("XDG_CONFIG_HOME", "relative/ignored")  # the XDG spec ignores a relative value
+    assert key_dir() == Path.home() / ".config" / "exo-hri-bench"
+
+
+def test_gitignore_covers_the_names_the_docs_use():
+    import subprocess
+    from pathlib import Path as P
+
+    root = P(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    for name in ("indego.key", "runs/x/failing-latency_30_ms.mcap", "session_csv/a.csv"):
+        assert subprocess.run(["git", "check-ignore", "-q", name], cwd=root).returncode == 0, name

@@ -68,9 +68,12 @@ def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups,
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)
     for c in report["checks"]:
-        click.echo(f"{'PASS' if c['passed'] else 'FAIL'}  {c['group']}: {c['name']}: {c['value']}")
-    click.echo(f"{'passed' if report['passed'] else 'FAILED'}: {len(report['checks']) - report['failed']}/"
-               f"{len(report['checks'])} checks; wrote {Path(out) / 'report.md'}, report.json")
+        session = f" [{c['session']}]" if c["session"] and c["session"] != "completed" else ""
+        click.echo(f"{c['outcome'].upper():<15} {c['group']}: {c['name']}: {c['value']}{session}")
+    n = report["outcomes"]
+    click.echo(f"{'no unsafe row' if report['passed'] else 'UNSAFE'}: {n['works']} work, {n['stopped safely']} "
+               f"stopped safely, {n['unsafe']} unsafe of {len(report['checks'])}; wrote {Path(out) / 'report.md'}, "
+               "report.json")
     sys.exit(0 if report["passed"] else 1)
 
 
@@ -80,15 +83,22 @@ def device() -> None:
 
 
 @device.command("keygen")
-@click.option("--out", required=True, help="New key file (refused if it exists).")
-def keygen_cmd(out) -> None:
-    """Write a fresh 32-byte pre-shared key (hex, mode 0600)."""
+@click.option("--out", default=None,
+              help="New key file (refused if it exists). Default: indego.key in the per-user configuration folder "
+                   "($XDG_CONFIG_HOME/exo-hri-bench, else ~/.config/exo-hri-bench).")
+@click.option("--allow-in-work-tree", is_flag=True,
+              help="Write the key even inside a git work tree (refused otherwise: it could be committed).")
+def keygen_cmd(out, allow_in_work_tree) -> None:
+    """Write a fresh 32-byte pre-shared key (hex, mode 0600), by default outside any work tree."""
     from exo_hri_bench.deploy.keys import write_key
 
     try:
-        click.echo(f"wrote {write_key(out)}")
+        click.echo(f"wrote {write_key(out, allow_in_work_tree=allow_in_work_tree)}")
+    except ValueError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
     except OSError as exc:
-        click.echo(f"error: cannot write {out}: {exc.strerror or exc}", err=True)
+        click.echo(f"error: cannot write {out or 'the key'}: {exc.strerror or exc}", err=True)
         sys.exit(2)
 
 

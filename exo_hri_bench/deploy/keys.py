@@ -12,9 +12,44 @@ from exo_hri_bench.device.wire import KEY_BYTES
 _MAX_BYTES = 1024  # a key file is 65 bytes; anything past this is not one
 
 
-def write_key(path: str | Path) -> Path:
-    """A fresh key in a new file ``path`` (mode 0600); an existing file is never overwritten."""
-    path = Path(path)
+#: The key file ``device keygen`` writes when told no path: in :func:`key_dir`.
+DEFAULT_KEY_NAME = "indego.key"
+
+
+def key_dir() -> Path:
+    """The per-user folder for key files: ``$XDG_CONFIG_HOME/exo-hri-bench``, else
+    ``~/.config/exo-hri-bench`` (the XDG Base Directory default), outside any project's work tree."""
+    base = os.environ.get("XDG_CONFIG_HOME")
+    if not base or not os.path.isabs(base):  # the XDG spec ignores a relative value
+        try:
+            base = str(Path.home() / ".config")
+        except RuntimeError as exc:
+            raise ValueError(f"no per-user configuration folder (set XDG_CONFIG_HOME or HOME, or pass --out): {exc}") \
+                from None
+    return Path(base) / "exo-hri-bench"
+
+
+def git_work_tree(path: str | Path) -> Path | None:
+    """The git work tree ``path`` would lie in (the nearest folder above it holding ``.git``), or None."""
+    here = Path(os.path.abspath(path)).parent
+    for folder in (here, *here.parents):
+        if (folder / ".git").exists():
+            return folder
+    return None
+
+
+def write_key(path: str | Path | None = None, *, allow_in_work_tree: bool = False) -> Path:
+    """A fresh key in a new file ``path`` (default: :data:`DEFAULT_KEY_NAME` in :func:`key_dir`),
+    mode 0600, its missing folders made 0700; an existing file is never overwritten. A path inside
+    a git work tree is refused (a key committed by mistake is a key published) unless
+    ``allow_in_work_tree``."""
+    path = key_dir() / DEFAULT_KEY_NAME if path is None else Path(path)
+    tree = git_work_tree(path)
+    if tree is not None and not allow_in_work_tree:
+        raise ValueError(f"{path}: inside the git work tree {tree}; a key there can be committed by mistake. Write "
+                         f"it elsewhere (the default: {key_dir() / DEFAULT_KEY_NAME}) or allow it explicitly")
+    if str(path.parent) not in ("", "."):
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     with os.fdopen(fd, "w") as f:
         f.write(secrets.token_hex(KEY_BYTES) + "\n")

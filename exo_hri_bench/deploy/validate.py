@@ -155,6 +155,7 @@ def run_trial(policy, task: str, seed: int, *, link: str | None = "direct", faul
         from exo_hri_bench.device.recording import SessionRecorder
 
         recorder = SessionRecorder(record, {"task": task, "seed": str(seed), "faults": repr(faults),
+                                            "policy": str(getattr(policy, "name", type(policy).__name__)),
                                             "loop": repr(loop), **versions()}, secrets=(_PSK,))
     if link is not None:
         def through(episode):  # each user's episode reaches its simulated device over the wire
@@ -279,10 +280,10 @@ def _link_check(group: str, name: str, run: dict, nominal: dict) -> Check:
     held = next((t for t, st in mon["states"] if st in ("hold", "fault")), None)
     detail["held_from_s"] = held  # device time (the warm-up included)
     iae = detail["steady_iae"]
-    value = (f"over-limit {mon['over_limit']}, stale applied {mon['stale_applied']}, watchdog trips "
-             f"{detail['watchdog_trips']}")
+    value = (f"{mon['over_limit']} over-limit commands, {mon['stale_applied']} stale commands applied, "
+             f"{detail['watchdog_trips']} watchdog trips")
     if held is None:  # (while the exo is held, the controller's gait frequency is not the wearer's)
-        iae_text = "–" if iae is None else f"{iae:.2f}"
+        iae_text = "–" if iae is None else f"{iae:.2f} rad"
         value += f"; time to band {_seconds(detail['time_to_band_s'])}, steady IAE {iae_text}"
     session = "completed" if held is None else f"{dev['state'].upper()} from t = {held:.2f} s ({dev['fault']})"
     return Check(group, name, value, "no divergence, 0 over-limit and 0 stale commands applied, time never backwards",
@@ -322,7 +323,8 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     same = all(np.array_equal(nominal["record"][k], udp["record"][k]) for k in nominal["record"]) and \
         np.array_equal(nominal["actions"], udp["actions"])
     checks.append(Check("parity", "loopback UDP lockstep == in-process episode", "bit for bit" if same else
-                        f"max difference {max(diffs.values()):.3g}", "every record channel and action identical",
+                        f"max difference {max(diffs.values()):.3g} (in its channel's unit: rad, N·m, J, s)",
+                        "every record channel and action identical",
                         same, {"max_abs_difference": diffs, "channels": len(diffs)}))
     if not same:
         reruns["parity"] = {"link": "direct"}
@@ -334,9 +336,10 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
         and dev["state"] == "active"
     say(f"nominal: time to band {_seconds(nominal['metrics']['time_to_band_s'])}, steady IAE "
         f"{nominal['metrics']['steady_iae']}")
-    checks.append(Check("bounded commands", "nominal episode", f"clips {iv['position_clip']}/{iv['rate_clip']}/"
-                        f"{iv['torque_clip']} (position/rate/torque), torque faults {iv['tracking_error']}, "
-                        f"safety violations {sv}", "0 clips, 0 faults, 0 safety violations, still ACTIVE", bounded,
+    checks.append(Check("bounded commands", "nominal episode", f"{iv['position_clip']}/{iv['rate_clip']}/"
+                        f"{iv['torque_clip']} commands clipped (position/rate/torque), {iv['tracking_error']} torque "
+                        f"faults, {sv} safety violations", "0 clips, 0 faults, 0 safety violations, still ACTIVE",
+                        bounded,
                         {"interventions": iv, "safety_violations": sv, "final_state": dev["state"]}))
 
     # (group, name, run_trial's arguments): the link's faults, then the sensors' and the drives' errors

@@ -33,6 +33,11 @@ from exo_hri_bench.estimation.sensors import SensorSample
 
 TOPICS = ("/exo/commands", "/exo/samples", "/exo/status", "/controller/estimate", "/agent/action",
           "/safety/events")
+#: What every recording says it holds (its ``holds`` metadata), beside the session's own metadata.
+HOLDS = ("one device session, device-clock times: the joint commands sent and the encoder, torque and IMU "
+         "samples returned at 200 Hz (/exo/commands, /exo/samples), the controller's interaction estimates "
+         "(/controller/estimate), the agent's actions and E_eff (/agent/action), the supervisor's events and "
+         "status (/safety/events, /exo/status); no key material")
 _SCHEMA = json.dumps({"type": "object"}).encode()
 _FORBIDDEN = ("key", "secret", "password", "token", "psk")
 _KEY_SHAPED = re.compile(r"[0-9a-f]{64}")
@@ -72,7 +77,7 @@ class SessionRecorder:
         schema = self._writer.register_schema("exo_hri_bench.json", "jsonschema", _SCHEMA)
         self._channels = {topic: self._writer.register_channel(topic, "json", schema) for topic in TOPICS}
         self._sequence = dict.fromkeys(TOPICS, 0)
-        self._writer.add_metadata("session", {"package": __version__, **metadata})
+        self._writer.add_metadata("session", {"package": __version__, "holds": HOLDS, **metadata})
 
     def write(self, topic: str, t_s: float, payload: dict[str, Any]) -> None:
         """One message on ``topic`` at device time ``t_s``."""
