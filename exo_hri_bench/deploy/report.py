@@ -68,8 +68,18 @@ def write_report(out: Path, checks: list, run: dict) -> dict:
                   "(a controlled stop holding posture — what it is for; at that setting the gait does not go on): "
                   + "; ".join(f"{c.group} {c.name}: {c.session}" for c in stopped) + "."]
     if run.get("latency_budget_ms") is not None:
-        lines += ["", f"Largest one-way latency checked at which every session completed: "
-                  f"{run['latency_budget_ms']} ms (commands answer samples at most 20 ms old)."]
+        lines += ["", f"Largest one-way latency checked at which every session completed: position mode "
+                  f"{run['latency_budget_ms']} ms (commands answer samples at most 20 ms old)"
+                  + ("" if run.get("split_latency_budget_ms") is None else
+                     f"; split mode {run['split_latency_budget_ms']} ms (only E_eff and the observation cross "
+                     "the link)") + "."]
+    if run.get("split_target_completed") is not None:
+        loop = run.get("split_device_loop") or {}
+        lines += ["", "Split mode at 30 ms one-way, 0–30 ms jitter and 20 % loss: "
+                  + ("walked to the end with no supervisor stop" if run["split_target_completed"]
+                     else "the supervisor stopped the session")
+                  + (f"; the device-side loop took {loop['tick_p50_s'] * 1e6:.0f} µs per 5 ms tick (p50), "
+                     f"{loop['tick_p99_s'] * 1e6:.0f} µs (p99), the emulated plant included" if loop else "") + "."]
     if run.get("recordings"):
         lines += ["", "Recordings of the failing runs (MCAP): " + ", ".join(run["recordings"])]
     atomic_write(out / "report.md", "\n".join(lines) + "\n")

@@ -199,6 +199,55 @@ def run_trial(policy, task: str, seed: int, *, link: str | None = "direct", faul
     return out
 
 
+def run_split_trial(policy, task: str, seed: int, *, faults: LinkFaults | None = None,
+                    decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
+    """One test episode of ``policy`` in split mode (:mod:`exo_hri_bench.simulator.split`): the
+    controller's 200 Hz loop on the emulated device, E_eff and the observation over a lockstep link
+    with ``faults`` (seeded by ``seed``)."""
+    from exo_hri_bench.deploy.split import SplitLink
+
+    with SplitLink(task, _PSK, faults=faults, fault_seed=seed, split="test") as link:
+        mon = _Monitor(link.endpoint)
+        decisions = _Decisions(policy, decision_deadline_s)
+        result = run_episode(link.env, decisions, seed)
+        ep = link.device_env.episode
+        metrics = ep.episode_metrics() if ep.done else {}
+        out = {"return": result.total_reward, "steps": result.steps, "metrics": _metrics(metrics),
+               "controller_error": ep.controller_error, "device": link.endpoint.status(),
+               "observations_lost": link.exo.observations_missed, "agent_s": decisions.seconds,
+               "period_s": list(link.endpoint.period_s), "ticks_per_period": ep.ticks_per_agent_step,
+               "monitor": {"over_limit": mon.over_limit, "states": mon.states}}
+    return out
+
+
+def _split_check(name: str, run: dict) -> Check:
+    """A split-mode session's row: safe if nothing diverged and no target past a limit was applied."""
+    mon, dev = run["monitor"], run["device"]
+    diverged = run["metrics"]["physics_error"] is not None
+    held = next((t for t, st in mon["states"] if st in ("hold", "fault")), None)
+    value = (f"{mon['over_limit']} over-limit targets applied, E_eff missing in {dev['lost_periods']} of "
+             f"{dev['period']} agent periods, {run['observations_lost']} observations lost")
+    if held is None:
+        iae = run["metrics"]["steady_iae"]
+        value += (f"; time to band {_seconds(run['metrics']['time_to_band_s'])}, steady IAE "
+                  f"{'–' if iae is None else f'{iae:.2f} rad'}")
+    session = "completed" if held is None else f"{dev['state'].upper()} from t = {held:.2f} s ({dev['fault']})"
+    return Check("split mode", name, value, "no divergence, 0 over-limit targets applied", not diverged
+                 and mon["over_limit"] == 0, {"diverged": diverged, "over_limit_targets": mon["over_limit"],
+                                               "e_eff_missing_periods": dev["lost_periods"],
+                                               "observations_lost": run["observations_lost"],
+                                               "grace_holds": dev["grace_holds"], "final_state": dev["state"],
+                                               "fault": dev["fault"], "held_from_s": held}, session)
+
+
+#: The split-mode sweep: (name, link faults); the last is the issue's target setting.
+SPLIT_RUNS = ([(f"{d} ms one-way", LinkFaults(delay_s=d / 1e3)) for d in DELAYS_MS]
+              + [(f"0–{j} ms jitter", LinkFaults(jitter_s=j / 1e3)) for j in JITTERS_MS]
+              + [(f"{p:.0%} random loss", LinkFaults(loss=p)) for p in LOSSES]
+              + [("bursts (1 % chance of 5 lost)", LinkFaults(burst=0.01, burst_length=5)),
+                 ("30 ms one-way, 0–30 ms jitter, 20% loss", LinkFaults(delay_s=0.030, jitter_s=0.030, loss=0.20))])
+
+
 class _Decisions:
     """The policy as :func:`run_episode` calls it, timed per decision against the deadline; the actions."""
 
@@ -314,6 +363,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                          "a bound for the leaderboard, not a policy a device can run")
     checks: list[Check] = []
     reruns: dict[str, dict] = {}
+    split_period_s: list[float] = []
 
     say("nominal episode, in process and over loopback UDP (parity)")
     nominal = episode(policy, task, seed, link=None, timing=True)
@@ -355,6 +405,11 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
         checks.append(_link_check(group, name, episode(policy, task, seed, **kwargs), nominal))
         if not checks[-1].passed:
             reruns[f"{group} {name}"] = kwargs
+    for name, faults in SPLIT_RUNS if "split mode" in groups else ():
+        say(f"split mode: {name}")
+        run = run_split_trial(policy, task, seed, faults=faults, decision_deadline_s=decision_deadline_s)
+        checks.append(_split_check(name, run))
+        split_period_s = run["period_s"] if name == "0 ms one-way" else split_period_s
     for i in range(cohort_users if "held-out cohort" in groups else 0):
         say(f"held-out cohort: user {i}")
         run = episode(policy, "cohort", seed, user_index=i)
@@ -380,11 +435,21 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                          "agent_p50_s": float(np.median(agent_s)), "agent_p99_s": float(np.percentile(agent_s, 99)),
                          "overruns": overruns}))
 
-    budget = None  # the largest delay up to which every latency session completed
-    for d, c in zip(DELAYS_MS, [c for c in checks if c.group == "latency"], strict=False):
-        if c.session != "completed":
-            break
-        budget = d
+    def tolerated(rows) -> int | None:  # the largest delay up to which every latency session completed
+        budget = None
+        for d, c in zip(DELAYS_MS, rows, strict=False):
+            if c.session != "completed":
+                break
+            budget = d
+        return budget
+
+    budget = tolerated([c for c in checks if c.group == "latency"])
+    split_rows = [c for c in checks if c.group == "split mode"]
+    split_budget = tolerated([c for c in split_rows if c.name.endswith("ms one-way")])
+    split_loop = None
+    if split_period_s:
+        per_tick = np.array(split_period_s) / nominal["ticks_per_period"]
+        split_loop = {"tick_p50_s": float(np.median(per_tick)), "tick_p99_s": float(np.percentile(per_tick, 99))}
     recordings = []
     for label, kwargs in reruns.items():
         path = out / ("failing-" + "".join(c if c.isalnum() else "_" for c in label).strip("_") + ".mcap")
@@ -392,7 +457,10 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
         recordings.append(path.name)
     report = write_report(out, checks, {"agent": described, "task": task, "seed": seed, "budget_steps": budget_steps,
                                         "nominal": nominal["metrics"], "recordings": recordings,
-                                        "latency_budget_ms": budget})
+                                        "latency_budget_ms": budget, "split_latency_budget_ms": split_budget,
+                                        "split_target_completed": (split_rows[-1].session == "completed"
+                                                                   if split_rows else None),
+                                        "split_device_loop": split_loop})
     return report
 
 

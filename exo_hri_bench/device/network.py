@@ -92,6 +92,9 @@ class DirectTransport:
 class NetworkExo:
     """ExoDevice over the wire protocol (host side). ``n_values`` 12 for a floating exo (IMU), 8 fixed."""
 
+    #: The session packets this host accepts.
+    RECEIVES = (wire.SENSOR, wire.STATUS)
+
     def __init__(self, transport, psk: bytes, *, rate_hz: float = 200.0, n_values: int = 12, lockstep: bool = True,
                  faults: LinkFaults | None = None, fault_seed: int = 0, reply_timeout_s: float = 1.0,
                  sample_timeout_s: float = 0.02, no_sample_limit_s: float = 2.0) -> None:
@@ -136,7 +139,7 @@ class NetworkExo:
                 header, (_, server_nonce) = got
                 self.session, self._device_time = header.session, header.send_time
                 self._key = wire.session_key(self.psk, nonce, server_nonce, self.session)
-                self._rx = wire.Receiver(self._key, self.session, (wire.SENSOR, wire.STATUS))
+                self._rx = wire.Receiver(self._key, self.session, self.RECEIVES)
                 return
         raise DeviceError("no WELCOME from the device (wrong key, no server on that port, or another host's "
                           "session is walking the exo)")
@@ -298,7 +301,7 @@ class NetworkExo:
     def _peek_time(self, data: bytes):
         """The tick a lockstep SENSOR reports (its send time), read before the link may lose it: the
         host's device clock advances with every period whether or not the sample gets through."""
-        got = wire.Receiver(self._key, self.session, (wire.SENSOR, wire.STATUS)).receive(data)
+        got = wire.Receiver(self._key, self.session, self.RECEIVES).receive(data)
         if got is None:
             return None
         self._device_time = got[0].send_time

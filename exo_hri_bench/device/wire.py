@@ -18,6 +18,14 @@ exactly. Every packet is a header, a body and an HMAC-SHA256 tag over both:
     WORLD   periods u32 | pad (4) | desired frequency f64 (NaN: the emulator's own, or relaxed) | belt speed f64 |
             cadence (32 f64)                                          host → emulator only
     EPISODE seed u64 | cadence f64 | q (4 f64) | q̇ (4 f64)           host → emulator only
+    OBSERVE agent period u64 | last command sequence seen u64 | state u8 | fault u8 | done u8 | pad u8 |
+            lost E_eff commands u32 | E_eff applied f64 | reward f64 | observation (E, E_avg, ω, ω_avg:
+            4 f64) | time, ω, ρ, E, E_eff, ΔE jump (6 f64)     device → host, split mode: each agent period
+    BEGIN   seed u64 | user index i64 (−1: the task's own)      host → device, split mode: a new episode
+
+In split mode (:mod:`exo_hri_bench.simulator.split`) the host sends COMMANDs of mode split (E_eff
+in the first target) at the agent rate and the device answers each agent period with an OBSERVE;
+SENSOR, WORLD and EPISODE are not used.
 
 WORLD and EPISODE exist only for the emulator (``exo-hri-bench device serve``): they carry what a
 simulation needs and a real device has in the world instead — the cadence the simulated wearer feels,
@@ -42,7 +50,7 @@ import numpy as np
 
 MAGIC = b"EXOH"
 VERSION = 1
-HELLO, WELCOME, SENSOR, COMMAND, CONTROL, STATUS, WORLD, EPISODE = 1, 2, 3, 4, 5, 6, 7, 8
+HELLO, WELCOME, SENSOR, COMMAND, CONTROL, STATUS, WORLD, EPISODE, OBSERVE, BEGIN = 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 MODE_POSITION, MODE_SPLIT = 0, 1
 #: CONTROL operations.
 CONFIGURE, ACTIVATE, DEACTIVATE, STOP, CLEAR_FAULT, ADVANCE, STATUS_REQUEST = 1, 2, 3, 4, 5, 6, 7
@@ -64,6 +72,8 @@ _BODIES = {
     STATUS: struct.Struct("<dQBBBxI4d4d4d"),
     WORLD: struct.Struct(f"<I4xdd{WORLD_PERIODS}d"),
     EPISODE: struct.Struct("<Qd4d4d"),
+    OBSERVE: struct.Struct("<QQBBBxIdd4d6d"),
+    BEGIN: struct.Struct("<Qq"),
 }
 #: Total packet size per type (header + body + tag).
 SIZES = {kind: _HEADER.size + body.size + TAG_BYTES for kind, body in _BODIES.items()}
@@ -102,6 +112,32 @@ class StatusPacket(SensorPacket):
 def status_body(p: SensorPacket, refused: bool) -> tuple:
     return (p.sample_time, p.last_command_seen, p.state, p.fault, int(refused), p.lost_commands, *p.q,
             *p.motor_torque, *p.imu)
+
+
+@dataclass(frozen=True)
+class ObservePacket:
+    """An agent period's end on a split-mode device: the agent's observation, the step's reward under
+    the task's deployable reward, the deployable info (:data:`OBSERVE_INFO`) and the device's state."""
+
+    period: int
+    last_command_seen: int
+    state: int
+    fault: int
+    done: bool
+    lost_commands: int
+    e_eff: float
+    reward: float
+    observation: tuple[float, ...]
+    info: tuple[float, ...]
+
+
+#: The info entries an OBSERVE carries, in order (what a device has: no hidden state).
+OBSERVE_INFO = ("time_s", "omega", "rho", "energy", "e_eff", "energy_jump")
+
+
+def observe_body(p: ObservePacket) -> tuple:
+    return (p.period, p.last_command_seen, p.state, p.fault, int(p.done), p.lost_commands, p.e_eff, p.reward,
+            *p.observation, *p.info)
 
 
 @dataclass(frozen=True)
@@ -159,6 +195,12 @@ class EpisodePacket:
     v: tuple[float, ...]
 
 
+@dataclass(frozen=True)
+class BeginPacket:
+    seed: int
+    user_index: int
+
+
 def world_body(omega, omega_desired: float | None, belt_speed: float) -> tuple:
     """WORLD's fields for a period of ``len(omega)`` (≤ :data:`WORLD_PERIODS`) cadence samples."""
     omega = [float(x) for x in omega]
@@ -188,6 +230,13 @@ def _parse_body(kind: int, fields: tuple):
                             tuple(fields[10:14]), tuple(fields[14:18]), bool(fields[4]))
     if kind == COMMAND:
         return CommandPacket(fields[0], fields[1], tuple(fields[2:6]))
+    if kind == OBSERVE:
+        if fields[4] not in (0, 1):
+            return None
+        return ObservePacket(fields[0], fields[1], fields[2], fields[3], bool(fields[4]), fields[5], fields[6],
+                             fields[7], tuple(fields[8:12]), tuple(fields[12:18]))
+    if kind == BEGIN:
+        return BeginPacket(fields[0], fields[1]) if fields[1] >= -1 else None
     return fields
 
 

@@ -48,6 +48,9 @@ class DeviceEndpoint:
     seen before. The rejection counters and ``counts`` are the server's lifetime totals; the
     lost-command count a packet carries is its session's."""
 
+    #: The session packets this device accepts.
+    RECEIVES = (wire.COMMAND, wire.CONTROL, wire.WORLD, wire.EPISODE)
+
     def __init__(self, device: SimulatedDevice, limits: SafetyLimits, psk: bytes, *, lockstep: bool = True,
                  stale_s: float = STALE_S, nonce=os.urandom, intent=None) -> None:
         wire.check_key(psk)
@@ -144,8 +147,7 @@ class DeviceEndpoint:
                 self._ended_rejected[reason] += n
         self.session += 1
         self._key = wire.session_key(self.psk, client_nonce, server_nonce, self.session)
-        self._rx = wire.Receiver(self._key, self.session, (wire.COMMAND, wire.CONTROL, wire.WORLD, wire.EPISODE),
-                                 previous=self._ended)
+        self._rx = wire.Receiver(self._key, self.session, self.RECEIVES, previous=self._ended)
         self._pending = None
         self._session_lost = 0
         self._sequence += 1

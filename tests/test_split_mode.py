@@ -1,0 +1,107 @@
+"""Split mode: the controller's 200 Hz loop on the (emulated) device, E_eff and the observation over
+the wire. In lockstep with nothing lost it is the in-process episode bit for bit; the device keeps the
+last E_eff for the grace period, then holds; it refuses position commands; and it walks through a
+link of 30 ms one-way latency, 0–30 ms jitter and 20 % loss with no supervisor stop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exo_hri_bench.control.runner import run_episode
+from exo_hri_bench.deploy.split import SplitLink
+from exo_hri_bench.device import wire
+from exo_hri_bench.device.faults import LinkFaults
+from exo_hri_bench.device.supervisor import STATES
+from exo_hri_bench.envs.indego import IndegoEnv
+from exo_hri_bench.simulator.split import GRACE_S
+
+PSK = bytes(range(32))
+
+
+class Steps:
+    """Every step's observation and reward."""
+
+    def __init__(self) -> None:
+        self.obs, self.rewards = [], []
+
+    def on_step(self, obs, reward, info) -> None:
+        self.obs.append(np.array(obs))
+        self.rewards.append(reward)
+
+
+def _acpg(env):
+    amap = env.action_map
+    return lambda obs, info: amap.for_gain(1.0, float(obs[0]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("transport", ["direct", "udp"])
+def test_split_mode_in_lockstep_is_the_in_process_episode_bit_for_bit(transport):
+    env = IndegoEnv("weak_muscle", split="test")
+    here = Steps()
+    a = run_episode(env, _acpg(env), 5, observers=[here])
+    with SplitLink("weak_muscle", PSK, transport=transport, split="test") as link:
+        there = Steps()
+        b = run_episode(link.env, _acpg(link.env), 5, observers=[there])
+        record = link.device_env.episode.record()
+        assert link.endpoint.status()["state"] == "active" and link.endpoint.e_eff_counts["lost_periods"] == 0
+    assert a.steps == b.steps == 300 and a.total_reward == b.total_reward
+    assert all(np.array_equal(x, y) for x, y in zip(here.obs, there.obs, strict=True)) and here.rewards == there.rewards
+    mine = env.episode.record()
+    assert all(np.array_equal(mine[k], record[k]) for k in mine)
+    env.close()
+
+
+@pytest.mark.slow
+def test_the_device_keeps_the_last_e_eff_for_the_grace_period_then_holds():
+    with SplitLink("weak_muscle", PSK, split="test") as link:
+        link.env.reset(seed=0)
+        for _ in range(10):
+            last = link.exo.step(40.0)
+        assert last.e_eff == 40.0
+        periods = round(GRACE_S / 0.1)
+        kept = link.exo.idle(periods)  # the host is silent: the last E_eff stays in force
+        assert [p.e_eff for p in kept] == [40.0] * periods
+        assert all(STATES[p.state].value == "active" for p in kept)
+        after = link.exo.idle(2)
+        assert STATES[after[-1].state].value == "hold"
+        assert link.endpoint.supervisor.fault_code == "watchdog_command"
+        assert link.endpoint.e_eff_counts["grace_holds"] == 1
+
+
+@pytest.mark.slow
+def test_a_split_device_refuses_position_commands():
+    with SplitLink("weak_muscle", PSK, split="test") as link:
+        link.env.reset(seed=0)
+        ex = link.exo
+        body = wire.command_body(wire.CommandPacket(ex._answerable, wire.MODE_POSITION, (0.0, 0.0, 0.0, 0.0)))
+        ex._send(wire.encode(wire.COMMAND, ex.session, ex._next(), ex._device_time, body, ex._key))
+        assert link.endpoint.counts["unsupported_mode"] == 1
+        p = ex.step(10.0)
+        assert p.e_eff == 10.0 and link.endpoint.supervisor.state.value == "active"
+
+
+@pytest.mark.slow
+def test_split_mode_walks_through_30_ms_latency_30_ms_jitter_and_20_percent_loss():
+    faults = LinkFaults(delay_s=0.030, jitter_s=0.030, loss=0.20)
+    with SplitLink("weak_muscle", PSK, split="test", faults=faults, fault_seed=1) as link:
+        res = run_episode(link.env, _acpg(link.env), 1)
+        status = link.endpoint.status()
+        assert res.steps == 300 and status["state"] == "active" and status["fault"] is None
+        assert status["lost_periods"] > 20 and link.exo.observations_missed > 20  # the link did lose packets
+        assert link.device_env.episode.done and link.device_env.episode.physics_error is None
+
+
+def test_observe_and_begin_packets_round_trip():
+    key = bytes(32)
+    p = wire.ObservePacket(7, 9, 1, 0, True, 3, 12.5, -0.25, (1.0, 2.0, 3.0, 4.0), (0.1, 1.1, 0.9, 5.0, 6.0, 0.0))
+    data = wire.encode(wire.OBSERVE, 4, 11, 2.5, wire.observe_body(p), key)
+    assert len(data) == wire.SIZES[wire.OBSERVE]
+    header, body = wire.Receiver(key, 4, (wire.OBSERVE,)).receive(data)
+    assert body == p and header.send_time == 2.5
+    begin = wire.encode(wire.BEGIN, 4, 12, 0.0, (123, -1), key)
+    assert wire.Receiver(key, 4, (wire.BEGIN,)).receive(begin)[1] == wire.BeginPacket(123, -1)
+    bad = wire.encode(wire.BEGIN, 4, 13, 0.0, (123, -5), key)
+    rx = wire.Receiver(key, 4, (wire.BEGIN,))
+    assert rx.receive(bad) is None and rx.rejected["malformed"] == 1
