@@ -105,3 +105,95 @@ def test_observe_and_begin_packets_round_trip():
     bad = wire.encode(wire.BEGIN, 4, 13, 0.0, (123, -5), key)
     rx = wire.Receiver(key, 4, (wire.BEGIN,))
     assert rx.receive(bad) is None and rx.rejected["malformed"] == 1
+
+
+class _Wire:
+    """A transport that keeps what is sent and serves what it is given."""
+
+    def __init__(self) -> None:
+        self.sent, self.inbox = [], []
+
+    def send(self, data):
+        self.sent.append(data)
+
+    def recv(self, timeout_s):
+        return self.inbox.pop(0) if self.inbox else None
+
+    def close(self):
+        pass
+
+
+def test_realtime_link_faults_delay_and_drop_on_the_clock_seeded():
+    """The realtime fault link (a fake clock here, so the test reads no wall time): a packet sent at
+    t = 0 with 30 ms delay leaves at 30 ms, not before; loss is drawn from the seed (two links with
+    one seed drop the same packets) and counted each way as in lockstep."""
+    from exo_hri_bench.device.faults import FaultyTransport
+
+    now = [0.0]
+    inner = _Wire()
+    link = FaultyTransport(inner, LinkFaults(delay_s=0.030), seed=0, clock=lambda: now[0])
+    link.send(b"a")
+    assert inner.sent == []
+    now[0] = 0.029
+    link.recv(0.0)
+    assert inner.sent == []
+    now[0] = 0.030
+    link.recv(0.0)
+    assert inner.sent == [b"a"]
+    inner.inbox.append(b"reply")  # arrives at 0.030, delivered 30 ms later
+    assert link.recv(0.0) is None
+    now[0] = 0.061
+    assert link.recv(0.0) == b"reply"
+
+    def dropped(seed):
+        w = _Wire()
+        lossy = FaultyTransport(w, LinkFaults(loss=0.2), seed=seed, clock=lambda: 0.0)
+        for i in range(200):
+            lossy.send(bytes([i]))
+        return w.sent, lossy.counts["up"]
+
+    a, counts = dropped(3)
+    assert a == dropped(3)[0] and a != dropped(4)[0]
+    assert counts["sent"] == 200 and counts["dropped"] == 200 - len(a) and 20 < counts["dropped"] < 60
+
+
+@pytest.mark.slow
+def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
+    """Realtime, a server thread on 127.0.0.1: 10 % loss each way; the host keeps commanding, the
+    device counts the commands it missed, the host counts the samples it missed."""
+    import threading
+
+    from exo_hri_bench.control.episode import Episode  # noqa: F401  (the env builds one)
+    from exo_hri_bench.device.network import NetworkExo, UdpTransport, serve
+    from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
+
+    env = IndegoEnv("weak_muscle", split="test")
+    env.reset(seed=0)
+    dev = env.episode.device
+    endpoint = DeviceEndpoint(dev, device_limits(dev), PSK, lockstep=False)
+    bound, stop, ready = [], threading.Event(), threading.Event()
+    thread = threading.Thread(target=lambda: serve(endpoint, 0, stop=stop.is_set, duration_s=20.0,
+                                                   on_bound=lambda port: (bound.append(port), ready.set())),
+                              daemon=True)
+    thread.start()
+    assert ready.wait(5.0)
+    exo = NetworkExo(UdpTransport(bound[0]), PSK, lockstep=False, faults=LinkFaults(loss=0.10), fault_seed=2,
+                     n_values=8, reply_timeout_s=2.0)
+    try:
+        for _ in range(20):  # the handshake itself may be lost: a host tries again
+            try:
+                exo.connect()
+                break
+            except Exception:  # noqa: BLE001
+                continue
+        q = dev.physics.exo_joint_angles()
+        for _ in range(100):
+            exo.drive(np.full(1, 5.0), None, 0.0)
+            exo.exchange(q[None])
+        counts = exo.link_counts
+    finally:
+        exo.close()
+        stop.set()
+        thread.join(5.0)
+        env.close()
+    assert counts["up"]["sent"] >= 200 and counts["up"]["dropped"] > 0 and counts["down"]["dropped"] >= 0

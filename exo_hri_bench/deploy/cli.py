@@ -189,15 +189,26 @@ def serve_summary(result: dict) -> str:
               help="A constant E_eff (J); default the ACPG (E_eff = E).")
 @click.option("--ground-truth-on-wire", is_flag=True,
               help="Send the wearer's hidden desired frequency in every WORLD (default: the emulator keeps its own).")
-def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on_wire) -> None:
+@click.option("--delay-ms", type=FiniteRange(0.0, 1000.0), default=0.0, show_default=True,
+              help="Emulated one-way latency added to every packet each way (seeded by --seed; lockstep or realtime).")
+@click.option("--jitter-ms", type=FiniteRange(0.0, 1000.0), default=0.0, show_default=True,
+              help="Emulated uniform jitter on top of --delay-ms.")
+@click.option("--loss", type=FiniteRange(0.0, 1.0), default=0.0, show_default=True,
+              help="Emulated probability that a packet is lost, each way.")
+def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on_wire, delay_ms, jitter_ms,
+                loss) -> None:
     """Walk the served Indego with the iCPG controller over the network and print what the host saw.
     Exits 2 if the session could not run (no server, wrong key or mode, the device faulted, the
     samples stopped) and 1 if it ran but most samples were missed."""
     from exo_hri_bench.deploy.host import run_host
+    from exo_hri_bench.device.faults import LinkFaults
     from exo_hri_bench.device.network import DeviceError, NetworkExo, UdpTransport
     from exo_hri_bench.estimation.inverse_dynamics import SensorFault
 
-    exo = NetworkExo(UdpTransport(port), key, lockstep=lockstep, reply_timeout_s=2.0)
+    faults = None if delay_ms == jitter_ms == loss == 0 else LinkFaults(loss=loss, delay_s=delay_ms / 1e3,
+                                                                         jitter_s=jitter_ms / 1e3)
+    exo = NetworkExo(UdpTransport(port), key, lockstep=lockstep, reply_timeout_s=2.0, faults=faults,
+                     fault_seed=seed)
     try:
         exo.connect()
         click.echo(f"connected: session {exo.session}; walking {seconds:g} s after a 2 s warm-up", err=True)
@@ -216,6 +227,9 @@ def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on
                f"E {res['energy'][-1]:.2f} J; device {st['state']} (fault {st['fault']}), "
                f"samples {st['samples_received']} received / {st['samples_missed']} missed, lost commands "
                f"{st['lost_commands']}; period wall time p50 {wall[len(wall) // 2] * 1e3:.1f} ms")
+    if exo.link_counts:
+        click.echo("emulated link: " + "; ".join(f"{way} {c['sent']} sent, {c['dropped']} dropped"
+                                                 for way, c in exo.link_counts.items()))
     if st["samples_missed"] > st["samples_received"]:
         click.echo("error: most samples were missed: the link or the server's mode is wrong", err=True)
         sys.exit(1)

@@ -5,12 +5,15 @@ more times, each with the time it arrives: dropped (``loss``, or in ``burst_leng
 starting with probability ``burst``), delayed (a fixed ``delay_s`` plus a uniform ``jitter_s``,
 which reorders packets whose arrival times cross), duplicated (``duplicate``) or corrupted (one to
 three bytes flipped, ``corrupt``). All draws come from one generator seeded at construction, so a
-faulty session replays exactly.
+faulty session replays exactly in lockstep (device time); in realtime (:class:`FaultyTransport`, the
+wall clock) the same draws meet packets in the order the clock brings them.
 """
 
 from __future__ import annotations
 
 import heapq
+import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +75,10 @@ class FaultInjector:
             heapq.heappush(self._queue, (arrival, self._order, data))
             self._order += 1
 
+    def next_arrival(self) -> float | None:
+        """When the earliest packet still in flight arrives, or None."""
+        return self._queue[0][0] if self._queue else None
+
     def deliver(self, until: float) -> list[tuple[float, bytes]]:
         """The packets that have arrived by time ``until``, earliest first."""
         out = []
@@ -79,3 +86,58 @@ class FaultInjector:
             arrival, _, data = heapq.heappop(self._queue)
             out.append((arrival, data))
         return out
+
+
+def injectors(faults: LinkFaults, seed: int) -> tuple[FaultInjector, FaultInjector]:
+    """The host → device and device → host injectors of a link with ``faults``, seeded from ``seed``."""
+    up, down = np.random.SeedSequence(seed).spawn(2)
+    return FaultInjector(faults, int(up.generate_state(1)[0])), FaultInjector(faults, int(down.generate_state(1)[0]))
+
+
+class FaultyTransport:
+    """A realtime link with ``faults``: a transport (``send``, ``recv(timeout_s)``, ``close``) whose
+    packets each way pass a :class:`FaultInjector` on the wall clock (``clock``, s). A delayed packet
+    goes out when the host next sends or listens; the host listens in every period, so a delay is
+    kept to within the transport's polling (1 ms). :attr:`counts`: each direction's injector counts."""
+
+    POLL_S = 0.001
+
+    def __init__(self, transport, faults: LinkFaults, seed: int, clock=time.monotonic) -> None:
+        self.transport, self._clock = transport, clock
+        self._up, self._down = injectors(faults, seed)
+        self._ready: deque[bytes] = deque()
+
+    @property
+    def counts(self) -> dict[str, dict[str, int]]:
+        return {"up": dict(self._up.counts), "down": dict(self._down.counts)}
+
+    def send(self, data: bytes) -> None:
+        self._up.send(self._clock(), data)
+        self._flush()
+
+    def _flush(self) -> None:
+        now = self._clock()
+        for _, data in self._up.deliver(now):
+            self.transport.send(data)
+        self._ready.extend(data for _, data in self._down.deliver(now))
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        deadline = self._clock() + max(0.0, float(timeout_s))
+        while True:
+            self._flush()
+            if self._ready:
+                return self._ready.popleft()
+            now = self._clock()
+            wait = max(deadline - now, 0.0)
+            for due in (self._up.next_arrival(), self._down.next_arrival()):
+                if due is not None:
+                    wait = min(wait, max(due - now, 0.0))
+            data = self.transport.recv(min(wait, self.POLL_S * 10) if wait > 0 else 0.0)
+            if data is not None:
+                self._down.send(self._clock(), data)  # in flight from now
+            elif self._clock() >= deadline:
+                self._flush()
+                return self._ready.popleft() if self._ready else None
+
+    def close(self) -> None:
+        self.transport.close()

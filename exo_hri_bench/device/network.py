@@ -35,7 +35,7 @@ from collections import deque
 import numpy as np
 
 from exo_hri_bench.device import wire
-from exo_hri_bench.device.faults import FaultInjector, LinkFaults
+from exo_hri_bench.device.faults import FaultyTransport, LinkFaults, injectors
 from exo_hri_bench.device.protocol import DeviceError
 from exo_hri_bench.device.supervisor import STATES, State, fault_name
 from exo_hri_bench.estimation.sensors import SensorSample
@@ -101,8 +101,8 @@ class NetworkExo:
         wire.check_key(psk)
         if n_values not in (8, 12):
             raise ValueError(f"n_values is 8 (no IMU) or 12 (got {n_values!r})")
-        if faults is not None and not lockstep:
-            raise ValueError("link faults are emulated in device time: lockstep only")
+        if faults is not None and not lockstep:  # realtime: the link's faults on the wall clock
+            transport = FaultyTransport(transport, faults, fault_seed)
         self.transport, self.psk, self.rate_hz = transport, bytes(psk), float(rate_hz)
         self.dt, self.n_values, self.lockstep = 1.0 / self.rate_hz, n_values, bool(lockstep)
         self.reply_timeout_s, self.sample_timeout_s = float(reply_timeout_s), float(sample_timeout_s)
@@ -111,10 +111,8 @@ class NetworkExo:
         self.no_sample_limit_s = float(no_sample_limit_s)
         self._last_sample_wall: float | None = None
         self._up = self._down = None
-        if faults is not None:
-            seeds = np.random.SeedSequence(fault_seed).spawn(2)
-            self._up = FaultInjector(faults, int(seeds[0].generate_state(1)[0]))
-            self._down = FaultInjector(faults, int(seeds[1].generate_state(1)[0]))
+        if faults is not None and lockstep:  # lockstep: the link's faults in device time
+            self._up, self._down = injectors(faults, fault_seed)
         self.session, self._key, self._sequence = 0, b"", time.time_ns()  # a new host's HELLO beats an old one's
         self._rx: wire.Receiver | None = None
         self._device_time = 0.0  # the device clock as its last packet stated it
@@ -146,6 +144,14 @@ class NetworkExo:
 
     def close(self) -> None:
         self.transport.close()
+
+    @property
+    def link_counts(self) -> dict[str, dict[str, int]] | None:
+        """What the emulated link's faults did to the packets each way (sent, dropped, duplicated,
+        corrupted), in either mode; None without faults."""
+        if self._up is not None:
+            return {"up": dict(self._up.counts), "down": dict(self._down.counts)}
+        return self.transport.counts if isinstance(self.transport, FaultyTransport) else None
 
     # ---------------------------------------------------------------------------- lifecycle
     def configure(self) -> None:
