@@ -212,9 +212,12 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
 
 
 def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: list[int], trials: int) -> dict:
-    """Per algorithm: the mean score after each trial with its interval over (seeds within wearers),
-    that mean as a share of the wearers' mean best in hindsight, and per wearer the minutes to reach
-    :data:`TARGET_SHARE` of their own best in hindsight."""
+    """Per algorithm: the mean score after each trial with its interval over seeds within wearers
+    (the wearers fixed), that mean as a share of the wearers' mean best in hindsight, per wearer the
+    minutes to reach :data:`TARGET_SHARE` of their own best in hindsight, and after the last trial the
+    score with its interval over wearers (each wearer's mean over seeds one draw) and the paired
+    difference from the population policy (``fixed``) with its interval over wearers
+    (``vs_population``: ``apart`` when the interval lies above 0)."""
     from exo_hri_bench.leaderboard.intervals import estimate
 
     best = {(h["user_index"], s): h["best"] for h in hindsight for s in seeds}
@@ -240,7 +243,18 @@ def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: 
         last = min(TARGET_TRIALS, trials)  # (fewer trials than the target's: within those run)
         within = [all(t is not None and t <= mine[(u, s)]["minutes"][last] + 1e-9
                       for t, s in zip(reach[str(u)], seeds, strict=True)) for u in users]
+        # over wearers: each wearer's mean over seeds is one draw (the users are the sample), and the
+        # paired difference from the population policy after the last trial, per wearer
+        per_wearer = np.array([[np.mean([mine[(u, s)]["scores"][trials] for s in seeds])] for u in users])
+        vs = None
+        if name != "fixed" and any(r["agent"] == "fixed" for r in runs):
+            fixed = {(r["user_index"], r["seed"]): r for r in runs if r["agent"] == "fixed"}
+            diff = np.array([[np.mean([mine[(u, s)]["scores"][trials] - fixed[(u, s)]["scores"][trials]
+                                       for s in seeds])] for u in users])
+            d = estimate(diff, seed=trials)
+            vs = {"difference": d, "apart": d[1] is not None and d[1] > 0, "below": d[2] is not None and d[2] < 0}
         by_agent[name] = {"score": per_k, "share_of_hindsight": share_k,
+                          "score_over_wearers": estimate(per_wearer, seed=trials), "vs_population": vs,
                           "minutes": [float(np.mean([mine[(u, s)]["minutes"][k] for u in users for s in seeds]))
                                       for k in range(trials + 1)],
                           "minutes_to_target": reach, "every_wearer_within_target": bool(all(within)),
@@ -262,10 +276,20 @@ def markdown(report: dict) -> str:
              f"each); scores on {report['score_episodes']} fresh episodes per wearer after each trial. Best "
              f"in hindsight (per wearer, by its own score): {report['hindsight'][0]:.1f}.", "",
              "| algorithm | " + " | ".join(f"after {i}" for i in range(k + 1)) + " | wearers ≥ 90 % within "
-             f"{TARGET_TRIALS} trials |", "|---|" + "---|" * (k + 2)]
+             f"{TARGET_TRIALS} trials | after {k}, over wearers | − population policy, over wearers |",
+             "|---|" + "---|" * (k + 4)]
+
+    def cell(t) -> str:
+        return "–" if t is None or t[0] is None else f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
+
     for name, a in report["agents"].items():
-        cells = [f"{v:.1f} [{lo:.1f}, {hi:.1f}]" if v is not None else "–" for v, lo, hi in a["score"]]
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {a['wearers_within_target']}/{len(report['users'])} |")
+        cells = [cell(t) for t in a["score"]]
+        vs = a.get("vs_population")
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {a['wearers_within_target']}/{len(report['users'])} | "
+                     f"{cell(a.get('score_over_wearers'))} | {cell(vs['difference']) if vs else '–'} |")
+    lines += ["", "Intervals: 95 %, rliable's stratified bootstrap; in the trial columns over seeds within "
+              "wearers (the wearers fixed), in the last two over wearers (each wearer's mean over seeds one "
+              "draw; the difference paired by wearer and seed)."]
     g = report.get("grid_by_return")
     if g:
         lines += ["", "Exhaustive search by the return (each wearer's 30 grid rules, "
