@@ -159,8 +159,8 @@ def test_realtime_link_faults_delay_and_drop_on_the_clock_seeded():
 
 @pytest.mark.slow
 def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
-    """Realtime, a server thread on 127.0.0.1: 10 % loss each way; the host keeps commanding, the
-    device counts the commands it missed, the host counts the samples it missed."""
+    """Realtime, a server thread on 127.0.0.1: 10 % loss each way on the stream; the host keeps
+    commanding and the link counts what it dropped."""
     import threading
 
     from exo_hri_bench.control.episode import Episode  # noqa: F401  (the env builds one)
@@ -180,12 +180,7 @@ def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
     exo = NetworkExo(UdpTransport(bound[0]), PSK, lockstep=False, faults=LinkFaults(loss=0.10), fault_seed=2,
                      n_values=8, reply_timeout_s=2.0)
     try:
-        for _ in range(20):  # the handshake itself may be lost: a host tries again
-            try:
-                exo.connect()
-                break
-            except Exception:  # noqa: BLE001
-                continue
+        exo.connect()
         q = dev.physics.exo_joint_angles()
         for _ in range(100):
             exo.drive(np.full(1, 5.0), None, 0.0)
@@ -196,4 +191,38 @@ def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
         stop.set()
         thread.join(5.0)
         env.close()
-    assert counts["up"]["sent"] >= 200 and counts["up"]["dropped"] > 0 and counts["down"]["dropped"] >= 0
+    # the stream meets the faults (100 commands up, the samples down); the handshake and lifecycle do not
+    assert counts["up"]["sent"] == 100 and 0 < counts["up"]["dropped"] < 30 and counts["down"]["sent"] > 0
+
+
+@pytest.mark.slow
+def test_a_realtime_split_session_walks_on_the_devices_clock():
+    """Realtime split mode over loopback UDP: the server's clock runs the agent periods, the host
+    answers each observation with E_eff. Slack for a busy host: half the observations may be late."""
+    import threading
+
+    from exo_hri_bench.device.network import UdpTransport, serve
+    from exo_hri_bench.device.split import SplitEnv, SplitExo
+    from exo_hri_bench.simulator.split import SplitEndpoint
+
+    endpoint = SplitEndpoint(IndegoEnv("weak_muscle", split="test"), PSK, lockstep=False)
+    bound, stop, ready = [], threading.Event(), threading.Event()
+    thread = threading.Thread(target=lambda: serve(endpoint, 0, stop=stop.is_set, duration_s=60.0,
+                                                   on_bound=lambda port: (bound.append(port), ready.set())),
+                              daemon=True)
+    thread.start()
+    assert ready.wait(5.0)
+    exo = SplitExo(UdpTransport(bound[0]), PSK, lockstep=False, reply_timeout_s=5.0)
+    like = IndegoEnv("weak_muscle", split="test")
+    try:
+        exo.connect()
+        env = SplitEnv(exo, like)
+        res = run_episode(env, _acpg(env), 0, max_steps=20)
+    finally:
+        exo.close()
+        stop.set()
+        thread.join(10.0)
+        like.close()
+    assert res.steps == 20 and exo.observations_received >= 10
+    assert endpoint.status()["state"] in ("active", "hold")  # (hold: the host went silent at the end)
+    assert endpoint.period >= 10

@@ -111,9 +111,11 @@ def keygen_cmd(out, allow_in_work_tree) -> None:
 @click.option("--duration", type=FiniteRange(0.1, 86_400.0), default=600.0, show_default=True,
               help="Wall seconds before the server stops by itself.")
 @click.option("--json", "as_json", is_flag=True, help="Print the final status as JSON.")
-def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
+@click.option("--split", "split_mode", is_flag=True,
+              help="Split mode: the controller's 200 Hz loop on the device; the host sends E_eff at 10 Hz.")
+def serve_cmd(task, port, key, lockstep, duration, as_json, split_mode) -> None:
     """Run the fake Indego on 127.0.0.1:PORT: the task's test user in the simulator behind the wire
-    protocol, the safety supervisor and watchdog on the device side."""
+    protocol, the safety supervisor and watchdog on the device side (and, --split, the controller)."""
     from exo_hri_bench.control.episode import LoopConfig
     from exo_hri_bench.deploy.host import task_intent
     from exo_hri_bench.device.network import serve
@@ -123,10 +125,16 @@ def serve_cmd(task, port, key, lockstep, duration, as_json) -> None:
     from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
     from exo_hri_bench.specs.taskspec import load_task
 
-    spec = load_task(task)
-    profile = spec.user if spec.user is not None else spec.heldout_users[0]
-    device_ = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, LoopConfig().sensor_config())
-    endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep, intent=task_intent(task))
+    if split_mode:
+        from exo_hri_bench.envs.indego import IndegoEnv
+        from exo_hri_bench.simulator.split import SplitEndpoint
+
+        endpoint = SplitEndpoint(IndegoEnv(task, split="test"), key, lockstep=lockstep)
+    else:
+        spec = load_task(task)
+        profile = spec.user if spec.user is not None else spec.heldout_users[0]
+        device_ = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, LoopConfig().sensor_config())
+        endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep, intent=task_intent(task))
     try:
         result = serve(endpoint, port, duration_s=duration, on_bound=lambda p: click.echo(
             f"serving {task} ({'lockstep' if lockstep else 'realtime'}) on 127.0.0.1:{p} for {duration:g} s; "
@@ -195,8 +203,10 @@ def serve_summary(result: dict) -> str:
               help="Emulated uniform jitter on top of --delay-ms.")
 @click.option("--loss", type=FiniteRange(0.0, 1.0), default=0.0, show_default=True,
               help="Emulated probability that a packet is lost, each way.")
+@click.option("--split", "split_mode", is_flag=True,
+              help="Split mode (the server's --split): send E_eff at 10 Hz, receive the observation.")
 def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on_wire, delay_ms, jitter_ms,
-                loss) -> None:
+                loss, split_mode) -> None:
     """Walk the served Indego with the iCPG controller over the network and print what the host saw.
     Exits 2 if the session could not run (no server, wrong key or mode, the device faulted, the
     samples stopped) and 1 if it ran but most samples were missed."""
@@ -207,6 +217,9 @@ def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on
 
     faults = None if delay_ms == jitter_ms == loss == 0 else LinkFaults(loss=loss, delay_s=delay_ms / 1e3,
                                                                          jitter_s=jitter_ms / 1e3)
+    if split_mode:
+        _connect_split(task, port, key, lockstep, seconds, seed, e_eff, faults)
+        return
     exo = NetworkExo(UdpTransport(port), key, lockstep=lockstep, reply_timeout_s=2.0, faults=faults,
                      fault_seed=seed)
     try:
@@ -233,6 +246,40 @@ def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on
     if st["samples_missed"] > st["samples_received"]:
         click.echo("error: most samples were missed: the link or the server's mode is wrong", err=True)
         sys.exit(1)
+
+
+def _connect_split(task, port, key, lockstep, seconds, seed, e_eff, faults) -> None:
+    """``device connect --split``: the ACPG (or a constant E_eff) as the host's policy on a split-mode
+    device, ``seconds`` of walking; exits 2 if the session could not run."""
+    from exo_hri_bench.control.runner import run_episode
+    from exo_hri_bench.device.network import DeviceError, UdpTransport
+    from exo_hri_bench.device.split import SplitEnv, SplitExo
+    from exo_hri_bench.envs.indego import IndegoEnv
+
+    exo = SplitExo(UdpTransport(port), key, lockstep=lockstep, faults=faults, fault_seed=seed, reply_timeout_s=2.0)
+    like = IndegoEnv(task, split="test")
+    amap = like.action_map
+    try:
+        exo.connect()
+        env = SplitEnv(exo, like)
+        click.echo(f"connected (split mode): session {exo.session}; walking {seconds:g} s", err=True)
+        policy = lambda obs, info: amap.for_effective_energy(float(obs[0]) if e_eff is None else e_eff,  # noqa: E731
+                                                             float(obs[0]))
+        res = run_episode(env, policy, seed, max_steps=max(1, round(seconds / 0.1)))
+        st = exo.status()
+    except DeviceError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    finally:
+        exo.close()
+        like.close()
+    click.echo(f"session {exo.session}: {res.steps} agent periods; final ω {res.info['omega']:.3f} rad/s, "
+               f"E {res.info['energy']:.2f} J; device {st['state']} (fault {st['fault']}); observations "
+               f"{exo.observations_received} received / {exo.observations_missed} missed, E_eff commands lost "
+               f"{st['lost_commands']}")
+    if exo.link_counts:
+        click.echo("emulated link: " + "; ".join(f"{way} {c['sent']} sent, {c['dropped']} dropped"
+                                                 for way, c in exo.link_counts.items()))
 
 
 @click.command("device")

@@ -98,20 +98,26 @@ class FaultyTransport:
     """A realtime link with ``faults``: a transport (``send``, ``recv(timeout_s)``, ``close``) whose
     packets each way pass a :class:`FaultInjector` on the wall clock (``clock``, s). A delayed packet
     goes out when the host next sends or listens; the host listens in every period, so a delay is
-    kept to within the transport's polling (1 ms). :attr:`counts`: each direction's injector counts."""
+    kept to within the transport's polling (1 ms). Only the packets ``faulted(data)`` picks meet the
+    faults (as in lockstep, the stream: commands and samples); the rest pass as they are.
+    :attr:`counts`: each direction's injector counts."""
 
     POLL_S = 0.001
 
-    def __init__(self, transport, faults: LinkFaults, seed: int, clock=time.monotonic) -> None:
+    def __init__(self, transport, faults: LinkFaults, seed: int, clock=time.monotonic, faulted=None) -> None:
         self.transport, self._clock = transport, clock
         self._up, self._down = injectors(faults, seed)
         self._ready: deque[bytes] = deque()
+        self._faulted = faulted or (lambda data: True)
 
     @property
     def counts(self) -> dict[str, dict[str, int]]:
         return {"up": dict(self._up.counts), "down": dict(self._down.counts)}
 
     def send(self, data: bytes) -> None:
+        if not self._faulted(data):
+            self.transport.send(data)
+            return
         self._up.send(self._clock(), data)
         self._flush()
 
@@ -133,6 +139,8 @@ class FaultyTransport:
                 if due is not None:
                     wait = min(wait, max(due - now, 0.0))
             data = self.transport.recv(min(wait, self.POLL_S * 10) if wait > 0 else 0.0)
+            if data is not None and not self._faulted(data):
+                return data
             if data is not None:
                 self._down.send(self._clock(), data)  # in flight from now
             elif self._clock() >= deadline:

@@ -101,8 +101,10 @@ class NetworkExo:
         wire.check_key(psk)
         if n_values not in (8, 12):
             raise ValueError(f"n_values is 8 (no IMU) or 12 (got {n_values!r})")
-        if faults is not None and not lockstep:  # realtime: the link's faults on the wall clock
-            transport = FaultyTransport(transport, faults, fault_seed)
+        if faults is not None and not lockstep:  # realtime: the stream's faults on the wall clock
+            stream = (wire.COMMAND, wire.SENSOR, wire.OBSERVE)
+            transport = FaultyTransport(transport, faults, fault_seed,
+                                        faulted=lambda data: len(data) > 6 and data[6] in stream)
         self.transport, self.psk, self.rate_hz = transport, bytes(psk), float(rate_hz)
         self.dt, self.n_values, self.lockstep = 1.0 / self.rate_hz, n_values, bool(lockstep)
         self.reply_timeout_s, self.sample_timeout_s = float(reply_timeout_s), float(sample_timeout_s)

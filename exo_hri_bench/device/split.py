@@ -66,9 +66,13 @@ class SplitExo(NetworkExo):
         got: list = []
         if self.lockstep:
             self._lockstep_period(command, got)
-        else:
+        else:  # realtime: the device's clock runs the period; wait for its OBSERVE
             self._send(command)
-            self._collect(got, self.observe_timeout_s, until_sample=True)
+            deadline = time.monotonic() + self.observe_timeout_s
+            while (left := deadline - time.monotonic()) > 0:
+                data = self.transport.recv(left)
+                if data is None or self._accept(data, got) == wire.OBSERVE:
+                    break
             self._check_samples_flow()
         if got:
             self.observations_received += 1

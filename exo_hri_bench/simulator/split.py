@@ -179,6 +179,7 @@ class SplitEndpoint(DeviceEndpoint):
         obs, _, _, done = episode.step(e_eff)
         self.period_s.append(time.perf_counter() - t0)
         self.period += 1
+        self.counts["ticks"] += episode.ticks_per_agent_step
         if episode.physics_error is not None and sup.state is not State.FAULT:
             self.diverged = episode.physics_error
             sup.fault(self.device.now(), "physics_diverged")
@@ -196,6 +197,11 @@ class SplitEndpoint(DeviceEndpoint):
         self._remember(self._sequence, self.device.now())
         return wire.encode(wire.OBSERVE, self.session, self._sequence, self.device.now(), wire.observe_body(body),
                            self._key)
+
+    @property
+    def has_world(self) -> bool:
+        """Whether an episode has begun (the server's realtime clock runs periods from then on)."""
+        return self._begun
 
     def status(self) -> dict:
         return {**super().status(), **self.e_eff_counts, "period": self.period}
