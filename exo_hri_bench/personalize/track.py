@@ -339,13 +339,24 @@ def run_board(agents: list[str], tasks: list[str], out_dir: str | Path, **track)
     :data:`TARGET_TRIALS` trials."""
     out = Path(out_dir)
     reports = {task: run_track(agents, task, out / task, **track) for task in tasks}
+    return write_board(reports, out)
+
+
+def write_board(reports: dict[str, dict], out_dir: str | Path) -> dict:
+    """``personalization.md`` and ``.json`` in ``out_dir`` from per-task reports (:func:`run_track`'s)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = list(reports)
     rows = []
     for task, rep in reports.items():
         n = len(rep["users"])
         for name, a in rep["agents"].items():
             v, lo, hi = a["score"][-1]
+            vs = a.get("vs_population")
             rows.append({"task": task, "agent": name, "trials": rep["trials"], "score": v, "score_ci_low": lo,
-                         "score_ci_high": hi, "share_of_hindsight": a["share_of_hindsight"][-1][0],
+                         "score_ci_high": hi, "score_over_wearers": a.get("score_over_wearers"),
+                         "vs_population": None if vs is None else vs["difference"],
+                         "share_of_hindsight": a["share_of_hindsight"][-1][0],
                          "wearers_within_target": a["wearers_within_target"], "wearers": n})
         g = rep["grid_by_return"]
         rows.append({"task": task, "agent": "grid by return (bound)",
@@ -359,15 +370,21 @@ def run_board(agents: list[str], tasks: list[str], out_dir: str | Path, **track)
                      "wearers_within_target": n, "wearers": n})
     lines = ["# Leaderboard: the personalization track", "",
              "Per task, every algorithm after its trials with each held-out wearer: the mean score "
-             "[95 % interval over seeds within wearers], its share of the wearers' mean best in hindsight, and "
+             "[95 % interval over seeds within wearers], the same over wearers, the paired difference from the "
+             "population policy over wearers, its share of the wearers' mean best in hindsight, and "
              f"the wearers at {TARGET_SHARE:.0%} of their own best within {TARGET_TRIALS} trials. The two bounds "
              "read more than a method may (the score; 30 rules' trials).", "",
-             "| task | algorithm | trials | score | share of best in hindsight | wearers at 90 % |",
-             "|---|---|---|---|---|---|"]
+             "| task | algorithm | trials | score | over wearers | − population policy | share of best in hindsight "
+             "| wearers at 90 % |", "|---|---|---|---|---|---|---|---|"]
+
+    def cell(t) -> str:
+        return "–" if t is None or t[0] is None else f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
+
     for r in rows:
         trials = "–" if r["trials"] is None else str(r["trials"])
         lines.append(f"| {r['task']} | {r['agent']} | {trials} | {r['score']:.1f} [{r['score_ci_low']:.1f}, "
-                     f"{r['score_ci_high']:.1f}] | {r['share_of_hindsight']:.0%} | "
+                     f"{r['score_ci_high']:.1f}] | {cell(r.get('score_over_wearers'))} | "
+                     f"{cell(r.get('vs_population'))} | {r['share_of_hindsight']:.0%} | "
                      f"{r['wearers_within_target']}/{r['wearers']} |")
     board = {"rows": rows, "tasks": tasks, "provenance": provenance.record(tasks)}
     atomic_write(out / "personalization.json", json.dumps(jsonable(board), indent=2))
