@@ -226,3 +226,19 @@ def test_a_realtime_split_session_walks_on_the_devices_clock():
     assert res.steps == 20 and exo.observations_received >= 10
     assert endpoint.status()["state"] in ("active", "hold")  # (hold: the host went silent at the end)
     assert endpoint.period >= 10
+
+
+@pytest.mark.slow
+def test_the_split_sweep_finds_where_the_supervisor_stops(monkeypatch):
+    """An axis is swept until the first stop: 0 ms completes, 1.5 s one-way (past the 1 s grace)
+    holds, and a setting after the stop is not run."""
+    from exo_hri_bench.deploy import split_bench
+
+    monkeypatch.setattr(split_bench, "AXES", (("latency", "ms", (0, 1500, 3000),
+                                                lambda v: LinkFaults(delay_s=v / 1e3)),))
+    res = split_bench.sweep()
+    a = res["axes"]["latency"]
+    assert a["tolerated"] == 0 and a["first_stop"] == 1500 and len(a["runs"]) == 2
+    assert a["runs"][1]["fault"] == "watchdog_command"
+    assert res["bandwidth"]["split"]["up_B_per_s"] == wire.SIZES[wire.COMMAND] * 10
+    assert 0 < res["device_loop_tick_s"]["p50"] <= res["device_loop_tick_s"]["p99"]

@@ -297,3 +297,26 @@ def bench_device_cmd(runs, as_json) -> None:
         return
     for k, v in res.items():
         click.echo(f"{k}: {v}")
+
+
+@click.command("split")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--seed", type=click.IntRange(0, 2**32 - 1), default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_split_cmd(task, seed, as_json) -> None:
+    """Where split mode stops: latency, jitter and loss each swept up to the first supervisor stop
+    (lockstep, seeded); the device-side loop's time per tick; each mode's bytes per second."""
+    from exo_hri_bench.deploy.split_bench import sweep
+
+    res = sweep(task, seed, progress=lambda m: click.echo(f"  {m}", err=True))
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    for name, a in res["axes"].items():
+        unit = f" {a['unit']}" if a["unit"] else ""
+        stop = "none in the sweep" if a["first_stop"] is None else f"{a['first_stop']:g}{unit}"
+        click.echo(f"{name:<8} tolerated {a['tolerated']:g}{unit}; first stop {stop}")
+    loop = res["device_loop_tick_s"]
+    click.echo(f"device-side loop per 5 ms tick: p50 {loop['p50'] * 1e6:.0f} µs, p99 {loop['p99'] * 1e6:.0f} µs")
+    for mode, b in res["bandwidth"].items():
+        click.echo(f"{mode:<8} {b['up_B_per_s'] / 1e3:.1f} kB/s up, {b['down_B_per_s'] / 1e3:.1f} kB/s down")
