@@ -242,3 +242,27 @@ def test_the_split_sweep_finds_where_the_supervisor_stops(monkeypatch):
     assert a["runs"][1]["fault"] == "watchdog_command"
     assert res["bandwidth"]["split"]["up_B_per_s"] == wire.SIZES[wire.COMMAND] * 10
     assert 0 < res["device_loop_tick_s"]["p50"] <= res["device_loop_tick_s"]["p99"]
+
+
+@pytest.mark.slow
+def test_a_split_device_survives_hostile_packets_and_fails_safe():
+    """Junk never raises; an ADVANCE before any episode and a BEGIN for a wearer who does not exist
+    are refused, answered and counted; a NaN E_eff holds the exo."""
+    import os
+
+    from exo_hri_bench.device.protocol import DeviceError
+
+    rng = np.random.default_rng(0)
+    with SplitLink("cohort", PSK, split="test") as link:
+        ex, ep = link.exo, link.endpoint
+        for _ in range(300):
+            assert ep.handle(os.urandom(int(rng.integers(0, 300)))) == []
+        with pytest.raises(DeviceError, match="no episode has begun"):
+            ex.idle(1)
+        with pytest.raises(DeviceError, match="refused the episode"):
+            ex.begin(1, 10**9)
+        assert ep.counts["refused_operation"] == 2
+        ex.begin(3, 2)
+        p = ex.step(float("nan"))
+        assert STATES[p.state].value == "hold" and ep.supervisor.fault_code == "non_finite_command"
+        assert sum(ep.status()["rejected"].values()) == 300

@@ -92,7 +92,8 @@ class SplitExo(NetworkExo):
 
     def _answer_to_advance(self, kind: int | None) -> bool:
         if kind == wire.STATUS and self._refused:
-            raise DeviceError("the device refused ADVANCE: it runs in realtime (connect with --realtime)")
+            raise DeviceError("the device refused ADVANCE: no episode has begun, or it runs in realtime (connect "
+                              "with --realtime)")
         return kind == wire.OBSERVE
 
     def _peek_time(self, data: bytes):

@@ -119,7 +119,10 @@ class SplitEndpoint(DeviceEndpoint):
             if not self.lockstep:
                 self.counts["refused_operation"] += 1
                 return [self._status(refused=True)]
-            return [] if not self._begun else [self.agent_period()]
+            if not self._begun:  # no episode to run a period of
+                self.counts["refused_operation"] += 1
+                return [self._status(refused=True)]
+            return [self.agent_period()]
         return self._control(body)
 
     def _command(self, cmd: wire.CommandPacket) -> None:
