@@ -110,6 +110,12 @@ def test_the_command_writes_the_track_and_refuses_a_bad_algorithm(tmp_path):
     assert set(report["agents"]) == {"acpg", "bo", "fixed"} and (tmp_path / "personalize.png").exists()
     assert report["cost"]["episodes"] > 0 and report["cost"]["episodes_per_s"] > 0
     assert report["hindsight"][0] >= 0 and len(report["runs"]) == 3
+    from exo_hri_bench.personalize.track import resummarize
+
+    again = resummarize(tmp_path)  # the statistics recomputed from the stored runs: the same
+    assert json.loads(json.dumps(again["agents"])) == json.loads(json.dumps(report["agents"]))
+    assert again["cost"] == report["cost"]
+    assert json.loads((tmp_path / "personalize.json").read_text())["runs"] == report["runs"]
     bad = CliRunner().invoke(main, ["personalize", "--agents", "annealing", "--out", str(tmp_path / "x")])
     assert bad.exit_code != 0 and "unknown personalization algorithm" in bad.output
 

@@ -211,6 +211,20 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
     return report
 
 
+def resummarize(out_dir: str | Path) -> dict:
+    """Recompute a track's statistics, page and plot from the runs its ``personalize.json`` holds (the
+    episodes are not run again); the report as :func:`run_track` returns it."""
+    out = Path(out_dir)
+    doc = json.loads((out / "personalize.json").read_text())
+    runs, hindsight = doc.pop("runs"), doc.pop("hindsight_per_wearer")
+    report = {**doc, **summarize(runs, hindsight, doc["users"], doc["seeds"], doc["trials"])}
+    atomic_write(out / "personalize.json", json.dumps(jsonable({**report, "runs": runs,
+                                                                "hindsight_per_wearer": hindsight}), indent=2))
+    atomic_write(out / "personalize.md", markdown(report))
+    _plot(report, out / "personalize.png")
+    return report
+
+
 def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: list[int], trials: int) -> dict:
     """Per algorithm: the mean score after each trial with its interval over seeds within wearers
     (the wearers fixed), that mean as a share of the wearers' mean best in hindsight, per wearer the
