@@ -228,7 +228,7 @@ def test_the_personalization_board_tables_every_task_with_its_bounds(tmp_path):
     assert "| population | acpg | 1 |" in (tmp_path / "personalization.md").read_text()
 
 
-def test_the_difference_from_the_population_policy_is_paired_by_wearer_with_an_interval_over_wearers():
+def test_the_gain_over_the_algorithms_own_start_is_paired_by_wearer_with_an_interval_over_wearers():
     from exo_hri_bench.personalize.track import summarize
 
     minutes = [0.0, 0.5]
@@ -236,11 +236,11 @@ def test_the_difference_from_the_population_policy_is_paired_by_wearer_with_an_i
     base = {u: 10.0 + 3.0 * u for u in users}  # wearers differ a lot; the method adds 2 to each
     runs = [{"agent": a, "user_index": u, "seed": s, "minutes": minutes,
              "scores": [base[u], base[u] + (2.0 + 0.1 * s if a == "m" else 0.0)]}
-            for a in ("m", "fixed") for u in users for s in seeds]
+            for a in ("m", "fixed") for u in users for s in seeds]  # both start at the same policy
     hindsight = [{"user_index": u, "best": 40.0, "by_return": 20.0} for u in users]
     rep = summarize(runs, hindsight, users, seeds, trials=1)["agents"]
     d = rep["m"]["vs_population"]
     assert d["difference"][0] == pytest.approx(2.05) and d["apart"] and not d["below"]
     lo, hi = rep["m"]["score_over_wearers"][1:]  # the wearers' spread is in this interval
     assert hi - lo > 5.0
-    assert rep["fixed"]["vs_population"] is None
+    assert rep["fixed"]["vs_population"]["difference"] == (0.0, 0.0, 0.0)

@@ -230,8 +230,9 @@ def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: 
     (the wearers fixed), that mean as a share of the wearers' mean best in hindsight, per wearer the
     minutes to reach :data:`TARGET_SHARE` of their own best in hindsight, and after the last trial the
     score with its interval over wearers (each wearer's mean over seeds one draw) and the paired
-    difference from the population policy (``fixed``) with its interval over wearers
-    (``vs_population``: ``apart`` when the interval lies above 0)."""
+    difference from the algorithm's own start — its policy before any trial, the same algorithm's
+    population policy — with its interval over wearers (``vs_population``: ``apart`` when the interval
+    lies above 0)."""
     from exo_hri_bench.leaderboard.intervals import estimate
 
     best = {(h["user_index"], s): h["best"] for h in hindsight for s in seeds}
@@ -257,16 +258,14 @@ def summarize(runs: list[dict], hindsight: list[dict], users: list[int], seeds: 
         last = min(TARGET_TRIALS, trials)  # (fewer trials than the target's: within those run)
         within = [all(t is not None and t <= mine[(u, s)]["minutes"][last] + 1e-9
                       for t, s in zip(reach[str(u)], seeds, strict=True)) for u in users]
-        # over wearers: each wearer's mean over seeds is one draw (the users are the sample), and the
-        # paired difference from the population policy after the last trial, per wearer
+        # over wearers: each wearer's mean over seeds is one draw (the users are the sample); and the
+        # paired difference of the last trial's score from the algorithm's own start (its policy before
+        # any trial with the wearer: the same algorithm's population policy), per wearer and seed
         per_wearer = np.array([[np.mean([mine[(u, s)]["scores"][trials] for s in seeds])] for u in users])
-        vs = None
-        if name != "fixed" and any(r["agent"] == "fixed" for r in runs):
-            fixed = {(r["user_index"], r["seed"]): r for r in runs if r["agent"] == "fixed"}
-            diff = np.array([[np.mean([mine[(u, s)]["scores"][trials] - fixed[(u, s)]["scores"][trials]
-                                       for s in seeds])] for u in users])
-            d = estimate(diff, seed=trials)
-            vs = {"difference": d, "apart": d[1] is not None and d[1] > 0, "below": d[2] is not None and d[2] < 0}
+        diff = np.array([[np.mean([mine[(u, s)]["scores"][trials] - mine[(u, s)]["scores"][0] for s in seeds])]
+                         for u in users])
+        d = estimate(diff, seed=trials)
+        vs = {"difference": d, "apart": d[1] is not None and d[1] > 0, "below": d[2] is not None and d[2] < 0}
         by_agent[name] = {"score": per_k, "share_of_hindsight": share_k,
                           "score_over_wearers": estimate(per_wearer, seed=trials), "vs_population": vs,
                           "minutes": [float(np.mean([mine[(u, s)]["minutes"][k] for u in users for s in seeds]))
@@ -290,7 +289,7 @@ def markdown(report: dict) -> str:
              f"each); scores on {report['score_episodes']} fresh episodes per wearer after each trial. Best "
              f"in hindsight (per wearer, by its own score): {report['hindsight'][0]:.1f}.", "",
              "| algorithm | " + " | ".join(f"after {i}" for i in range(k + 1)) + " | wearers ≥ 90 % within "
-             f"{TARGET_TRIALS} trials | after {k}, over wearers | − population policy, over wearers |",
+             f"{TARGET_TRIALS} trials | after {k}, over wearers | after {k} − after 0, over wearers |",
              "|---|" + "---|" * (k + 4)]
 
     def cell(t) -> str:
@@ -303,7 +302,9 @@ def markdown(report: dict) -> str:
                      f"{cell(a.get('score_over_wearers'))} | {cell(vs['difference']) if vs else '–'} |")
     lines += ["", "Intervals: 95 %, rliable's stratified bootstrap; in the trial columns over seeds within "
               "wearers (the wearers fixed), in the last two over wearers (each wearer's mean over seeds one "
-              "draw; the difference paired by wearer and seed)."]
+              "draw; the difference paired by wearer and seed). After 0 is each algorithm's policy before any trial "
+              "with the wearer — its own population policy (for the HILO optimizers the grid's best rule on the "
+              "training wearers, `fixed`; for a fine-tuned learner its pretrained policy)."]
     g = report.get("grid_by_return")
     if g:
         lines += ["", "Exhaustive search by the return (each wearer's 30 grid rules, "
@@ -384,11 +385,12 @@ def write_board(reports: dict[str, dict], out_dir: str | Path) -> dict:
                      "wearers_within_target": n, "wearers": n})
     lines = ["# Leaderboard: the personalization track", "",
              "Per task, every algorithm after its trials with each held-out wearer: the mean score "
-             "[95 % interval over seeds within wearers], the same over wearers, the paired difference from the "
-             "population policy over wearers, its share of the wearers' mean best in hindsight, and "
+             "[95 % interval over seeds within wearers], the same over wearers, the paired difference from its own "
+             "start (its policy before any trial: the same algorithm's population policy) over wearers, its "
+             "share of the wearers' mean best in hindsight, and "
              f"the wearers at {TARGET_SHARE:.0%} of their own best within {TARGET_TRIALS} trials. The two bounds "
              "read more than a method may (the score; 30 rules' trials).", "",
-             "| task | algorithm | trials | score | over wearers | − population policy | share of best in hindsight "
+             "| task | algorithm | trials | score | over wearers | − its own start | share of best in hindsight "
              "| wearers at 90 % |", "|---|---|---|---|---|---|---|---|"]
 
     def cell(t) -> str:
