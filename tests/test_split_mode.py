@@ -161,23 +161,15 @@ def test_realtime_link_faults_delay_and_drop_on_the_clock_seeded():
 def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
     """Realtime, a server thread on 127.0.0.1: 10 % loss each way on the stream; the host keeps
     commanding and the link counts what it dropped."""
-    import threading
-
-    from exo_hri_bench.control.episode import Episode  # noqa: F401  (the env builds one)
-    from exo_hri_bench.device.network import NetworkExo, UdpTransport, serve
+    from exo_hri_bench.device.network import NetworkExo, ServerThread, UdpTransport
     from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
 
     env = IndegoEnv("weak_muscle", split="test")
     env.reset(seed=0)
     dev = env.episode.device
     endpoint = DeviceEndpoint(dev, device_limits(dev), PSK, lockstep=False)
-    bound, stop, ready = [], threading.Event(), threading.Event()
-    thread = threading.Thread(target=lambda: serve(endpoint, 0, stop=stop.is_set, duration_s=20.0,
-                                                   on_bound=lambda port: (bound.append(port), ready.set())),
-                              daemon=True)
-    thread.start()
-    assert ready.wait(5.0)
-    exo = NetworkExo(UdpTransport(bound[0]), PSK, lockstep=False, faults=LinkFaults(loss=0.10), fault_seed=2,
+    server = ServerThread(endpoint, duration_s=20.0)
+    exo = NetworkExo(UdpTransport(server.port), PSK, lockstep=False, faults=LinkFaults(loss=0.10), fault_seed=2,
                      n_values=8, reply_timeout_s=2.0)
     try:
         exo.connect()
@@ -188,8 +180,7 @@ def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
         counts = exo.link_counts
     finally:
         exo.close()
-        stop.set()
-        thread.join(5.0)
+        server.close()
         env.close()
     # the stream meets the faults (100 commands up, the samples down); the handshake and lifecycle do not
     assert counts["up"]["sent"] == 100 and 0 < counts["up"]["dropped"] < 30 and counts["down"]["sent"] > 0
@@ -199,20 +190,13 @@ def test_a_realtime_session_runs_through_emulated_loss_and_counts_it():
 def test_a_realtime_split_session_walks_on_the_devices_clock():
     """Realtime split mode over loopback UDP: the server's clock runs the agent periods, the host
     answers each observation with E_eff. Slack for a busy host: half the observations may be late."""
-    import threading
-
-    from exo_hri_bench.device.network import UdpTransport, serve
+    from exo_hri_bench.device.network import ServerThread, UdpTransport
     from exo_hri_bench.device.split import SplitEnv, SplitExo
     from exo_hri_bench.simulator.split import SplitEndpoint
 
     endpoint = SplitEndpoint(IndegoEnv("weak_muscle", split="test"), PSK, lockstep=False)
-    bound, stop, ready = [], threading.Event(), threading.Event()
-    thread = threading.Thread(target=lambda: serve(endpoint, 0, stop=stop.is_set, duration_s=60.0,
-                                                   on_bound=lambda port: (bound.append(port), ready.set())),
-                              daemon=True)
-    thread.start()
-    assert ready.wait(5.0)
-    exo = SplitExo(UdpTransport(bound[0]), PSK, lockstep=False, reply_timeout_s=5.0)
+    server = ServerThread(endpoint, duration_s=60.0)
+    exo = SplitExo(UdpTransport(server.port), PSK, lockstep=False, reply_timeout_s=5.0)
     like = IndegoEnv("weak_muscle", split="test")
     try:
         exo.connect()
@@ -220,8 +204,7 @@ def test_a_realtime_split_session_walks_on_the_devices_clock():
         res = run_episode(env, _acpg(env), 0, max_steps=20)
     finally:
         exo.close()
-        stop.set()
-        thread.join(10.0)
+        server.close()
         like.close()
     assert res.steps == 20 and exo.observations_received >= 10
     assert endpoint.status()["state"] in ("active", "hold")  # (hold: the host went silent at the end)

@@ -240,12 +240,17 @@ def connect_cmd(task, port, key, lockstep, seconds, seed, e_eff, ground_truth_on
                f"E {res['energy'][-1]:.2f} J; device {st['state']} (fault {st['fault']}), "
                f"samples {st['samples_received']} received / {st['samples_missed']} missed, lost commands "
                f"{st['lost_commands']}; period wall time p50 {wall[len(wall) // 2] * 1e3:.1f} ms")
-    if exo.link_counts:
-        click.echo("emulated link: " + "; ".join(f"{way} {c['sent']} sent, {c['dropped']} dropped"
-                                                 for way, c in exo.link_counts.items()))
+    _echo_link(exo)
     if st["samples_missed"] > st["samples_received"]:
         click.echo("error: most samples were missed: the link or the server's mode is wrong", err=True)
         sys.exit(1)
+
+
+def _echo_link(exo) -> None:
+    """What the emulated link's faults did, when there were any."""
+    if exo.link_counts:
+        click.echo("emulated link: " + "; ".join(f"{way} {c['sent']} sent, {c['dropped']} dropped"
+                                                 for way, c in exo.link_counts.items()))
 
 
 def _connect_split(task, port, key, lockstep, seconds, seed, e_eff, faults) -> None:
@@ -277,9 +282,7 @@ def _connect_split(task, port, key, lockstep, seconds, seed, e_eff, faults) -> N
                f"E {res.info['energy']:.2f} J; device {st['state']} (fault {st['fault']}); observations "
                f"{exo.observations_received} received / {exo.observations_missed} missed, E_eff commands lost "
                f"{st['lost_commands']}")
-    if exo.link_counts:
-        click.echo("emulated link: " + "; ".join(f"{way} {c['sent']} sent, {c['dropped']} dropped"
-                                                 for way, c in exo.link_counts.items()))
+    _echo_link(exo)
 
 
 @click.command("device")

@@ -15,10 +15,7 @@ class SplitLink:
 
     def __init__(self, task: str, psk: bytes, *, transport: str = "direct", faults=None, fault_seed: int = 0,
                  grace_s: float = GRACE_S, **env_kwargs) -> None:
-        import threading
-
-        from exo_hri_bench.device.network import DirectTransport, UdpTransport, serve
-        from exo_hri_bench.device.protocol import DeviceError
+        from exo_hri_bench.device.network import DirectTransport, ServerThread, UdpTransport
         from exo_hri_bench.device.split import SplitEnv, SplitExo
         from exo_hri_bench.envs.indego import IndegoEnv
 
@@ -26,21 +23,12 @@ class SplitLink:
             raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
         self.device_env = IndegoEnv(task, **env_kwargs)
         self.endpoint = SplitEndpoint(self.device_env, psk, grace_s=grace_s)
-        self._thread = None
+        self._server = None
         if transport == "direct":
             carrier = DirectTransport(self.endpoint)
         else:
-            bound, self._stopping, ready = [], threading.Event(), threading.Event()
-
-            def run() -> None:
-                serve(self.endpoint, 0, stop=self._stopping.is_set,
-                      on_bound=lambda port: (bound.append(port), ready.set()))
-
-            self._thread = threading.Thread(target=run, daemon=True)
-            self._thread.start()
-            if not ready.wait(5.0):
-                raise DeviceError("the UDP server thread did not start")
-            carrier = UdpTransport(bound[0])
+            self._server = ServerThread(self.endpoint)
+            carrier = UdpTransport(self._server.port)
         self.exo = SplitExo(carrier, psk, faults=faults, fault_seed=fault_seed)
         self.exo.connect()
         host_like = IndegoEnv(task, **env_kwargs)  # the spaces and the action map, never stepped
@@ -49,9 +37,8 @@ class SplitLink:
 
     def close(self) -> None:
         self.exo.close()
-        if self._thread is not None:
-            self._stopping.set()
-            self._thread.join(5.0)
+        if self._server is not None:
+            self._server.close()
         self.device_env.close()
 
     def __enter__(self) -> SplitLink:

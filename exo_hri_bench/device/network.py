@@ -327,6 +327,11 @@ class NetworkExo:
         self._state = (state, fault_name(p.fault), p.lost_commands)
         self._answerable = header.sequence  # a command answers the newest packet that showed the device's state
         self._refused = header.kind == wire.STATUS and p.refused
+        self._keep(header, p, got)
+        return header.kind
+
+    def _keep(self, header: wire.Header, p, got: list) -> None:
+        """Keep a fresh data packet (here a SENSOR) in ``got``; a STATUS only told the state."""
         if header.kind == wire.SENSOR:
             previous = self._newest[0] if self._newest is not None else None
             if previous is not None and header.sequence > previous + 1:
@@ -335,7 +340,6 @@ class NetworkExo:
             self.samples_received += 1
             self._last_sample_wall = time.monotonic()
             got.append(p)
-        return header.kind
 
     def _collect(self, got: list, timeout_s: float, until_sample: bool) -> None:
         deadline = time.monotonic() + timeout_s
@@ -375,6 +379,27 @@ class NetworkExo:
 
     def _values(self, p: wire.SensorPacket) -> np.ndarray:
         return np.array((*p.q, *p.motor_torque, *p.imu)[: self.n_values])
+
+
+class ServerThread:
+    """:func:`serve` of ``endpoint`` in a daemon thread on 127.0.0.1 (a free port, :attr:`port`) until
+    :meth:`close`."""
+
+    def __init__(self, endpoint, **serve_kwargs) -> None:
+        import threading
+
+        bound, self._stopping, ready = [], threading.Event(), threading.Event()
+        self._thread = threading.Thread(target=lambda: serve(
+            endpoint, 0, stop=self._stopping.is_set, on_bound=lambda port: (bound.append(port), ready.set()),
+            **serve_kwargs), daemon=True)
+        self._thread.start()
+        if not ready.wait(5.0):
+            raise DeviceError("the UDP server thread did not start")
+        self.port = bound[0]
+
+    def close(self) -> None:
+        self._stopping.set()
+        self._thread.join(5.0)
 
 
 def serve(endpoint, port: int, *, host: str = "127.0.0.1", duration_s: float | None = None,

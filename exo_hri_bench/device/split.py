@@ -21,7 +21,7 @@ import numpy as np
 from exo_hri_bench.device import wire
 from exo_hri_bench.device.network import NetworkExo
 from exo_hri_bench.device.protocol import DeviceError
-from exo_hri_bench.device.supervisor import STATES, State, fault_name
+from exo_hri_bench.device.supervisor import STATES, fault_name
 
 
 class SplitExo(NetworkExo):
@@ -106,17 +106,7 @@ class SplitExo(NetworkExo):
             return wire.SENSOR  # (the lockstep period's answer, for NetworkExo's loop)
         return got[0].kind
 
-    def _accept(self, data: bytes, got: list) -> int | None:
-        checked = self._rx.receive(data)
-        if checked is None:
-            return None
-        header, p = checked
-        if not self.lockstep or self._down is None:
-            self._device_time = header.send_time
-        state = STATES[p.state] if p.state < len(STATES) else State.FAULT
-        self._state = (state, fault_name(p.fault), p.lost_commands)
-        self._answerable = header.sequence
-        self._refused = header.kind == wire.STATUS and p.refused
+    def _keep(self, header: wire.Header, p, got: list) -> None:
         if header.kind == wire.OBSERVE:
             if self.newest is None or p.period >= self.newest.period:
                 self.newest = p
@@ -124,7 +114,6 @@ class SplitExo(NetworkExo):
             if self._down is None:
                 self.period_done = p.done
             self._last_sample_wall = time.monotonic()
-        return header.kind
 
 
 class SplitEnv(gym.Env):

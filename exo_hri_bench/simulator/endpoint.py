@@ -114,7 +114,10 @@ class DeviceEndpoint:
         got = self._rx.receive(data)
         if got is None:
             return []
-        header, body = got
+        return self._session_packet(*got)
+
+    def _session_packet(self, header: wire.Header, body) -> list[bytes]:
+        """An authenticated packet of the session: what to send back."""
         if header.kind == wire.COMMAND:
             self._command(body)
             return []

@@ -4,11 +4,8 @@ device, and the host's :class:`~exo_hri_bench.device.network.NetworkExo` to it, 
 
 from __future__ import annotations
 
-import threading
-
 from exo_hri_bench.device.faults import LinkFaults
-from exo_hri_bench.device.network import DirectTransport, NetworkExo, UdpTransport, serve
-from exo_hri_bench.device.protocol import DeviceError
+from exo_hri_bench.device.network import DirectTransport, NetworkExo, ServerThread, UdpTransport
 from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
 
 
@@ -25,22 +22,12 @@ class LoopLink:
             raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
         self.loop = loop
         self.endpoint = DeviceEndpoint(loop.device, limits or device_limits(loop.device, loop.config.icpg), psk)
-        self._thread = None
+        self._server = None
         if transport == "direct":
             carrier = DirectTransport(self.endpoint)
         else:
-            bound, self._stopping = [], threading.Event()
-            ready = threading.Event()
-
-            def run() -> None:
-                serve(self.endpoint, 0, stop=self._stopping.is_set,
-                      on_bound=lambda port: (bound.append(port), ready.set()))
-
-            self._thread = threading.Thread(target=run, daemon=True)
-            self._thread.start()
-            if not ready.wait(5.0):
-                raise DeviceError("the UDP server thread did not start")
-            carrier = UdpTransport(bound[0])
+            self._server = ServerThread(self.endpoint)
+            carrier = UdpTransport(self._server.port)
         n_values = 12 if loop.physics.scene_config.mode == "treadmill" else 8
         self.exo = NetworkExo(carrier, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
                               fault_seed=fault_seed)
@@ -50,9 +37,8 @@ class LoopLink:
     def close(self) -> None:
         self.loop.attach(None)
         self.exo.close()
-        if self._thread is not None:
-            self._stopping.set()
-            self._thread.join(5.0)
+        if self._server is not None:
+            self._server.close()
 
     def __enter__(self) -> LoopLink:
         return self

@@ -102,24 +102,14 @@ class SplitEndpoint(DeviceEndpoint):
         self.period_s: deque[float] = deque(maxlen=10_000)
 
     # --------------------------------------------------------------------------------- packets
-    def handle(self, data: bytes) -> list[bytes]:
-        kind = data[6] if isinstance(data, bytes | bytearray) and len(data) > 6 else None
-        if kind == wire.HELLO or self._rx is None:
-            return super().handle(data)
-        got = self._rx.receive(data)
-        if got is None:
-            return []
-        header, body = got
+    def _session_packet(self, header: wire.Header, body) -> list[bytes]:
         if header.kind == wire.COMMAND:
             self._command(body)
             return []
         if header.kind == wire.BEGIN:
             return [self._begin(body)]
         if body.operation == wire.ADVANCE:
-            if not self.lockstep:
-                self.counts["refused_operation"] += 1
-                return [self._status(refused=True)]
-            if not self._begun:  # no episode to run a period of
+            if not self.lockstep or not self._begun:  # realtime, or no episode to run a period of
                 self.counts["refused_operation"] += 1
                 return [self._status(refused=True)]
             return [self.agent_period()]
