@@ -591,6 +591,8 @@ def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, 
 @click.option("--trials", type=click.IntRange(1, 100), default=4, show_default=True,
               help="Trials (episodes) with each wearer.")
 @click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True)
+@click.option("--seed-offset", type=click.IntRange(0, 2**31 - 1000), default=0, show_default=True,
+              help="The first seed: --seeds 3 --seed-offset 100 runs seeds 100-102.")
 @click.option("--score-episodes", type=click.IntRange(1, 100), default=2, show_default=True,
               help="Fresh episodes of the wearer that score the policy after each trial.")
 @click.option("--users", default=None, help="Held-out wearers' indices, comma-separated (default: all).")
@@ -598,7 +600,8 @@ def leaderboard_cmd(agents, tasks, seeds, seed_offset, seed_list, budget_steps, 
 @click.option("--pretrain-steps", type=click.IntRange(1, 10**7), default=None,
               help="Training-wearer steps that pretrain a *_ft learner (default: the leaderboard's budget).")
 @click.option("--out", "out_dir", callback=_out_dir, required=True)
-def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers, pretrain_steps, out_dir) -> None:
+def personalize_cmd(agents, task, trials, seeds, seed_offset, score_episodes, users, workers, pretrain_steps,
+                    out_dir) -> None:
     """The personalization track: each algorithm gets a few trials with each held-out wearer and is
     scored after each; against the population policy and each wearer's best in hindsight."""
     from exo_hri_bench.personalize.track import run_track
@@ -607,7 +610,8 @@ def personalize_cmd(agents, task, trials, seeds, score_episodes, users, workers,
     try:
         user_list = None if users is None else distinct_ints(users, 0, 999, "--users")
         report = run_track(agents, task, out_dir, trials=trials, seeds=seeds, score_episodes=score_episodes,
-                           users=user_list, workers=workers, pretrain_steps=pretrain_steps)
+                           users=user_list, workers=workers, pretrain_steps=pretrain_steps,
+                           seed_offset=seed_offset)
     except (ValueError, ImportError) as exc:
         _fail(str(exc))
     for name, a in report["agents"].items():

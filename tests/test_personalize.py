@@ -103,13 +103,14 @@ def test_the_command_writes_the_track_and_refuses_a_bad_algorithm(tmp_path):
     from exo_hri_bench.cli import main
 
     res = CliRunner().invoke(main, ["personalize", "--agents", "acpg,bo", "--task", "population", "--trials", "1",
-                                    "--seeds", "1", "--score-episodes", "1", "--users", "2", "--workers", "2",
-                                    "--out", str(tmp_path)])
+                                    "--seeds", "1", "--seed-offset", "7", "--score-episodes", "1", "--users", "2",
+                                    "--workers", "2", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     report = json.loads((tmp_path / "personalize.json").read_text())
     assert set(report["agents"]) == {"acpg", "bo", "fixed"} and (tmp_path / "personalize.png").exists()
     assert report["cost"]["episodes"] > 0 and report["cost"]["episodes_per_s"] > 0
     assert report["hindsight"][0] >= 0 and len(report["runs"]) == 3
+    assert report["seeds"] == [7] and {r["seed"] for r in report["runs"]} == {7}
     from exo_hri_bench.personalize.track import resummarize
 
     again = resummarize(tmp_path)  # the statistics recomputed from the stored runs: the same

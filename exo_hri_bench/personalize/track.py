@@ -148,12 +148,14 @@ def make_personalizer(name: str, **config):
 
 def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int = TARGET_TRIALS, seeds: int = 3,
               score_episodes: int = 2, users: list[int] | None = None, workers: int = 2,
-              pretrain_steps: int | None = None) -> dict:
+              pretrain_steps: int | None = None, seed_offset: int = 0) -> dict:
     """Every algorithm of ``agents`` (plus ``fixed``, the population policy, and the hindsight bound)
     on the held-out wearers of ``task``; writes ``personalize.json``, ``personalize.md`` and
     ``personalize.png`` into ``out_dir`` and returns the report. A fine-tuned learner (``*_ft``) is
     pretrained once per seed on the training wearers (``pretrain_steps``, default the board's budget),
-    saved under ``out_dir/pretrained/``, and every wearer of that seed starts from a copy."""
+    saved under ``out_dir/pretrained/``, and every wearer of that seed starts from a copy. The seeds
+    are ``seed_offset`` … ``seed_offset + seeds − 1`` (the same wearers and scoring episodes, fresh
+    trials, population draws and algorithm seeds: an attack on a row with other seeds)."""
     from exo_hri_bench.personalize.algorithms import LEARNERS
     from exo_hri_bench.personalize.learners import PRETRAIN_STEPS, pretrain
     from exo_hri_bench.specs.taskspec import load_task
@@ -166,7 +168,7 @@ def run_track(agents: list[str], task: str, out_dir: str | Path, *, trials: int 
     users = list(range(len(spec.heldout_users))) if users is None else list(users)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    seed_list = list(range(seeds))
+    seed_list = list(range(seed_offset, seed_offset + seeds))
     steps = PRETRAIN_STEPS if pretrain_steps is None else int(pretrain_steps)
     tuned = [n for n in agents if LEARNERS.get(n, ("", False))[1]]
     one_episode_s = _one_episode_s(task, users[0])
