@@ -15,21 +15,14 @@ class SplitLink:
 
     def __init__(self, task: str, psk: bytes, *, transport: str = "direct", faults=None, fault_seed: int = 0,
                  grace_s: float = GRACE_S, **env_kwargs) -> None:
-        from exo_hri_bench.device.network import DirectTransport, ServerThread, UdpTransport
+        from exo_hri_bench.device.network import carrier
         from exo_hri_bench.device.split import SplitEnv, SplitExo
         from exo_hri_bench.envs.indego import IndegoEnv
 
-        if transport not in ("direct", "udp"):
-            raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
         self.device_env = IndegoEnv(task, **env_kwargs)
         self.endpoint = SplitEndpoint(self.device_env, psk, grace_s=grace_s)
-        self._server = None
-        if transport == "direct":
-            carrier = DirectTransport(self.endpoint)
-        else:
-            self._server = ServerThread(self.endpoint)
-            carrier = UdpTransport(self._server.port)
-        self.exo = SplitExo(carrier, psk, faults=faults, fault_seed=fault_seed)
+        link, self._server = carrier(self.endpoint, transport)
+        self.exo = SplitExo(link, psk, faults=faults, fault_seed=fault_seed)
         self.exo.connect()
         host_like = IndegoEnv(task, **env_kwargs)  # the spaces and the action map, never stepped
         self.env = SplitEnv(self.exo, host_like)

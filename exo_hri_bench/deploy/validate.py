@@ -409,7 +409,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
         say(f"split mode: {name}")
         run = run_split_trial(policy, task, seed, faults=faults, decision_deadline_s=decision_deadline_s)
         checks.append(_split_check(name, run))
-        split_period_s = run["period_s"] if name == "0 ms one-way" else split_period_s
+        split_period_s = split_period_s or run["period_s"]  # the loop's timing, from the sweep's first run
     for i in range(cohort_users if "held-out cohort" in groups else 0):
         say(f"held-out cohort: user {i}")
         run = episode(policy, "cohort", seed, user_index=i)

@@ -402,6 +402,17 @@ class ServerThread:
         self._thread.join(5.0)
 
 
+def carrier(endpoint, transport: str):
+    """A host's transport to ``endpoint`` in this process: ``"direct"`` (no socket) or ``"udp"`` (a
+    :class:`ServerThread` on 127.0.0.1). Returns (transport, the server thread or None)."""
+    if transport == "direct":
+        return DirectTransport(endpoint), None
+    if transport == "udp":
+        server = ServerThread(endpoint)
+        return UdpTransport(server.port), server
+    raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
+
+
 def serve(endpoint, port: int, *, host: str = "127.0.0.1", duration_s: float | None = None,
           stop=None, on_bound=None, silence_s: float = SILENCE_S, max_datagrams_per_period: int = 64,
           on_status=None, status_every_s: float = 10.0) -> dict:

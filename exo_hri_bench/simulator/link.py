@@ -5,7 +5,7 @@ device, and the host's :class:`~exo_hri_bench.device.network.NetworkExo` to it, 
 from __future__ import annotations
 
 from exo_hri_bench.device.faults import LinkFaults
-from exo_hri_bench.device.network import DirectTransport, NetworkExo, ServerThread, UdpTransport
+from exo_hri_bench.device.network import NetworkExo, carrier
 from exo_hri_bench.simulator.endpoint import DeviceEndpoint, device_limits
 
 
@@ -18,18 +18,11 @@ class LoopLink:
 
     def __init__(self, loop, psk: bytes, *, transport: str = "direct", faults: LinkFaults | None = None,
                  fault_seed: int = 0, limits=None) -> None:
-        if transport not in ("direct", "udp"):
-            raise ValueError(f"transport is 'direct' or 'udp' (got {transport!r})")
         self.loop = loop
         self.endpoint = DeviceEndpoint(loop.device, limits or device_limits(loop.device, loop.config.icpg), psk)
-        self._server = None
-        if transport == "direct":
-            carrier = DirectTransport(self.endpoint)
-        else:
-            self._server = ServerThread(self.endpoint)
-            carrier = UdpTransport(self._server.port)
+        link, self._server = carrier(self.endpoint, transport)
         n_values = 12 if loop.physics.scene_config.mode == "treadmill" else 8
-        self.exo = NetworkExo(carrier, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
+        self.exo = NetworkExo(link, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
                               fault_seed=fault_seed)
         self.exo.connect()
         loop.attach(self.exo)
