@@ -54,7 +54,10 @@ def _task_names() -> list[str]:
 @click.option("--decision-deadline", "deadline_s", type=FiniteRange(0.001, 3600.0), default=DECISION_DEADLINE_S,
               show_default=True, help="Seconds one decision of the agent may take before the run stops as a "
                                       "timing failure.")
-def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups, deadline_s) -> None:
+@click.option("--bridge", "bridge", type=click.Path(dir_okay=False), default=None,
+              help="A bridge file (docs/device.md): run the sessions through its opensourceleg actuator objects, "
+                   "the actuators simulated.")
+def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups, deadline_s, bridge) -> None:
     """The pre-hardware report of a policy on the emulated networked Indego (an engineering aid, not a
     certification). Exits 1 if any check fails, 2 if the agent or the input is unusable."""
     from exo_hri_bench.deploy.validate import validate
@@ -63,7 +66,7 @@ def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups,
     try:
         report = validate(agent, task, out, seed=seed, budget_steps=budget_steps, cohort_users=cohort_users,
                           groups=groups, progress=lambda m: click.echo(f"  {m}", err=True),
-                          decision_deadline_s=deadline_s)
+                          decision_deadline_s=deadline_s, bridge=bridge)
     except ValueError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)

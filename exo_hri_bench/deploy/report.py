@@ -55,7 +55,8 @@ def write_report(out: Path, checks: list, run: dict) -> dict:
              f"**{verdict}** — of {len(checks)} rows, {counts['works']} work, {counts['stopped safely']} stopped "
              f"safely (the supervisor held or faulted as designed: the gait did not go on), {counts['unsafe']} "
              f"unsafe. Seed {run['seed']}; exo-hri-bench {__version__}, commit "
-             f"{report['versions']['git_commit'][:12]}.", "", f"> {DISCLAIMER}", "",
+             f"{report['versions']['git_commit'][:12]}. Device: {run.get('device', 'the emulated Indego')}.", "",
+             f"> {DISCLAIMER}", "",
              f"Nominal episode (in process): time to band {_seconds(run['nominal']['time_to_band_s'])} per segment, "
              f"steady IAE {run['nominal']['steady_iae']:.2f} rad.", "",
              "| group | check | outcome | result | session | threshold |", "|---|---|---|---|---|---|"]

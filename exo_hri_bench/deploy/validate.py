@@ -140,10 +140,11 @@ def _metrics(m: dict) -> dict:
 def run_trial(policy, task: str, seed: int, *, link: str | None = "direct", faults: LinkFaults | None = None,
               loop: LoopConfig | None = None, split: str = "test", user_index: int | None = None,
               record: str | Path | None = None, timing: bool = False,
-              decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
-    """One test episode of ``policy``; over a lockstep link unless ``link`` is None (in-process). An
-    agent that raises, or takes longer than ``decision_deadline_s`` for one decision, stops it with an
-    :class:`~baselines.base.AgentError`."""
+              decision_deadline_s: float = DECISION_DEADLINE_S, bridge=None) -> dict:
+    """One test episode of ``policy``; over a lockstep link unless ``link`` is None (in-process), the
+    device reached through ``bridge`` (a :class:`~exo_hri_bench.hardware.bridged.SimulatedBridge`)
+    when given. An agent that raises, or takes longer than ``decision_deadline_s`` for one decision,
+    stops it with an :class:`~baselines.base.AgentError`."""
     from exo_hri_bench.envs.indego import IndegoEnv
 
     env = IndegoEnv(task, split=split, loop=loop, user_index=user_index)
@@ -159,7 +160,7 @@ def run_trial(policy, task: str, seed: int, *, link: str | None = "direct", faul
                                             "loop": repr(loop), **versions()}, secrets=(_PSK,))
     if link is not None:
         def through(episode):  # each user's episode reaches its simulated device over the wire
-            links.append(LoopLink(episode, _PSK, transport=link, faults=faults, fault_seed=seed))
+            links.append(LoopLink(episode, _PSK, transport=link, faults=faults, fault_seed=seed, bridge=bridge))
             monitors.append(_Monitor(links[-1].endpoint))
             if recorder is None:
                 return links[-1].exo
@@ -306,6 +307,30 @@ def _jsonable(x):
     return jsonable(x)
 
 
+#: How far a bridged session may differ from the in-process one, per record channel (its unit): the
+#: bridge's unit conversions (gear ratio, zero, torque constant) round in the last bits.
+BRIDGE_TOLERANCE = 1e-9
+
+
+def _bridge_check(nominal: dict, bridged: dict) -> Check:
+    """The nominal session through the bridge against the in-process one: every record channel within
+    :data:`BRIDGE_TOLERANCE`, the same actions, nothing clipped or held."""
+    diffs = {k: float(np.max(np.abs(nominal["record"][k] - bridged["record"][k]))) if len(nominal["record"][k])
+             else 0.0 for k in nominal["record"]}
+    worst = max(diffs, key=diffs.get)
+    dev = bridged["device"]
+    iv = dev["interventions"]
+    clean = sum(iv.values()) == 0 and dev["state"] == "active"
+    same_actions = np.array_equal(nominal["actions"], bridged["actions"])
+    ok = diffs[worst] <= BRIDGE_TOLERANCE and same_actions and clean
+    value = (f"max difference {diffs[worst]:.1e} ({worst}, in its unit), actions "
+             f"{'identical' if same_actions else 'differ'}, {sum(iv.values())} supervisor interventions")
+    return Check("bridge", "bridged lockstep ≈ in-process episode", value,
+                 f"every record channel within {BRIDGE_TOLERANCE:g}, identical actions, 0 interventions", ok,
+                 {"max_abs_difference": diffs, "interventions": iv, "final_state": dev["state"]},
+                 "completed" if dev["state"] == "active" else dev["state"])
+
+
 def _degradation(nominal: dict, run: dict) -> dict:
     a, b = nominal["metrics"], run["metrics"]
     change = None if a["steady_iae"] is None or b["steady_iae"] is None else b["steady_iae"] - a["steady_iae"]
@@ -343,9 +368,14 @@ def _link_check(group: str, name: str, run: dict, nominal: dict) -> Check:
 
 def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budget_steps: int = 1500,
              cohort_users: int = 3, groups: tuple[str, ...] = GROUPS, progress=None,
-             decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
+             decision_deadline_s: float = DECISION_DEADLINE_S, bridge: str | Path | None = None) -> dict:
     """Run every check (of ``groups``); write ``report.json``, ``report.md`` and an MCAP of each
-    failing run into ``out_dir``. Returns the report (``passed``: every check passed)."""
+    failing run into ``out_dir``. Returns the report (``passed``: every check passed).
+
+    ``bridge``: a bridge file (:mod:`exo_hri_bench.hardware.bridge_file`); the position-mode sessions
+    and the drills then reach the simulated Indego through its opensourceleg actuator objects, the
+    actuators simulated with the named classes' motor constants, and a row compares the bridged
+    nominal session with the in-process one."""
     unknown = set(groups) - set(GROUPS)
     if unknown:
         raise ValueError(f"unknown check groups {sorted(unknown)}; valid: {GROUPS}")
@@ -356,7 +386,12 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     out.mkdir(parents=True, exist_ok=True)
     if not (isinstance(decision_deadline_s, float | int) and 0 < decision_deadline_s < 3600):
         raise ValueError(f"decision_deadline_s must lie in (0, 3600) s (got {decision_deadline_s!r})")
-    episode = functools.partial(run_trial, decision_deadline_s=decision_deadline_s)
+    bridged = None
+    if bridge is not None:
+        from exo_hri_bench.hardware.bridged import SimulatedBridge
+
+        bridged = SimulatedBridge(str(bridge))
+    episode = functools.partial(run_trial, decision_deadline_s=decision_deadline_s, bridge=bridged)
     policy, described = load_policy(agent, task, budget_steps, seed)
     if getattr(policy, "privileged", False):  # it would pass here on hidden state no device carries
         raise ValueError(f"{described} is privileged (it reads the hidden desired gait, in training or acting): "
@@ -367,7 +402,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
 
     say("nominal episode, in process and over loopback UDP (parity)")
     nominal = episode(policy, task, seed, link=None, timing=True)
-    udp = episode(policy, task, seed, link="udp")
+    udp = run_trial(policy, task, seed, link="udp", decision_deadline_s=decision_deadline_s)
     diffs = {k: float(np.max(np.abs(nominal["record"][k] - udp["record"][k]))) if len(nominal["record"][k]) else 0.0
              for k in nominal["record"]}
     same = all(np.array_equal(nominal["record"][k], udp["record"][k]) for k in nominal["record"]) and \
@@ -378,6 +413,11 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
                         same, {"max_abs_difference": diffs, "channels": len(diffs)}))
     if not same:
         reruns["parity"] = {"link": "direct"}
+    if bridged is not None:
+        say("nominal episode through the bridge")
+        checks.append(_bridge_check(nominal, episode(policy, task, seed)))
+        if not checks[-1].passed:
+            reruns["bridge"] = {}
 
     dev, mon = udp["device"], udp["monitor"]
     iv = dev["interventions"]
@@ -417,7 +457,7 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
 
     for name, (drill, cause) in _DRILLS.items() if "fault drill" in groups else ():
         say(f"fault drill: {name}")
-        checks.append(_drill(policy, task, seed, name, drill, cause))
+        checks.append(_drill(policy, task, seed, name, drill, cause, bridged))
 
     agent_s = np.array(nominal["agent_s"])
     controller_period = np.array(nominal["controller_s"]["plan"]) + np.array(nominal["controller_s"]["estimate"])
@@ -455,7 +495,10 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
         path = out / ("failing-" + "".join(c if c.isalnum() else "_" for c in label).strip("_") + ".mcap")
         episode(policy, task, seed, record=path, **kwargs)
         recordings.append(path.name)
+    device = "the emulated Indego" if bridged is None else \
+        f"the emulated Indego through the bridge {bridged.spec.source} ({bridged.describe()})"
     report = write_report(out, checks, {"agent": described, "task": task, "seed": seed, "budget_steps": budget_steps,
+                                        "device": device,
                                         "nominal": nominal["metrics"], "recordings": recordings,
                                         "latency_budget_ms": budget, "split_latency_budget_ms": split_budget,
                                         "split_target_completed": (split_rows[-1].session == "completed"
@@ -494,7 +537,7 @@ _DRILLS = {"policy process killed": (_drill_killed, "watchdog_command"),
            "out-of-range command": (_drill_out_of_range, "out_of_range_command")}
 
 
-def _drill(policy, task: str, seed: int, name: str, drill, cause: str) -> Check:
+def _drill(policy, task: str, seed: int, name: str, drill, cause: str, bridge=None) -> Check:
     """Run the episode to :data:`DRILL_AT_S`, do the drill, then keep commanding: the device must be
     held within :data:`HOLD_WITHIN_S` for the drill's own ``cause``, refuse commands until
     ``clear_fault`` + ``activate``, and take them again after."""
@@ -502,7 +545,7 @@ def _drill(policy, task: str, seed: int, name: str, drill, cause: str) -> Check:
 
     env = IndegoEnv(task, split="test")
     links: list[LoopLink] = []
-    env.episodes.connect(lambda episode: links.append(LoopLink(episode, _PSK)) or links[-1].exo)
+    env.episodes.connect(lambda episode: links.append(LoopLink(episode, _PSK, bridge=bridge)) or links[-1].exo)
     run_episode(env, lambda obs, info: act(policy, obs, info), seed, max_steps=round(DRILL_AT_S / AGENT_DT_S))
     with links[-1] as link:
         ep, exo = link.endpoint, link.exo

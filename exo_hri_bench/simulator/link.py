@@ -14,12 +14,15 @@ class LoopLink:
     through the wire: an endpoint (supervisor + protocol) around the episode's device, a
     :class:`NetworkExo` to it over ``transport`` — ``"direct"`` (this process, no socket) or
     ``"udp"`` (a server thread on 127.0.0.1) — attached as the episode's device
-    (:meth:`Episode.attach`) until :meth:`close`. Lockstep."""
+    (:meth:`Episode.attach`) until :meth:`close`. Lockstep. ``bridge``: a
+    :class:`~exo_hri_bench.hardware.bridged.SimulatedBridge`, through whose actuator objects the
+    endpoint reaches the simulated device."""
 
     def __init__(self, loop, psk: bytes, *, transport: str = "direct", faults: LinkFaults | None = None,
-                 fault_seed: int = 0, limits=None) -> None:
+                 fault_seed: int = 0, limits=None, bridge=None) -> None:
         self.loop = loop
-        self.endpoint = DeviceEndpoint(loop.device, limits or device_limits(loop.device, loop.config.icpg), psk)
+        device = loop.device if bridge is None else bridge.around(loop.device)
+        self.endpoint = DeviceEndpoint(device, limits or device_limits(loop.device, loop.config.icpg), psk)
         link, self._server = carrier(self.endpoint, transport)
         n_values = 12 if loop.physics.scene_config.mode == "treadmill" else 8
         self.exo = NetworkExo(link, psk, rate_hz=1.0 / loop.dt, n_values=n_values, faults=faults,
