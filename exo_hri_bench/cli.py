@@ -659,12 +659,13 @@ def _verify(out_dir: str, n: int) -> None:
 
 def _add_device_commands() -> None:
     """``validate``, ``device …`` and ``bench device`` (exo_hri_bench/deploy/cli.py)."""
-    from exo_hri_bench.deploy.cli import bench_device_cmd, bench_split_cmd, device, validate_cmd
+    from exo_hri_bench.deploy.cli import bench_bridge_cmd, bench_device_cmd, bench_split_cmd, device, validate_cmd
 
     main.add_command(validate_cmd)
     main.add_command(device)
     bench.add_command(bench_device_cmd)
     bench.add_command(bench_split_cmd)
+    bench.add_command(bench_bridge_cmd)
 
 
 _add_device_commands()

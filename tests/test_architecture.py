@@ -20,6 +20,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("simulator",),  # the simulated device behind it: MuJoCo, the compiled plant and scoring, the emulator
     ("control",),  # the controller and its loop
     ("specs", "provenance"),  # task definitions; what a result records of where it came from
+    ("hardware",),  # a real actuator SDK (opensourceleg): the bridge, simulated actuators
     ("suite",),  # dm_control domain
     ("envs",),  # Gymnasium ids
     ("leaderboard",),

@@ -326,3 +326,31 @@ def bench_split_cmd(task, seed, as_json) -> None:
     click.echo(f"device-side loop per 5 ms tick: p50 {loop['p50'] * 1e6:.0f} µs, p99 {loop['p99'] * 1e6:.0f} µs")
     for mode, b in res["bandwidth"].items():
         click.echo(f"{mode:<8} {b['up_B_per_s'] / 1e3:.1f} kB/s up, {b['down_B_per_s'] / 1e3:.1f} kB/s down")
+
+
+@click.command("bridge")
+@click.option("--bridge", "bridge_file", type=click.Path(dir_okay=False, exists=True),
+              default="docs/examples/bridge-tmotor.toml", show_default=True, help="The bridge file.")
+@click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
+@click.option("--periods", type=click.IntRange(10, 10**6), default=1000, show_default=True)
+@click.option("--repeats", type=click.IntRange(1, 100), default=5, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def bench_bridge_cmd(bridge_file, task, periods, repeats, as_json) -> None:
+    """One 5 ms period through opensourceleg's objects (offline mode; and the simulated actuators in
+    front of the plant) as a ratio to the in-process period, measured in one run."""
+    from exo_hri_bench.hardware.bench import bench_bridge
+    from exo_hri_bench.validation import ConfigError
+
+    try:
+        res = bench_bridge(bridge_file, task, periods, repeats)
+    except ConfigError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    if as_json:
+        click.echo(json.dumps(res, indent=2))
+        return
+    p = res["period_s"]
+    click.echo(f"in-process period {p['in_process'] * 1e6:.0f} µs; through the SDK objects offline "
+               f"{p['offline'] * 1e6:.0f} µs ({res['offline_over_in_process']:.3f}× the in-process period); the "
+               f"emulator's period through the bridge {p['bridged'] * 1e6:.0f} µs "
+               f"({res['bridged_over_in_process']:.3f}×, overhead {res['bridge_overhead_over_in_process']:+.1%})")

@@ -27,9 +27,10 @@ import importlib
 import inspect
 import math
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from exo_hri_bench.joints import JOINTS
 from exo_hri_bench.validation import ConfigError
@@ -205,14 +206,16 @@ def sdk_log_dir() -> Path:
 
 
 def route_sdk_log(folder: str | Path | None = None) -> Path:
-    """Point opensourceleg's logger at ``folder`` (:func:`sdk_log_dir` by default) before it opens a
-    file; a logger that already opened one keeps it. Returns the folder."""
-    from opensourceleg.logging.logger import LOGGER, Logger
+    """Point opensourceleg's logger at ``folder`` (:func:`sdk_log_dir` by default), its file at INFO,
+    before it opens a file; a logger that already opened one (a lab's own set-up) is left as it is.
+    At the SDK's default file level (DEBUG) its offline mode writes a line per stubbed call — eight
+    per period here, megabytes a minute — so the level is raised. Returns the folder."""
+    from opensourceleg.logging.logger import LOGGER, Logger, LogLevel
 
     path = Path(folder) if folder is not None else sdk_log_dir()
     if not hasattr(LOGGER, "_file_handler"):  # the SDK opens its file at its first message
         path.mkdir(parents=True, exist_ok=True)
-        Logger(log_path=str(path))
+        Logger(log_path=str(path), file_level=LogLevel.INFO)
     return path
 
 

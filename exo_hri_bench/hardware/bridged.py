@@ -79,6 +79,6 @@ class SimulatedBridge:
 
     def describe(self) -> str:
         """One line per joint: class, gear ratio, direction, zero, current unit, torque constant."""
-        return "; ".join(f"{j.joint}: {j.cls.split(':')[1]} (gear {j.gear_ratio:g}, direction {j.direction:+d}, zero "
-                         f"{j.zero_rad:g} rad, current in {j.current_unit}, {self.constants[j.joint].NM_PER_AMP:g} N·m/A)"
-                         for j in self.spec.joints)
+        return "; ".join(f"{j.joint}: {j.cls.split(':')[1]} (gear {j.gear_ratio:g}, direction {j.direction:+d}, "
+                         f"zero {j.zero_rad:g} rad, current in {j.current_unit}, "
+                         f"{self.constants[j.joint].NM_PER_AMP:g} N·m/A)" for j in self.spec.joints)

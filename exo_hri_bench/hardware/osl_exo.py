@@ -158,8 +158,9 @@ class OslExo:
             target = np.asarray(joint_targets, dtype=float)
             if target.shape != (4,) or not np.all(np.isfinite(target)):
                 self.counts["refused"] += 1
-                raise DeviceError(f"joint targets must be 4 finite angles (rad), order "
-                                  f"{[j.joint for j in self.spec.joints]}; got {joint_targets!r}: nothing was commanded")
+                order = [j.joint for j in self.spec.joints]
+                raise DeviceError(f"joint targets must be 4 finite angles (rad), order {order}; got "
+                                  f"{joint_targets!r}: nothing was commanded")
         motor = self._zero + self._sign * target
         for setter, value in zip(self._setters, motor.tolist(), strict=True):
             setter(value)
