@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 
-__version__ = "0.19.0"
+__version__ = "0.20.0"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

@@ -329,7 +329,7 @@ def bench_split_cmd(task, seed, as_json) -> None:
 
 
 @click.command("bridge")
-@click.option("--bridge", "bridge_file", type=click.Path(dir_okay=False, exists=True),
+@click.option("--bridge", "bridge_file", type=click.Path(dir_okay=False),
               default="docs/examples/bridge-tmotor.toml", show_default=True, help="The bridge file.")
 @click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
 @click.option("--periods", type=click.IntRange(10, 10**6), default=1000, show_default=True)
