@@ -24,7 +24,7 @@ from exo_hri_bench.hardware.sim_actuator import SimulatedActuator, SimulatedRig 
 from exo_hri_bench.joints import JOINTS  # noqa: E402
 from exo_hri_bench.validation import ConfigError  # noqa: E402
 
-EXAMPLE = "docs/examples/bridge-tmotor.toml"
+EXAMPLE = "example"
 TMOTOR = "opensourceleg.actuators.tmotor:TMotorServoActuator"
 
 
@@ -240,6 +240,6 @@ def test_validate_accepts_the_bridge_as_its_device(tmp_path):
     rows = {r["group"]: r for r in report["checks"]}
     assert rows["bridge"]["outcome"] == "works" and report["passed"]
     assert sum(r["group"] == "fault drill" and r["outcome"] == "stopped safely" for r in report["checks"]) == 4
-    assert "through the bridge docs/examples/bridge-tmotor.toml" in (tmp_path / "report.md").read_text()
+    assert "through the bridge" in (text := (tmp_path / "report.md").read_text()) and "TMotorServoActuator" in text
     with pytest.raises(ConfigError, match="cannot read"):
         validate("acpg", "weak_muscle", tmp_path, budget_steps=0, groups=(), bridge=tmp_path / "none.toml")

@@ -55,8 +55,8 @@ def _task_names() -> list[str]:
               show_default=True, help="Seconds one decision of the agent may take before the run stops as a "
                                       "timing failure.")
 @click.option("--bridge", "bridge", type=click.Path(dir_okay=False), default=None,
-              help="A bridge file (docs/device.md): run the sessions through its opensourceleg actuator objects, "
-                   "the actuators simulated.")
+              help="A bridge file (docs/device.md), or 'example' (the packaged one): run the sessions through "
+                   "its opensourceleg actuator objects, the actuators simulated.")
 def validate_cmd(agent, task, out_dir, seed, budget_steps, cohort_users, groups, deadline_s, bridge) -> None:
     """The pre-hardware report of a policy on the emulated networked Indego (an engineering aid, not a
     certification). Exits 1 if any check fails, 2 if the agent or the input is unusable."""
@@ -330,7 +330,8 @@ def bench_split_cmd(task, seed, as_json) -> None:
 
 @click.command("bridge")
 @click.option("--bridge", "bridge_file", type=click.Path(dir_okay=False),
-              default="docs/examples/bridge-tmotor.toml", show_default=True, help="The bridge file.")
+              default="example", show_default=True,
+              help="A bridge file; 'example': the packaged one (four T-Motor AK80-9).")
 @click.option("--task", type=click.Choice(_task_names()), default="weak_muscle", show_default=True)
 @click.option("--periods", type=click.IntRange(10, 10**6), default=1000, show_default=True)
 @click.option("--repeats", type=click.IntRange(1, 100), default=5, show_default=True)

@@ -37,7 +37,8 @@ def _plant(task: str):
     return device, q, v, config.icpg.omega_ss
 
 
-def bench_bridge(bridge_file: str, task: str = "weak_muscle", periods: int = 1000, repeats: int = 5) -> dict:
+def bench_bridge(bridge_file: str = "example", task: str = "weak_muscle", periods: int = 1000,
+                 repeats: int = 5) -> dict:
     """Per-period wall time (s) of each path and the ratios (see the module); ``periods`` per repeat."""
     spec = load_bridge(bridge_file)
     offline = OslExo(build_actuators(spec, offline=True), spec)

@@ -36,6 +36,8 @@ from exo_hri_bench.joints import JOINTS
 from exo_hri_bench.validation import ConfigError
 
 CURRENT_UNITS = {"A": 1.0, "mA": 1e-3}
+#: The example bridge file shipped with the package (four T-Motor AK80-9 through CAN); ``load_bridge("example")``.
+EXAMPLE_BRIDGE = Path(__file__).with_name("example_bridge.toml")
 _MAX_FILE_BYTES = 64 * 1024
 _JOINT_KEYS = {"class", "gear_ratio", "current_unit", "direction", "zero_rad", "position_gains", "port", "options"}
 #: Keyword arguments the bridge itself passes (or decides): not allowed under ``options``.
@@ -152,8 +154,9 @@ def parse_bridge(data: dict, source: str = "<memory>") -> BridgeSpec:
 
 
 def load_bridge(path: str | Path) -> BridgeSpec:
-    """Read and check a bridge file (raises :class:`ConfigError` naming what is wrong)."""
-    p = Path(path)
+    """Read and check a bridge file (raises :class:`ConfigError` naming what is wrong); ``"example"``
+    is :data:`EXAMPLE_BRIDGE`."""
+    p = EXAMPLE_BRIDGE if str(path) == "example" else Path(path)
     try:
         size = p.stat().st_size
         if size > _MAX_FILE_BYTES:
@@ -163,7 +166,7 @@ def load_bridge(path: str | Path) -> BridgeSpec:
         raise ConfigError(f"{p}: cannot read the bridge file ({exc.strerror or exc})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p}: not valid TOML ({exc})") from None
-    return parse_bridge(data, str(p))
+    return parse_bridge(data, "example (exo_hri_bench/hardware/example_bridge.toml)" if p == EXAMPLE_BRIDGE else str(p))
 
 
 def actuator_class(joint: JointSpec):
