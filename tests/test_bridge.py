@@ -172,6 +172,30 @@ def test_with_a_supervisor_a_bad_command_moves_nothing_and_holds_the_posture():
     assert np.array_equal(rig.targets, held) and bare.counts["refused"] == 1
 
 
+def test_a_reading_that_is_not_finite_is_no_sample_and_the_watchdog_holds():
+    spec = load_bridge(EXAMPLE)
+    rig = SimulatedRig.for_task("weak_muscle", spec)
+    from exo_hri_bench.simulator.endpoint import device_limits
+
+    sup = SafetySupervisor(device_limits(rig.device), spec.dt)
+    exo = OslExo(rig.actuators, spec, sup, clock=rig.sample_time)
+    exo.start()
+    posture = exo.read().q.copy()
+    exo.exchange(np.repeat(posture[None], 3, axis=0))
+    good = exo.read()
+    broken = rig.actuators["right_knee"]
+    real_update = broken.update
+
+    def bad_encoder():
+        real_update()
+        broken._position = math.nan
+
+    broken.update = bad_encoder
+    exo.exchange(np.repeat(posture[None], sup.limits.watchdog_periods + 1, axis=0))
+    assert exo.read() is good and exo.counts["bad_readings"] == sup.limits.watchdog_periods + 1
+    assert sup.state is State.HOLD and sup.fault_code == "watchdog_sample"
+
+
 def test_a_labs_sdk_loop_walks_the_simulated_wearer():
     """An opensourceleg-style position controller: the SDK's own calls, nothing of this project's
     controller — a slow knee swing tracked by the simulated Indego's drive."""

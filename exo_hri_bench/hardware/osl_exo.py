@@ -73,8 +73,9 @@ class OslExo:
         self._fresh: np.ndarray | None = None  # the velocities of a sample no write has used yet
         self._sample: SensorSample | None = None
         self._q, self._v, self._current = np.empty(4), np.empty(4), np.empty(4)
-        #: Commands refused (no supervisor: not four finite numbers) and periods read, since construction.
-        self.counts = {"refused": 0, "periods": 0}
+        #: Commands refused (no supervisor: not four finite numbers), periods read, and periods whose
+        #: readings were not finite, since construction.
+        self.counts = {"refused": 0, "periods": 0, "bad_readings": 0}
 
     @property
     def rate_hz(self) -> float:
@@ -102,6 +103,8 @@ class OslExo:
                     a.set_position_gains(*j.position_gains)
             self._setters = [a.set_output_position for a in self._actuators]  # the mode's methods, bound now
             self.update()
+            if self._sample is None:
+                raise DeviceError("the actuators' first readings are not finite: not armed")
             if self.supervisor is not None:
                 self.supervisor.configure()
                 self.supervisor.activate(self._sample.q.copy())
@@ -166,13 +169,20 @@ class OslExo:
             setter(value)
 
     def update(self) -> None:
-        """Read every actuator (``update()``), stamp the sample."""
+        """Read every actuator (``update()``) and stamp the sample. A reading that is not finite (an
+        encoder or current sensor gone bad) is not a sample: the last one stays, ``bad_readings``
+        counts it, and the supervisor's watchdog holds the exo after its periods without one."""
         q, v, cur = self._q, self._v, self._current
         for i, a in enumerate(self._actuators):
             a.update()
             q[i] = a.output_position
             v[i] = a.output_velocity
             cur[i] = a.motor_current
+        self.counts["periods"] += 1
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(cur))):
+            self.counts["bad_readings"] += 1
+            self._fresh = None
+            return
         values = np.empty(self.n_values)
         values[:4] = self._sign * (q - self._zero)
         values[4:8] = self._torque_per_unit * cur
@@ -182,7 +192,6 @@ class OslExo:
         sample.t, sample.values = float(self._clock()), values
         self._sample = sample
         self._fresh = self._sign * v
-        self.counts["periods"] += 1
 
     def extra_values(self) -> np.ndarray:
         """The readings past the joints' eight (the hip module's IMU) when ``n_values`` is 12: a
