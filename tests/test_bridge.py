@@ -149,14 +149,20 @@ def test_a_mounting_is_live_a_mirrored_direction_reads_mirrored():
         assert q[1:] == pytest.approx(measured[1:], abs=1e-12)
 
 
-def test_with_a_supervisor_a_bad_command_moves_nothing_and_holds_the_posture():
-    spec = load_bridge(EXAMPLE)
-    rig = SimulatedRig.for_task("weak_muscle", spec)
+def _supervised():
+    """The example bridge over a simulated rig, behind a supervisor armed at the posture it read."""
     from exo_hri_bench.simulator.endpoint import device_limits
 
+    spec = load_bridge(EXAMPLE)
+    rig = SimulatedRig.for_task("weak_muscle", spec)
     sup = SafetySupervisor(device_limits(rig.device), spec.dt)
     exo = OslExo(rig.actuators, spec, sup, clock=rig.sample_time)
     exo.start()
+    return spec, rig, sup, exo
+
+
+def test_with_a_supervisor_a_bad_command_moves_nothing_and_holds_the_posture():
+    spec, rig, sup, exo = _supervised()
     assert sup.state is State.ACTIVE
     posture = exo.read().q.copy()
     exo.exchange(np.repeat(posture[None], 5, axis=0))
@@ -173,13 +179,7 @@ def test_with_a_supervisor_a_bad_command_moves_nothing_and_holds_the_posture():
 
 
 def test_a_reading_that_is_not_finite_is_no_sample_and_the_watchdog_holds():
-    spec = load_bridge(EXAMPLE)
-    rig = SimulatedRig.for_task("weak_muscle", spec)
-    from exo_hri_bench.simulator.endpoint import device_limits
-
-    sup = SafetySupervisor(device_limits(rig.device), spec.dt)
-    exo = OslExo(rig.actuators, spec, sup, clock=rig.sample_time)
-    exo.start()
+    spec, rig, sup, exo = _supervised()
     posture = exo.read().q.copy()
     exo.exchange(np.repeat(posture[None], 3, axis=0))
     good = exo.read()
