@@ -19,22 +19,7 @@ import numpy as np
 from exo_hri_bench.hardware.bridge_file import build_actuators, load_bridge
 from exo_hri_bench.hardware.bridged import SimulatedBridge
 from exo_hri_bench.hardware.osl_exo import OslExo
-
-
-def _plant(task: str):
-    from exo_hri_bench.control.controller import IcpgController
-    from exo_hri_bench.control.episode import LoopConfig
-    from exo_hri_bench.model.physics import make_physics
-    from exo_hri_bench.model.scene import SceneConfig
-    from exo_hri_bench.simulator.device import simulated_device
-    from exo_hri_bench.specs.taskspec import load_task
-
-    spec = load_task(task)
-    profile = spec.user if spec.user is not None else spec.heldout_users[0]
-    config = LoopConfig()
-    device = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, config.sensor_config())
-    q, v = IcpgController(profile.body, config.sensor_config(), config.icpg, floating=False).reset()
-    return device, q, v, config.icpg.omega_ss
+from exo_hri_bench.hardware.sim_actuator import posed_device
 
 
 def bench_bridge(bridge_file: str = "example", task: str = "weak_muscle", periods: int = 1000,
@@ -43,7 +28,9 @@ def bench_bridge(bridge_file: str = "example", task: str = "weak_muscle", period
     spec = load_bridge(bridge_file)
     offline = OslExo(build_actuators(spec, offline=True), spec)
     offline.start()
-    device, q, v, omega = _plant(task)
+    device, omega, _ = posed_device(task)
+    ph = device.physics
+    q, v = ph.exo_joint_angles().copy(), ph.exo_joint_velocities().copy()
     bridged = SimulatedBridge(spec).around(device)
     target = np.asarray(q, float)
     times = {"in_process": [], "offline": [], "bridged": []}

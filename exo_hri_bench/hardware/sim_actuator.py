@@ -227,23 +227,28 @@ class SimulatedRig:
     def for_task(cls, task: str, spec: BridgeSpec, seed: int = 0) -> SimulatedRig:
         """A rig on ``task``'s first test wearer, posed at the iCPG's start, the wearer relaxed at the
         gait's steady frequency on a belt at its walking speed (for a controller of the lab's own)."""
-        from exo_hri_bench.control.controller import IcpgController
-        from exo_hri_bench.control.episode import LoopConfig
-        from exo_hri_bench.icpg.targets import walking_speed
-        from exo_hri_bench.model.physics import make_physics
-        from exo_hri_bench.model.scene import SceneConfig
-        from exo_hri_bench.simulator.device import simulated_device
-        from exo_hri_bench.specs.taskspec import load_task
-
-        task_spec = load_task(task)
-        profile = task_spec.user if task_spec.user is not None else task_spec.heldout_users[0]
-        config = LoopConfig()
-        device = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, config.sensor_config())
-        controller = IcpgController(profile.body, config.sensor_config(), config.icpg, floating=False)
-        q, v = controller.reset()
-        omega = config.icpg.omega_ss
-        device.begin_episode(q, v, omega, np.random.default_rng(seed))
-        belt = walking_speed(profile.body.hip_height_m, omega)
+        device, omega, belt = posed_device(task, seed)
         rig = cls(device, spec, world=lambda t: (omega, None, belt))
         rig.restart()
         return rig
+
+
+def posed_device(task: str, seed: int = 0):
+    """``task``'s first test wearer in a simulated device, an episode begun from ``seed`` with the exo
+    at the iCPG's start; the gait's steady frequency (rad/s) it starts at and its walking speed (m/s)."""
+    from exo_hri_bench.control.controller import IcpgController
+    from exo_hri_bench.control.episode import LoopConfig
+    from exo_hri_bench.icpg.targets import walking_speed
+    from exo_hri_bench.model.physics import make_physics
+    from exo_hri_bench.model.scene import SceneConfig
+    from exo_hri_bench.simulator.device import simulated_device
+    from exo_hri_bench.specs.taskspec import load_task
+
+    task_spec = load_task(task)
+    profile = task_spec.user if task_spec.user is not None else task_spec.heldout_users[0]
+    config = LoopConfig()
+    device = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, config.sensor_config())
+    q, v = IcpgController(profile.body, config.sensor_config(), config.icpg, floating=False).reset()
+    omega = config.icpg.omega_ss
+    device.begin_episode(q, v, omega, np.random.default_rng(seed))
+    return device, omega, walking_speed(profile.body.hip_height_m, omega)
