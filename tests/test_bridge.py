@@ -117,6 +117,15 @@ def test_oslexo_drives_the_sdks_tmotor_class_in_offline_mode():
         assert np.all(np.diff(t) >= 0)
 
 
+def test_from_file_builds_a_paced_exo_that_stops_its_actuators_however_the_block_ends():
+    exo = OslExo.from_file(EXAMPLE, offline=True)
+    assert exo.rate_hz == 200
+    with pytest.raises(RuntimeError, match="the lab's code failed"), exo:
+        exo.exchange(np.zeros((4, 4)))  # paced: 4 periods of 5 ms
+        raise RuntimeError("the lab's code failed")
+    assert not exo._started and exo.counts["periods"] == 5  # the posture at start, then 4
+
+
 def test_the_simulated_actuator_is_a_complete_sdk_actuator():
     rig = SimulatedRig.for_task("weak_muscle", load_bridge(EXAMPLE))
     a = rig.actuators["left_knee"]

@@ -77,6 +77,19 @@ class OslExo:
         #: readings were not finite, since construction.
         self.counts = {"refused": 0, "periods": 0, "bad_readings": 0}
 
+    @classmethod
+    def from_file(cls, path, supervisor: SafetySupervisor | None = None, *, offline: bool = False,
+                  paced: bool = True) -> OslExo:
+        """The exo a bridge file describes: its SDK actuators built (``offline``: the SDK's offline
+        mode), each period paced to the file's rate by :func:`deadline_pace` unless ``paced`` is
+        false. Not started: use it as a context manager (``with OslExo.from_file(...) as exo``), which
+        stops every actuator however the block ends."""
+        from exo_hri_bench.hardware.bridge_file import build_actuators, load_bridge
+
+        spec = load_bridge(path)
+        return cls(build_actuators(spec, offline=offline), spec, supervisor,
+                   pace=deadline_pace(spec.dt) if paced else None)
+
     @property
     def rate_hz(self) -> float:
         return self.spec.rate_hz
