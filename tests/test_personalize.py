@@ -94,29 +94,46 @@ def test_the_summary_counts_minutes_to_ninety_percent_of_best_in_hindsight():
     assert rep["score"][0][0] == 10.0 and rep["share_of_hindsight"][4][0] == pytest.approx(0.88)
 
 
+@pytest.fixture(scope="module")
+def track_run(tmp_path_factory):
+    """One ``personalize`` command on one wearer, over a six-rule grid (the track's grid patched in
+    this process before its forked workers start; the protocol is the same, with 60 episodes fewer
+    each for the population policy and the bounds than the 30-rule grid's)."""
+    from click.testing import CliRunner
+
+    from exo_hri_bench.cli import main
+    from exo_hri_bench.personalize import track
+
+    out = tmp_path_factory.mktemp("track")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(track, "HINDSIGHT_GRID", track.HINDSIGHT_GRID[::5])
+        res = CliRunner().invoke(main, ["personalize", "--agents", "acpg,bo", "--task", "population", "--trials",
+                                        "1", "--seeds", "1", "--seed-offset", "7", "--score-episodes", "1", "--users",
+                                        "2", "--workers", "2", "--out", str(out)])
+    return out, res
+
+
 @pytest.mark.slow
-def test_the_command_writes_the_track_and_refuses_a_bad_algorithm(tmp_path):
+def test_the_command_writes_the_track_and_refuses_a_bad_algorithm(track_run, tmp_path):
     import json
 
     from click.testing import CliRunner
 
     from exo_hri_bench.cli import main
 
-    res = CliRunner().invoke(main, ["personalize", "--agents", "acpg,bo", "--task", "population", "--trials", "1",
-                                    "--seeds", "1", "--seed-offset", "7", "--score-episodes", "1", "--users", "2",
-                                    "--workers", "2", "--out", str(tmp_path)])
+    out, res = track_run
     assert res.exit_code == 0, res.output
-    report = json.loads((tmp_path / "personalize.json").read_text())
-    assert set(report["agents"]) == {"acpg", "bo", "fixed"} and (tmp_path / "personalize.png").exists()
+    report = json.loads((out / "personalize.json").read_text())
+    assert set(report["agents"]) == {"acpg", "bo", "fixed"} and (out / "personalize.png").exists()
     assert report["cost"]["episodes"] > 0 and report["cost"]["episodes_per_s"] > 0
     assert report["hindsight"][0] >= 0 and len(report["runs"]) == 3
     assert report["seeds"] == [7] and {r["seed"] for r in report["runs"]} == {7}
     from exo_hri_bench.personalize.track import resummarize
 
-    again = resummarize(tmp_path)  # the statistics recomputed from the stored runs: the same
+    again = resummarize(out)  # the statistics recomputed from the stored runs: the same
     assert json.loads(json.dumps(again["agents"])) == json.loads(json.dumps(report["agents"]))
     assert again["cost"] == report["cost"]
-    assert json.loads((tmp_path / "personalize.json").read_text())["runs"] == report["runs"]
+    assert json.loads((out / "personalize.json").read_text())["runs"] == report["runs"]
     bad = CliRunner().invoke(main, ["personalize", "--agents", "annealing", "--out", str(tmp_path / "x")])
     assert bad.exit_code != 0 and "unknown personalization algorithm" in bad.output
 
@@ -216,16 +233,23 @@ def test_the_leaderboard_hands_the_personalization_track_its_options(tmp_path, m
 
 
 @pytest.mark.slow
-def test_the_personalization_board_tables_every_task_with_its_bounds(tmp_path):
+def test_the_personalization_board_tables_every_task_with_its_bounds(track_run, tmp_path, monkeypatch):
+    """``run_board`` runs the track on each task into its folder and tables them (the track itself is
+    the command's run above)."""
     import json
 
-    from exo_hri_bench.personalize.track import run_board
+    from exo_hri_bench.personalize import track
 
-    run_board(["acpg"], ["population"], tmp_path, trials=1, seeds=1, score_episodes=1, users=[2], workers=2)
+    report = json.loads((track_run[0] / "personalize.json").read_text())
+    calls = []
+    monkeypatch.setattr(track, "run_track", lambda agents, task, out, **kw: calls.append((agents, task, out, kw))
+                        or report)
+    track.run_board(["acpg", "bo"], ["population"], tmp_path, trials=1, seeds=1)
+    assert calls == [(["acpg", "bo"], "population", tmp_path / "population", {"trials": 1, "seeds": 1})]
     board = json.loads((tmp_path / "personalization.json").read_text())
     names = [r["agent"] for r in board["rows"]]
-    assert names == ["acpg", "fixed", "grid by return (bound)", "best in hindsight (bound)"]
-    assert (tmp_path / "population" / "personalize.json").exists()
+    assert set(names[:3]) == {"acpg", "bo", "fixed"}
+    assert names[3:] == ["grid by return (bound)", "best in hindsight (bound)"]
     assert "| population | acpg | 1 |" in (tmp_path / "personalization.md").read_text()
 
 
