@@ -266,10 +266,27 @@ def test_a_session_through_the_bridge_is_the_in_process_one_to_rounding_and_repe
 
 
 @pytest.mark.slow
+def test_split_mode_through_the_bridge_walks_as_without_it():
+    """The device-side 200 Hz loop driving the SDK objects: the same episode as the emulator's own to
+    the conversions' rounding, every target through the supervisor, none clipped."""
+    from exo_hri_bench.deploy.validate import load_policy, run_split_trial
+    from exo_hri_bench.hardware.bridged import SimulatedBridge
+
+    policy, _ = load_policy("acpg", "weak_muscle", 0, 0)
+    plain = run_split_trial(policy, "weak_muscle", 2)
+    bridged = run_split_trial(policy, "weak_muscle", 2, bridge=SimulatedBridge(EXAMPLE))
+    assert bridged["steps"] == plain["steps"] and bridged["device"]["state"] == "active"
+    assert bridged["return"] == pytest.approx(plain["return"], rel=1e-9, abs=1e-9)
+    assert bridged["metrics"]["steady_iae"] == pytest.approx(plain["metrics"]["steady_iae"], rel=1e-9)
+    assert sum(bridged["device"]["interventions"].values()) == 0 and bridged["monitor"]["over_limit"] == 0
+
+
+@pytest.mark.slow
 def test_validate_accepts_the_bridge_as_its_device(tmp_path):
     from exo_hri_bench.deploy.validate import validate
 
     report = validate("acpg", "weak_muscle", tmp_path, budget_steps=0, groups=("fault drill",), bridge=EXAMPLE)
+    assert report["device"].startswith("the emulated Indego through the bridge example")
     rows = {r["group"]: r for r in report["checks"]}
     assert rows["bridge"]["outcome"] == "works" and report["passed"]
     assert sum(r["group"] == "fault drill" and r["outcome"] == "stopped safely" for r in report["checks"]) == 4

@@ -201,13 +201,13 @@ def run_trial(policy, task: str, seed: int, *, link: str | None = "direct", faul
 
 
 def run_split_trial(policy, task: str, seed: int, *, faults: LinkFaults | None = None,
-                    decision_deadline_s: float = DECISION_DEADLINE_S) -> dict:
+                    decision_deadline_s: float = DECISION_DEADLINE_S, bridge=None) -> dict:
     """One test episode of ``policy`` in split mode (:mod:`exo_hri_bench.simulator.split`): the
-    controller's 200 Hz loop on the emulated device, E_eff and the observation over a lockstep link
-    with ``faults`` (seeded by ``seed``)."""
+    controller's 200 Hz loop on the emulated device (through ``bridge`` when given), E_eff and the
+    observation over a lockstep link with ``faults`` (seeded by ``seed``)."""
     from exo_hri_bench.deploy.split import SplitLink
 
-    with SplitLink(task, _PSK, faults=faults, fault_seed=seed, split="test") as link:
+    with SplitLink(task, _PSK, faults=faults, fault_seed=seed, split="test", bridge=bridge) as link:
         mon = _Monitor(link.endpoint)
         decisions = _Decisions(policy, decision_deadline_s)
         result = run_episode(link.env, decisions, seed)
@@ -372,10 +372,10 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
     """Run every check (of ``groups``); write ``report.json``, ``report.md`` and an MCAP of each
     failing run into ``out_dir``. Returns the report (``passed``: every check passed).
 
-    ``bridge``: a bridge file (:mod:`exo_hri_bench.hardware.bridge_file`); the position-mode sessions
+    ``bridge``: a bridge file (:mod:`exo_hri_bench.hardware.bridge_file`); the sessions of both modes
     and the drills then reach the simulated Indego through its opensourceleg actuator objects, the
     actuators simulated with the named classes' motor constants, and a row compares the bridged
-    nominal session with the in-process one."""
+    nominal session with the in-process one (the UDP parity run stays on the emulator alone)."""
     unknown = set(groups) - set(GROUPS)
     if unknown:
         raise ValueError(f"unknown check groups {sorted(unknown)}; valid: {GROUPS}")
@@ -447,7 +447,8 @@ def validate(agent: str, task: str, out_dir: str | Path, *, seed: int = 0, budge
             reruns[f"{group} {name}"] = kwargs
     for name, faults in SPLIT_RUNS if "split mode" in groups else ():
         say(f"split mode: {name}")
-        run = run_split_trial(policy, task, seed, faults=faults, decision_deadline_s=decision_deadline_s)
+        run = run_split_trial(policy, task, seed, faults=faults, decision_deadline_s=decision_deadline_s,
+                              bridge=bridged)
         checks.append(_split_check(name, run))
         split_period_s = split_period_s or run["period_s"]  # the loop's timing, from the sweep's first run
     for i in range(cohort_users if "held-out cohort" in groups else 0):

@@ -19,8 +19,9 @@ from exo_hri_bench.hardware.sim_actuator import SimulatedRig, sdk_constants
 
 class BridgedDevice:
     """A :class:`~exo_hri_bench.simulator.device.SimulatedDevice` (``sim``) reached through the bridge:
-    what a :class:`~exo_hri_bench.simulator.endpoint.DeviceEndpoint` needs of its device, with each
-    period's target and sample through the SDK objects. Ground truth stays the simulator's."""
+    each period's target and sample (:meth:`step_sample`, what a position-mode endpoint and split
+    mode's supervised device run) through the SDK objects; everything else — the clock, the physics,
+    the simulated world, ground truth — is the simulator's."""
 
     def __init__(self, sim, spec: BridgeSpec, constants: dict | None = None) -> None:
         self.sim = sim
@@ -28,28 +29,10 @@ class BridgedDevice:
         self.exo = OslExo(self.rig.actuators, spec, clock=self.rig.sample_time)
         self.exo.start()  # reads the present posture; runs no period
 
-    # what the endpoint reads of its device
-    @property
-    def physics(self):
-        return self.sim.physics
-
-    @property
-    def plant(self):
-        return self.sim.plant
-
-    @property
-    def dt(self) -> float:
-        return self.sim.dt
-
-    @property
-    def periods_left(self) -> int:
-        return self.sim.periods_left
-
-    def now(self) -> float:
-        return self.sim.now()
-
-    def drive(self, omega, omega_desired, belt_speed_m_s: float) -> None:
-        self.sim.drive(omega, omega_desired, belt_speed_m_s)
+    def __getattr__(self, name):  # the rest (clock, physics, plant, world, truth) is the simulator's
+        if name == "sim":  # not set yet: no recursion
+            raise AttributeError(name)
+        return getattr(self.sim, name)
 
     def begin_episode(self, q, v, omega: float, rng) -> None:
         self.sim.begin_episode(q, v, omega, rng)

@@ -75,11 +75,14 @@ class SplitEndpoint(DeviceEndpoint):
     Packets: BEGIN (a new episode from a seed, for a user) → OBSERVE of its first observation;
     COMMAND of mode split (E_eff in its first target; a position command is refused and counted as
     ``unsupported_mode``) → kept if it is the newest; CONTROL ADVANCE (lockstep) → one agent period,
-    its OBSERVE; the other CONTROL operations as in position mode."""
+    its OBSERVE; the other CONTROL operations as in position mode. ``bridge``: a
+    :class:`~exo_hri_bench.hardware.bridged.SimulatedBridge` through whose actuator objects the
+    device-side loop reaches the simulated device."""
 
     RECEIVES = (wire.COMMAND, wire.CONTROL, wire.BEGIN)
 
-    def __init__(self, env, psk: bytes, *, lockstep: bool = True, grace_s: float = GRACE_S, nonce=None) -> None:
+    def __init__(self, env, psk: bytes, *, lockstep: bool = True, grace_s: float = GRACE_S, nonce=None,
+                 bridge=None) -> None:
         if env.observation_mode != "paper":
             raise ValueError("split mode carries the paper's observation (got observation_mode "
                              f"{env.observation_mode!r})")
@@ -90,7 +93,8 @@ class SplitEndpoint(DeviceEndpoint):
         device = env.episode.device
         extra = {} if nonce is None else {"nonce": nonce}
         super().__init__(device, device_limits(device, env.loop_config.icpg), psk, lockstep=lockstep, **extra)
-        env.episodes.connect(lambda episode: SupervisedDevice(episode.device, self.supervisor, self))
+        env.episodes.connect(lambda episode: SupervisedDevice(
+            episode.device if bridge is None else bridge.around(episode.device), self.supervisor, self))
         self._begun = False
         self._e_eff: tuple[int, float] | None = None  # (command sequence, E_eff) in force
         self._heard_t = 0.0  # device time the E_eff in force arrived
