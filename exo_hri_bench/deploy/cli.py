@@ -135,7 +135,7 @@ def serve_cmd(task, port, key, lockstep, duration, as_json, split_mode) -> None:
         endpoint = SplitEndpoint(IndegoEnv(task, split="test"), key, lockstep=lockstep)
     else:
         spec = load_task(task)
-        profile = spec.user if spec.user is not None else spec.heldout_users[0]
+        profile = spec.first_user
         device_ = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, LoopConfig().sensor_config())
         endpoint = DeviceEndpoint(device_, device_limits(device_), key, lockstep=lockstep, intent=task_intent(task))
     try:

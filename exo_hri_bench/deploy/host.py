@@ -42,7 +42,7 @@ def run_host(exo, task: str, seconds: float, seed: int = 0, e_eff: float | None 
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task(task)
-    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    profile = spec.first_user
     config = LoopConfig()
     controller = IcpgController(profile.body, config.sensor_config(), config.icpg, floating=exo.n_values == 12)
     n = controller.ticks_per_agent_step

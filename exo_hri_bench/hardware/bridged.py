@@ -21,7 +21,8 @@ class BridgedDevice:
     """A :class:`~exo_hri_bench.simulator.device.SimulatedDevice` (``sim``) reached through the bridge:
     each period's target and sample (:meth:`step_sample`, what a position-mode endpoint and split
     mode's supervised device run) through the SDK objects; everything else — the clock, the physics,
-    the simulated world, ground truth — is the simulator's."""
+    a new episode, the simulated world, ground truth — is the simulator's. Every period writes its
+    target before the actuators read, so a new episode needs nothing of the bridge."""
 
     def __init__(self, sim, spec: BridgeSpec, constants: dict | None = None) -> None:
         self.sim = sim
@@ -33,11 +34,6 @@ class BridgedDevice:
         if name == "sim":  # not set yet: no recursion
             raise AttributeError(name)
         return getattr(self.sim, name)
-
-    def begin_episode(self, q, v, omega: float, rng) -> None:
-        self.sim.begin_episode(q, v, omega, rng)
-        self.rig.restart()
-        self.exo.restart()
 
     def step_sample(self, joint_target: np.ndarray) -> tuple[float, np.ndarray]:
         """One period through the bridge: the target to the four actuators, their ``update()`` (the

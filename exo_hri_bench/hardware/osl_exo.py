@@ -149,10 +149,6 @@ class OslExo:
     def __exit__(self, *exc) -> None:
         self.stop()
 
-    def restart(self) -> None:
-        """Forget the last sample (a new episode on the same actuators)."""
-        self._sample, self._fresh = None, None
-
     # ------------------------------------------------------------------------------ ExoDevice
     def now(self) -> float:
         return self._clock()

@@ -245,7 +245,7 @@ def posed_device(task: str, seed: int = 0):
     from exo_hri_bench.specs.taskspec import load_task
 
     task_spec = load_task(task)
-    profile = task_spec.user if task_spec.user is not None else task_spec.heldout_users[0]
+    profile = task_spec.first_user
     config = LoopConfig()
     device = simulated_device(make_physics(SceneConfig(user=profile.body)), profile, config.sensor_config())
     q, v = IcpgController(profile.body, config.sensor_config(), config.icpg, floating=False).reset()

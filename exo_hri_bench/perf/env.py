@@ -199,7 +199,7 @@ def push_energy(task: str = "strong_muscle", duration_s: float = 10.0, seed: int
     from exo_hri_bench.specs.taskspec import load_task
 
     spec = load_task(task)
-    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    profile = spec.first_user
     physics = make_physics(SceneConfig(user=profile.body))
     rows = {}
     for sensors in ("realistic", "noise_free"):

@@ -27,7 +27,7 @@ class TaskEpisodes:
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {SPLITS} (got {split!r})")
         self.spec, self.split, self.loop_config, self.reward_config = spec, split, loop, reward
-        first = spec.user if spec.user is not None else spec.heldout_users[0]
+        first = spec.first_user
         kwargs = {} if physics_class is None else {"physics_class": physics_class}
         self.physics = physics if physics is not None else make_physics(SceneConfig(user=first.body), **kwargs)
         self._episodes: dict[UserProfile, Episode] = {}

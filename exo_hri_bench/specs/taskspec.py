@@ -170,6 +170,12 @@ class TaskSpec:
         return RewardConfig.with_overrides(self.reward, "TaskSpec")
 
     @property
+    def first_user(self) -> UserProfile:
+        """The task's one user, or its first held-out wearer (who a standalone device session and the
+        episode's first build wear)."""
+        return self.user if self.user is not None else self.heldout_users[0]
+
+    @property
     def n_segments(self) -> int:
         return self.random_schedule.n_segments if self.random_schedule else len(self.train_schedule)
 

@@ -151,7 +151,7 @@ def make_from_spec(spec: TaskSpec, task_kwargs: dict | None = None, environment_
                    ) -> control.Environment:
     """The environment of a task definition (e.g. one parsed with :func:`~exo_hri_bench.specs.taskspec.parse_task`)."""
     task = IndegoTask(spec, **(task_kwargs or {}))
-    profile = spec.user if spec.user is not None else spec.heldout_users[0]
+    profile = spec.first_user
     physics = make_physics(SceneConfig(user=profile.body), physics_class=Physics)
     env_kwargs = dict(environment_kwargs or {})
     env_kwargs.setdefault("time_limit", spec.duration_s)
